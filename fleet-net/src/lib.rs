@@ -1,0 +1,50 @@
+//! Zenoh plumbing shared by every fleet binary and service.
+//!
+//! # Layout
+//! - [`args`]: [`NetArgs`], the one set of network flags every binary flattens into its CLI
+//!   (`--fleet --mode --connect --listen --no-multicast-scouting --config --cfg`), and its
+//!   conversion into a [`zenoh::Config`].
+//! - [`wire`]: typed helpers over the `schemas` codec: publish a message, decode a sample,
+//!   answer a query, send a query and wait for one typed reply, all with clear errors.
+//! - [`shutdown`]: the shutdown signal services take as an argument, and Ctrl-C/SIGTERM wiring.
+//! - [`logging`]: tracing set-up from `RUST_LOG`.
+//!
+//! Services never build their own sessions: the binary (or a test) opens one with
+//! [`open`] and hands it over, so several services can share a process or run apart.
+
+pub mod args;
+pub mod logging;
+pub mod shutdown;
+pub mod wire;
+
+pub use args::{Mode, NetArgs};
+pub use shutdown::Shutdown;
+pub use wire::{Counters, WireError};
+
+/// Opens a Zenoh session, naming the failure in terms a user can act on.
+pub async fn open(config: zenoh::Config) -> Result<zenoh::Session, WireError> {
+    zenoh::open(config).await.map_err(|e| WireError::Open(e.to_string()))
+}
+
+/// The TCP locators `session` listens on, as endpoints another session can connect to.
+pub async fn listening_endpoints(session: &zenoh::Session) -> Vec<String> {
+    session
+        .info()
+        .locators()
+        .await
+        .into_iter()
+        .map(|l| l.to_string())
+        .collect()
+}
+
+/// A config for an in-process session joining `endpoints` as a client: no scouting, no
+/// listener, retrying in the background if the router is not up yet.
+pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireError> {
+    let args = NetArgs {
+        mode: Some(Mode::Client),
+        connect: endpoints.to_vec(),
+        no_multicast_scouting: true,
+        ..NetArgs::default()
+    };
+    args.to_config(Mode::Client)
+}

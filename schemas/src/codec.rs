@@ -1,0 +1,155 @@
+//! The envelope every payload travels in.
+//!
+//! Layout: `version: u16 LE`, `kind: u16 LE`, then the postcard encoding of the message.
+//! The fixed header lets a receiver refuse a message from a newer or older fleet before it
+//! tries to parse it, and refuse a message sent to the wrong key before it misreads it.
+
+use serde::{Serialize, de::DeserializeOwned};
+
+/// Version of the wire protocol. Bumped on any change that is not an appended enum variant.
+pub const PROTOCOL_VERSION: u16 = 1;
+
+const HEADER_LEN: usize = 4;
+
+/// A type that travels on the wire. `KIND` is unique across the protocol.
+pub trait Message: Serialize + DeserializeOwned {
+    /// Numeric tag written in the envelope header.
+    const KIND: u16;
+    /// Type name, used in logs, error messages and recording schemas.
+    const NAME: &'static str;
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum EncodeError {
+    #[error("cannot encode {name}: {source}")]
+    Postcard {
+        name: &'static str,
+        #[source]
+        source: postcard::Error,
+    },
+}
+
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum DecodeError {
+    #[error("{expected}: payload truncated ({len} bytes)")]
+    Truncated { expected: &'static str, len: usize },
+    #[error("{expected}: protocol version {found}, this build speaks {PROTOCOL_VERSION}")]
+    UnknownVersion { expected: &'static str, found: u16 },
+    #[error("expected {expected} (kind {expected_kind}), got message kind {found}")]
+    WrongKind {
+        expected: &'static str,
+        expected_kind: u16,
+        found: u16,
+    },
+    #[error("{expected}: {count} trailing bytes after the message")]
+    TrailingBytes { expected: &'static str, count: usize },
+    #[error("{expected}: malformed payload: {reason}")]
+    Malformed {
+        expected: &'static str,
+        reason: String,
+    },
+}
+
+/// Encodes `msg` in the versioned envelope.
+pub fn encode<M: Message>(msg: &M) -> Result<Vec<u8>, EncodeError> {
+    let mut out = Vec::with_capacity(64);
+    out.extend_from_slice(&PROTOCOL_VERSION.to_le_bytes());
+    out.extend_from_slice(&M::KIND.to_le_bytes());
+    postcard::to_io(msg, &mut out).map_err(|source| EncodeError::Postcard {
+        name: M::NAME,
+        source,
+    })?;
+    Ok(out)
+}
+
+/// Decodes a message of type `M`, refusing anything but exactly one well-formed `M`.
+pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
+    let expected = M::NAME;
+    if bytes.len() < HEADER_LEN {
+        return Err(DecodeError::Truncated {
+            expected,
+            len: bytes.len(),
+        });
+    }
+    let version = u16::from_le_bytes([bytes[0], bytes[1]]);
+    if version != PROTOCOL_VERSION {
+        return Err(DecodeError::UnknownVersion {
+            expected,
+            found: version,
+        });
+    }
+    let kind = u16::from_le_bytes([bytes[2], bytes[3]]);
+    if kind != M::KIND {
+        return Err(DecodeError::WrongKind {
+            expected,
+            expected_kind: M::KIND,
+            found: kind,
+        });
+    }
+    match postcard::take_from_bytes::<M>(&bytes[HEADER_LEN..]) {
+        Ok((msg, [])) => Ok(msg),
+        Ok((_, rest)) => Err(DecodeError::TrailingBytes {
+            expected,
+            count: rest.len(),
+        }),
+        Err(postcard::Error::DeserializeUnexpectedEnd) => Err(DecodeError::Truncated {
+            expected,
+            len: bytes.len(),
+        }),
+        Err(e) => Err(DecodeError::Malformed {
+            expected,
+            reason: e.to_string(),
+        }),
+    }
+}
+
+/// Reads the message kind of an envelope without decoding it (for recorders and routers).
+pub fn peek_kind(bytes: &[u8]) -> Option<(u16, u16)> {
+    if bytes.len() < HEADER_LEN {
+        return None;
+    }
+    Some((
+        u16::from_le_bytes([bytes[0], bytes[1]]),
+        u16::from_le_bytes([bytes[2], bytes[3]]),
+    ))
+}
+
+/// Implements [`Message`] for a list of `Type = kind` pairs, keeping every kind in one place.
+macro_rules! messages {
+    ($($m:ident :: $ty:ident = $kind:literal),+ $(,)?) => {
+        $(impl Message for $m::$ty {
+            const KIND: u16 = $kind;
+            const NAME: &'static str = stringify!($ty);
+        })+
+        /// Every `(kind, name)` pair of the protocol.
+        pub const ALL_KINDS: &[(u16, &str)] = &[$(($kind, stringify!($ty))),+];
+    };
+}
+
+use crate::{common, grounding, mission, operator, sim, world};
+
+messages! {
+    world::WorldObject = 1,
+    world::WorldQuery = 2,
+    world::WorldSnapshot = 3,
+    world::WorldChange = 4,
+    world::WorldEdit = 5,
+    world::EditReply = 6,
+    sim::DriveCommand = 20,
+    sim::Odometry = 21,
+    sim::Detections = 22,
+    sim::GroundTruth = 23,
+    sim::TruthQuery = 24,
+    mission::RobotCommand = 40,
+    mission::CommandAck = 41,
+    mission::MissionEvent = 42,
+    mission::RobotState = 43,
+    grounding::GroundRequest = 60,
+    grounding::GroundReply = 61,
+    operator::Utterance = 80,
+    operator::SayReply = 81,
+    operator::OperatorEvent = 82,
+    operator::RosterQuery = 83,
+    operator::Roster = 84,
+    common::ServiceError = 100,
+}

@@ -1,0 +1,133 @@
+//! Geometry and platform vocabulary shared by every message.
+//!
+//! Frame: metres, x forward, y left, yaw counter-clockwise in radians (ROS REP-103), in the
+//! fleet's one global `map` frame.
+
+use serde::{Deserialize, Serialize};
+
+/// A point or a planar vector in the map frame, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Vec2 {
+    pub x: f64,
+    pub y: f64,
+}
+
+impl Vec2 {
+    pub const fn new(x: f64, y: f64) -> Self {
+        Self { x, y }
+    }
+
+    pub fn distance(self, other: Vec2) -> f64 {
+        (self.x - other.x).hypot(self.y - other.y)
+    }
+}
+
+/// A planar pose: position and heading (yaw, radians, counter-clockwise from +x).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+impl Pose2 {
+    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+
+    pub fn position(self) -> Vec2 {
+        Vec2::new(self.x, self.y)
+    }
+
+    /// `p` expressed in this pose's body frame (x forward, y left).
+    pub fn to_local(self, p: Vec2) -> Vec2 {
+        let (dx, dy) = (p.x - self.x, p.y - self.y);
+        let (s, c) = self.yaw.sin_cos();
+        Vec2::new(c * dx + s * dy, -s * dx + c * dy)
+    }
+}
+
+/// Linear and angular velocity of a differential-drive base in its body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Twist2 {
+    /// Forward speed, m/s.
+    pub v: f64,
+    /// Turn rate, rad/s, counter-clockwise.
+    pub w: f64,
+}
+
+/// The three platforms of the paper's experiments (§4, Figure 8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Platform {
+    /// Clearpath Husky A200: drive and camera.
+    Husky,
+    /// Husky with a UR5 arm and a Robotiq FT300 force/torque sensor: drive, camera, push.
+    HuskyUr5,
+    /// ARL RoMan mobile manipulator: drive, camera, grasp, lift, place.
+    Roman,
+}
+
+/// What a platform can do; the robot agent builds its planning domain from these.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Capability {
+    Drive,
+    Camera,
+    Push,
+    ForceTorque,
+    Grasp,
+    Lift,
+    Place,
+}
+
+impl Platform {
+    pub const ALL: [Platform; 3] = [Platform::Husky, Platform::HuskyUr5, Platform::Roman];
+
+    /// The name used in scenario files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Platform::Husky => "husky",
+            Platform::HuskyUr5 => "husky-ur5",
+            Platform::Roman => "roman",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Platform> {
+        Platform::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    pub fn capabilities(self) -> &'static [Capability] {
+        use Capability::*;
+        match self {
+            Platform::Husky => &[Drive, Camera],
+            Platform::HuskyUr5 => &[Drive, Camera, Push, ForceTorque],
+            Platform::Roman => &[Drive, Camera, Grasp, Lift, Place],
+        }
+    }
+}
+
+impl std::fmt::Display for Platform {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The error half of a query reply: a service answers a request it cannot serve with this.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServiceError {
+    /// What went wrong, for people.
+    pub message: String,
+}
+
+impl ServiceError {
+    pub fn new(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for ServiceError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}

@@ -1,0 +1,80 @@
+//! Hub ↔ grounding service: an utterance, the addressed robot and the dialogue context go in;
+//! the grounded meaning comes out. The grounding service reads the world itself.
+
+use serde::{Deserialize, Serialize};
+use uuid::Uuid;
+
+use crate::common::{Capability, Pose2};
+use crate::mission::Action;
+
+/// The robot whose perspective grounds spatial words ("left", "nearest").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotContext {
+    pub name: String,
+    pub pose: Pose2,
+    pub capabilities: Vec<Capability>,
+}
+
+/// A question put to the operator and not yet answered.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PendingQuestion {
+    /// The utterance that was ambiguous.
+    pub utterance: String,
+    /// The question that was asked.
+    pub question: String,
+    pub candidates: Vec<Candidate>,
+}
+
+/// What the dialogue so far contributes to grounding the next utterance.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DialogueContext {
+    pub pending: Option<PendingQuestion>,
+    /// Actions of the last dispatched command, for "instead", "after that", "then".
+    pub previous_actions: Vec<Action>,
+}
+
+/// One object a reference could mean, with the phrase that singles it out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    pub object: Uuid,
+    pub phrase: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroundRequest {
+    pub utterance: String,
+    pub robot: Option<RobotContext>,
+    pub context: DialogueContext,
+}
+
+/// The grounded meaning of an utterance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Grounding {
+    /// Unambiguous actions, ready for the mission planner.
+    Actions {
+        actions: Vec<Action>,
+        /// How the utterance was understood, in words ("navigate to the cone").
+        summary: String,
+    },
+    /// A reference fits several objects; ask the operator.
+    Ambiguous {
+        question: String,
+        candidates: Vec<Candidate>,
+    },
+    /// The utterance is understood but refers to nothing the world model holds.
+    NoReferent { text: String },
+    /// The utterance could not be parsed; `unknown_words` names what was not known.
+    NotUnderstood {
+        unknown_words: Vec<String>,
+        text: String,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroundReply {
+    pub grounding: Grounding,
+    /// World-model revision the grounding was computed against.
+    pub world_revision: u64,
+    /// Ids of candidate objects considered, for explanations and highlighting.
+    pub considered: Vec<Uuid>,
+}

@@ -1,0 +1,190 @@
+//! Every Zenoh key expression of the fleet, in one place. ARCHITECTURE.md lists them as a
+//! table; keep the two in step.
+//!
+//! All keys live under `fleet/<fleet>/` so several fleets can share a router. Names given by
+//! users (fleet, robot, operator) must be single key chunks: see [`valid_name`].
+
+/// Whether `name` can be used as one key-expression chunk: non-empty, and none of
+/// `/ * $ ? # @` or whitespace.
+pub fn valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name
+            .chars()
+            .all(|c| !c.is_whitespace() && !matches!(c, '/' | '*' | '$' | '?' | '#' | '@'))
+}
+
+/// Builds the keys of one fleet.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Keys {
+    fleet: String,
+}
+
+impl Keys {
+    /// `fleet` must satisfy [`valid_name`]; callers validate user input first.
+    pub fn new(fleet: impl Into<String>) -> Self {
+        Self {
+            fleet: fleet.into(),
+        }
+    }
+
+    pub fn fleet(&self) -> &str {
+        &self.fleet
+    }
+
+    /// Everything of this fleet (for recorders).
+    pub fn all(&self) -> String {
+        format!("fleet/{}/**", self.fleet)
+    }
+
+    // Robot agent.
+
+    /// Robot state, published by the agent (`RobotState`).
+    pub fn robot_state(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/state", self.fleet)
+    }
+
+    pub fn robot_state_all(&self) -> String {
+        self.robot_state("*")
+    }
+
+    /// Commands to a robot: queryable on the agent (`RobotCommand` → `CommandAck`).
+    pub fn robot_cmd(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/cmd", self.fleet)
+    }
+
+    /// Mission events, published by the agent (`MissionEvent`).
+    pub fn robot_mission(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/mission", self.fleet)
+    }
+
+    pub fn robot_mission_all(&self) -> String {
+        self.robot_mission("*")
+    }
+
+    // Simulated platform.
+
+    /// Velocity commands to the simulated base (`DriveCommand`).
+    pub fn sim_cmd_vel(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/sim/cmd_vel", self.fleet)
+    }
+
+    /// Odometry of the simulated base (`Odometry`).
+    pub fn sim_odom(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/sim/odom", self.fleet)
+    }
+
+    /// Camera detections of one robot (`Detections`).
+    pub fn detections(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/detections", self.fleet)
+    }
+
+    pub fn detections_all(&self) -> String {
+        self.detections("*")
+    }
+
+    /// The simulator's ground truth, queryable, for tests and evaluation only
+    /// (`TruthQuery` → `GroundTruth`).
+    pub fn sim_truth(&self) -> String {
+        format!("fleet/{}/sim/truth", self.fleet)
+    }
+
+    // World model.
+
+    /// Queries (`WorldQuery` → `WorldSnapshot`).
+    pub fn world_query(&self) -> String {
+        format!("fleet/{}/world/query", self.fleet)
+    }
+
+    /// Edits by id (`WorldEdit` → `EditReply`).
+    pub fn world_edit(&self) -> String {
+        format!("fleet/{}/world/edit", self.fleet)
+    }
+
+    /// The change feed (`WorldChange`).
+    pub fn world_changes(&self) -> String {
+        format!("fleet/{}/world/changes", self.fleet)
+    }
+
+    // Grounding.
+
+    /// Grounding requests (`GroundRequest` → `GroundReply`).
+    pub fn grounding(&self) -> String {
+        format!("fleet/{}/grounding/ground", self.fleet)
+    }
+
+    // Hub and operators.
+
+    /// Operator utterances to the hub (`Utterance` → `SayReply`).
+    pub fn hub_say(&self) -> String {
+        format!("fleet/{}/hub/say", self.fleet)
+    }
+
+    /// The hub's roster (`RosterQuery` → `Roster`).
+    pub fn hub_roster(&self) -> String {
+        format!("fleet/{}/hub/roster", self.fleet)
+    }
+
+    /// Replies for one operator (`OperatorEvent`).
+    pub fn operator_events(&self, operator: &str) -> String {
+        format!("fleet/{}/operator/{operator}/events", self.fleet)
+    }
+
+    // Liveliness.
+
+    /// Liveliness token of a process: `role` is `robot`, `hub`, `sim`, `world` or `grounding`.
+    pub fn alive(&self, role: &str, name: &str) -> String {
+        format!("fleet/{}/alive/{role}/{name}", self.fleet)
+    }
+
+    pub fn alive_robots(&self) -> String {
+        self.alive("robot", "*")
+    }
+
+    /// The robot name in a liveliness key of [`Keys::alive_robots`].
+    pub fn robot_from_alive<'k>(&self, key: &'k str) -> Option<&'k str> {
+        let prefix = format!("fleet/{}/alive/robot/", self.fleet);
+        key.strip_prefix(prefix.as_str()).filter(|n| valid_name(n))
+    }
+
+    /// The robot name in any `fleet/<fleet>/robot/<name>/...` key.
+    pub fn robot_from_key<'k>(&self, key: &'k str) -> Option<&'k str> {
+        let prefix = format!("fleet/{}/robot/", self.fleet);
+        key.strip_prefix(prefix.as_str())?.split('/').next()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_follow_the_documented_layout() {
+        let k = Keys::new("f1");
+        assert_eq!(k.robot_state("husky"), "fleet/f1/robot/husky/state");
+        assert_eq!(k.robot_cmd("husky"), "fleet/f1/robot/husky/cmd");
+        assert_eq!(k.sim_cmd_vel("husky"), "fleet/f1/robot/husky/sim/cmd_vel");
+        assert_eq!(k.world_changes(), "fleet/f1/world/changes");
+        assert_eq!(k.alive("robot", "husky"), "fleet/f1/alive/robot/husky");
+        assert_eq!(k.all(), "fleet/f1/**");
+    }
+
+    #[test]
+    fn names_are_parsed_back_from_keys() {
+        let k = Keys::new("f1");
+        assert_eq!(k.robot_from_alive("fleet/f1/alive/robot/roman"), Some("roman"));
+        assert_eq!(k.robot_from_alive("fleet/f2/alive/robot/roman"), None);
+        assert_eq!(
+            k.robot_from_key("fleet/f1/robot/husky/mission"),
+            Some("husky")
+        );
+    }
+
+    #[test]
+    fn names_with_key_syntax_are_invalid() {
+        assert!(valid_name("husky-ur5"));
+        assert!(!valid_name(""));
+        assert!(!valid_name("a/b"));
+        assert!(!valid_name("a*"));
+        assert!(!valid_name("two words"));
+    }
+}

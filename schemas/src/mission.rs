@@ -1,0 +1,147 @@
+//! Hub ↔ robot: grounded action symbols, the commands that carry them, mission events and
+//! robot state.
+
+use serde::{Deserialize, Serialize};
+use uuid::Uuid;
+
+use crate::common::{Capability, Platform, Pose2, Twist2, Vec2};
+
+/// Where, relative to the goal object, the robot should end up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Relation {
+    /// Within the configured radius of the object.
+    At,
+    Behind,
+    InFrontOf,
+    LeftOf,
+    RightOf,
+}
+
+/// How an action should be carried out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Modifier {
+    Quickly,
+    Slowly,
+    Covertly,
+    Carefully,
+}
+
+/// A grounded reference to one world-model object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Goal {
+    pub object: Uuid,
+    /// How people would name it ("the cone", "waypoint alpha"); used in replies.
+    pub phrase: String,
+    pub object_type: String,
+    /// Position when grounded; the agent follows later world-model updates of `object`.
+    pub position: Vec2,
+}
+
+/// One action symbol of the grounded meaning (paper §3.3.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Action {
+    Navigate {
+        goal: Goal,
+        relation: Relation,
+        modifiers: Vec<Modifier>,
+    },
+    Follow {
+        goal: Goal,
+    },
+    Report,
+    Push {
+        goal: Goal,
+    },
+}
+
+impl Action {
+    /// The capability the action needs, for refusing what a platform cannot do.
+    pub fn required_capability(&self) -> Capability {
+        match self {
+            Action::Navigate { .. } | Action::Follow { .. } => Capability::Drive,
+            Action::Report => Capability::Camera,
+            Action::Push { .. } => Capability::Push,
+        }
+    }
+}
+
+/// Grounded actions in execution order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Mission {
+    pub actions: Vec<Action>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum CommandBody {
+    /// Replace the current mission with this one.
+    Execute(Mission),
+    /// Halt the current mission and stop the base.
+    Stop,
+}
+
+/// A command to one robot. `command_id` makes retries idempotent: a robot executes each id at
+/// most once and answers a repeat with [`AckOutcome::Duplicate`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotCommand {
+    pub command_id: Uuid,
+    pub operator: String,
+    /// The utterance this command was grounded from, for logs and replies.
+    pub utterance: String,
+    pub body: CommandBody,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum AckOutcome {
+    Accepted,
+    Duplicate,
+    Rejected { reason: String },
+}
+
+/// The robot's immediate answer to a [`RobotCommand`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CommandAck {
+    pub command_id: Uuid,
+    pub outcome: AckOutcome,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MissionStatus {
+    Running,
+    Succeeded,
+    Failed,
+    Canceled,
+}
+
+impl MissionStatus {
+    pub fn is_final(self) -> bool {
+        !matches!(self, MissionStatus::Running)
+    }
+}
+
+/// Progress of a mission, with a sentence for the operator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissionEvent {
+    pub command_id: Uuid,
+    pub robot: String,
+    /// Counts events of one mission from 0, so a receiver can spot a gap or a repeat.
+    pub seq: u32,
+    pub status: MissionStatus,
+    pub text: String,
+}
+
+/// A robot's published state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotState {
+    pub robot: String,
+    pub platform: Platform,
+    pub capabilities: Vec<Capability>,
+    /// The robot's own pose estimate.
+    pub pose: Pose2,
+    pub twist: Twist2,
+    pub battery: f32,
+    /// The mission being executed or last finished.
+    pub mission: Option<(Uuid, MissionStatus)>,
+    /// The path being followed, if any.
+    pub path: Vec<Vec2>,
+    pub unix_ms: u64,
+}

@@ -1,0 +1,81 @@
+//! Simulator ↔ robot agent: the simulated platform's actuation and sensors, and the
+//! simulator's ground truth for evaluation. Only test and evaluation harnesses may read
+//! [`GroundTruth`]; agents and the hub act on their sensors alone.
+
+use serde::{Deserialize, Serialize};
+
+use crate::common::{Platform, Pose2, Twist2, Vec2};
+
+/// Velocity command for a differential-drive base. The simulator stops a base whose last
+/// command is older than its command timeout.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DriveCommand {
+    pub twist: Twist2,
+}
+
+/// The platform's pose estimate and velocity, as its odometry reports them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Odometry {
+    /// Simulation time, ms since the scenario started.
+    pub sim_time_ms: u64,
+    pub pose: Pose2,
+    pub twist: Twist2,
+    /// Set when the base is pressed against an obstacle and cannot move as commanded.
+    pub blocked: bool,
+    pub battery: f32,
+}
+
+/// One object seen by a robot's camera, already in the map frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    pub object_type: String,
+    pub subtype: Option<String>,
+    pub color: Option<String>,
+    /// Estimated position, map frame.
+    pub position: Vec2,
+    /// Estimated footprint (length, width), if the object has one.
+    pub size: Option<Vec2>,
+    pub confidence: f32,
+    /// Whether this is a person (tracked apart from objects).
+    pub is_person: bool,
+}
+
+/// Everything one camera frame of one robot saw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Detections {
+    pub robot: String,
+    pub sim_time_ms: u64,
+    /// Pose of the robot when the frame was taken, as the robot estimates it.
+    pub robot_pose: Pose2,
+    pub detections: Vec<Detection>,
+}
+
+/// Request for the simulator's ground truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TruthQuery;
+
+/// A robot's true state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrueRobot {
+    pub name: String,
+    pub platform: Platform,
+    pub pose: Pose2,
+}
+
+/// An object's true state, by its scenario id.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrueObject {
+    pub id: String,
+    pub object_type: String,
+    pub pose: Pose2,
+}
+
+/// The simulator's whole true state, for tests and evaluation only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruth {
+    pub scenario: String,
+    pub sim_time_ms: u64,
+    pub robots: Vec<TrueRobot>,
+    pub objects: Vec<TrueObject>,
+    pub people: Vec<TrueObject>,
+}

@@ -1,0 +1,63 @@
+//! Field order is protocol: these bytes may only change together with `PROTOCOL_VERSION`.
+
+use schemas::common::{Pose2, Twist2};
+use schemas::mission::{AckOutcome, CommandAck, MissionEvent, MissionStatus};
+use schemas::sim::{DriveCommand, Odometry};
+use schemas::encode;
+use uuid::Uuid;
+
+#[test]
+fn drive_command_bytes() {
+    let bytes = encode(&DriveCommand {
+        twist: Twist2 { v: 1.0, w: -0.5 },
+    })
+    .expect("encodes");
+    let mut expected = vec![1, 0, 20, 0];
+    expected.extend_from_slice(&1.0f64.to_le_bytes());
+    expected.extend_from_slice(&(-0.5f64).to_le_bytes());
+    assert_eq!(bytes, expected);
+}
+
+#[test]
+fn odometry_bytes() {
+    let bytes = encode(&Odometry {
+        sim_time_ms: 300,
+        pose: Pose2::new(0.0, 0.0, 0.0),
+        twist: Twist2::default(),
+        blocked: true,
+        battery: 1.0,
+    })
+    .expect("encodes");
+    let mut expected = vec![1, 0, 21, 0, 0xac, 0x02];
+    expected.extend_from_slice(&[0; 40]);
+    expected.push(1);
+    expected.extend_from_slice(&1.0f32.to_le_bytes());
+    assert_eq!(bytes, expected);
+}
+
+#[test]
+fn mission_event_and_ack_bytes() {
+    let id = Uuid::from_u128(0x0102_0304_0506_0708_090a_0b0c_0d0e_0f10);
+    let ack = encode(&CommandAck {
+        command_id: id,
+        outcome: AckOutcome::Duplicate,
+    })
+    .expect("encodes");
+    let mut expected = vec![1, 0, 41, 0, 16];
+    expected.extend(1..=16u8);
+    expected.push(1);
+    assert_eq!(ack, expected);
+
+    let event = encode(&MissionEvent {
+        command_id: id,
+        robot: "h".into(),
+        seq: 1,
+        status: MissionStatus::Failed,
+        text: "no".into(),
+    })
+    .expect("encodes");
+    let mut expected = vec![1, 0, 42, 0, 16];
+    expected.extend(1..=16u8);
+    expected.extend_from_slice(&[1, b'h', 1, 2, 2, b'n', b'o']);
+    assert_eq!(event, expected);
+}

@@ -1,0 +1,357 @@
+//! Every message survives encode → decode unchanged, and decode refuses damaged envelopes.
+
+use std::collections::BTreeMap;
+
+use schemas::codec::{ALL_KINDS, peek_kind};
+use schemas::common::{Capability, Platform, Pose2, ServiceError, Twist2, Vec2};
+use schemas::grounding::*;
+use schemas::mission::*;
+use schemas::operator::*;
+use schemas::sim::*;
+use schemas::world::*;
+use schemas::{DecodeError, Message, PROTOCOL_VERSION, decode, encode};
+use uuid::Uuid;
+
+fn id(n: u128) -> Uuid {
+    Uuid::from_u128(n)
+}
+
+fn object() -> WorldObject {
+    let mut properties = BTreeMap::new();
+    properties.insert(
+        "full".to_string(),
+        Belief {
+            alpha: 2.0,
+            beta: 1.0,
+        },
+    );
+    WorldObject {
+        id: id(7),
+        category: Category::Object,
+        object_type: "cone".into(),
+        subtype: Some("traffic".into()),
+        label: None,
+        pose: Pose2::new(6.0, 1.5, 0.0),
+        velocity: Vec2::default(),
+        geometry: Geometry::Box {
+            length: 0.4,
+            width: 0.4,
+        },
+        color: Some("orange".into()),
+        properties,
+        source: Source::Robot("husky".into()),
+        observations: 3,
+        updated_unix_ms: 1_700_000_000_000,
+        revision: 12,
+    }
+}
+
+fn goal() -> Goal {
+    Goal {
+        object: id(7),
+        phrase: "the cone".into(),
+        object_type: "cone".into(),
+        position: Vec2::new(6.0, 1.5),
+    }
+}
+
+fn navigate() -> Action {
+    Action::Navigate {
+        goal: goal(),
+        relation: Relation::At,
+        modifiers: vec![Modifier::Covertly],
+    }
+}
+
+fn roundtrip<M: Message + PartialEq + std::fmt::Debug>(msg: M) {
+    let bytes = encode(&msg).expect("encodes");
+    assert_eq!(peek_kind(&bytes), Some((PROTOCOL_VERSION, M::KIND)));
+    let back: M = decode(&bytes).expect("decodes");
+    assert_eq!(back, msg, "{} changed in a round trip", M::NAME);
+    rejects_damage::<M>(&bytes);
+}
+
+/// Truncation anywhere, a trailing byte and a wrong version are all refused with their error.
+fn rejects_damage<M: Message + std::fmt::Debug>(bytes: &[u8]) {
+    for cut in 0..bytes.len() {
+        let err = decode::<M>(&bytes[..cut]).expect_err("truncated input must fail");
+        assert!(
+            matches!(
+                err,
+                DecodeError::Truncated { .. } | DecodeError::Malformed { .. }
+            ),
+            "{}: cut at {cut} gave {err:?}",
+            M::NAME
+        );
+    }
+    let mut longer = bytes.to_vec();
+    longer.push(0);
+    assert_eq!(
+        decode::<M>(&longer).expect_err("trailing byte must fail"),
+        DecodeError::TrailingBytes {
+            expected: M::NAME,
+            count: 1
+        }
+    );
+    let mut other_version = bytes.to_vec();
+    other_version[0] = other_version[0].wrapping_add(1);
+    assert!(matches!(
+        decode::<M>(&other_version),
+        Err(DecodeError::UnknownVersion { .. })
+    ));
+}
+
+#[test]
+fn world_messages_roundtrip() {
+    roundtrip(object());
+    roundtrip(WorldQuery::All);
+    roundtrip(WorldQuery::ById(id(1)));
+    roundtrip(WorldQuery::ByType {
+        object_type: Some("cone".into()),
+        subtype: None,
+    });
+    roundtrip(WorldQuery::InPolygon(vec![
+        Vec2::new(0.0, 0.0),
+        Vec2::new(1.0, 0.0),
+        Vec2::new(0.0, 1.0),
+    ]));
+    roundtrip(WorldQuery::InRegion(id(3)));
+    roundtrip(WorldQuery::ByLabel("alpha".into()));
+    roundtrip(WorldSnapshot {
+        revision: 4,
+        objects: vec![object()],
+    });
+    roundtrip(WorldChange {
+        revision: 5,
+        change: ChangeKind::Inserted(object()),
+    });
+    roundtrip(WorldChange {
+        revision: 6,
+        change: ChangeKind::Modified(object()),
+    });
+    roundtrip(WorldChange {
+        revision: 7,
+        change: ChangeKind::Deleted(id(7)),
+    });
+    roundtrip(WorldEdit::Insert(object()));
+    roundtrip(WorldEdit::Modify(object()));
+    roundtrip(WorldEdit::Delete(id(7)));
+    roundtrip(EditReply { revision: 9 });
+}
+
+#[test]
+fn sim_messages_roundtrip() {
+    roundtrip(DriveCommand {
+        twist: Twist2 { v: 0.5, w: -0.1 },
+    });
+    roundtrip(Odometry {
+        sim_time_ms: 1500,
+        pose: Pose2::new(1.0, 2.0, 0.3),
+        twist: Twist2 { v: 0.5, w: 0.0 },
+        blocked: false,
+        battery: 0.97,
+    });
+    roundtrip(Detections {
+        robot: "husky".into(),
+        sim_time_ms: 1500,
+        robot_pose: Pose2::new(1.0, 2.0, 0.3),
+        detections: vec![Detection {
+            object_type: "cone".into(),
+            subtype: None,
+            color: Some("orange".into()),
+            position: Vec2::new(6.0, 1.5),
+            size: Some(Vec2::new(0.4, 0.4)),
+            confidence: 0.9,
+            is_person: false,
+        }],
+    });
+    roundtrip(TruthQuery);
+    roundtrip(GroundTruth {
+        scenario: "one-cone".into(),
+        sim_time_ms: 10,
+        robots: vec![TrueRobot {
+            name: "husky".into(),
+            platform: Platform::Husky,
+            pose: Pose2::default(),
+        }],
+        objects: vec![TrueObject {
+            id: "cone-1".into(),
+            object_type: "cone".into(),
+            pose: Pose2::new(6.0, 1.5, 0.0),
+        }],
+        people: vec![],
+    });
+}
+
+#[test]
+fn mission_messages_roundtrip() {
+    let command = RobotCommand {
+        command_id: id(11),
+        operator: "op".into(),
+        utterance: "drive to the cone".into(),
+        body: CommandBody::Execute(Mission {
+            actions: vec![
+                navigate(),
+                Action::Report,
+                Action::Follow { goal: goal() },
+                Action::Push { goal: goal() },
+            ],
+        }),
+    };
+    roundtrip(command.clone());
+    roundtrip(RobotCommand {
+        body: CommandBody::Stop,
+        ..command
+    });
+    for outcome in [
+        AckOutcome::Accepted,
+        AckOutcome::Duplicate,
+        AckOutcome::Rejected {
+            reason: "busy".into(),
+        },
+    ] {
+        roundtrip(CommandAck {
+            command_id: id(11),
+            outcome,
+        });
+    }
+    roundtrip(MissionEvent {
+        command_id: id(11),
+        robot: "husky".into(),
+        seq: 2,
+        status: MissionStatus::Succeeded,
+        text: "I reached the cone.".into(),
+    });
+    roundtrip(RobotState {
+        robot: "husky".into(),
+        platform: Platform::HuskyUr5,
+        capabilities: vec![Capability::Drive, Capability::Push],
+        pose: Pose2::new(1.0, 2.0, 0.5),
+        twist: Twist2::default(),
+        battery: 0.5,
+        mission: Some((id(11), MissionStatus::Running)),
+        path: vec![Vec2::new(1.0, 1.0)],
+        unix_ms: 5,
+    });
+}
+
+#[test]
+fn grounding_and_operator_messages_roundtrip() {
+    let candidates = vec![
+        Candidate {
+            object: id(1),
+            phrase: "the left cone".into(),
+        },
+        Candidate {
+            object: id(2),
+            phrase: "the right cone".into(),
+        },
+    ];
+    roundtrip(GroundRequest {
+        utterance: "drive to the cone".into(),
+        robot: Some(RobotContext {
+            name: "husky".into(),
+            pose: Pose2::default(),
+            capabilities: vec![Capability::Drive],
+        }),
+        context: DialogueContext {
+            pending: Some(PendingQuestion {
+                utterance: "drive to the cone".into(),
+                question: "Which cone?".into(),
+                candidates: candidates.clone(),
+            }),
+            previous_actions: vec![navigate()],
+        },
+    });
+    for grounding in [
+        Grounding::Actions {
+            actions: vec![navigate()],
+            summary: "navigate to the cone".into(),
+        },
+        Grounding::Ambiguous {
+            question: "Which cone?".into(),
+            candidates: candidates.clone(),
+        },
+        Grounding::NoReferent {
+            text: "I don't see a cone.".into(),
+        },
+        Grounding::NotUnderstood {
+            unknown_words: vec!["flarb".into()],
+            text: "I don't know the word \"flarb\".".into(),
+        },
+    ] {
+        roundtrip(GroundReply {
+            grounding,
+            world_revision: 3,
+            considered: vec![id(1)],
+        });
+    }
+    roundtrip(Utterance {
+        utterance_id: id(21),
+        operator: "op".into(),
+        robot: Some("husky".into()),
+        text: "drive to the cone".into(),
+    });
+    for reply in [
+        SayReply::Dispatched {
+            command_id: id(11),
+            robot: "husky".into(),
+            actions: vec![navigate()],
+            summary: "navigate to the cone".into(),
+        },
+        SayReply::Question {
+            robot: "husky".into(),
+            text: "Which cone?".into(),
+            candidates,
+        },
+        SayReply::NotUnderstood {
+            unknown_words: vec!["flarb".into()],
+            text: "?".into(),
+        },
+        SayReply::Refused {
+            text: "no robot".into(),
+        },
+    ] {
+        roundtrip(reply);
+    }
+    roundtrip(OperatorEvent {
+        command_id: id(11),
+        robot: "husky".into(),
+        status: MissionStatus::Running,
+        text: "On my way.".into(),
+    });
+    roundtrip(RosterQuery);
+    roundtrip(Roster {
+        robots: vec![RosterEntry {
+            robot: "husky".into(),
+            platform: Some(Platform::Husky),
+            pose: Some(Pose2::default()),
+            battery: Some(1.0),
+            mission: None,
+            last_seen_ms: Some(120),
+        }],
+    });
+    roundtrip(ServiceError::new("bad request"));
+}
+
+#[test]
+fn kinds_are_unique() {
+    let mut kinds: Vec<u16> = ALL_KINDS.iter().map(|(k, _)| *k).collect();
+    kinds.sort_unstable();
+    let before = kinds.len();
+    kinds.dedup();
+    assert_eq!(before, kinds.len(), "two message types share a kind");
+}
+
+#[test]
+fn a_message_of_another_kind_is_refused() {
+    let bytes = encode(&EditReply { revision: 1 }).expect("encodes");
+    assert_eq!(
+        decode::<WorldChange>(&bytes).expect_err("wrong kind"),
+        DecodeError::WrongKind {
+            expected: "WorldChange",
+            expected_kind: WorldChange::KIND,
+            found: EditReply::KIND,
+        }
+    );
+}

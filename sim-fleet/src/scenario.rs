@@ -1,0 +1,446 @@
+//! Scenario files: TOML, documented in `docs/scenario.md`.
+//!
+//! Loading is strict: unknown fields, wrong types, duplicate ids, malformed polygons and robots
+//! that start inside an obstacle are all refused with the line and the field named, because a
+//! silently misread scenario wastes a field team's afternoon.
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::Path;
+
+use schemas::common::{Platform, Pose2, Vec2};
+use schemas::world::{Category, Geometry, Source, WorldObject};
+use serde::Deserialize;
+use toml::Spanned;
+use uuid::Uuid;
+
+/// A scenario that could not be loaded: where, which field, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}: {field}: {message}")]
+pub struct ScenarioError {
+    pub file: String,
+    /// 1-based line of the offending value (0 when the file could not be read).
+    pub line: usize,
+    /// Path of the offending field, e.g. `robot[1].platform`.
+    pub field: String,
+    pub message: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    pub x: f64,
+    pub y: f64,
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+impl From<PoseSpec> for Pose2 {
+    fn from(p: PoseSpec) -> Self {
+        Pose2::new(p.x, p.y, p.yaw)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizeSpec {
+    pub x: f64,
+    pub y: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum PlatformName {
+    #[serde(rename = "husky")]
+    Husky,
+    #[serde(rename = "husky-ur5")]
+    HuskyUr5,
+    #[serde(rename = "roman")]
+    Roman,
+}
+
+impl From<PlatformName> for Platform {
+    fn from(p: PlatformName) -> Self {
+        match p {
+            PlatformName::Husky => Platform::Husky,
+            PlatformName::HuskyUr5 => Platform::HuskyUr5,
+            PlatformName::Roman => Platform::Roman,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    pub name: Spanned<String>,
+    pub platform: PlatformName,
+    pub pose: Spanned<PoseSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    pub id: Spanned<String>,
+    #[serde(rename = "type")]
+    pub object_type: String,
+    pub subtype: Option<String>,
+    pub pose: PoseSpec,
+    pub size: Option<Spanned<SizeSpec>>,
+    pub color: Option<String>,
+    /// Hidden properties, known to the simulator only.
+    #[serde(default)]
+    pub truth: BTreeMap<String, bool>,
+    /// Prior knowledge: in the world model from the start, not only once perceived.
+    #[serde(default)]
+    pub known: bool,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    pub id: Spanned<String>,
+    #[serde(rename = "type")]
+    pub region_type: String,
+    pub polygon: Spanned<Vec<[f64; 2]>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    pub id: Spanned<String>,
+    pub pose: PoseSpec,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonSpec {
+    pub id: Spanned<String>,
+    pub pose: PoseSpec,
+    /// A scripted walk: waypoints visited in order, then the person stays at the last one.
+    #[serde(default)]
+    pub path: Vec<[f64; 2]>,
+    /// Walking speed along `path`, m/s.
+    #[serde(default = "default_walk_speed")]
+    pub speed: f64,
+}
+
+fn default_walk_speed() -> f64 {
+    1.0
+}
+
+/// A parsed and validated scenario.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    /// Free text for people.
+    #[serde(default)]
+    pub description: String,
+    /// Default random seed (the `--seed` flag overrides it).
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default, rename = "robot")]
+    pub robots: Vec<RobotSpec>,
+    #[serde(default, rename = "object")]
+    pub objects: Vec<ObjectSpec>,
+    #[serde(default, rename = "region")]
+    pub regions: Vec<RegionSpec>,
+    #[serde(default, rename = "waypoint")]
+    pub waypoints: Vec<WaypointSpec>,
+    #[serde(default, rename = "person")]
+    pub people: Vec<PersonSpec>,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: file.clone(),
+            line: 0,
+            field: "(file)".into(),
+            message: e.to_string(),
+        })?;
+        Scenario::parse(&file, &text)
+    }
+
+    /// Parses and validates scenario text; `file` is used in error messages.
+    pub fn parse(file: &str, text: &str) -> Result<Scenario, ScenarioError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
+            ScenarioError {
+                file: file.into(),
+                line,
+                field: field_at(text, e.span().map(|s| s.start)),
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        scenario.validate(file, text)?;
+        Ok(scenario)
+    }
+
+    fn validate(&self, file: &str, text: &str) -> Result<(), ScenarioError> {
+        let err = |span: std::ops::Range<usize>, field: String, message: String| ScenarioError {
+            file: file.into(),
+            line: line_of(text, span.start),
+            field,
+            message,
+        };
+        if !schemas::keys::valid_name(&self.name) {
+            return Err(err(0..0, "name".into(), format!("{:?} is not a valid name", self.name)));
+        }
+        let mut robot_names = HashSet::new();
+        for (i, r) in self.robots.iter().enumerate() {
+            let name = r.name.get_ref();
+            if !schemas::keys::valid_name(name) {
+                return Err(err(
+                    r.name.span(),
+                    format!("robot[{i}].name"),
+                    format!("{name:?} cannot be a robot name (no spaces, '/', '*', '$', '?', '#', '@')"),
+                ));
+            }
+            if !robot_names.insert(name.clone()) {
+                return Err(err(r.name.span(), format!("robot[{i}].name"), format!("duplicate robot name {name:?}")));
+            }
+        }
+        let mut ids = HashSet::new();
+        let mut check_id = |id: &Spanned<String>, field: String| {
+            if id.get_ref().is_empty() {
+                return Err(err(id.span(), field, "id must not be empty".into()));
+            }
+            if !ids.insert(id.get_ref().clone()) {
+                return Err(err(id.span(), field, format!("duplicate id {:?}", id.get_ref())));
+            }
+            Ok(())
+        };
+        for (i, o) in self.objects.iter().enumerate() {
+            check_id(&o.id, format!("object[{i}].id"))?;
+        }
+        for (i, r) in self.regions.iter().enumerate() {
+            check_id(&r.id, format!("region[{i}].id"))?;
+        }
+        for (i, w) in self.waypoints.iter().enumerate() {
+            check_id(&w.id, format!("waypoint[{i}].id"))?;
+        }
+        for (i, p) in self.people.iter().enumerate() {
+            check_id(&p.id, format!("person[{i}].id"))?;
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            if let Some(size) = &o.size {
+                let s = size.get_ref();
+                if !(s.x > 0.0 && s.y > 0.0 && s.x.is_finite() && s.y.is_finite()) {
+                    return Err(err(size.span(), format!("object[{i}].size"), "both extents must be positive metres".into()));
+                }
+            }
+        }
+        for (i, r) in self.regions.iter().enumerate() {
+            let poly = r.polygon.get_ref();
+            if poly.len() < 3 {
+                return Err(err(r.polygon.span(), format!("region[{i}].polygon"), format!("a polygon needs at least 3 points, got {}", poly.len())));
+            }
+            if polygon_area(poly).abs() < 1e-9 {
+                return Err(err(r.polygon.span(), format!("region[{i}].polygon"), "the polygon has no area".into()));
+            }
+        }
+        for (i, p) in self.people.iter().enumerate() {
+            if !(p.speed > 0.0 && p.speed.is_finite()) {
+                return Err(err(p.id.span(), format!("person[{i}].speed"), "speed must be positive".into()));
+            }
+        }
+        let obstacles = crate::world::Obstacles::from_scenario(self);
+        for (i, r) in self.robots.iter().enumerate() {
+            let platform = Platform::from(r.platform);
+            let pose = Pose2::from(*r.pose.get_ref());
+            if let Some(what) = obstacles.colliding(pose.position(), crate::platform::Limits::of(platform).radius) {
+                return Err(err(r.pose.span(), format!("robot[{i}].pose"), format!("robot {:?} starts inside {what}", r.name.get_ref())));
+            }
+        }
+        Ok(())
+    }
+
+    /// The world-model objects this scenario gives as map knowledge: regions, waypoints and
+    /// objects marked `known`. Ids are derived from the scenario name and the object's id, so
+    /// a restarted world model gives them the same ids.
+    pub fn map_knowledge(&self) -> Vec<WorldObject> {
+        let mut out = Vec::new();
+        for r in &self.regions {
+            let poly: Vec<Vec2> = r.polygon.get_ref().iter().map(|p| Vec2::new(p[0], p[1])).collect();
+            let c = centroid(&poly);
+            out.push(self.map_object(r.id.get_ref(), Category::Region, &r.region_type, None, Pose2::new(c.x, c.y, 0.0), Geometry::Polygon(poly), None));
+        }
+        for w in &self.waypoints {
+            out.push(self.map_object(w.id.get_ref(), Category::Waypoint, "waypoint", None, w.pose.into(), Geometry::Point, None));
+        }
+        for o in self.objects.iter().filter(|o| o.known) {
+            let geometry = match &o.size {
+                Some(s) => Geometry::Box { length: s.get_ref().x, width: s.get_ref().y },
+                None => Geometry::Point,
+            };
+            let mut obj = self.map_object(o.id.get_ref(), Category::Object, &o.object_type, o.subtype.clone(), o.pose.into(), geometry, o.color.clone());
+            obj.label = None;
+            out.push(obj);
+        }
+        out
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn map_object(
+        &self,
+        id: &str,
+        category: Category,
+        object_type: &str,
+        subtype: Option<String>,
+        pose: Pose2,
+        geometry: Geometry,
+        color: Option<String>,
+    ) -> WorldObject {
+        WorldObject {
+            id: Uuid::new_v5(&Uuid::NAMESPACE_URL, format!("fleet-map:{}:{id}", self.name).as_bytes()),
+            category,
+            object_type: object_type.to_string(),
+            subtype,
+            label: Some(id.to_string()),
+            pose,
+            velocity: Vec2::default(),
+            geometry,
+            color,
+            properties: BTreeMap::new(),
+            source: Source::Map,
+            observations: 0,
+            updated_unix_ms: 0,
+            revision: 0,
+        }
+    }
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1
+}
+
+/// Best effort at naming the field at `offset`: the key on that line, inside its table.
+fn field_at(text: &str, offset: Option<usize>) -> String {
+    let Some(offset) = offset else {
+        return "(document)".into();
+    };
+    let before = &text[..offset.min(text.len())];
+    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line_end = text[line_start..].find('\n').map(|i| line_start + i).unwrap_or(text.len());
+    let line = &text[line_start..line_end];
+    let mut table = String::new();
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for l in text[..line_end].lines() {
+        let t = l.trim();
+        if let Some(name) = t.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
+            let n = counts.entry(name.trim().to_string()).or_insert(0);
+            table = format!("{}[{}]", name.trim(), n);
+            *n += 1;
+        } else if let Some(name) = t.strip_prefix('[').and_then(|r| r.split(']').next()) {
+            table = name.trim().to_string();
+        }
+    }
+    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty() && !k.starts_with('['));
+    match (table.is_empty(), key) {
+        (true, Some(k)) => k.to_string(),
+        (false, Some(k)) => format!("{table}.{k}"),
+        (false, None) => table,
+        (true, None) => "(document)".into(),
+    }
+}
+
+pub(crate) fn polygon_area(poly: &[[f64; 2]]) -> f64 {
+    let n = poly.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+fn centroid(poly: &[Vec2]) -> Vec2 {
+    let n = poly.len().max(1) as f64;
+    let (sx, sy) = poly.iter().fold((0.0, 0.0), |(x, y), p| (x + p.x, y + p.y));
+    Vec2::new(sx / n, sy / n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+[[robot]]
+name = "husky"
+platform = "husky"
+pose = { x = 0.0, y = 0.0, yaw = 0.0 }
+[[object]]
+id = "cone-1"
+type = "cone"
+pose = { x = 6.0, y = 1.5 }
+size = { x = 0.4, y = 0.4 }
+truth = { full = true }
+[[region]]
+id = "road-1"
+type = "road"
+polygon = [[0.0, -2.0], [40.0, -2.0], [40.0, 2.0], [0.0, 2.0]]
+[[waypoint]]
+id = "alpha"
+pose = { x = 10.0, y = -3.0, yaw = 0.0 }
+[[person]]
+id = "operator"
+pose = { x = 2.0, y = 3.0, yaw = 0.0 }
+path = [[2.0, 3.0], [12.0, 3.0]]
+"#;
+
+    #[test]
+    fn the_documented_example_loads() {
+        let s = Scenario::parse("t.toml", GOOD).expect("valid");
+        assert_eq!(s.robots.len(), 1);
+        assert_eq!(s.objects[0].truth.get("full"), Some(&true));
+        let map = s.map_knowledge();
+        assert_eq!(map.len(), 2, "a region and a waypoint; the cone is not known");
+        assert_eq!(map, s.map_knowledge(), "map ids are stable");
+    }
+
+    #[test]
+    fn a_bad_platform_names_line_and_field() {
+        let bad = GOOD.replace("platform = \"husky\"", "platform = \"huskyy\"");
+        let e = Scenario::parse("t.toml", &bad).expect_err("bad platform");
+        assert_eq!(e.line, 5);
+        assert_eq!(e.field, "robot[0].platform");
+        assert!(e.message.contains("husky-ur5"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_field_and_a_wrong_type_are_named() {
+        let bad = GOOD.replace("pose = { x = 6.0, y = 1.5 }", "pose = { x = \"six\", y = 1.5 }");
+        let e = Scenario::parse("t.toml", &bad).expect_err("bad type");
+        assert_eq!(e.line, 10);
+        assert_eq!(e.field, "object[0].pose");
+        let bad = GOOD.replace("type = \"cone\"\n", "");
+        let e = Scenario::parse("t.toml", &bad).expect_err("missing type");
+        assert!(e.message.contains("type"), "{e}");
+        assert_eq!((e.line, e.field.as_str()), (7, "object[0]"), "{e}");
+    }
+
+    #[test]
+    fn semantic_errors_name_the_field() {
+        let bad = GOOD.replace("id = \"alpha\"", "id = \"cone-1\"");
+        let e = Scenario::parse("t.toml", &bad).expect_err("duplicate id");
+        assert_eq!((e.line, e.field.as_str()), (18, "waypoint[0].id"));
+        let bad = GOOD.replace("[[0.0, -2.0], [40.0, -2.0], [40.0, 2.0], [0.0, 2.0]]", "[[0.0, 0.0], [1.0, 1.0]]");
+        let e = Scenario::parse("t.toml", &bad).expect_err("short polygon");
+        assert_eq!(e.field, "region[0].polygon");
+        let bad = GOOD.replace("pose = { x = 0.0, y = 0.0, yaw = 0.0 }", "pose = { x = 6.0, y = 1.5, yaw = 0.0 }");
+        let e = Scenario::parse("t.toml", &bad).expect_err("inside the cone");
+        assert_eq!(e.field, "robot[0].pose");
+        let bad = GOOD.replace("name = \"husky\"", "name = \"my husky\"");
+        assert_eq!(Scenario::parse("t.toml", &bad).expect_err("space").field, "robot[0].name");
+    }
+
+    #[test]
+    fn unknown_fields_are_refused() {
+        let bad = GOOD.replace("color", "colour").replace("truth = { full = true }", "truth = { full = true }\ncolour = \"red\"");
+        let e = Scenario::parse("t.toml", &bad).expect_err("unknown field");
+        assert!(e.message.contains("colour"), "{e}");
+    }
+}

@@ -1,0 +1,127 @@
+//! The simulated sensors: wheel odometry and a camera with a limited field of view, range
+//! noise and occasional misses. Noise comes from one seeded stream so a run is reproducible.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use schemas::common::{Pose2, Vec2};
+use schemas::sim::{Detection, Detections, Odometry};
+
+use crate::world::{SimRobot, SimWorld};
+
+/// The camera every platform carries (paper §3.1.2: 60° stereo field of view, ~10 m range).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraModel {
+    /// Full horizontal field of view, radians.
+    pub field_of_view: f64,
+    /// Farthest detection, metres.
+    pub max_range: f64,
+    /// Position noise at zero range (standard deviation, m).
+    pub position_sigma: f64,
+    /// Extra position noise per metre of range.
+    pub sigma_per_metre: f64,
+    /// Chance that a visible object is missed in one frame.
+    pub miss_probability: f64,
+}
+
+impl Default for CameraModel {
+    fn default() -> Self {
+        Self {
+            field_of_view: 60f64.to_radians(),
+            max_range: 10.0,
+            position_sigma: 0.03,
+            sigma_per_metre: 0.01,
+            miss_probability: 0.05,
+        }
+    }
+}
+
+/// Odometry noise: small and unbiased here; drift arrives with the navigation stack.
+const ODOM_SIGMA: f64 = 0.005;
+
+pub struct Sensors {
+    rng: ChaCha8Rng,
+    pub camera: CameraModel,
+}
+
+impl Sensors {
+    pub fn new(seed: u64, camera: CameraModel) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            camera,
+        }
+    }
+
+    fn gaussian(&mut self, sigma: f64) -> f64 {
+        match Normal::new(0.0, sigma) {
+            Ok(n) => n.sample(&mut self.rng),
+            // Only a negative or NaN sigma fails; treat it as a perfect sensor.
+            Err(_) => 0.0,
+        }
+    }
+
+    pub fn odometry(&mut self, robot: &SimRobot, sim_time_ms: u64) -> Odometry {
+        let pose = Pose2::new(
+            robot.pose.x + self.gaussian(ODOM_SIGMA),
+            robot.pose.y + self.gaussian(ODOM_SIGMA),
+            robot.pose.yaw + self.gaussian(ODOM_SIGMA / 2.0),
+        );
+        Odometry {
+            sim_time_ms,
+            pose,
+            twist: robot.twist,
+            blocked: robot.blocked,
+            battery: robot.battery,
+        }
+    }
+
+    /// One camera frame of robot `index`, given the pose the robot believes it has.
+    pub fn camera_frame(&mut self, world: &SimWorld, index: usize, believed: Pose2) -> Detections {
+        let robot = &world.robots[index];
+        let mut detections = Vec::new();
+        let things = world
+            .objects
+            .iter()
+            .map(|o| (o.pose.position(), Some(o), false))
+            .chain(world.people.iter().map(|p| (p.pose.position(), None, true)));
+        for (position, object, is_person) in things {
+            let local = robot.pose.to_local(position);
+            let range = local.x.hypot(local.y);
+            let bearing = local.y.atan2(local.x);
+            if range > self.camera.max_range || bearing.abs() > self.camera.field_of_view / 2.0 {
+                continue;
+            }
+            if self.rng.random_bool(self.camera.miss_probability) {
+                continue;
+            }
+            let sigma = self.camera.position_sigma + self.camera.sigma_per_metre * range;
+            let noisy = Vec2::new(local.x + self.gaussian(sigma), local.y + self.gaussian(sigma));
+            let (s, c) = believed.yaw.sin_cos();
+            let in_map = Vec2::new(
+                believed.x + c * noisy.x - s * noisy.y,
+                believed.y + s * noisy.x + c * noisy.y,
+            );
+            let size = object.and_then(|o| o.size).map(|sz| {
+                Vec2::new(
+                    (sz.x + self.gaussian(0.02)).max(0.05),
+                    (sz.y + self.gaussian(0.02)).max(0.05),
+                )
+            });
+            detections.push(Detection {
+                object_type: object.map_or_else(|| "person".to_string(), |o| o.object_type.clone()),
+                subtype: object.and_then(|o| o.subtype.clone()),
+                color: object.and_then(|o| o.color.clone()),
+                position: in_map,
+                size,
+                confidence: (0.95 - 0.03 * range) as f32,
+                is_person,
+            });
+        }
+        Detections {
+            robot: robot.name.clone(),
+            sim_time_ms: world.time_ms,
+            robot_pose: believed,
+            detections,
+        }
+    }
+}

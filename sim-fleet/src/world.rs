@@ -1,0 +1,330 @@
+//! The simulated planar world: true poses, kinematics, collisions and people's walks.
+//!
+//! [`SimWorld::step`] is a pure function of the world, the commands and the seeded random
+//! stream, which makes a run reproducible from its seed and its command log.
+
+use parry2d::math::{Pose, Vector};
+use parry2d::shape::{Ball, Cuboid, Polyline};
+use schemas::common::{Platform, Pose2, Twist2, Vec2};
+use schemas::sim::{GroundTruth, TrueObject, TrueRobot};
+
+use crate::platform::Limits;
+use crate::scenario::Scenario;
+
+/// Static obstacles: object footprints and buildings.
+#[derive(Debug, Clone, Default)]
+pub struct Obstacles {
+    boxes: Vec<(String, Pose, Cuboid)>,
+    buildings: Vec<(String, Vec<Vector>, Polyline)>,
+}
+
+fn vector(p: Vec2) -> Vector {
+    Vector::new(p.x as f32, p.y as f32)
+}
+
+impl Obstacles {
+    pub fn from_scenario(s: &Scenario) -> Obstacles {
+        let mut obs = Obstacles::default();
+        for o in &s.objects {
+            if let Some(size) = &o.size {
+                let size = size.get_ref();
+                let half = Vector::new((size.x / 2.0) as f32, (size.y / 2.0) as f32);
+                let pose = Pose::new(Vector::new(o.pose.x as f32, o.pose.y as f32), o.pose.yaw as f32);
+                obs.boxes.push((format!("{} {:?}", o.object_type, o.id.get_ref()), pose, Cuboid::new(half)));
+            }
+        }
+        for r in s.regions.iter().filter(|r| r.region_type == "building") {
+            let pts: Vec<Vector> = r.polygon.get_ref().iter().map(|p| Vector::new(p[0] as f32, p[1] as f32)).collect();
+            let mut closed = pts.clone();
+            closed.push(pts[0]);
+            obs.buildings.push((format!("building {:?}", r.id.get_ref()), pts, Polyline::new(closed, None)));
+        }
+        obs
+    }
+
+    /// The obstacle a disk of `radius` at `p` overlaps, if any.
+    pub fn colliding(&self, p: Vec2, radius: f64) -> Option<&str> {
+        let ball = Ball::new(radius as f32);
+        let at = Pose::from_translation(vector(p));
+        for (name, pose, cuboid) in &self.boxes {
+            if parry2d::query::intersection_test(&at, &ball, pose, cuboid).is_ok_and(|i| i.intersecting) {
+                return Some(name);
+            }
+        }
+        for (name, outline, polyline) in &self.buildings {
+            let inside = parry2d::utils::point_in_poly2d(vector(p), outline);
+            let touching = parry2d::query::intersection_test(&at, &ball, &Pose::identity(), polyline).is_ok_and(|i| i.intersecting);
+            if inside || touching {
+                return Some(name);
+            }
+        }
+        None
+    }
+}
+
+/// One simulated robot.
+#[derive(Debug, Clone)]
+pub struct SimRobot {
+    pub name: String,
+    pub platform: Platform,
+    pub limits: Limits,
+    pub pose: Pose2,
+    /// The velocity the base actually has (after acceleration limits).
+    pub twist: Twist2,
+    /// The last commanded velocity and when (sim ms) it arrived.
+    pub command: Twist2,
+    pub command_at_ms: u64,
+    /// Set when the last step could not move as commanded because of an obstacle.
+    pub blocked: bool,
+    pub battery: f32,
+}
+
+/// A person, standing or walking a scripted path.
+#[derive(Debug, Clone)]
+pub struct SimPerson {
+    pub id: String,
+    pub pose: Pose2,
+    pub path: Vec<Vec2>,
+    pub next: usize,
+    pub speed: f64,
+}
+
+/// A physical object; static in this simulator unless an arm moves it.
+#[derive(Debug, Clone)]
+pub struct SimObject {
+    pub id: String,
+    pub object_type: String,
+    pub subtype: Option<String>,
+    pub color: Option<String>,
+    pub pose: Pose2,
+    pub size: Option<Vec2>,
+}
+
+/// Commands older than this stop the base, as a real base's watchdog would.
+pub const COMMAND_TIMEOUT_MS: u64 = 500;
+
+/// The whole true state of the simulation.
+#[derive(Debug, Clone)]
+pub struct SimWorld {
+    pub scenario: String,
+    pub time_ms: u64,
+    pub robots: Vec<SimRobot>,
+    pub objects: Vec<SimObject>,
+    pub people: Vec<SimPerson>,
+    pub obstacles: Obstacles,
+}
+
+impl SimWorld {
+    pub fn new(s: &Scenario) -> SimWorld {
+        SimWorld {
+            scenario: s.name.clone(),
+            time_ms: 0,
+            robots: s
+                .robots
+                .iter()
+                .map(|r| {
+                    let platform = Platform::from(r.platform);
+                    SimRobot {
+                        name: r.name.get_ref().clone(),
+                        platform,
+                        limits: Limits::of(platform),
+                        pose: (*r.pose.get_ref()).into(),
+                        twist: Twist2::default(),
+                        command: Twist2::default(),
+                        command_at_ms: 0,
+                        blocked: false,
+                        battery: 1.0,
+                    }
+                })
+                .collect(),
+            objects: s
+                .objects
+                .iter()
+                .map(|o| SimObject {
+                    id: o.id.get_ref().clone(),
+                    object_type: o.object_type.clone(),
+                    subtype: o.subtype.clone(),
+                    color: o.color.clone(),
+                    pose: o.pose.into(),
+                    size: o.size.as_ref().map(|s| Vec2::new(s.get_ref().x, s.get_ref().y)),
+                })
+                .collect(),
+            people: s
+                .people
+                .iter()
+                .map(|p| SimPerson {
+                    id: p.id.get_ref().clone(),
+                    pose: p.pose.into(),
+                    path: p.path.iter().map(|q| Vec2::new(q[0], q[1])).collect(),
+                    next: 0,
+                    speed: p.speed,
+                })
+                .collect(),
+            obstacles: Obstacles::from_scenario(s),
+        }
+    }
+
+    pub fn robot_mut(&mut self, name: &str) -> Option<&mut SimRobot> {
+        self.robots.iter_mut().find(|r| r.name == name)
+    }
+
+    /// Sets a robot's commanded velocity (clamped to its limits later, in `step`).
+    pub fn command(&mut self, name: &str, twist: Twist2) -> bool {
+        let now = self.time_ms;
+        match self.robot_mut(name) {
+            Some(r) => {
+                r.command = twist;
+                r.command_at_ms = now;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Advances the world by `dt_ms`.
+    pub fn step(&mut self, dt_ms: u64) {
+        let dt = dt_ms as f64 / 1000.0;
+        self.time_ms += dt_ms;
+        let now = self.time_ms;
+        for r in &mut self.robots {
+            let target = if now.saturating_sub(r.command_at_ms) > COMMAND_TIMEOUT_MS {
+                Twist2::default()
+            } else {
+                Twist2 {
+                    v: r.command.v.clamp(-r.limits.max_speed, r.limits.max_speed),
+                    w: r.command.w.clamp(-r.limits.max_turn_rate, r.limits.max_turn_rate),
+                }
+            };
+            r.twist.v = approach(r.twist.v, target.v, r.limits.max_accel * dt);
+            r.twist.w = approach(r.twist.w, target.w, r.limits.max_turn_accel * dt);
+            let yaw = r.pose.yaw + r.twist.w * dt / 2.0;
+            let next = Pose2::new(
+                r.pose.x + r.twist.v * dt * yaw.cos(),
+                r.pose.y + r.twist.v * dt * yaw.sin(),
+                wrap_angle(r.pose.yaw + r.twist.w * dt),
+            );
+            let moved_into = self.obstacles.colliding(next.position(), r.limits.radius).is_some()
+                && next.position() != r.pose.position();
+            let was_free = self.obstacles.colliding(r.pose.position(), r.limits.radius).is_none();
+            if moved_into && was_free {
+                // Bumped: turning in place is still allowed, driving on is not.
+                r.pose.yaw = next.yaw;
+                r.twist.v = 0.0;
+                r.blocked = true;
+            } else {
+                r.pose = next;
+                r.blocked = false;
+            }
+            let drain = 0.00002 * dt_ms as f32 * (0.2 + r.twist.v.abs() as f32);
+            r.battery = (r.battery - drain).max(0.0);
+        }
+        for p in &mut self.people {
+            let Some(target) = p.path.get(p.next).copied() else { continue };
+            let here = p.pose.position();
+            let d = here.distance(target);
+            let stepd = p.speed * dt;
+            if d <= stepd {
+                p.pose.x = target.x;
+                p.pose.y = target.y;
+                p.next += 1;
+            } else {
+                p.pose.yaw = (target.y - here.y).atan2(target.x - here.x);
+                p.pose.x += stepd * p.pose.yaw.cos();
+                p.pose.y += stepd * p.pose.yaw.sin();
+            }
+        }
+    }
+
+    pub fn truth(&self) -> GroundTruth {
+        GroundTruth {
+            scenario: self.scenario.clone(),
+            sim_time_ms: self.time_ms,
+            robots: self
+                .robots
+                .iter()
+                .map(|r| TrueRobot { name: r.name.clone(), platform: r.platform, pose: r.pose })
+                .collect(),
+            objects: self
+                .objects
+                .iter()
+                .map(|o| TrueObject { id: o.id.clone(), object_type: o.object_type.clone(), pose: o.pose })
+                .collect(),
+            people: self
+                .people
+                .iter()
+                .map(|p| TrueObject { id: p.id.clone(), object_type: "person".into(), pose: p.pose })
+                .collect(),
+        }
+    }
+}
+
+fn approach(current: f64, target: f64, max_delta: f64) -> f64 {
+    current + (target - current).clamp(-max_delta, max_delta)
+}
+
+pub fn wrap_angle(a: f64) -> f64 {
+    let mut a = a % std::f64::consts::TAU;
+    if a > std::f64::consts::PI {
+        a -= std::f64::consts::TAU;
+    } else if a < -std::f64::consts::PI {
+        a += std::f64::consts::TAU;
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world(extra: &str) -> SimWorld {
+        let text = format!(
+            "name = \"w\"\n[[robot]]\nname = \"h\"\nplatform = \"husky\"\npose = {{ x = 0.0, y = 0.0, yaw = 0.0 }}\n{extra}"
+        );
+        SimWorld::new(&Scenario::parse("w.toml", &text).expect("valid"))
+    }
+
+    #[test]
+    fn a_commanded_base_drives_forward_within_limits() {
+        let mut w = world("");
+        for _ in 0..40 {
+            w.command("h", Twist2 { v: 5.0, w: 0.0 });
+            w.step(50);
+        }
+        let r = &w.robots[0];
+        assert!((r.twist.v - 1.0).abs() < 1e-9, "speed clamped to 1 m/s");
+        assert!(r.pose.x > 1.0 && r.pose.x < 2.0, "x = {}", r.pose.x);
+        assert!(r.pose.y.abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_stale_command_stops_the_base() {
+        let mut w = world("");
+        w.command("h", Twist2 { v: 1.0, w: 0.0 });
+        for _ in 0..60 {
+            w.step(50);
+        }
+        assert_eq!(w.robots[0].twist.v, 0.0);
+    }
+
+    #[test]
+    fn obstacles_block_the_base() {
+        let mut w = world("[[object]]\nid = \"b\"\ntype = \"barrel\"\npose = { x = 2.0, y = 0.0 }\nsize = { x = 0.6, y = 0.6 }\n");
+        for _ in 0..200 {
+            w.command("h", Twist2 { v: 1.0, w: 0.0 });
+            w.step(50);
+        }
+        let r = &w.robots[0];
+        assert!(r.blocked);
+        assert!(r.pose.x < 2.0 - 0.3 - 0.45 + 0.06, "stopped before the barrel at x = {}", r.pose.x);
+    }
+
+    #[test]
+    fn people_walk_their_path_and_stop() {
+        let mut w = world("[[person]]\nid = \"p\"\npose = { x = 0.0, y = 3.0 }\npath = [[0.0, 3.0], [9.0, 3.0]]\n");
+        for _ in 0..400 {
+            w.step(50);
+        }
+        let p = &w.people[0];
+        assert!((p.pose.x - 9.0).abs() < 1e-9 && (p.pose.y - 3.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,18 @@
+//! The Intelligence World Model (paper §3.1.3): the fleet's one store of objects, regions,
+//! waypoints and people, with their semantic property beliefs.
+//!
+//! # Layout
+//! - [`store`]: [`store::Store`], objects by id with one growing revision; insert, modify,
+//!   delete; queries by id, type/sub-type, label, polygon or region (parry2d).
+//! - [`ingest`]: fusing robots' detections into objects (nearest neighbour within a gate).
+//! - [`service`]: [`service::run`], the store over Zenoh: `world/query` and `world/edit`
+//!   queryables, the `world/changes` feed, and the detections subscriber.
+//!
+//! A late joiner queries `All` (a snapshot at revision R) and then applies changes with
+//! revision > R from the feed.
+
+pub mod ingest;
+pub mod service;
+pub mod store;
+
+pub use service::{WorldModelConfig, run};

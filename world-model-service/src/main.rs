@@ -1,0 +1,32 @@
+//! `world-model-service`: the world model as its own process.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use fleet_net::{Mode, NetArgs, Shutdown};
+use world_model_service::WorldModelConfig;
+
+/// Serves the fleet's world model over Zenoh.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Scenario file whose map knowledge (regions, waypoints, objects marked `known`)
+    /// the model starts with.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    #[command(flatten)]
+    net: NetArgs,
+}
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    fleet_net::logging::init();
+    let cli = Cli::parse();
+    let mut config = WorldModelConfig::new(cli.net.keys());
+    if let Some(path) = &cli.map {
+        config.initial = sim_fleet::Scenario::load(path)?.map_knowledge();
+    }
+    let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+    world_model_service::run(session, config, Shutdown::on_signals()).await?;
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! The world model as a Zenoh service.
+//!
+//! One task owns the store and handles queries, edits and detections in arrival order, so
+//! the change feed is published in revision order with no gaps.
+
+use std::sync::Arc;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use fleet_net::wire::{self, Counters};
+use fleet_net::{Shutdown, WireError};
+use schemas::keys::Keys;
+use schemas::sim::Detections;
+use schemas::world::{EditReply, WorldChange, WorldEdit, WorldObject, WorldQuery, WorldSnapshot};
+use zenoh::Session;
+
+use crate::ingest::{self, Gates};
+use crate::store::Store;
+
+#[derive(Debug, Clone)]
+pub struct WorldModelConfig {
+    pub keys: Keys,
+    /// Map knowledge present from the start (regions, waypoints, known objects).
+    pub initial: Vec<WorldObject>,
+    pub gates: Gates,
+}
+
+impl WorldModelConfig {
+    pub fn new(keys: Keys) -> Self {
+        Self { keys, initial: Vec::new(), gates: Gates::default() }
+    }
+}
+
+pub fn unix_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_millis() as u64)
+        .unwrap_or(0)
+}
+
+fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
+    move |e| WireError::Zenoh { key: key.to_string(), message: e.to_string() }
+}
+
+/// Serves the world model until `shutdown` fires.
+pub async fn run(session: Session, config: WorldModelConfig, shutdown: Shutdown) -> Result<(), WireError> {
+    let keys = config.keys;
+    let counters = Arc::new(Counters::default());
+    let mut store = Store::new();
+    for object in config.initial {
+        if let Err(e) = store.insert(object) {
+            tracing::warn!("map knowledge: {e}");
+        }
+    }
+
+    let alive_key = keys.alive("world", "world-model");
+    let _token = session.liveliness().declare_token(&alive_key).await.map_err(zenoh_err(&alive_key))?;
+    let query_key = keys.world_query();
+    let queries = session.declare_queryable(&query_key).await.map_err(zenoh_err(&query_key))?;
+    let edit_key = keys.world_edit();
+    let edits = session.declare_queryable(&edit_key).await.map_err(zenoh_err(&edit_key))?;
+    let det_key = keys.detections_all();
+    let detections = session.declare_subscriber(&det_key).await.map_err(zenoh_err(&det_key))?;
+    let changes_key = keys.world_changes();
+    let publisher = session.declare_publisher(changes_key.clone()).await.map_err(zenoh_err(&changes_key))?;
+    tracing::info!(objects = store.len(), "world model serving");
+
+    let publish = |changes: Vec<WorldChange>| {
+        let publisher = &publisher;
+        async move {
+            for change in changes {
+                match schemas::encode(&change) {
+                    Ok(bytes) => {
+                        if let Err(e) = publisher.put(bytes).await {
+                            tracing::warn!("change feed: {e}");
+                        }
+                    }
+                    Err(e) => tracing::error!("change {} not published: {e}", change.revision),
+                }
+            }
+        }
+    };
+
+    loop {
+        tokio::select! {
+            _ = shutdown.wait() => break,
+            query = queries.recv_async() => {
+                let Ok(query) = query else { break };
+                let Some(request) = wire::decode_query::<WorldQuery>(&query, &counters).await else { continue };
+                match store.query(&request) {
+                    Ok(objects) => {
+                        let snapshot = WorldSnapshot { revision: store.revision(), objects };
+                        if let Err(e) = wire::reply(&query, &snapshot).await {
+                            tracing::warn!("query reply: {e}");
+                        }
+                    }
+                    Err(e) => wire::reply_err(&query, e.to_string()).await,
+                }
+            }
+            query = edits.recv_async() => {
+                let Ok(query) = query else { break };
+                let Some(edit) = wire::decode_query::<WorldEdit>(&query, &counters).await else { continue };
+                match store.apply(edit) {
+                    Ok(change) => {
+                        let revision = change.revision;
+                        publish(vec![change]).await;
+                        if let Err(e) = wire::reply(&query, &EditReply { revision }).await {
+                            tracing::warn!("edit reply: {e}");
+                        }
+                    }
+                    Err(e) => wire::reply_err(&query, e.to_string()).await,
+                }
+            }
+            sample = detections.recv_async() => {
+                let Ok(sample) = sample else { break };
+                let Some(frame) = wire::decode_sample::<Detections>(&sample, &counters) else { continue };
+                let changes = ingest::ingest(&mut store, &frame, config.gates, unix_ms());
+                publish(changes).await;
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,206 @@
+//! The object store: objects by id, one revision counter, and the query interface
+//! (paper §3.1.3). Every change returns the [`WorldChange`] to publish.
+
+use std::collections::BTreeMap;
+
+use parry2d::math::Vector;
+use schemas::common::Vec2;
+use schemas::world::{
+    Category, ChangeKind, Geometry, WorldChange, WorldEdit, WorldObject, WorldQuery,
+};
+use uuid::Uuid;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StoreError {
+    #[error("object {0} already exists")]
+    Exists(Uuid),
+    #[error("no object {0}")]
+    Unknown(Uuid),
+    #[error("region {0} is not a polygon region")]
+    NotARegion(Uuid),
+    #[error("a query polygon needs at least 3 points")]
+    BadPolygon,
+}
+
+#[derive(Debug, Default, Clone)]
+pub struct Store {
+    objects: BTreeMap<Uuid, WorldObject>,
+    revision: u64,
+}
+
+impl Store {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn revision(&self) -> u64 {
+        self.revision
+    }
+
+    pub fn len(&self) -> usize {
+        self.objects.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.objects.is_empty()
+    }
+
+    pub fn get(&self, id: Uuid) -> Option<&WorldObject> {
+        self.objects.get(&id)
+    }
+
+    pub fn objects(&self) -> impl Iterator<Item = &WorldObject> {
+        self.objects.values()
+    }
+
+    fn next_revision(&mut self) -> u64 {
+        self.revision += 1;
+        self.revision
+    }
+
+    pub fn apply(&mut self, edit: WorldEdit) -> Result<WorldChange, StoreError> {
+        match edit {
+            WorldEdit::Insert(o) => self.insert(o),
+            WorldEdit::Modify(o) => self.modify(o),
+            WorldEdit::Delete(id) => self.delete(id),
+        }
+    }
+
+    pub fn insert(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
+        if self.objects.contains_key(&object.id) {
+            return Err(StoreError::Exists(object.id));
+        }
+        let revision = self.next_revision();
+        object.revision = revision;
+        self.objects.insert(object.id, object.clone());
+        Ok(WorldChange { revision, change: ChangeKind::Inserted(object) })
+    }
+
+    pub fn modify(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
+        if !self.objects.contains_key(&object.id) {
+            return Err(StoreError::Unknown(object.id));
+        }
+        let revision = self.next_revision();
+        object.revision = revision;
+        self.objects.insert(object.id, object.clone());
+        Ok(WorldChange { revision, change: ChangeKind::Modified(object) })
+    }
+
+    pub fn delete(&mut self, id: Uuid) -> Result<WorldChange, StoreError> {
+        if self.objects.remove(&id).is_none() {
+            return Err(StoreError::Unknown(id));
+        }
+        let revision = self.next_revision();
+        Ok(WorldChange { revision, change: ChangeKind::Deleted(id) })
+    }
+
+    pub fn query(&self, query: &WorldQuery) -> Result<Vec<WorldObject>, StoreError> {
+        let all = self.objects.values();
+        Ok(match query {
+            WorldQuery::All => all.cloned().collect(),
+            WorldQuery::ById(id) => self.objects.get(id).cloned().into_iter().collect(),
+            WorldQuery::ByType { object_type, subtype } => all
+                .filter(|o| object_type.as_ref().is_none_or(|t| &o.object_type == t))
+                .filter(|o| subtype.as_ref().is_none_or(|s| o.subtype.as_ref() == Some(s)))
+                .cloned()
+                .collect(),
+            WorldQuery::InPolygon(polygon) => {
+                if polygon.len() < 3 {
+                    return Err(StoreError::BadPolygon);
+                }
+                self.inside(polygon, None)
+            }
+            WorldQuery::InRegion(id) => {
+                let region = self.objects.get(id).ok_or(StoreError::Unknown(*id))?;
+                match (&region.category, &region.geometry) {
+                    (Category::Region, Geometry::Polygon(p)) if p.len() >= 3 => self.inside(p, Some(*id)),
+                    _ => return Err(StoreError::NotARegion(*id)),
+                }
+            }
+            WorldQuery::ByLabel(label) => all
+                .filter(|o| o.label.as_ref().is_some_and(|l| l.eq_ignore_ascii_case(label)))
+                .cloned()
+                .collect(),
+        })
+    }
+
+    fn inside(&self, polygon: &[Vec2], except: Option<Uuid>) -> Vec<WorldObject> {
+        let poly: Vec<Vector> = polygon.iter().map(|p| Vector::new(p.x as f32, p.y as f32)).collect();
+        self.objects
+            .values()
+            .filter(|o| Some(o.id) != except)
+            .filter(|o| {
+                parry2d::utils::point_in_poly2d(Vector::new(o.pose.x as f32, o.pose.y as f32), &poly)
+            })
+            .cloned()
+            .collect()
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use schemas::common::Pose2;
+    use schemas::world::Source;
+
+    pub(crate) fn object(t: &str, x: f64, y: f64) -> WorldObject {
+        WorldObject {
+            id: Uuid::new_v4(),
+            category: Category::Object,
+            object_type: t.into(),
+            subtype: None,
+            label: None,
+            pose: Pose2::new(x, y, 0.0),
+            velocity: Vec2::default(),
+            geometry: Geometry::Point,
+            color: None,
+            properties: BTreeMap::new(),
+            source: Source::Map,
+            observations: 1,
+            updated_unix_ms: 0,
+            revision: 0,
+        }
+    }
+
+    #[test]
+    fn revisions_grow_with_every_change() {
+        let mut s = Store::new();
+        let a = object("cone", 1.0, 0.0);
+        assert_eq!(s.insert(a.clone()).expect("new").revision, 1);
+        assert_eq!(s.insert(a.clone()), Err(StoreError::Exists(a.id)));
+        let mut moved = a.clone();
+        moved.pose.x = 2.0;
+        assert_eq!(s.modify(moved).expect("known").revision, 2);
+        assert_eq!(s.delete(a.id).expect("known").revision, 3);
+        assert_eq!(s.delete(a.id), Err(StoreError::Unknown(a.id)));
+        assert_eq!(s.revision(), 3);
+    }
+
+    #[test]
+    fn queries_by_type_id_label_and_region() {
+        let mut s = Store::new();
+        let cone = object("cone", 1.0, 1.0);
+        let barrel = object("barrel", 5.0, 5.0);
+        let mut road = object("road", 0.0, 0.0);
+        road.category = Category::Region;
+        road.label = Some("Road-1".into());
+        road.geometry = Geometry::Polygon(vec![
+            Vec2::new(-1.0, -1.0),
+            Vec2::new(3.0, -1.0),
+            Vec2::new(3.0, 3.0),
+            Vec2::new(-1.0, 3.0),
+        ]);
+        for o in [&cone, &barrel, &road] {
+            s.insert(o.clone()).expect("new");
+        }
+        let ids = |v: Vec<WorldObject>| v.into_iter().map(|o| o.id).collect::<Vec<_>>();
+        assert_eq!(ids(s.query(&WorldQuery::ById(cone.id)).expect("ok")), vec![cone.id]);
+        let by_type = WorldQuery::ByType { object_type: Some("barrel".into()), subtype: None };
+        assert_eq!(ids(s.query(&by_type).expect("ok")), vec![barrel.id]);
+        assert_eq!(ids(s.query(&WorldQuery::ByLabel("road-1".into())).expect("ok")), vec![road.id]);
+        assert_eq!(ids(s.query(&WorldQuery::InRegion(road.id)).expect("ok")), vec![cone.id]);
+        assert_eq!(s.query(&WorldQuery::InRegion(cone.id)), Err(StoreError::NotARegion(cone.id)));
+        assert_eq!(s.query(&WorldQuery::All).expect("ok").len(), 3);
+        assert_eq!(s.query(&WorldQuery::InPolygon(vec![])), Err(StoreError::BadPolygon));
+    }
+}
