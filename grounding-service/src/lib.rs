@@ -1,1 +1,18 @@
-//! placeholder
+//! Language grounding (paper §3.2): an utterance, the world model's snapshot, the addressed
+//! robot and the dialogue context become grounded action symbols, a question, or a clear
+//! "not understood".
+//!
+//! # Layout
+//! - [`tokens`]: normalisation (case and punctuation do not matter).
+//! - [`lexicon`]: the word data file `data/lexicon.toml`.
+//! - [`grounder`]: the [`Grounder`] seam and the skeleton's [`MinimalGrounder`]; the CKY parser
+//!   and the DCG/ADCG models implement the same trait.
+//! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
+
+pub mod grounder;
+pub mod lexicon;
+pub mod service;
+pub mod tokens;
+
+pub use grounder::{Grounder, MinimalGrounder};
+pub use service::{GroundingConfig, run};

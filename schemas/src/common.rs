@@ -111,6 +111,57 @@ impl std::fmt::Display for Platform {
     }
 }
 
+/// Kinematic limits and footprint of a differential-drive platform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatformLimits {
+    /// Top forward speed, m/s.
+    pub max_speed: f64,
+    /// Top turn rate, rad/s.
+    pub max_turn_rate: f64,
+    /// Linear acceleration limit, m/s².
+    pub max_accel: f64,
+    /// Angular acceleration limit, rad/s².
+    pub max_turn_accel: f64,
+    /// Radius of the circle that bounds the footprint, m.
+    pub radius: f64,
+}
+
+impl PlatformLimits {
+    /// Figures from the vendors' data sheets, rounded: Husky A200 tops out at 1.0 m/s and is
+    /// 0.99 × 0.67 m; RoMan is larger and slower.
+    pub fn of(platform: Platform) -> PlatformLimits {
+        match platform {
+            Platform::Husky => PlatformLimits {
+                max_speed: 1.0,
+                max_turn_rate: 1.5,
+                max_accel: 1.0,
+                max_turn_accel: 3.0,
+                radius: 0.45,
+            },
+            Platform::HuskyUr5 => PlatformLimits {
+                max_speed: 0.8,
+                max_turn_rate: 1.2,
+                max_accel: 0.8,
+                max_turn_accel: 2.5,
+                radius: 0.5,
+            },
+            Platform::Roman => PlatformLimits {
+                max_speed: 0.7,
+                max_turn_rate: 1.0,
+                max_accel: 0.6,
+                max_turn_accel: 2.0,
+                radius: 0.6,
+            },
+        }
+    }
+}
+
+impl Platform {
+    pub fn limits(self) -> PlatformLimits {
+        PlatformLimits::of(self)
+    }
+}
+
 /// The error half of a query reply: a service answers a request it cannot serve with this.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ServiceError {

@@ -3,7 +3,6 @@
 //! # Layout
 //! - [`scenario`]: the TOML scenario format, strict loading with line-and-field errors, and
 //!   the map knowledge (regions, waypoints, known objects) a scenario hands the world model.
-//! - [`platform`]: kinematic limits and footprints of `husky`, `husky-ur5` and `roman`.
 //! - [`world`]: [`world::SimWorld`], the true state, stepped by differential-drive kinematics
 //!   with acceleration limits, a command watchdog and collisions (parry2d).
 //! - [`sensors`]: odometry and a 60°, 10 m camera with noise and misses, from one seeded stream.
@@ -12,7 +11,6 @@
 //! The simulator is the only holder of ground truth. It shares it only through the
 //! `sim/truth` queryable, which tests and evaluations read and the fleet never does.
 
-pub mod platform;
 pub mod scenario;
 pub mod sensors;
 pub mod service;

@@ -249,7 +249,7 @@ impl Scenario {
         for (i, r) in self.robots.iter().enumerate() {
             let platform = Platform::from(r.platform);
             let pose = Pose2::from(*r.pose.get_ref());
-            if let Some(what) = obstacles.colliding(pose.position(), crate::platform::Limits::of(platform).radius) {
+            if let Some(what) = obstacles.colliding(pose.position(), platform.limits().radius) {
                 return Err(err(r.pose.span(), format!("robot[{i}].pose"), format!("robot {:?} starts inside {what}", r.name.get_ref())));
             }
         }

@@ -5,10 +5,9 @@
 
 use parry2d::math::{Pose, Vector};
 use parry2d::shape::{Ball, Cuboid, Polyline};
-use schemas::common::{Platform, Pose2, Twist2, Vec2};
+use schemas::common::{Platform, PlatformLimits, Pose2, Twist2, Vec2};
 use schemas::sim::{GroundTruth, TrueObject, TrueRobot};
 
-use crate::platform::Limits;
 use crate::scenario::Scenario;
 
 /// Static obstacles: object footprints and buildings.
@@ -67,7 +66,7 @@ impl Obstacles {
 pub struct SimRobot {
     pub name: String,
     pub platform: Platform,
-    pub limits: Limits,
+    pub limits: PlatformLimits,
     pub pose: Pose2,
     /// The velocity the base actually has (after acceleration limits).
     pub twist: Twist2,
@@ -127,7 +126,7 @@ impl SimWorld {
                     SimRobot {
                         name: r.name.get_ref().clone(),
                         platform,
-                        limits: Limits::of(platform),
+                        limits: platform.limits(),
                         pose: (*r.pose.get_ref()).into(),
                         twist: Twist2::default(),
                         command: Twist2::default(),

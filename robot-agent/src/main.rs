@@ -1,0 +1,34 @@
+//! `robot-agent`: one robot's agent as its own process.
+
+use clap::Parser;
+use fleet_net::{Mode, NetArgs, Shutdown};
+use robot_agent::AgentConfig;
+use schemas::common::Platform;
+
+/// Runs one robot: takes grounded commands, plans and executes missions, reports back.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    /// The robot's name, as operators address it (and as the scenario names it).
+    #[arg(long)]
+    name: String,
+    /// Platform: husky, husky-ur5 or roman.
+    #[arg(long, value_parser = parse_platform)]
+    platform: Platform,
+    #[command(flatten)]
+    net: NetArgs,
+}
+
+fn parse_platform(s: &str) -> Result<Platform, String> {
+    Platform::from_name(s).ok_or_else(|| format!("unknown platform {s:?}: expected husky, husky-ur5 or roman"))
+}
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    fleet_net::logging::init();
+    let cli = Cli::parse();
+    let config = AgentConfig::new(cli.name, cli.platform, cli.net.keys());
+    let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+    robot_agent::run(session, config, Shutdown::on_signals()).await?;
+    Ok(())
+}

@@ -1,0 +1,291 @@
+//! From grounded action symbols to a behavior tree, and the leaves that run it.
+//!
+//! Each action becomes a goal condition guarding the action that achieves it,
+//! `Fallback[ at(goal)?, GoTo(goal) ]`, and the actions form a sequence with memory, the
+//! shape PA-BT expansion produces (paper §3.3.1, Figure 6). The mission-planning issue
+//! replaces this fixed expansion with the planner.
+
+use std::collections::{HashSet, VecDeque};
+use std::time::{Duration, Instant};
+
+use schemas::common::{Capability, Pose2, Twist2, Vec2};
+use schemas::mission::{Action, Goal};
+use schemas::sim::Detections;
+
+use crate::bt::{Behavior, Condition, Node, Status};
+use crate::control::Tracker;
+use crate::describe::describe;
+use crate::grid::{Grid, distance_to_object};
+use crate::mirror::WorldMirror;
+use crate::planner::plan;
+
+/// How close counts as "at" an object: distance from the robot's centre to the object's
+/// surface, metres.
+pub const ARRIVE_DISTANCE: f64 = 0.6;
+
+/// What the robot knows and what the tree asks it to do, for one tick.
+pub struct MissionCtx {
+    pub now: Instant,
+    pub pose: Option<Pose2>,
+    pub blocked: bool,
+    pub world: WorldMirror,
+    /// Recent camera frames, newest last.
+    pub frames: VecDeque<Detections>,
+    pub radius: f64,
+    pub tracker: Tracker,
+    // Outputs of the tick.
+    /// Velocity to command; `None` leaves the base alone (its watchdog stops it).
+    pub drive: Option<Twist2>,
+    /// Sentences for the operator.
+    pub said: Vec<String>,
+    pub path: Vec<Vec2>,
+    pub reported: HashSet<usize>,
+}
+
+impl MissionCtx {
+    pub fn new(radius: f64, tracker: Tracker) -> Self {
+        Self {
+            now: Instant::now(),
+            pose: None,
+            blocked: false,
+            world: WorldMirror::default(),
+            frames: VecDeque::new(),
+            radius,
+            tracker,
+            drive: None,
+            said: Vec::new(),
+            path: Vec::new(),
+            reported: HashSet::new(),
+        }
+    }
+
+    /// Distance from the robot to the goal's surface, using the world model's latest
+    /// estimate of the goal and falling back to where it was when grounded.
+    fn distance_to(&self, goal: &Goal) -> Option<f64> {
+        let pose = self.pose?;
+        Some(match self.world.get(goal.object) {
+            Some(o) => distance_to_object(o, pose.position()),
+            None => goal.position.distance(pose.position()),
+        })
+    }
+
+    fn goal_position(&self, goal: &Goal) -> Vec2 {
+        self.world.get(goal.object).map_or(goal.position, |o| o.pose.position())
+    }
+}
+
+/// Why a mission cannot be accepted at all.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MissionError {
+    #[error("I can't {what}: this platform has no {capability:?} capability")]
+    Incapable { what: String, capability: Capability },
+    #[error("I can't {0} yet")]
+    Unsupported(String),
+    #[error("the mission has no actions")]
+    Empty,
+}
+
+/// What the action is, in words, for replies.
+pub fn action_words(a: &Action) -> String {
+    match a {
+        Action::Navigate { goal, .. } => format!("go to {}", goal.phrase),
+        Action::Follow { goal } => format!("follow {}", goal.phrase),
+        Action::Report => "report".into(),
+        Action::Push { goal } => format!("push {}", goal.phrase),
+    }
+}
+
+/// Builds the tree for `actions`, refusing what the platform cannot do.
+pub fn build(actions: &[Action], capabilities: &[Capability]) -> Result<Node<MissionCtx>, MissionError> {
+    if actions.is_empty() {
+        return Err(MissionError::Empty);
+    }
+    let mut steps = Vec::new();
+    for (i, action) in actions.iter().enumerate() {
+        let needed = action.required_capability();
+        if !capabilities.contains(&needed) {
+            return Err(MissionError::Incapable { what: action_words(action), capability: needed });
+        }
+        steps.push(match action {
+            Action::Navigate { goal, .. } => {
+                let g = goal.clone();
+                Node::fallback(vec![
+                    Node::leaf(Condition::new(format!("at({})", goal.phrase), move |c: &MissionCtx| {
+                        c.distance_to(&g).is_some_and(|d| d <= ARRIVE_DISTANCE)
+                    })),
+                    Node::leaf(GoTo::new(goal.clone())),
+                ])
+            }
+            Action::Report => Node::fallback(vec![
+                Node::leaf(Condition::new("reported", move |c: &MissionCtx| c.reported.contains(&i))),
+                Node::leaf(Report { step: i }),
+            ]),
+            other => return Err(MissionError::Unsupported(action_words(other))),
+        });
+    }
+    Ok(Node::sequence(steps))
+}
+
+/// Drives to a goal object: plans on the grid from the world mirror, tracks the path,
+/// replans when stuck, gives up after repeated failures.
+pub struct GoTo {
+    goal: Goal,
+    path: Option<Vec<Vec2>>,
+    started: Option<Instant>,
+    /// Best distance so far and when it was reached, to notice being stuck.
+    progress: Option<(f64, Instant)>,
+    replans: u32,
+}
+
+const WAIT_FOR_ODOMETRY: Duration = Duration::from_secs(5);
+const WAIT_FOR_WORLD: Duration = Duration::from_secs(3);
+const STUCK_AFTER: Duration = Duration::from_secs(8);
+const MAX_REPLANS: u32 = 3;
+
+impl GoTo {
+    pub fn new(goal: Goal) -> Self {
+        Self { goal, path: None, started: None, progress: None, replans: 0 }
+    }
+
+    fn fail(&mut self, ctx: &mut MissionCtx, why: String) -> Status {
+        ctx.said.push(format!("I could not reach {}: {why}.", self.goal.phrase));
+        self.halt(ctx);
+        Status::Failure
+    }
+}
+
+impl Behavior<MissionCtx> for GoTo {
+    fn tick(&mut self, ctx: &mut MissionCtx) -> Status {
+        let started = *self.started.get_or_insert(ctx.now);
+        let Some(pose) = ctx.pose else {
+            if ctx.now.duration_since(started) > WAIT_FOR_ODOMETRY {
+                return self.fail(ctx, "I have no odometry".into());
+            }
+            return Status::Running;
+        };
+        if !ctx.world.is_ready() && ctx.now.duration_since(started) < WAIT_FOR_WORLD {
+            return Status::Running;
+        }
+        let distance = ctx.distance_to(&self.goal).unwrap_or(f64::INFINITY);
+        if distance <= ARRIVE_DISTANCE {
+            ctx.said.push(format!("I reached {}.", self.goal.phrase));
+            ctx.drive = Some(Twist2::default());
+            ctx.path.clear();
+            self.path = None;
+            return Status::Success;
+        }
+        let (best, since) = *self.progress.get_or_insert((distance, ctx.now));
+        if distance < best - 0.3 {
+            self.progress = Some((distance, ctx.now));
+        } else if ctx.now.duration_since(since) > STUCK_AFTER {
+            self.replans += 1;
+            if self.replans > MAX_REPLANS {
+                return self.fail(ctx, "I am stuck".into());
+            }
+            self.path = None;
+            self.progress = Some((distance, ctx.now));
+        }
+        if self.path.is_none() {
+            let objects = ctx.world.objects();
+            let goal = ctx.goal_position(&self.goal);
+            let grid = Grid::build(&objects, Some(self.goal.object), ctx.radius + 0.1, &[pose.position(), goal]);
+            match plan(&grid, pose.position(), goal) {
+                Ok(path) => {
+                    ctx.path = path.clone();
+                    self.path = Some(path);
+                }
+                Err(e) => return self.fail(ctx, e.to_string()),
+            }
+        }
+        if let Some(path) = &self.path {
+            ctx.drive = Some(ctx.tracker.command(pose, path));
+        }
+        Status::Running
+    }
+
+    fn halt(&mut self, ctx: &mut MissionCtx) {
+        ctx.drive = Some(Twist2::default());
+        ctx.path.clear();
+        self.path = None;
+        self.started = None;
+        self.progress = None;
+    }
+
+    fn name(&self) -> String {
+        format!("goto({})", self.goal.phrase)
+    }
+}
+
+/// Describes the scene and marks the report done.
+pub struct Report {
+    step: usize,
+}
+
+impl Behavior<MissionCtx> for Report {
+    fn tick(&mut self, ctx: &mut MissionCtx) -> Status {
+        let pose = ctx.pose.unwrap_or_default();
+        let frames: Vec<Detections> = ctx.frames.iter().cloned().collect();
+        ctx.said.push(describe(&frames, pose));
+        ctx.reported.insert(self.step);
+        Status::Success
+    }
+
+    fn name(&self) -> String {
+        "report".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use schemas::mission::Relation;
+    use uuid::Uuid;
+
+    fn goal(x: f64, y: f64) -> Goal {
+        Goal { object: Uuid::new_v4(), phrase: "the cone".into(), object_type: "cone".into(), position: Vec2::new(x, y) }
+    }
+
+    fn navigate(x: f64, y: f64) -> Action {
+        Action::Navigate { goal: goal(x, y), relation: Relation::At, modifiers: vec![] }
+    }
+
+    fn ctx() -> MissionCtx {
+        let mut c = MissionCtx::new(0.45, Tracker { lookahead: 0.8, max_speed: 1.0, max_turn_rate: 1.5 });
+        c.world.apply_snapshot(schemas::world::WorldSnapshot { revision: 0, objects: vec![] });
+        c
+    }
+
+    #[test]
+    fn a_platform_without_the_capability_refuses() {
+        let push = Action::Push { goal: goal(1.0, 0.0) };
+        let err = build(&[push], &[Capability::Drive, Capability::Camera]).err().expect("refused");
+        assert!(err.to_string().contains("push the cone"), "{err}");
+    }
+
+    #[test]
+    fn navigation_drives_until_the_goal_condition_holds() {
+        let mut tree = build(&[navigate(5.0, 0.0), Action::Report], &[Capability::Drive, Capability::Camera]).expect("ok");
+        let mut c = ctx();
+        c.pose = Some(Pose2::default());
+        assert_eq!(tree.tick(&mut c), Status::Running);
+        let drive = c.drive.expect("drives");
+        assert!(drive.v > 0.0);
+        // Teleport next to the goal: the condition holds, the report runs, the mission ends.
+        c.pose = Some(Pose2::new(4.5, 0.0, 0.0));
+        c.said.clear();
+        assert_eq!(tree.tick(&mut c), Status::Success);
+        assert_eq!(c.said.len(), 1, "{:?}", c.said);
+        assert!(c.said[0].starts_with("I don't see"), "the report: {:?}", c.said);
+    }
+
+    #[test]
+    fn without_odometry_the_mission_fails_in_words() {
+        let mut tree = build(&[navigate(5.0, 0.0)], &[Capability::Drive]).expect("ok");
+        let mut c = ctx();
+        c.now = Instant::now();
+        assert_eq!(tree.tick(&mut c), Status::Running);
+        c.now += Duration::from_secs(6);
+        assert_eq!(tree.tick(&mut c), Status::Failure);
+        assert!(c.said.last().is_some_and(|s| s.contains("no odometry")));
+    }
+}
