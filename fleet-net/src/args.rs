@@ -8,6 +8,9 @@ use crate::WireError;
 /// listening endpoint of `operator-hub serve` and `operator-hub demo`.
 pub const DEFAULT_HUB_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
+/// Fleet used when none is named.
+pub const DEFAULT_FLEET: &str = "default";
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Mode {
     /// Joins the mesh directly; connects to and accepts other peers.
@@ -29,10 +32,10 @@ impl Mode {
 }
 
 /// Zenoh network flags, flattened into each binary's CLI.
-#[derive(Debug, Clone, Default, Args)]
+#[derive(Debug, Clone, Args)]
 pub struct NetArgs {
     /// Fleet name: the first chunk of every key, so several fleets can share routers.
-    #[arg(long, env = "FLEET", default_value = "default", global = true)]
+    #[arg(long, env = "FLEET", default_value = DEFAULT_FLEET, global = true)]
     pub fleet: String,
     /// Zenoh mode of this process [default: depends on the command].
     #[arg(long, value_enum, global = true)]
@@ -54,6 +57,20 @@ pub struct NetArgs {
     /// --cfg 'transport/link/tx/lease:2000'.
     #[arg(long = "cfg", value_name = "KEY:VALUE", global = true)]
     pub cfg: Vec<String>,
+}
+
+impl Default for NetArgs {
+    fn default() -> Self {
+        Self {
+            fleet: DEFAULT_FLEET.to_string(),
+            mode: None,
+            connect: Vec::new(),
+            listen: Vec::new(),
+            no_multicast_scouting: false,
+            config: None,
+            cfg: Vec::new(),
+        }
+    }
 }
 
 impl NetArgs {

@@ -6,7 +6,7 @@
 //! an optional spatial word ("the left cone"), "report", and answers to its own questions.
 
 use schemas::common::Pose2;
-use schemas::grounding::{Candidate, GroundReply, GroundRequest, Grounding, RobotContext};
+use schemas::grounding::{Candidate, GroundReply, GroundRequest, Grounding};
 use schemas::mission::{Action, Goal, Relation};
 use schemas::world::{Category, WorldObject, WorldSnapshot};
 
@@ -64,7 +64,7 @@ impl Grounder for MinimalGrounder {
             Some("navigate") if reference.class.is_some() => {
                 let candidates = self.candidates(world, &reference, viewpoint);
                 let ids = candidates.iter().map(|o| o.id).collect();
-                reply(self.navigate(&reference, &candidates, viewpoint, request.robot.as_ref()), ids)
+                reply(self.navigate(&reference, &candidates, viewpoint), ids)
             }
             _ => {
                 let text = if unknown.is_empty() {
@@ -136,7 +136,7 @@ impl MinimalGrounder {
         found
     }
 
-    fn navigate(&self, r: &Reference, candidates: &[WorldObject], viewpoint: Pose2, robot: Option<&RobotContext>) -> Grounding {
+    fn navigate(&self, r: &Reference, candidates: &[WorldObject], viewpoint: Pose2) -> Grounding {
         let class = r.class.as_deref().unwrap_or("object");
         let word = self.lexicon.class_word(class);
         let chosen = select(candidates, r.spatial.as_deref(), r.ordinal, viewpoint);
@@ -153,7 +153,6 @@ impl MinimalGrounder {
                         None => format!("the {word}"),
                     },
                 };
-                let who = robot.map(|r| r.name.as_str()).unwrap_or("the robot");
                 Grounding::Actions {
                     actions: vec![Action::Navigate {
                         goal: Goal {
@@ -165,7 +164,7 @@ impl MinimalGrounder {
                         relation: Relation::At,
                         modifiers: vec![],
                     }],
-                    summary: format!("{who}: navigate to {phrase}"),
+                    summary: format!("navigate to {phrase}"),
                 }
             }
             many => {
@@ -222,8 +221,7 @@ impl MinimalGrounder {
                 }
             }
             if let Some(phrase) = by_answer {
-                let who = request.robot.as_ref().map(|r| r.name.as_str()).unwrap_or("the robot");
-                *summary = format!("{who}: navigate to {phrase}");
+                *summary = format!("navigate to {phrase}");
             }
         }
         reply
@@ -297,7 +295,7 @@ fn article(word: &str) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::grounding::{DialogueContext, PendingQuestion};
+    use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
     use schemas::common::Vec2;
     use schemas::world::{Geometry, Source};
     use std::collections::BTreeMap;

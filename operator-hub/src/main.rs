@@ -1,1 +1,267 @@
-fn main() {}
+//! `operator-hub`: the hub, the embedded demo, and the operator's command line.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::{Parser, Subcommand};
+use fleet_net::{Mode, NetArgs, Shutdown};
+use operator_hub::console::{self, Outcome, SayOptions};
+use operator_hub::embedded::Services;
+use operator_hub::roster;
+use schemas::common::Platform;
+use schemas::operator::{Roster, RosterQuery};
+use sim_fleet::Scenario;
+use tokio::io::AsyncBufReadExt;
+
+/// Command field robots in plain English over Zenoh.
+#[derive(Debug, Parser)]
+#[command(version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    #[command(flatten)]
+    net: NetArgs,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The whole fleet in this process (hub, world model, grounding, simulator, one agent per
+    /// robot) on loopback Zenoh, then a prompt. Piped input runs line by line and exits.
+    Demo {
+        /// Scenario file.
+        #[arg(long, default_value = "scenarios/field.toml")]
+        scenario: PathBuf,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Random seed for sensor noise [default: the scenario's].
+        #[arg(long)]
+        seed: Option<u64>,
+        #[command(flatten)]
+        operator: OperatorArgs,
+    },
+    /// The hub alone (with its world model and grounding), as the fleet's router.
+    Serve {
+        /// Scenario file whose map knowledge (regions, waypoints, known objects) the world
+        /// model starts with.
+        #[arg(long)]
+        map: Option<PathBuf>,
+    },
+    /// Send one utterance to a running fleet and print every reply until the mission ends.
+    /// Exit codes: 0 succeeded, 1 failed or refused, 2 not understood, 3 a question was asked.
+    Say {
+        /// The robot addressed [default: a name said first, or the only robot].
+        #[arg(long)]
+        robot: Option<String>,
+        /// One JSON object per reply.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        operator: OperatorArgs,
+        /// What to say, e.g. "drive to the cone".
+        #[arg(required = true, num_args = 1..)]
+        text: Vec<String>,
+    },
+    /// List the robots that are alive.
+    Robots {
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Clone, clap::Args)]
+struct OperatorArgs {
+    /// Operator name; the hub keeps one dialogue context per operator.
+    #[arg(long, env = "FLEET_OPERATOR", default_value = "operator")]
+    operator: String,
+    /// Seconds to wait for a mission to end.
+    #[arg(long, default_value_t = 300)]
+    timeout: u64,
+}
+
+impl OperatorArgs {
+    fn options(&self, robot: Option<String>, json: bool) -> anyhow::Result<SayOptions> {
+        if !schemas::keys::valid_name(&self.operator) {
+            bail!("operator name {:?} cannot contain spaces or any of / * $ ? # @", self.operator);
+        }
+        Ok(SayOptions {
+            operator: self.operator.clone(),
+            robot,
+            json,
+            answer_timeout: Duration::from_secs(10),
+            mission_timeout: Duration::from_secs(self.timeout),
+        })
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let quiet = matches!(cli.command, Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. });
+    if quiet && std::env::var_os("RUST_LOG").is_none() {
+        // The transcript is the output; logs stay available with RUST_LOG.
+        fleet_net::logging::set_default_level("warn");
+    }
+    fleet_net::logging::init();
+    let runtime = match tokio::runtime::Runtime::new() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("error: cannot start the async runtime: {e}");
+            std::process::exit(1);
+        }
+    };
+    let code = match runtime.block_on(run(cli)) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    };
+    runtime.shutdown_timeout(Duration::from_secs(2));
+    std::process::exit(code);
+}
+
+async fn run(cli: Cli) -> anyhow::Result<i32> {
+    let keys = cli.net.keys();
+    match cli.command {
+        Command::Demo { scenario, speed, seed, operator } => {
+            let scenario = Scenario::load(&scenario)?;
+            demo(&cli.net, scenario, speed, seed, &operator).await
+        }
+        Command::Serve { map } => {
+            let initial = match &map {
+                Some(path) => Scenario::load(path)?.map_knowledge(),
+                None => Vec::new(),
+            };
+            let shutdown = Shutdown::on_signals();
+            let (router, mut services) = start_hub(&cli.net, shutdown.clone()).await?;
+            services.start_world_model(initial).await?;
+            services.start_grounding().await?;
+            services.start_hub(router);
+            eprintln!("operator-hub: fleet {:?} listening on {}", keys.fleet(), services.endpoints().join(", "));
+            tokio::select! {
+                _ = shutdown.wait() => {}
+                exit = services.next_exit() => {
+                    if let Some((name, Err(e))) = exit {
+                        services.stop(Duration::from_secs(2)).await;
+                        return Err(e.context(format!("{name} stopped")));
+                    }
+                }
+            }
+            services.stop(Duration::from_secs(2)).await;
+            Ok(0)
+        }
+        Command::Say { robot, json, operator, text } => {
+            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
+            let options = operator.options(robot, json)?;
+            let outcome = console::say(&session, &keys, &options, &text.join(" "), &mut std::io::stdout()).await?;
+            let _ = session.close().await;
+            Ok(outcome.exit_code())
+        }
+        Command::Robots { json } => {
+            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
+            roster::print(&session, &keys, json, &mut std::io::stdout()).await?;
+            let _ = session.close().await;
+            Ok(0)
+        }
+    }
+}
+
+/// Opens the hub's router session and the in-process service set joined to it.
+async fn start_hub(net: &NetArgs, shutdown: Shutdown) -> anyhow::Result<(zenoh::Session, Services)> {
+    let mut net = net.clone();
+    if net.listen.is_empty() {
+        net.listen.push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
+    }
+    let router = fleet_net::open(net.to_config(Mode::Router)?)
+        .await
+        .with_context(|| format!("cannot listen on {} (is another hub running? try --listen tcp/127.0.0.1:0)", net.listen.join(", ")))?;
+    let endpoints: Vec<String> = fleet_net::listening_endpoints(&router).await.into_iter().filter(|e| e.starts_with("tcp/")).collect();
+    if endpoints.is_empty() {
+        bail!("the hub is not listening on any TCP endpoint");
+    }
+    Ok((router, Services::new(endpoints, net.keys(), shutdown)))
+}
+
+async fn demo(net: &NetArgs, scenario: Scenario, speed: f64, seed: Option<u64>, operator: &OperatorArgs) -> anyhow::Result<i32> {
+    let mut net = net.clone();
+    // Everything is in this process: no need to look for anyone on the LAN.
+    net.no_multicast_scouting = true;
+    let shutdown = Shutdown::on_signals();
+    let (router, mut services) = start_hub(&net, shutdown.clone()).await?;
+    let keys = net.keys();
+    let robots: Vec<(String, Platform)> = scenario.robots.iter().map(|r| (r.name.get_ref().clone(), r.platform.into())).collect();
+    services.start_world_model(scenario.map_knowledge()).await?;
+    services.start_grounding().await?;
+    services.start_hub(router);
+    services.start_simulator(scenario.clone(), speed, seed).await?;
+    for (name, platform) in &robots {
+        services.start_agent(name, *platform).await?;
+    }
+    let session = services.session().await?;
+    wait_for_fleet(&session, &keys, robots.len(), Duration::from_secs(20)).await?;
+    // A few camera frames, so the world model holds what the robots see before the first command.
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+
+    let options = operator.options(None, false)?;
+    let interactive = std::io::stdin().is_terminal();
+    let names: Vec<String> = robots.iter().map(|(n, p)| format!("{n} ({p})")).collect();
+    println!("Fleet {:?}, scenario {:?}: {}.", keys.fleet(), scenario.name, names.join(", "));
+    println!("Hub listening on {}.", services.endpoints().join(", "));
+    if interactive {
+        let example = robots.first().map_or("husky".to_string(), |(n, _)| n.clone());
+        println!("Type a command, e.g. \"{example}, drive to the cone\"; Ctrl-D to quit.");
+    }
+    let mut lines = tokio::io::BufReader::new(tokio::io::stdin()).lines();
+    let mut all_ok = true;
+    loop {
+        if interactive {
+            print!("> ");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+        }
+        let line = tokio::select! {
+            _ = shutdown.wait() => break,
+            line = lines.next_line() => line.context("reading commands")?,
+        };
+        let Some(line) = line else { break };
+        let text = line.trim();
+        if text.is_empty() || text.starts_with('#') {
+            continue;
+        }
+        if matches!(text, "quit" | "exit") {
+            break;
+        }
+        if !interactive {
+            println!("> {text}");
+        }
+        let outcome = console::say(&session, &keys, &options, text, &mut std::io::stdout()).await;
+        match outcome {
+            Ok(Outcome::Succeeded | Outcome::Asked) => {}
+            Ok(_) => all_ok = false,
+            Err(e) => {
+                println!("hub: {e:#}");
+                all_ok = false;
+            }
+        }
+    }
+    let _ = session.close().await;
+    services.stop(Duration::from_secs(3)).await;
+    Ok(if all_ok { 0 } else { 1 })
+}
+
+/// Waits until the hub sees `expected` robots with their state.
+async fn wait_for_fleet(session: &zenoh::Session, keys: &schemas::keys::Keys, expected: usize, within: Duration) -> anyhow::Result<()> {
+    let deadline = tokio::time::Instant::now() + within;
+    loop {
+        let roster: Option<Roster> = fleet_net::wire::get(session, &keys.hub_roster(), &RosterQuery, Duration::from_secs(1)).await.ok();
+        let ready = roster.as_ref().map_or(0, |r| r.robots.iter().filter(|e| e.platform.is_some()).count());
+        if ready >= expected {
+            return Ok(());
+        }
+        if tokio::time::Instant::now() > deadline {
+            bail!("only {ready} of {expected} robots came up within {within:?}");
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}

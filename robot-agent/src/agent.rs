@@ -55,7 +55,10 @@ pub enum AgentError {
 /// The mission being executed.
 struct Running {
     command_id: Uuid,
+    actions: Vec<schemas::mission::Action>,
     tree: Node<MissionCtx>,
+    /// Steps of the root sequence finished so far.
+    finished: usize,
     seq: u32,
 }
 
@@ -159,7 +162,7 @@ pub async fn run(session: Session, config: AgentConfig, shutdown: Shutdown) -> R
                                 ctx.reported.clear();
                                 ctx.said.clear();
                                 let words: Vec<String> = m.actions.iter().map(action_words).collect();
-                                let mut r = Running { command_id: cmd.command_id, tree, seq: 0 };
+                                let mut r = Running { command_id: cmd.command_id, actions: m.actions.clone(), tree, finished: 0, seq: 0 };
                                 emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Running, format!("On it: I will {}.", words.join(", then "))).await;
                                 last = Some((r.command_id, MissionStatus::Running));
                                 tracing::info!(robot = %name, command = %cmd.command_id, utterance = %cmd.utterance, "mission accepted");
@@ -215,6 +218,11 @@ pub async fn run(session: Session, config: AgentConfig, shutdown: Shutdown) -> R
                     send_drive(&session, &keys, &name, drive).await;
                 }
                 let mut said: Vec<String> = std::mem::take(&mut ctx.said);
+                let finished = if status == Status::Success { r.actions.len() } else { r.tree.finished_children().unwrap_or(0) };
+                for action in r.actions.iter().take(finished).skip(r.finished) {
+                    said.extend(mission::completion_words(action));
+                }
+                r.finished = r.finished.max(finished);
                 let final_status = match status {
                     Status::Running => None,
                     Status::Success => Some(MissionStatus::Succeeded),

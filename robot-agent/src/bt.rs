@@ -105,6 +105,14 @@ impl<C> Node<C> {
         }
     }
 
+    /// For a sequence, how many children have finished in the current run.
+    pub fn finished_children(&self) -> Option<usize> {
+        match self {
+            Node::Sequence { current, .. } => Some(*current),
+            _ => None,
+        }
+    }
+
     /// Stops every running descendant.
     pub fn halt(&mut self, ctx: &mut C) {
         match self {

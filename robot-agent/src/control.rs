@@ -22,7 +22,7 @@ impl Tracker {
             // Turn in place first: a skid-steer base turns on the spot better than it arcs.
             return Twist2 { v: 0.0, w: self.max_turn_rate.copysign(heading_error) * 0.8 };
         }
-        let v = (self.max_speed * (1.0 - heading_error.abs() / 1.2)).min(0.6 * to_goal + 0.1).max(0.05);
+        let v = (self.max_speed * (1.0 - heading_error.abs() / 1.2)).min(0.8 * to_goal + 0.05).max(0.05);
         let curvature = 2.0 * local.y / (local.x * local.x + local.y * local.y).max(1e-6);
         let w = (v * curvature).clamp(-self.max_turn_rate, self.max_turn_rate);
         Twist2 { v, w }

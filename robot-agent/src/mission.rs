@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use schemas::common::{Capability, Pose2, Twist2, Vec2};
 use schemas::mission::{Action, Goal};
 use schemas::sim::Detections;
+use schemas::world::Geometry;
 
 use crate::bt::{Behavior, Condition, Node, Status};
 use crate::control::Tracker;
@@ -19,9 +20,10 @@ use crate::grid::{Grid, distance_to_object};
 use crate::mirror::WorldMirror;
 use crate::planner::plan;
 
-/// How close counts as "at" an object: distance from the robot's centre to the object's
-/// surface, metres.
-pub const ARRIVE_DISTANCE: f64 = 0.6;
+/// Gap between the robot's body and an object's surface that counts as "at" the object, m.
+pub const ARRIVE_CLEARANCE: f64 = 0.3;
+/// How close the robot's centre must come to a place without a body (a waypoint), m.
+pub const ARRIVE_AT_POINT: f64 = 0.4;
 
 /// What the robot knows and what the tree asks it to do, for one tick.
 pub struct MissionCtx {
@@ -69,6 +71,29 @@ impl MissionCtx {
         })
     }
 
+    /// Whether the robot is at the goal: close to its surface, or on a bodiless place.
+    fn is_at(&self, goal: &Goal) -> bool {
+        let Some(d) = self.distance_to(goal) else { return false };
+        d <= self.arrive_threshold(goal)
+    }
+
+    fn arrive_threshold(&self, goal: &Goal) -> f64 {
+        match self.world.get(goal.object).map(|o| &o.geometry) {
+            Some(Geometry::Box { .. }) | Some(Geometry::Polygon(_)) => self.radius + ARRIVE_CLEARANCE,
+            _ => ARRIVE_AT_POINT,
+        }
+    }
+
+    /// How far from the goal's centre the path should end: inside the arrival zone, short of
+    /// the goal's body.
+    fn stop_short(&self, goal: &Goal) -> f64 {
+        let extent = match self.world.get(goal.object).map(|o| &o.geometry) {
+            Some(Geometry::Box { length, width }) => length.max(*width) / 2.0,
+            _ => 0.0,
+        };
+        (extent + self.arrive_threshold(goal) - 0.15).max(0.0)
+    }
+
     fn goal_position(&self, goal: &Goal) -> Vec2 {
         self.world.get(goal.object).map_or(goal.position, |o| o.pose.position())
     }
@@ -95,6 +120,16 @@ pub fn action_words(a: &Action) -> String {
     }
 }
 
+/// What the robot says when step `action` of a mission is done, unless the step spoke itself.
+pub fn completion_words(action: &Action) -> Option<String> {
+    match action {
+        Action::Navigate { goal, .. } => Some(format!("I reached {}.", goal.phrase)),
+        Action::Follow { goal } => Some(format!("I stopped following {}.", goal.phrase)),
+        Action::Push { goal } => Some(format!("I pushed {}.", goal.phrase)),
+        Action::Report => None,
+    }
+}
+
 /// Builds the tree for `actions`, refusing what the platform cannot do.
 pub fn build(actions: &[Action], capabilities: &[Capability]) -> Result<Node<MissionCtx>, MissionError> {
     if actions.is_empty() {
@@ -111,7 +146,7 @@ pub fn build(actions: &[Action], capabilities: &[Capability]) -> Result<Node<Mis
                 let g = goal.clone();
                 Node::fallback(vec![
                     Node::leaf(Condition::new(format!("at({})", goal.phrase), move |c: &MissionCtx| {
-                        c.distance_to(&g).is_some_and(|d| d <= ARRIVE_DISTANCE)
+                        c.is_at(&g)
                     })),
                     Node::leaf(GoTo::new(goal.clone())),
                 ])
@@ -167,8 +202,7 @@ impl Behavior<MissionCtx> for GoTo {
             return Status::Running;
         }
         let distance = ctx.distance_to(&self.goal).unwrap_or(f64::INFINITY);
-        if distance <= ARRIVE_DISTANCE {
-            ctx.said.push(format!("I reached {}.", self.goal.phrase));
+        if ctx.is_at(&self.goal) {
             ctx.drive = Some(Twist2::default());
             ctx.path.clear();
             self.path = None;
@@ -179,6 +213,7 @@ impl Behavior<MissionCtx> for GoTo {
             self.progress = Some((distance, ctx.now));
         } else if ctx.now.duration_since(since) > STUCK_AFTER {
             self.replans += 1;
+            tracing::debug!(goal = %self.goal.phrase, ?pose, distance, blocked = ctx.blocked, "no progress; replanning");
             if self.replans > MAX_REPLANS {
                 return self.fail(ctx, "I am stuck".into());
             }
@@ -190,7 +225,9 @@ impl Behavior<MissionCtx> for GoTo {
             let goal = ctx.goal_position(&self.goal);
             let grid = Grid::build(&objects, Some(self.goal.object), ctx.radius + 0.1, &[pose.position(), goal]);
             match plan(&grid, pose.position(), goal) {
-                Ok(path) => {
+                Ok(mut path) => {
+                    trim_end(&mut path, ctx.stop_short(&self.goal));
+                    tracing::debug!(goal = %self.goal.phrase, ?pose, ?path, "planned");
                     ctx.path = path.clone();
                     self.path = Some(path);
                 }
@@ -213,6 +250,23 @@ impl Behavior<MissionCtx> for GoTo {
 
     fn name(&self) -> String {
         format!("goto({})", self.goal.phrase)
+    }
+}
+
+/// Shortens `path` by `by` metres at its end, keeping at least its first point.
+fn trim_end(path: &mut Vec<Vec2>, by: f64) {
+    let mut left = by;
+    while path.len() >= 2 && left > 0.0 {
+        let n = path.len();
+        let (a, b) = (path[n - 2], path[n - 1]);
+        let seg = a.distance(b);
+        if seg > left {
+            let f = (seg - left) / seg;
+            path[n - 1] = Vec2::new(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y));
+            return;
+        }
+        left -= seg;
+        path.pop();
     }
 }
 
@@ -256,6 +310,13 @@ mod tests {
     }
 
     #[test]
+    fn paths_are_trimmed_short_of_the_goal() {
+        let mut path = vec![Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0), Vec2::new(4.0, 0.5)];
+        trim_end(&mut path, 1.0);
+        assert_eq!(path, vec![Vec2::new(0.0, 0.0), Vec2::new(3.5, 0.0)]);
+    }
+
+    #[test]
     fn a_platform_without_the_capability_refuses() {
         let push = Action::Push { goal: goal(1.0, 0.0) };
         let err = build(&[push], &[Capability::Drive, Capability::Camera]).err().expect("refused");
@@ -271,7 +332,7 @@ mod tests {
         let drive = c.drive.expect("drives");
         assert!(drive.v > 0.0);
         // Teleport next to the goal: the condition holds, the report runs, the mission ends.
-        c.pose = Some(Pose2::new(4.5, 0.0, 0.0));
+        c.pose = Some(Pose2::new(4.8, 0.0, 0.0));
         c.said.clear();
         assert_eq!(tree.tick(&mut c), Status::Success);
         assert_eq!(c.said.len(), 1, "{:?}", c.said);

@@ -1,1 +1,191 @@
-//! placeholder
+//! Helpers for the multi-process integration tests: find the workspace's binaries, start each
+//! fleet service as its own OS process on loopback, and talk to them over Zenoh.
+//!
+//! Every process gets a fleet name of its own and multicast scouting off, so tests running in
+//! parallel never see each other; every wait has a deadline.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+
+/// The workspace root (where `scenarios/` lives).
+pub fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
+}
+
+/// A scenario file shipped in `scenarios/`.
+pub fn scenario(name: &str) -> PathBuf {
+    workspace().join("scenarios").join(name)
+}
+
+/// Path of a workspace binary, next to this test's executable (`target/<profile>/`).
+pub fn bin(name: &str) -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe()?;
+    let dir = exe.parent().and_then(Path::parent).context("test executable has no target dir")?;
+    let path = dir.join(name);
+    if !path.exists() {
+        bail!("{} is not built; run `cargo build --workspace` (the README's test command does)", path.display());
+    }
+    Ok(path)
+}
+
+/// A fleet name unique to this test.
+pub fn unique_fleet(tag: &str) -> String {
+    format!("t-{tag}-{}-{}", std::process::id(), Instant::now().elapsed().as_nanos() % 1_000_000)
+}
+
+/// A child process killed when dropped, with its stderr collected line by line.
+pub struct Proc {
+    pub name: String,
+    child: Child,
+    stderr: mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Proc {
+    pub fn spawn(name: &str, mut command: Command) -> anyhow::Result<Proc> {
+        command.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+        command.current_dir(workspace());
+        let mut child = command.spawn().with_context(|| format!("starting {name}"))?;
+        let (tx, rx) = mpsc::channel();
+        if let Some(stderr) = child.stderr.take() {
+            std::thread::spawn(move || {
+                for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                    if tx.send(line).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        Ok(Proc { name: name.to_string(), child, stderr: rx, seen: Vec::new() })
+    }
+
+    /// Waits for a stderr line containing `needle`; returns it.
+    pub fn wait_for_line(&mut self, needle: &str, within: Duration) -> anyhow::Result<String> {
+        let deadline = Instant::now() + within;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.stderr.recv_timeout(left) {
+                Ok(line) => {
+                    let hit = line.contains(needle);
+                    self.seen.push(line.clone());
+                    if hit {
+                        return Ok(line);
+                    }
+                }
+                Err(_) => {
+                    let log = self.log();
+                    bail!("{} did not print {needle:?} within {within:?}; it printed:\n{log}", self.name)
+                }
+            }
+        }
+    }
+
+    /// What the process printed on stderr so far.
+    pub fn log(&mut self) -> String {
+        while let Ok(line) = self.stderr.try_recv() {
+            self.seen.push(line);
+        }
+        self.seen.join("\n")
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// SIGKILL, as a crash or a pulled power cable would end it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    pub fn is_running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// Network flags every test process gets.
+pub fn net_flags(fleet: &str, connect: Option<&str>) -> Vec<String> {
+    let mut flags = vec!["--fleet".into(), fleet.into(), "--no-multicast-scouting".into()];
+    if let Some(ep) = connect {
+        flags.push("--connect".into());
+        flags.push(ep.into());
+    }
+    flags
+}
+
+/// Starts `operator-hub serve` on a free loopback port; returns it and its endpoint.
+pub fn start_hub(fleet: &str) -> anyhow::Result<(Proc, String)> {
+    let mut cmd = Command::new(bin("operator-hub")?);
+    cmd.args(net_flags(fleet, None)).args(["--listen", "tcp/127.0.0.1:0", "serve"]);
+    let mut hub = Proc::spawn("operator-hub serve", cmd)?;
+    let line = hub.wait_for_line("listening on", Duration::from_secs(20))?;
+    let endpoint = line
+        .split_whitespace()
+        .find(|w| w.starts_with("tcp/"))
+        .map(|w| w.trim_end_matches(',').to_string())
+        .context("no endpoint in the hub's banner")?;
+    Ok((hub, endpoint))
+}
+
+/// Starts a peer process (`sim-fleet`, `robot-agent`, …) joined to the hub.
+pub fn start_peer(binary: &str, fleet: &str, hub: &str, args: &[&str]) -> anyhow::Result<Proc> {
+    let mut cmd = Command::new(bin(binary)?);
+    cmd.args(net_flags(fleet, Some(hub))).args(["--listen", "tcp/127.0.0.1:0"]).args(args);
+    Proc::spawn(binary, cmd)
+}
+
+/// Runs `operator-hub` with `args` against the fleet, bounded by `within`.
+pub fn hub_cli(fleet: &str, hub: &str, args: &[&str], within: Duration) -> anyhow::Result<Output> {
+    let mut cmd = Command::new(bin("operator-hub")?);
+    cmd.args(net_flags(fleet, Some(hub))).args(args).current_dir(workspace());
+    run_bounded(cmd, within)
+}
+
+/// Runs a command to completion, killing it if it outlives `within`.
+pub fn run_bounded(mut cmd: Command, within: Duration) -> anyhow::Result<Output> {
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped());
+    let child = cmd.spawn()?;
+    let pid = child.id();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(within) {
+        Ok(out) => Ok(out?),
+        Err(_) => {
+            let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+            bail!("{cmd:?} did not finish within {within:?}")
+        }
+    }
+}
+
+/// Polls `check` until it returns `Some`, or fails after `within`.
+pub fn eventually<T>(within: Duration, what: &str, mut check: impl FnMut() -> Option<T>) -> anyhow::Result<T> {
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(v) = check() {
+            return Ok(v);
+        }
+        if Instant::now() > deadline {
+            bail!("timed out after {within:?} waiting for {what}");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// A Zenoh client session to the hub, for reading ground truth and the world model.
+pub async fn client(hub: &str) -> anyhow::Result<zenoh::Session> {
+    let config = fleet_net::local_client_config(&[hub.to_string()])?;
+    Ok(fleet_net::open(config).await?)
+}

@@ -1,0 +1,167 @@
+//! The operator's side: send one utterance, print every reply until the mission ends.
+//! Used by `operator-hub say` and by the demo's prompt.
+
+use std::io::Write;
+use std::time::Duration;
+
+use fleet_net::wire::{self, Counters};
+use schemas::keys::Keys;
+use schemas::mission::{MissionStatus, RobotState};
+use schemas::operator::{OperatorEvent, SayReply, Utterance};
+use serde_json::json;
+use uuid::Uuid;
+use zenoh::Session;
+
+/// How an exchange ended; decides `say`'s exit code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    Succeeded,
+    /// The mission failed, was cancelled or refused, or no final answer came in time.
+    Failed,
+    NotUnderstood,
+    /// The robot asked a question; answer it with another utterance.
+    Asked,
+}
+
+impl Outcome {
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Outcome::Succeeded => 0,
+            Outcome::Failed => 1,
+            Outcome::NotUnderstood => 2,
+            Outcome::Asked => 3,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct SayOptions {
+    pub operator: String,
+    pub robot: Option<String>,
+    pub json: bool,
+    /// How long to wait for the hub's first answer.
+    pub answer_timeout: Duration,
+    /// How long a mission may run before `say` gives up waiting.
+    pub mission_timeout: Duration,
+}
+
+fn status_word(s: MissionStatus) -> &'static str {
+    match s {
+        MissionStatus::Running => "running",
+        MissionStatus::Succeeded => "succeeded",
+        MissionStatus::Failed => "failed",
+        MissionStatus::Canceled => "canceled",
+    }
+}
+
+fn line(out: &mut dyn Write, text: String) {
+    // A closed stdout (a pipe whose reader left) must not abort the exchange.
+    let _ = writeln!(out, "{text}");
+    let _ = out.flush();
+}
+
+/// Sends `text` and prints replies to `out` until the exchange ends.
+pub async fn say(session: &Session, keys: &Keys, options: &SayOptions, text: &str, out: &mut dyn Write) -> anyhow::Result<Outcome> {
+    let counters = Counters::default();
+    let events = session
+        .declare_subscriber(keys.operator_events(&options.operator))
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribing to replies: {e}"))?;
+    let states = session
+        .declare_subscriber(keys.robot_state_all())
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribing to robot states: {e}"))?;
+    let utterance = Utterance {
+        utterance_id: Uuid::new_v4(),
+        operator: options.operator.clone(),
+        robot: options.robot.clone(),
+        text: text.to_string(),
+    };
+    let reply: SayReply = wire::get(session, &keys.hub_say(), &utterance, options.answer_timeout).await?;
+    let (command_id, robot) = match &reply {
+        SayReply::Dispatched { command_id, robot, actions, summary } => {
+            if options.json {
+                line(out, json!({"type": "dispatched", "robot": robot, "command_id": command_id.to_string(), "summary": summary, "actions": serde_json::to_value(actions).unwrap_or_default()}).to_string());
+            } else {
+                line(out, format!("{robot} (understood): {summary}"));
+            }
+            (*command_id, robot.clone())
+        }
+        SayReply::Question { robot, text, candidates } => {
+            if options.json {
+                let c: Vec<_> = candidates.iter().map(|c| json!({"object": c.object.to_string(), "phrase": c.phrase})).collect();
+                line(out, json!({"type": "question", "robot": robot, "text": text, "candidates": c}).to_string());
+            } else {
+                line(out, format!("{robot} asks: {text}"));
+            }
+            return Ok(Outcome::Asked);
+        }
+        SayReply::NotUnderstood { unknown_words, text } => {
+            if options.json {
+                line(out, json!({"type": "not_understood", "unknown_words": unknown_words, "text": text}).to_string());
+            } else {
+                line(out, format!("hub: {text}"));
+            }
+            return Ok(Outcome::NotUnderstood);
+        }
+        SayReply::Refused { text } => {
+            if options.json {
+                line(out, json!({"type": "refused", "text": text}).to_string());
+            } else {
+                line(out, format!("hub: {text}"));
+            }
+            return Ok(Outcome::Failed);
+        }
+    };
+    let print_event = |out: &mut dyn Write, robot: &str, status: MissionStatus, text: &str| {
+        if options.json {
+            line(out, json!({"type": "event", "robot": robot, "command_id": command_id.to_string(), "status": status_word(status), "text": text}).to_string());
+        } else if status.is_final() {
+            line(out, format!("{robot}: {text} [{}]", status_word(status)));
+        } else {
+            line(out, format!("{robot}: {text}"));
+        }
+    };
+    let deadline = tokio::time::Instant::now() + options.mission_timeout;
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep_until(deadline) => {
+                line(out, format!("hub: no final word from {robot} within {:?}", options.mission_timeout));
+                return Ok(Outcome::Failed);
+            }
+            sample = events.recv_async() => {
+                let Ok(sample) = sample else { return Ok(Outcome::Failed) };
+                let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) else { continue };
+                if event.command_id != command_id {
+                    continue;
+                }
+                print_event(out, &event.robot, event.status, &event.text);
+                if event.status.is_final() {
+                    return Ok(if event.status == MissionStatus::Succeeded { Outcome::Succeeded } else { Outcome::Failed });
+                }
+            }
+            sample = states.recv_async() => {
+                // The robot's state names its mission's outcome too: if the final event was
+                // lost on the way, the state still ends the wait.
+                let Ok(sample) = sample else { return Ok(Outcome::Failed) };
+                let Some(state) = wire::decode_sample::<RobotState>(&sample, &counters) else { continue };
+                if let Some((id, status)) = state.mission {
+                    if id == command_id && status.is_final() {
+                        // Give the event a moment to arrive so its words are printed.
+                        if let Ok(Ok(sample)) = tokio::time::timeout(Duration::from_millis(500), events.recv_async()).await {
+                            if let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) {
+                                if event.command_id == command_id {
+                                    print_event(out, &event.robot, event.status, &event.text);
+                                }
+                            }
+                        }
+                        if options.json {
+                            line(out, json!({"type": "status", "robot": state.robot, "command_id": command_id.to_string(), "status": status_word(status)}).to_string());
+                        }
+                        return Ok(if status == MissionStatus::Succeeded { Outcome::Succeeded } else { Outcome::Failed });
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,113 @@
+//! Starting fleet services inside this process, each on its own Zenoh session joined to the
+//! hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context;
+use fleet_net::Shutdown;
+use grounding_service::{GroundingConfig, MinimalGrounder};
+use robot_agent::AgentConfig;
+use schemas::common::Platform;
+use schemas::keys::Keys;
+use schemas::world::WorldObject;
+use sim_fleet::{Scenario, SimConfig};
+use tokio::task::JoinSet;
+use world_model_service::WorldModelConfig;
+
+/// Services running in this process.
+pub struct Services {
+    tasks: JoinSet<(String, anyhow::Result<()>)>,
+    endpoints: Vec<String>,
+    keys: Keys,
+    shutdown: Shutdown,
+}
+
+impl Services {
+    /// `endpoints` are where the hub's router session listens.
+    pub fn new(endpoints: Vec<String>, keys: Keys, shutdown: Shutdown) -> Self {
+        Self { tasks: JoinSet::new(), endpoints, keys, shutdown }
+    }
+
+    pub fn endpoints(&self) -> &[String] {
+        &self.endpoints
+    }
+
+    /// A new client session joined to the hub.
+    pub async fn session(&self) -> anyhow::Result<zenoh::Session> {
+        let config = fleet_net::local_client_config(&self.endpoints)?;
+        Ok(fleet_net::open(config).await?)
+    }
+
+    async fn spawn<F, E>(&mut self, name: String, start: impl FnOnce(zenoh::Session, Shutdown) -> F) -> anyhow::Result<()>
+    where
+        F: std::future::Future<Output = Result<(), E>> + Send + 'static,
+        E: Into<anyhow::Error>,
+    {
+        let session = self.session().await.with_context(|| format!("session for {name}"))?;
+        let fut = start(session, self.shutdown.clone());
+        self.tasks.spawn(async move { (name, fut.await.map_err(Into::into)) });
+        Ok(())
+    }
+
+    pub async fn start_world_model(&mut self, initial: Vec<WorldObject>) -> anyhow::Result<()> {
+        let mut config = WorldModelConfig::new(self.keys.clone());
+        config.initial = initial;
+        self.spawn("world model".into(), |s, sd| world_model_service::run(s, config, sd)).await
+    }
+
+    pub async fn start_grounding(&mut self) -> anyhow::Result<()> {
+        let config = GroundingConfig {
+            keys: self.keys.clone(),
+            grounder: Arc::new(MinimalGrounder::default()),
+            world_timeout: Duration::from_secs(2),
+        };
+        self.spawn("grounding".into(), |s, sd| grounding_service::run(s, config, sd)).await
+    }
+
+    pub async fn start_simulator(&mut self, scenario: Scenario, speed: f64, seed: Option<u64>) -> anyhow::Result<()> {
+        let mut config = SimConfig::new(scenario, self.keys.clone());
+        config.speed = speed;
+        if let Some(seed) = seed {
+            config.seed = seed;
+        }
+        self.spawn("simulator".into(), |s, sd| sim_fleet::run(s, config, sd)).await
+    }
+
+    pub async fn start_agent(&mut self, name: &str, platform: Platform) -> anyhow::Result<()> {
+        let config = AgentConfig::new(name, platform, self.keys.clone());
+        self.spawn(format!("agent {name}"), |s, sd| robot_agent::run(s, config, sd)).await
+    }
+
+    /// Waits until any service stops; returns its name and result.
+    pub async fn next_exit(&mut self) -> Option<(String, anyhow::Result<()>)> {
+        match self.tasks.join_next().await? {
+            Ok(done) => Some(done),
+            Err(e) => Some(("a service".into(), Err(anyhow::anyhow!("crashed: {e}")))),
+        }
+    }
+
+    /// Stops every service and waits for them, up to `grace`.
+    pub async fn stop(mut self, grace: Duration) {
+        self.shutdown.trigger();
+        let drain = async {
+            while let Some(done) = self.tasks.join_next().await {
+                if let Ok((name, Err(e))) = done {
+                    tracing::warn!("{name} stopped with an error: {e:#}");
+                }
+            }
+        };
+        if tokio::time::timeout(grace, drain).await.is_err() {
+            self.tasks.abort_all();
+        }
+    }
+}
+
+impl Services {
+    /// Runs the hub itself on `session` (the router session the others joined).
+    pub fn start_hub(&mut self, session: zenoh::Session) {
+        let config = crate::hub::HubConfig::new(self.keys.clone());
+        let shutdown = self.shutdown.clone();
+        self.tasks.spawn(async move { ("hub".to_string(), crate::hub::run(session, config, shutdown).await.map_err(Into::into)) });
+    }
+}

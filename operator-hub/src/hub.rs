@@ -1,0 +1,312 @@
+//! The hub service: routes operators' utterances through grounding to robots, keeps each
+//! operator's dialogue context, tracks the fleet, and relays robots' replies to operators.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use fleet_net::wire::{self, Counters};
+use fleet_net::{Shutdown, WireError};
+use schemas::grounding::{DialogueContext, GroundReply, GroundRequest, Grounding, PendingQuestion, RobotContext};
+use schemas::keys::Keys;
+use schemas::mission::{AckOutcome, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState};
+use schemas::operator::{OperatorEvent, Roster, RosterEntry, RosterQuery, SayReply, Utterance};
+use uuid::Uuid;
+use zenoh::Session;
+use zenoh::sample::SampleKind;
+
+#[derive(Debug, Clone)]
+pub struct HubConfig {
+    pub keys: Keys,
+    /// How long grounding may take.
+    pub grounding_timeout: Duration,
+    /// How long a robot may take to acknowledge one attempt of a command.
+    pub command_timeout: Duration,
+    /// Attempts per command (same command id, so the robot runs it once).
+    pub command_attempts: u32,
+}
+
+impl HubConfig {
+    pub fn new(keys: Keys) -> Self {
+        Self {
+            keys,
+            grounding_timeout: Duration::from_secs(5),
+            command_timeout: Duration::from_secs(2),
+            command_attempts: 3,
+        }
+    }
+}
+
+/// What the hub knows of one robot.
+#[derive(Debug, Clone, Default)]
+struct RobotInfo {
+    state: Option<RobotState>,
+    heard_at: Option<Instant>,
+}
+
+#[derive(Default)]
+struct HubState {
+    /// Robots whose liveliness token is present.
+    alive: BTreeMap<String, RobotInfo>,
+    /// Dialogue context per operator.
+    dialogues: HashMap<String, Dialogue>,
+    /// Which operator a command belongs to, for relaying its events.
+    commands: HashMap<Uuid, String>,
+}
+
+#[derive(Default, Clone)]
+struct Dialogue {
+    context: DialogueContext,
+    /// Robot the pending question is about.
+    robot: Option<String>,
+}
+
+type Shared = Arc<Mutex<HubState>>;
+
+fn lock(state: &Shared) -> std::sync::MutexGuard<'_, HubState> {
+    // The state holds plain maps; a panic elsewhere cannot leave them half-updated.
+    state.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
+    move |e| WireError::Zenoh { key: key.to_string(), message: e.to_string() }
+}
+
+/// Runs the hub until `shutdown` fires.
+pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Result<(), WireError> {
+    let keys = config.keys.clone();
+    let state: Shared = Arc::default();
+    let counters = Arc::new(Counters::default());
+
+    let alive_key = keys.alive("hub", "hub");
+    let _token = session.liveliness().declare_token(&alive_key).await.map_err(zenoh_err(&alive_key))?;
+    let robots_key = keys.alive_robots();
+    let liveliness = session
+        .liveliness()
+        .declare_subscriber(&robots_key)
+        .history(true)
+        .await
+        .map_err(zenoh_err(&robots_key))?;
+    let state_key = keys.robot_state_all();
+    let states = session.declare_subscriber(&state_key).await.map_err(zenoh_err(&state_key))?;
+    let mission_key = keys.robot_mission_all();
+    let missions = session.declare_subscriber(&mission_key).await.map_err(zenoh_err(&mission_key))?;
+    let say_key = keys.hub_say();
+    let says = session.declare_queryable(&say_key).await.map_err(zenoh_err(&say_key))?;
+    let roster_key = keys.hub_roster();
+    let rosters = session.declare_queryable(&roster_key).await.map_err(zenoh_err(&roster_key))?;
+    tracing::info!(fleet = %keys.fleet(), "hub serving");
+
+    loop {
+        tokio::select! {
+            _ = shutdown.wait() => break,
+            sample = liveliness.recv_async() => {
+                let Ok(sample) = sample else { break };
+                let Some(robot) = keys.robot_from_alive(sample.key_expr().as_str()).map(str::to_string) else { continue };
+                let mut s = lock(&state);
+                match sample.kind() {
+                    SampleKind::Put => {
+                        tracing::info!(%robot, "robot joined");
+                        s.alive.entry(robot).or_default();
+                    }
+                    SampleKind::Delete => {
+                        tracing::warn!(%robot, "robot lost");
+                        s.alive.remove(&robot);
+                    }
+                }
+            }
+            sample = states.recv_async() => {
+                let Ok(sample) = sample else { break };
+                if let Some(robot_state) = wire::decode_sample::<RobotState>(&sample, &counters) {
+                    let mut s = lock(&state);
+                    // A state published just before a robot was declared lost must not revive it.
+                    if let Some(info) = s.alive.get_mut(&robot_state.robot) {
+                        info.state = Some(robot_state);
+                        info.heard_at = Some(Instant::now());
+                    }
+                }
+            }
+            sample = missions.recv_async() => {
+                let Ok(sample) = sample else { break };
+                let Some(event) = wire::decode_sample::<MissionEvent>(&sample, &counters) else { continue };
+                let operator = {
+                    let mut s = lock(&state);
+                    let op = s.commands.get(&event.command_id).cloned();
+                    if event.status.is_final() {
+                        s.commands.remove(&event.command_id);
+                    }
+                    op
+                };
+                if let Some(operator) = operator {
+                    let relayed = OperatorEvent { command_id: event.command_id, robot: event.robot, status: event.status, text: event.text };
+                    if let Err(e) = wire::put(&session, &keys.operator_events(&operator), &relayed).await {
+                        tracing::error!("reply to {operator} lost: {e}");
+                    }
+                }
+            }
+            query = rosters.recv_async() => {
+                let Ok(query) = query else { break };
+                if wire::decode_query::<RosterQuery>(&query, &counters).await.is_some() {
+                    let roster = roster(&lock(&state));
+                    if let Err(e) = wire::reply(&query, &roster).await {
+                        tracing::warn!("roster reply: {e}");
+                    }
+                }
+            }
+            query = says.recv_async() => {
+                let Ok(query) = query else { break };
+                let Some(utterance) = wire::decode_query::<Utterance>(&query, &counters).await else { continue };
+                // Grounding and command delivery take round trips: answer each utterance in
+                // its own task so one slow robot does not hold up other operators.
+                let (session, config, state) = (session.clone(), config.clone(), state.clone());
+                tokio::spawn(async move {
+                    let reply = handle_utterance(&session, &config, &state, utterance).await;
+                    if let Err(e) = wire::reply(&query, &reply).await {
+                        tracing::warn!("say reply: {e}");
+                    }
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn roster(s: &HubState) -> Roster {
+    Roster {
+        robots: s
+            .alive
+            .iter()
+            .map(|(name, info)| RosterEntry {
+                robot: name.clone(),
+                platform: info.state.as_ref().map(|st| st.platform),
+                pose: info.state.as_ref().map(|st| st.pose),
+                battery: info.state.as_ref().map(|st| st.battery),
+                mission: info.state.as_ref().and_then(|st| st.mission),
+                last_seen_ms: info.heard_at.map(|t| t.elapsed().as_millis() as u64),
+            })
+            .collect(),
+    }
+}
+
+/// Splits a leading robot name off the text: "husky, go to the cone" → ("husky", "go to the cone").
+pub fn split_addressee<'t>(text: &'t str, robots: &[String]) -> Option<(String, &'t str)> {
+    let trimmed = text.trim_start();
+    let end = trimmed.find(|c: char| c.is_whitespace() || c == ',' || c == ':').unwrap_or(trimmed.len());
+    let first = &trimmed[..end];
+    let robot = robots.iter().find(|r| r.eq_ignore_ascii_case(first))?;
+    let rest = trimmed[end..].trim_start_matches([',', ':']).trim_start();
+    Some((robot.clone(), rest))
+}
+
+async fn handle_utterance(session: &Session, config: &HubConfig, state: &Shared, u: Utterance) -> SayReply {
+    let (robots, dialogue) = {
+        let s = lock(state);
+        (s.alive.keys().cloned().collect::<Vec<_>>(), s.dialogues.get(&u.operator).cloned().unwrap_or_default())
+    };
+    // Who is addressed: the explicit robot, a name said first, the robot a pending question is
+    // about, or the only robot there is.
+    let (robot, text) = match (&u.robot, split_addressee(&u.text, &robots)) {
+        (Some(r), _) => (r.clone(), u.text.trim().to_string()),
+        (None, Some((r, rest))) => (r, rest.to_string()),
+        (None, None) => match (&dialogue.robot, robots.as_slice()) {
+            (Some(r), _) if dialogue.context.pending.is_some() => (r.clone(), u.text.trim().to_string()),
+            (_, [only]) => (only.clone(), u.text.trim().to_string()),
+            (_, []) => return SayReply::Refused { text: "No robot is connected to the fleet.".into() },
+            (_, many) => {
+                return SayReply::Refused {
+                    text: format!("Which robot? Address one by name, e.g. \"{}, {}\" (robots: {}).", many[0], u.text.trim(), many.join(", ")),
+                };
+            }
+        },
+    };
+    let robot_context = {
+        let s = lock(state);
+        match s.alive.get(&robot) {
+            None => {
+                return SayReply::Refused {
+                    text: format!("I don't know a robot named {robot:?} (robots: {}).", if robots.is_empty() { "none".into() } else { robots.join(", ") }),
+                };
+            }
+            Some(info) => info.state.as_ref().map(|st| RobotContext { name: robot.clone(), pose: st.pose, capabilities: st.capabilities.clone() }),
+        }
+    };
+    let mut context = dialogue.context.clone();
+    if dialogue.robot.as_deref() != Some(robot.as_str()) {
+        context.pending = None;
+    }
+    let request = GroundRequest { utterance: text.clone(), robot: robot_context, context };
+    let reply = match wire::get::<GroundRequest, GroundReply>(session, &config.keys.grounding(), &request, config.grounding_timeout).await {
+        Ok(r) => r,
+        Err(e) => return SayReply::Refused { text: format!("Grounding is unavailable: {e}") },
+    };
+    match reply.grounding {
+        Grounding::Actions { actions, summary } => {
+            let command = RobotCommand {
+                command_id: Uuid::new_v4(),
+                operator: u.operator.clone(),
+                utterance: text,
+                body: CommandBody::Execute(Mission { actions: actions.clone() }),
+            };
+            lock(state).commands.insert(command.command_id, u.operator.clone());
+            match deliver(session, config, &robot, &command).await {
+                Ok(()) => {
+                    let mut s = lock(state);
+                    let d = s.dialogues.entry(u.operator.clone()).or_default();
+                    d.context = DialogueContext { pending: None, previous_actions: actions.clone() };
+                    d.robot = Some(robot.clone());
+                    SayReply::Dispatched { command_id: command.command_id, robot, actions, summary }
+                }
+                Err(text) => {
+                    lock(state).commands.remove(&command.command_id);
+                    SayReply::Refused { text }
+                }
+            }
+        }
+        Grounding::Ambiguous { question, candidates } => {
+            let mut s = lock(state);
+            let d = s.dialogues.entry(u.operator.clone()).or_default();
+            // An answer that is itself ambiguous keeps the original command pending.
+            let original = d.context.pending.as_ref().map_or(text, |p| p.utterance.clone());
+            d.context.pending = Some(PendingQuestion { utterance: original, question: question.clone(), candidates: candidates.clone() });
+            d.robot = Some(robot.clone());
+            SayReply::Question { robot, text: question, candidates }
+        }
+        Grounding::NoReferent { text } => SayReply::Refused { text },
+        Grounding::NotUnderstood { unknown_words, text } => SayReply::NotUnderstood { unknown_words, text },
+    }
+}
+
+/// Sends a command, retrying with the same id until the robot acknowledges it.
+async fn deliver(session: &Session, config: &HubConfig, robot: &str, command: &RobotCommand) -> Result<(), String> {
+    let key = config.keys.robot_cmd(robot);
+    let mut last_error = String::new();
+    for attempt in 1..=config.command_attempts.max(1) {
+        match wire::get::<RobotCommand, CommandAck>(session, &key, command, config.command_timeout).await {
+            Ok(ack) => {
+                return match ack.outcome {
+                    AckOutcome::Accepted | AckOutcome::Duplicate => Ok(()),
+                    AckOutcome::Rejected { reason } => Err(format!("{robot}: {reason}.")),
+                };
+            }
+            Err(e) => {
+                tracing::warn!(%robot, attempt, "command not acknowledged: {e}");
+                last_error = e.to_string();
+            }
+        }
+    }
+    Err(format!("{robot} did not acknowledge the command: {last_error}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_addressee;
+
+    #[test]
+    fn a_leading_robot_name_addresses_the_robot() {
+        let robots = vec!["husky".to_string(), "roman".to_string()];
+        assert_eq!(split_addressee("husky, drive to the cone", &robots), Some(("husky".into(), "drive to the cone")));
+        assert_eq!(split_addressee("Roman: report", &robots), Some(("roman".into(), "report")));
+        assert_eq!(split_addressee("drive to the cone", &robots), None);
+        assert_eq!(split_addressee("huskyx go", &robots), None);
+    }
+}
