@@ -94,9 +94,8 @@ impl NetArgs {
     pub fn to_config(&self, default_mode: Mode) -> Result<zenoh::Config, WireError> {
         self.validate()?;
         let mut config = match &self.config {
-            Some(path) => zenoh::Config::from_file(path).map_err(|e| {
-                WireError::Config(format!("zenoh config {}: {e}", path.display()))
-            })?,
+            Some(path) => zenoh::Config::from_file(path)
+                .map_err(|e| WireError::Config(format!("zenoh config {}: {e}", path.display())))?,
             None => zenoh::Config::default(),
         };
         let mode = self.mode.unwrap_or(default_mode);
@@ -119,9 +118,9 @@ impl NetArgs {
             insert(&mut config, "scouting/multicast/enabled", "false")?;
         }
         for pair in &self.cfg {
-            let (key, value) = pair.split_once(':').ok_or_else(|| {
-                WireError::Config(format!("--cfg {pair:?}: expected KEY:VALUE"))
-            })?;
+            let (key, value) = pair
+                .split_once(':')
+                .ok_or_else(|| WireError::Config(format!("--cfg {pair:?}: expected KEY:VALUE")))?;
             insert(&mut config, key, value)?;
         }
         Ok(config)

@@ -23,7 +23,9 @@ pub use wire::{Counters, WireError};
 
 /// Opens a Zenoh session, naming the failure in terms a user can act on.
 pub async fn open(config: zenoh::Config) -> Result<zenoh::Session, WireError> {
-    zenoh::open(config).await.map_err(|e| WireError::Open(e.to_string()))
+    zenoh::open(config)
+        .await
+        .map_err(|e| WireError::Open(e.to_string()))
 }
 
 /// The TCP locators `session` listens on, as endpoints another session can connect to.

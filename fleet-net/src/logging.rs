@@ -2,11 +2,10 @@
 
 /// Logs to stderr, filtered by `RUST_LOG` (default `info`, with zenoh's own chatter at `warn`).
 pub fn init() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| {
-            let level = DEFAULT_LEVEL.get().map_or("info", String::as_str);
-            tracing_subscriber::EnvFilter::new(format!("{level},zenoh=warn"))
-        });
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        let level = DEFAULT_LEVEL.get().map_or("info", String::as_str);
+        tracing_subscriber::EnvFilter::new(format!("{level},zenoh=warn"))
+    });
     // A second call (several services in one test process) keeps the first subscriber.
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)

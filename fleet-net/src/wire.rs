@@ -107,10 +107,13 @@ pub async fn decode_query<Q: Message>(query: &Query, counters: &Counters) -> Opt
 pub async fn reply<M: Message>(query: &Query, msg: &M) -> Result<(), WireError> {
     let key = query.key_expr().clone();
     let bytes = encode(msg)?;
-    query.reply(key.clone(), bytes).await.map_err(|e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    })
+    query
+        .reply(key.clone(), bytes)
+        .await
+        .map_err(|e| WireError::Zenoh {
+            key: key.to_string(),
+            message: e.to_string(),
+        })
 }
 
 /// Answers `query` with a [`ServiceError`]; a failure to answer is only logged, since the

@@ -50,15 +50,22 @@ impl Grounder for MinimalGrounder {
         let verb = tokens.iter().find_map(|t| self.lexicon.verb(t));
         let (reference, unknown) = self.reference(&tokens);
 
-        if verb.is_none() {
-            if let Some(pending) = &request.context.pending {
-                return self.answer(request, world, pending, &reference, unknown, viewpoint);
-            }
+        if verb.is_none()
+            && let Some(pending) = &request.context.pending
+        {
+            return self.answer(request, world, pending, &reference, unknown, viewpoint);
         }
-        let reply = |grounding, considered| GroundReply { grounding, world_revision: world.revision, considered };
+        let reply = |grounding, considered| GroundReply {
+            grounding,
+            world_revision: world.revision,
+            considered,
+        };
         match verb {
             Some("report") => reply(
-                Grounding::Actions { actions: vec![Action::Report], summary: "report what I see".into() },
+                Grounding::Actions {
+                    actions: vec![Action::Report],
+                    summary: "report what I see".into(),
+                },
                 vec![],
             ),
             Some("navigate") if reference.class.is_some() => {
@@ -68,11 +75,24 @@ impl Grounder for MinimalGrounder {
             }
             _ => {
                 let text = if unknown.is_empty() {
-                    format!("I did not understand \"{}\": try \"drive to the cone\" or \"report\".", request.utterance.trim())
+                    format!(
+                        "I did not understand \"{}\": try \"drive to the cone\" or \"report\".",
+                        request.utterance.trim()
+                    )
                 } else {
-                    format!("I don't know the word{} {}.", if unknown.len() > 1 { "s" } else { "" }, quoted(&unknown))
+                    format!(
+                        "I don't know the word{} {}.",
+                        if unknown.len() > 1 { "s" } else { "" },
+                        quoted(&unknown)
+                    )
                 };
-                reply(Grounding::NotUnderstood { unknown_words: unknown, text }, vec![])
+                reply(
+                    Grounding::NotUnderstood {
+                        unknown_words: unknown,
+                        text,
+                    },
+                    vec![],
+                )
             }
         }
     }
@@ -115,15 +135,25 @@ impl MinimalGrounder {
 
     /// World objects that fit the reference's class or label, ordered left to right as the
     /// robot sees them.
-    fn candidates(&self, world: &WorldSnapshot, r: &Reference, viewpoint: Pose2) -> Vec<WorldObject> {
+    fn candidates(
+        &self,
+        world: &WorldSnapshot,
+        r: &Reference,
+        viewpoint: Pose2,
+    ) -> Vec<WorldObject> {
         let mut found: Vec<WorldObject> = world
             .objects
             .iter()
             .filter(|o| match (&r.class, &r.label) {
                 (Some(c), Some(label)) if c == "waypoint" => {
-                    o.category == Category::Waypoint && o.label.as_ref().is_some_and(|l| l.eq_ignore_ascii_case(label))
+                    o.category == Category::Waypoint
+                        && o.label
+                            .as_ref()
+                            .is_some_and(|l| l.eq_ignore_ascii_case(label))
                 }
-                (Some(c), _) => o.object_type == *c && matches!(o.category, Category::Object | Category::Person),
+                (Some(c), _) => {
+                    o.object_type == *c && matches!(o.category, Category::Object | Category::Person)
+                }
                 _ => false,
             })
             .cloned()
@@ -142,9 +172,14 @@ impl MinimalGrounder {
         let chosen = select(candidates, r.spatial.as_deref(), r.ordinal, viewpoint);
         match chosen.as_slice() {
             [] if class == "waypoint" => Grounding::NoReferent {
-                text: format!("I don't know a waypoint {}.", r.label.as_deref().unwrap_or("with that name")),
+                text: format!(
+                    "I don't know a waypoint {}.",
+                    r.label.as_deref().unwrap_or("with that name")
+                ),
             },
-            [] => Grounding::NoReferent { text: format!("I don't see {} {word}.", article(word)) },
+            [] => Grounding::NoReferent {
+                text: format!("I don't see {} {word}.", article(word)),
+            },
             [one] => {
                 let phrase = match (&one.label, class) {
                     (Some(l), "waypoint") => format!("waypoint {l}"),
@@ -170,7 +205,10 @@ impl MinimalGrounder {
             many => {
                 let candidates: Vec<Candidate> = describe(many, word);
                 let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
-                Grounding::Ambiguous { question: format!("Did you mean {}?", or_list(&phrases)), candidates }
+                Grounding::Ambiguous {
+                    question: format!("Did you mean {}?", or_list(&phrases)),
+                    candidates,
+                }
             }
         }
     }
@@ -191,19 +229,43 @@ impl MinimalGrounder {
             .filter_map(|c| world.objects.iter().find(|o| o.id == c.object).cloned())
             .collect();
         let mut ordered = asked.clone();
-        ordered.sort_by(|a, b| viewpoint.to_local(b.pose.position()).y.total_cmp(&viewpoint.to_local(a.pose.position()).y));
-        let chosen = select(&ordered, answer.spatial.as_deref(), answer.ordinal, viewpoint);
-        let narrowed = if answer.spatial.is_none() && answer.ordinal.is_none() { ordered.clone() } else { chosen };
+        ordered.sort_by(|a, b| {
+            viewpoint
+                .to_local(b.pose.position())
+                .y
+                .total_cmp(&viewpoint.to_local(a.pose.position()).y)
+        });
+        let chosen = select(
+            &ordered,
+            answer.spatial.as_deref(),
+            answer.ordinal,
+            viewpoint,
+        );
+        let narrowed = if answer.spatial.is_none() && answer.ordinal.is_none() {
+            ordered.clone()
+        } else {
+            chosen
+        };
         if narrowed.len() == ordered.len() && !unknown.is_empty() {
-            let text = format!("I don't know the word{} {}.", if unknown.len() > 1 { "s" } else { "" }, quoted(&unknown));
+            let text = format!(
+                "I don't know the word{} {}.",
+                if unknown.len() > 1 { "s" } else { "" },
+                quoted(&unknown)
+            );
             return GroundReply {
-                grounding: Grounding::NotUnderstood { unknown_words: unknown, text },
+                grounding: Grounding::NotUnderstood {
+                    unknown_words: unknown,
+                    text,
+                },
                 world_revision: world.revision,
                 considered: vec![],
             };
         }
         // Re-ground the original command in a world holding only the chosen candidates.
-        let restricted = WorldSnapshot { revision: world.revision, objects: narrowed };
+        let restricted = WorldSnapshot {
+            revision: world.revision,
+            objects: narrowed,
+        };
         let original = GroundRequest {
             utterance: pending.utterance.clone(),
             robot: request.robot.clone(),
@@ -213,11 +275,11 @@ impl MinimalGrounder {
         if let Grounding::Actions { actions, summary } = &mut reply.grounding {
             let mut by_answer = None;
             for a in actions.iter_mut() {
-                if let Action::Navigate { goal, .. } = a {
-                    if let Some(c) = pending.candidates.iter().find(|c| c.object == goal.object) {
-                        goal.phrase = c.phrase.clone();
-                        by_answer = Some(c.phrase.clone());
-                    }
+                if let Action::Navigate { goal, .. } = a
+                    && let Some(c) = pending.candidates.iter().find(|c| c.object == goal.object)
+                {
+                    goal.phrase = c.phrase.clone();
+                    by_answer = Some(c.phrase.clone());
                 }
             }
             if let Some(phrase) = by_answer {
@@ -229,7 +291,12 @@ impl MinimalGrounder {
 }
 
 /// Picks candidates (ordered left to right) by a spatial word or an ordinal.
-fn select(ordered: &[WorldObject], spatial: Option<&str>, ordinal: Option<usize>, viewpoint: Pose2) -> Vec<WorldObject> {
+fn select(
+    ordered: &[WorldObject],
+    spatial: Option<&str>,
+    ordinal: Option<usize>,
+    viewpoint: Pose2,
+) -> Vec<WorldObject> {
     let dist = |o: &WorldObject| viewpoint.position().distance(o.pose.position());
     let pick = |o: Option<&WorldObject>| o.cloned().into_iter().collect::<Vec<_>>();
     if ordered.len() <= 1 {
@@ -263,7 +330,10 @@ fn describe(ordered: &[WorldObject], word: &str) -> Vec<Candidate> {
                 (_, i) if i == n - 1 => format!("the rightmost {word}"),
                 (_, i) => format!("the {} {word} from the left", ordinal_word(i + 1)),
             };
-            Candidate { object: o.id, phrase }
+            Candidate {
+                object: o.id,
+                phrase,
+            }
         })
         .collect()
 }
@@ -289,14 +359,18 @@ fn or_list(items: &[&str]) -> String {
 }
 
 fn article(word: &str) -> &'static str {
-    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
     use schemas::common::Vec2;
+    use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
     use schemas::world::{Geometry, Source};
     use std::collections::BTreeMap;
     use uuid::Uuid;
@@ -321,13 +395,20 @@ mod tests {
     }
 
     fn world(objects: Vec<WorldObject>) -> WorldSnapshot {
-        WorldSnapshot { revision: 5, objects }
+        WorldSnapshot {
+            revision: 5,
+            objects,
+        }
     }
 
     fn request(text: &str) -> GroundRequest {
         GroundRequest {
             utterance: text.into(),
-            robot: Some(RobotContext { name: "husky".into(), pose: Pose2::default(), capabilities: vec![] }),
+            robot: Some(RobotContext {
+                name: "husky".into(),
+                pose: Pose2::default(),
+                capabilities: vec![],
+            }),
             context: DialogueContext::default(),
         }
     }
@@ -345,10 +426,21 @@ mod tests {
     #[test]
     fn one_cone_is_a_navigation_goal() {
         let cone = obj("cone", Category::Object, None, 6.0, 1.5);
-        let w = world(vec![cone.clone(), obj("barrel", Category::Object, None, 3.0, 0.0)]);
+        let w = world(vec![
+            cone.clone(),
+            obj("barrel", Category::Object, None, 3.0, 0.0),
+        ]);
         let g = MinimalGrounder::default();
-        for text in ["drive to the cone", "Go to the CONE.", "navigate to the traffic cone"] {
-            assert_eq!(goal_of(&g.ground(&request(text), &w).grounding), cone.id, "{text}");
+        for text in [
+            "drive to the cone",
+            "Go to the CONE.",
+            "navigate to the traffic cone",
+        ] {
+            assert_eq!(
+                goal_of(&g.ground(&request(text), &w).grounding),
+                cone.id,
+                "{text}"
+            );
         }
     }
 
@@ -357,8 +449,14 @@ mod tests {
         let alpha = obj("waypoint", Category::Waypoint, Some("alpha"), 10.0, -3.0);
         let w = world(vec![alpha.clone()]);
         let g = MinimalGrounder::default();
-        assert_eq!(goal_of(&g.ground(&request("go to waypoint alpha"), &w).grounding), alpha.id);
-        assert!(matches!(g.ground(&request("go to waypoint zulu"), &w).grounding, Grounding::NoReferent { .. }));
+        assert_eq!(
+            goal_of(&g.ground(&request("go to waypoint alpha"), &w).grounding),
+            alpha.id
+        );
+        assert!(matches!(
+            g.ground(&request("go to waypoint zulu"), &w).grounding,
+            Grounding::NoReferent { .. }
+        ));
     }
 
     #[test]
@@ -368,14 +466,27 @@ mod tests {
         let w = world(vec![right.clone(), left.clone()]);
         let g = MinimalGrounder::default();
         let reply = g.ground(&request("drive to the cone"), &w);
-        let Grounding::Ambiguous { question, candidates } = reply.grounding else { panic!("should ask") };
+        let Grounding::Ambiguous {
+            question,
+            candidates,
+        } = reply.grounding
+        else {
+            panic!("should ask")
+        };
         assert_eq!(question, "Did you mean the left cone or the right cone?");
         let mut answer = request("the right one");
-        answer.context.pending = Some(PendingQuestion { utterance: "drive to the cone".into(), question, candidates });
+        answer.context.pending = Some(PendingQuestion {
+            utterance: "drive to the cone".into(),
+            question,
+            candidates,
+        });
         assert_eq!(goal_of(&g.ground(&answer, &w).grounding), right.id);
         answer.utterance = "the left cone".into();
         assert_eq!(goal_of(&g.ground(&answer, &w).grounding), left.id);
-        assert_eq!(goal_of(&g.ground(&request("drive to the left cone"), &w).grounding), left.id);
+        assert_eq!(
+            goal_of(&g.ground(&request("drive to the left cone"), &w).grounding),
+            left.id
+        );
     }
 
     #[test]
@@ -386,8 +497,13 @@ mod tests {
             obj("cone", Category::Object, None, 6.0, -2.0),
         ]);
         let reply = MinimalGrounder::default().ground(&request("drive to the cone"), &w);
-        let Grounding::Ambiguous { question, .. } = reply.grounding else { panic!("should ask") };
-        assert_eq!(question, "Did you mean the leftmost cone, the middle cone, or the rightmost cone?");
+        let Grounding::Ambiguous { question, .. } = reply.grounding else {
+            panic!("should ask")
+        };
+        assert_eq!(
+            question,
+            "Did you mean the leftmost cone, the middle cone, or the rightmost cone?"
+        );
     }
 
     #[test]
@@ -395,7 +511,10 @@ mod tests {
         let g = MinimalGrounder::default();
         let w = world(vec![]);
         match g.ground(&request("flarb to the zorp"), &w).grounding {
-            Grounding::NotUnderstood { unknown_words, text } => {
+            Grounding::NotUnderstood {
+                unknown_words,
+                text,
+            } => {
                 assert_eq!(unknown_words, ["flarb", "zorp"]);
                 assert!(text.contains("\"flarb\""), "{text}");
             }
@@ -413,7 +532,8 @@ mod tests {
 
     #[test]
     fn the_shipped_lexicon_parses() {
-        let l = Lexicon::parse("data/lexicon.toml", crate::lexicon::DEFAULT_LEXICON).expect("parses");
+        let l =
+            Lexicon::parse("data/lexicon.toml", crate::lexicon::DEFAULT_LEXICON).expect("parses");
         assert_eq!(l.verb("drive"), Some("navigate"));
     }
 }

@@ -26,7 +26,10 @@ pub struct Lexicon {
 
 impl Lexicon {
     pub fn parse(file: &str, text: &str) -> Result<Lexicon, LexiconError> {
-        toml::from_str(text).map_err(|e| LexiconError { file: file.into(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| LexiconError {
+            file: file.into(),
+            message: e.to_string(),
+        })
     }
 
     pub fn shipped() -> Lexicon {
@@ -36,11 +39,17 @@ impl Lexicon {
     }
 
     pub fn verb(&self, word: &str) -> Option<&str> {
-        self.verbs.iter().find(|(_, ws)| ws.iter().any(|w| w == word)).map(|(v, _)| v.as_str())
+        self.verbs
+            .iter()
+            .find(|(_, ws)| ws.iter().any(|w| w == word))
+            .map(|(v, _)| v.as_str())
     }
 
     pub fn spatial(&self, word: &str) -> Option<&str> {
-        self.spatial.iter().find(|(_, ws)| ws.iter().any(|w| w == word)).map(|(s, _)| s.as_str())
+        self.spatial
+            .iter()
+            .find(|(_, ws)| ws.iter().any(|w| w == word))
+            .map(|(s, _)| s.as_str())
     }
 
     pub fn is_function_word(&self, word: &str) -> bool {
@@ -53,7 +62,8 @@ impl Lexicon {
         for (class, phrases) in &self.classes {
             for phrase in phrases {
                 let words: Vec<&str> = phrase.split_whitespace().collect();
-                let matches = words.len() <= tokens.len() && words.iter().zip(tokens).all(|(w, t)| w == t);
+                let matches =
+                    words.len() <= tokens.len() && words.iter().zip(tokens).all(|(w, t)| w == t);
                 if matches && best.is_none_or(|(_, n)| words.len() > n) {
                     best = Some((class.as_str(), words.len()));
                 }
@@ -64,6 +74,10 @@ impl Lexicon {
 
     /// The word people use for a class ("pelican-case" → "pelican case").
     pub fn class_word<'a>(&'a self, class: &'a str) -> &'a str {
-        self.classes.get(class).and_then(|p| p.first()).map(String::as_str).unwrap_or(class)
+        self.classes
+            .get(class)
+            .and_then(|p| p.first())
+            .map(String::as_str)
+            .unwrap_or(class)
     }
 }

@@ -27,7 +27,8 @@ async fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     let lexicon = match &cli.lexicon {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
             Lexicon::parse(&path.display().to_string(), &text)?
         }
         None => Lexicon::shipped(),

@@ -21,17 +21,31 @@ pub struct GroundingConfig {
 }
 
 fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh { key: key.to_string(), message: e.to_string() }
+    move |e| WireError::Zenoh {
+        key: key.to_string(),
+        message: e.to_string(),
+    }
 }
 
 /// Serves grounding requests until `shutdown` fires.
-pub async fn run(session: Session, config: GroundingConfig, shutdown: Shutdown) -> Result<(), WireError> {
+pub async fn run(
+    session: Session,
+    config: GroundingConfig,
+    shutdown: Shutdown,
+) -> Result<(), WireError> {
     let keys = config.keys;
     let counters = Counters::default();
     let alive_key = keys.alive("grounding", "grounding");
-    let _token = session.liveliness().declare_token(&alive_key).await.map_err(zenoh_err(&alive_key))?;
+    let _token = session
+        .liveliness()
+        .declare_token(&alive_key)
+        .await
+        .map_err(zenoh_err(&alive_key))?;
     let key = keys.grounding();
-    let queries = session.declare_queryable(&key).await.map_err(zenoh_err(&key))?;
+    let queries = session
+        .declare_queryable(&key)
+        .await
+        .map_err(zenoh_err(&key))?;
     tracing::info!("grounding serving");
     loop {
         tokio::select! {

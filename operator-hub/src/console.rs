@@ -61,7 +61,13 @@ fn line(out: &mut dyn Write, text: String) {
 }
 
 /// Sends `text` and prints replies to `out` until the exchange ends.
-pub async fn say(session: &Session, keys: &Keys, options: &SayOptions, text: &str, out: &mut dyn Write) -> anyhow::Result<Outcome> {
+pub async fn say(
+    session: &Session,
+    keys: &Keys,
+    options: &SayOptions,
+    text: &str,
+    out: &mut dyn Write,
+) -> anyhow::Result<Outcome> {
     let counters = Counters::default();
     let events = session
         .declare_subscriber(keys.operator_events(&options.operator))
@@ -77,9 +83,15 @@ pub async fn say(session: &Session, keys: &Keys, options: &SayOptions, text: &st
         robot: options.robot.clone(),
         text: text.to_string(),
     };
-    let reply: SayReply = wire::get(session, &keys.hub_say(), &utterance, options.answer_timeout).await?;
+    let reply: SayReply =
+        wire::get(session, &keys.hub_say(), &utterance, options.answer_timeout).await?;
     let (command_id, robot) = match &reply {
-        SayReply::Dispatched { command_id, robot, actions, summary } => {
+        SayReply::Dispatched {
+            command_id,
+            robot,
+            actions,
+            summary,
+        } => {
             if options.json {
                 line(out, json!({"type": "dispatched", "robot": robot, "command_id": command_id.to_string(), "summary": summary, "actions": serde_json::to_value(actions).unwrap_or_default()}).to_string());
             } else {
@@ -87,18 +99,36 @@ pub async fn say(session: &Session, keys: &Keys, options: &SayOptions, text: &st
             }
             (*command_id, robot.clone())
         }
-        SayReply::Question { robot, text, candidates } => {
+        SayReply::Question {
+            robot,
+            text,
+            candidates,
+        } => {
             if options.json {
-                let c: Vec<_> = candidates.iter().map(|c| json!({"object": c.object.to_string(), "phrase": c.phrase})).collect();
-                line(out, json!({"type": "question", "robot": robot, "text": text, "candidates": c}).to_string());
+                let c: Vec<_> = candidates
+                    .iter()
+                    .map(|c| json!({"object": c.object.to_string(), "phrase": c.phrase}))
+                    .collect();
+                line(
+                    out,
+                    json!({"type": "question", "robot": robot, "text": text, "candidates": c})
+                        .to_string(),
+                );
             } else {
                 line(out, format!("{robot} asks: {text}"));
             }
             return Ok(Outcome::Asked);
         }
-        SayReply::NotUnderstood { unknown_words, text } => {
+        SayReply::NotUnderstood {
+            unknown_words,
+            text,
+        } => {
             if options.json {
-                line(out, json!({"type": "not_understood", "unknown_words": unknown_words, "text": text}).to_string());
+                line(
+                    out,
+                    json!({"type": "not_understood", "unknown_words": unknown_words, "text": text})
+                        .to_string(),
+                );
             } else {
                 line(out, format!("hub: {text}"));
             }
@@ -145,22 +175,19 @@ pub async fn say(session: &Session, keys: &Keys, options: &SayOptions, text: &st
                 // lost on the way, the state still ends the wait.
                 let Ok(sample) = sample else { return Ok(Outcome::Failed) };
                 let Some(state) = wire::decode_sample::<RobotState>(&sample, &counters) else { continue };
-                if let Some((id, status)) = state.mission {
-                    if id == command_id && status.is_final() {
+                if let Some((id, status)) = state.mission
+                    && id == command_id && status.is_final() {
                         // Give the event a moment to arrive so its words are printed.
-                        if let Ok(Ok(sample)) = tokio::time::timeout(Duration::from_millis(500), events.recv_async()).await {
-                            if let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) {
-                                if event.command_id == command_id {
+                        if let Ok(Ok(sample)) = tokio::time::timeout(Duration::from_millis(500), events.recv_async()).await
+                            && let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters)
+                                && event.command_id == command_id {
                                     print_event(out, &event.robot, event.status, &event.text);
                                 }
-                            }
-                        }
                         if options.json {
                             line(out, json!({"type": "status", "robot": state.robot, "command_id": command_id.to_string(), "status": status_word(status)}).to_string());
                         }
                         return Ok(if status == MissionStatus::Succeeded { Outcome::Succeeded } else { Outcome::Failed });
                     }
-                }
             }
         }
     }

@@ -26,7 +26,12 @@ pub struct Services {
 impl Services {
     /// `endpoints` are where the hub's router session listens.
     pub fn new(endpoints: Vec<String>, keys: Keys, shutdown: Shutdown) -> Self {
-        Self { tasks: JoinSet::new(), endpoints, keys, shutdown }
+        Self {
+            tasks: JoinSet::new(),
+            endpoints,
+            keys,
+            shutdown,
+        }
     }
 
     pub fn endpoints(&self) -> &[String] {
@@ -39,21 +44,32 @@ impl Services {
         Ok(fleet_net::open(config).await?)
     }
 
-    async fn spawn<F, E>(&mut self, name: String, start: impl FnOnce(zenoh::Session, Shutdown) -> F) -> anyhow::Result<()>
+    async fn spawn<F, E>(
+        &mut self,
+        name: String,
+        start: impl FnOnce(zenoh::Session, Shutdown) -> F,
+    ) -> anyhow::Result<()>
     where
         F: std::future::Future<Output = Result<(), E>> + Send + 'static,
         E: Into<anyhow::Error>,
     {
-        let session = self.session().await.with_context(|| format!("session for {name}"))?;
+        let session = self
+            .session()
+            .await
+            .with_context(|| format!("session for {name}"))?;
         let fut = start(session, self.shutdown.clone());
-        self.tasks.spawn(async move { (name, fut.await.map_err(Into::into)) });
+        self.tasks
+            .spawn(async move { (name, fut.await.map_err(Into::into)) });
         Ok(())
     }
 
     pub async fn start_world_model(&mut self, initial: Vec<WorldObject>) -> anyhow::Result<()> {
         let mut config = WorldModelConfig::new(self.keys.clone());
         config.initial = initial;
-        self.spawn("world model".into(), |s, sd| world_model_service::run(s, config, sd)).await
+        self.spawn("world model".into(), |s, sd| {
+            world_model_service::run(s, config, sd)
+        })
+        .await
     }
 
     pub async fn start_grounding(&mut self) -> anyhow::Result<()> {
@@ -62,21 +78,33 @@ impl Services {
             grounder: Arc::new(MinimalGrounder::default()),
             world_timeout: Duration::from_secs(2),
         };
-        self.spawn("grounding".into(), |s, sd| grounding_service::run(s, config, sd)).await
+        self.spawn("grounding".into(), |s, sd| {
+            grounding_service::run(s, config, sd)
+        })
+        .await
     }
 
-    pub async fn start_simulator(&mut self, scenario: Scenario, speed: f64, seed: Option<u64>) -> anyhow::Result<()> {
+    pub async fn start_simulator(
+        &mut self,
+        scenario: Scenario,
+        speed: f64,
+        seed: Option<u64>,
+    ) -> anyhow::Result<()> {
         let mut config = SimConfig::new(scenario, self.keys.clone());
         config.speed = speed;
         if let Some(seed) = seed {
             config.seed = seed;
         }
-        self.spawn("simulator".into(), |s, sd| sim_fleet::run(s, config, sd)).await
+        self.spawn("simulator".into(), |s, sd| sim_fleet::run(s, config, sd))
+            .await
     }
 
     pub async fn start_agent(&mut self, name: &str, platform: Platform) -> anyhow::Result<()> {
         let config = AgentConfig::new(name, platform, self.keys.clone());
-        self.spawn(format!("agent {name}"), |s, sd| robot_agent::run(s, config, sd)).await
+        self.spawn(format!("agent {name}"), |s, sd| {
+            robot_agent::run(s, config, sd)
+        })
+        .await
     }
 
     /// Waits until any service stops; returns its name and result.
@@ -108,6 +136,13 @@ impl Services {
     pub fn start_hub(&mut self, session: zenoh::Session) {
         let config = crate::hub::HubConfig::new(self.keys.clone());
         let shutdown = self.shutdown.clone();
-        self.tasks.spawn(async move { ("hub".to_string(), crate::hub::run(session, config, shutdown).await.map_err(Into::into)) });
+        self.tasks.spawn(async move {
+            (
+                "hub".to_string(),
+                crate::hub::run(session, config, shutdown)
+                    .await
+                    .map_err(Into::into),
+            )
+        });
     }
 }

@@ -7,9 +7,13 @@ use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
-use schemas::grounding::{DialogueContext, GroundReply, GroundRequest, Grounding, PendingQuestion, RobotContext};
+use schemas::grounding::{
+    DialogueContext, GroundReply, GroundRequest, Grounding, PendingQuestion, RobotContext,
+};
 use schemas::keys::Keys;
-use schemas::mission::{AckOutcome, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState};
+use schemas::mission::{
+    AckOutcome, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState,
+};
 use schemas::operator::{OperatorEvent, Roster, RosterEntry, RosterQuery, SayReply, Utterance};
 use uuid::Uuid;
 use zenoh::Session;
@@ -69,7 +73,10 @@ fn lock(state: &Shared) -> std::sync::MutexGuard<'_, HubState> {
 }
 
 fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh { key: key.to_string(), message: e.to_string() }
+    move |e| WireError::Zenoh {
+        key: key.to_string(),
+        message: e.to_string(),
+    }
 }
 
 /// Runs the hub until `shutdown` fires.
@@ -79,7 +86,11 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
     let counters = Arc::new(Counters::default());
 
     let alive_key = keys.alive("hub", "hub");
-    let _token = session.liveliness().declare_token(&alive_key).await.map_err(zenoh_err(&alive_key))?;
+    let _token = session
+        .liveliness()
+        .declare_token(&alive_key)
+        .await
+        .map_err(zenoh_err(&alive_key))?;
     let robots_key = keys.alive_robots();
     let liveliness = session
         .liveliness()
@@ -88,13 +99,25 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
         .await
         .map_err(zenoh_err(&robots_key))?;
     let state_key = keys.robot_state_all();
-    let states = session.declare_subscriber(&state_key).await.map_err(zenoh_err(&state_key))?;
+    let states = session
+        .declare_subscriber(&state_key)
+        .await
+        .map_err(zenoh_err(&state_key))?;
     let mission_key = keys.robot_mission_all();
-    let missions = session.declare_subscriber(&mission_key).await.map_err(zenoh_err(&mission_key))?;
+    let missions = session
+        .declare_subscriber(&mission_key)
+        .await
+        .map_err(zenoh_err(&mission_key))?;
     let say_key = keys.hub_say();
-    let says = session.declare_queryable(&say_key).await.map_err(zenoh_err(&say_key))?;
+    let says = session
+        .declare_queryable(&say_key)
+        .await
+        .map_err(zenoh_err(&say_key))?;
     let roster_key = keys.hub_roster();
-    let rosters = session.declare_queryable(&roster_key).await.map_err(zenoh_err(&roster_key))?;
+    let rosters = session
+        .declare_queryable(&roster_key)
+        .await
+        .map_err(zenoh_err(&roster_key))?;
     tracing::info!(fleet = %keys.fleet(), "hub serving");
 
     loop {
@@ -191,17 +214,27 @@ fn roster(s: &HubState) -> Roster {
 /// Splits a leading robot name off the text: "husky, go to the cone" → ("husky", "go to the cone").
 pub fn split_addressee<'t>(text: &'t str, robots: &[String]) -> Option<(String, &'t str)> {
     let trimmed = text.trim_start();
-    let end = trimmed.find(|c: char| c.is_whitespace() || c == ',' || c == ':').unwrap_or(trimmed.len());
+    let end = trimmed
+        .find(|c: char| c.is_whitespace() || c == ',' || c == ':')
+        .unwrap_or(trimmed.len());
     let first = &trimmed[..end];
     let robot = robots.iter().find(|r| r.eq_ignore_ascii_case(first))?;
     let rest = trimmed[end..].trim_start_matches([',', ':']).trim_start();
     Some((robot.clone(), rest))
 }
 
-async fn handle_utterance(session: &Session, config: &HubConfig, state: &Shared, u: Utterance) -> SayReply {
+async fn handle_utterance(
+    session: &Session,
+    config: &HubConfig,
+    state: &Shared,
+    u: Utterance,
+) -> SayReply {
     let (robots, dialogue) = {
         let s = lock(state);
-        (s.alive.keys().cloned().collect::<Vec<_>>(), s.dialogues.get(&u.operator).cloned().unwrap_or_default())
+        (
+            s.alive.keys().cloned().collect::<Vec<_>>(),
+            s.dialogues.get(&u.operator).cloned().unwrap_or_default(),
+        )
     };
     // Who is addressed: the explicit robot, a name said first, the robot a pending question is
     // about, or the only robot there is.
@@ -209,12 +242,23 @@ async fn handle_utterance(session: &Session, config: &HubConfig, state: &Shared,
         (Some(r), _) => (r.clone(), u.text.trim().to_string()),
         (None, Some((r, rest))) => (r, rest.to_string()),
         (None, None) => match (&dialogue.robot, robots.as_slice()) {
-            (Some(r), _) if dialogue.context.pending.is_some() => (r.clone(), u.text.trim().to_string()),
+            (Some(r), _) if dialogue.context.pending.is_some() => {
+                (r.clone(), u.text.trim().to_string())
+            }
             (_, [only]) => (only.clone(), u.text.trim().to_string()),
-            (_, []) => return SayReply::Refused { text: "No robot is connected to the fleet.".into() },
+            (_, []) => {
+                return SayReply::Refused {
+                    text: "No robot is connected to the fleet.".into(),
+                };
+            }
             (_, many) => {
                 return SayReply::Refused {
-                    text: format!("Which robot? Address one by name, e.g. \"{}, {}\" (robots: {}).", many[0], u.text.trim(), many.join(", ")),
+                    text: format!(
+                        "Which robot? Address one by name, e.g. \"{}, {}\" (robots: {}).",
+                        many[0],
+                        u.text.trim(),
+                        many.join(", ")
+                    ),
                 };
             }
         },
@@ -224,20 +268,46 @@ async fn handle_utterance(session: &Session, config: &HubConfig, state: &Shared,
         match s.alive.get(&robot) {
             None => {
                 return SayReply::Refused {
-                    text: format!("I don't know a robot named {robot:?} (robots: {}).", if robots.is_empty() { "none".into() } else { robots.join(", ") }),
+                    text: format!(
+                        "I don't know a robot named {robot:?} (robots: {}).",
+                        if robots.is_empty() {
+                            "none".into()
+                        } else {
+                            robots.join(", ")
+                        }
+                    ),
                 };
             }
-            Some(info) => info.state.as_ref().map(|st| RobotContext { name: robot.clone(), pose: st.pose, capabilities: st.capabilities.clone() }),
+            Some(info) => info.state.as_ref().map(|st| RobotContext {
+                name: robot.clone(),
+                pose: st.pose,
+                capabilities: st.capabilities.clone(),
+            }),
         }
     };
     let mut context = dialogue.context.clone();
     if dialogue.robot.as_deref() != Some(robot.as_str()) {
         context.pending = None;
     }
-    let request = GroundRequest { utterance: text.clone(), robot: robot_context, context };
-    let reply = match wire::get::<GroundRequest, GroundReply>(session, &config.keys.grounding(), &request, config.grounding_timeout).await {
+    let request = GroundRequest {
+        utterance: text.clone(),
+        robot: robot_context,
+        context,
+    };
+    let reply = match wire::get::<GroundRequest, GroundReply>(
+        session,
+        &config.keys.grounding(),
+        &request,
+        config.grounding_timeout,
+    )
+    .await
+    {
         Ok(r) => r,
-        Err(e) => return SayReply::Refused { text: format!("Grounding is unavailable: {e}") },
+        Err(e) => {
+            return SayReply::Refused {
+                text: format!("Grounding is unavailable: {e}"),
+            };
+        }
     };
     match reply.grounding {
         Grounding::Actions { actions, summary } => {
@@ -245,16 +315,28 @@ async fn handle_utterance(session: &Session, config: &HubConfig, state: &Shared,
                 command_id: Uuid::new_v4(),
                 operator: u.operator.clone(),
                 utterance: text,
-                body: CommandBody::Execute(Mission { actions: actions.clone() }),
+                body: CommandBody::Execute(Mission {
+                    actions: actions.clone(),
+                }),
             };
-            lock(state).commands.insert(command.command_id, u.operator.clone());
+            lock(state)
+                .commands
+                .insert(command.command_id, u.operator.clone());
             match deliver(session, config, &robot, &command).await {
                 Ok(()) => {
                     let mut s = lock(state);
                     let d = s.dialogues.entry(u.operator.clone()).or_default();
-                    d.context = DialogueContext { pending: None, previous_actions: actions.clone() };
+                    d.context = DialogueContext {
+                        pending: None,
+                        previous_actions: actions.clone(),
+                    };
                     d.robot = Some(robot.clone());
-                    SayReply::Dispatched { command_id: command.command_id, robot, actions, summary }
+                    SayReply::Dispatched {
+                        command_id: command.command_id,
+                        robot,
+                        actions,
+                        summary,
+                    }
                 }
                 Err(text) => {
                     lock(state).commands.remove(&command.command_id);
@@ -262,26 +344,54 @@ async fn handle_utterance(session: &Session, config: &HubConfig, state: &Shared,
                 }
             }
         }
-        Grounding::Ambiguous { question, candidates } => {
+        Grounding::Ambiguous {
+            question,
+            candidates,
+        } => {
             let mut s = lock(state);
             let d = s.dialogues.entry(u.operator.clone()).or_default();
             // An answer that is itself ambiguous keeps the original command pending.
-            let original = d.context.pending.as_ref().map_or(text, |p| p.utterance.clone());
-            d.context.pending = Some(PendingQuestion { utterance: original, question: question.clone(), candidates: candidates.clone() });
+            let original = d
+                .context
+                .pending
+                .as_ref()
+                .map_or(text, |p| p.utterance.clone());
+            d.context.pending = Some(PendingQuestion {
+                utterance: original,
+                question: question.clone(),
+                candidates: candidates.clone(),
+            });
             d.robot = Some(robot.clone());
-            SayReply::Question { robot, text: question, candidates }
+            SayReply::Question {
+                robot,
+                text: question,
+                candidates,
+            }
         }
         Grounding::NoReferent { text } => SayReply::Refused { text },
-        Grounding::NotUnderstood { unknown_words, text } => SayReply::NotUnderstood { unknown_words, text },
+        Grounding::NotUnderstood {
+            unknown_words,
+            text,
+        } => SayReply::NotUnderstood {
+            unknown_words,
+            text,
+        },
     }
 }
 
 /// Sends a command, retrying with the same id until the robot acknowledges it.
-async fn deliver(session: &Session, config: &HubConfig, robot: &str, command: &RobotCommand) -> Result<(), String> {
+async fn deliver(
+    session: &Session,
+    config: &HubConfig,
+    robot: &str,
+    command: &RobotCommand,
+) -> Result<(), String> {
     let key = config.keys.robot_cmd(robot);
     let mut last_error = String::new();
     for attempt in 1..=config.command_attempts.max(1) {
-        match wire::get::<RobotCommand, CommandAck>(session, &key, command, config.command_timeout).await {
+        match wire::get::<RobotCommand, CommandAck>(session, &key, command, config.command_timeout)
+            .await
+        {
             Ok(ack) => {
                 return match ack.outcome {
                     AckOutcome::Accepted | AckOutcome::Duplicate => Ok(()),
@@ -294,7 +404,9 @@ async fn deliver(session: &Session, config: &HubConfig, robot: &str, command: &R
             }
         }
     }
-    Err(format!("{robot} did not acknowledge the command: {last_error}"))
+    Err(format!(
+        "{robot} did not acknowledge the command: {last_error}"
+    ))
 }
 
 #[cfg(test)]
@@ -304,8 +416,14 @@ mod tests {
     #[test]
     fn a_leading_robot_name_addresses_the_robot() {
         let robots = vec!["husky".to_string(), "roman".to_string()];
-        assert_eq!(split_addressee("husky, drive to the cone", &robots), Some(("husky".into(), "drive to the cone")));
-        assert_eq!(split_addressee("Roman: report", &robots), Some(("roman".into(), "report")));
+        assert_eq!(
+            split_addressee("husky, drive to the cone", &robots),
+            Some(("husky".into(), "drive to the cone"))
+        );
+        assert_eq!(
+            split_addressee("Roman: report", &robots),
+            Some(("roman".into(), "report"))
+        );
         assert_eq!(split_addressee("drive to the cone", &robots), None);
         assert_eq!(split_addressee("huskyx go", &robots), None);
     }

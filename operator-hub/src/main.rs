@@ -84,7 +84,10 @@ struct OperatorArgs {
 impl OperatorArgs {
     fn options(&self, robot: Option<String>, json: bool) -> anyhow::Result<SayOptions> {
         if !schemas::keys::valid_name(&self.operator) {
-            bail!("operator name {:?} cannot contain spaces or any of / * $ ? # @", self.operator);
+            bail!(
+                "operator name {:?} cannot contain spaces or any of / * $ ? # @",
+                self.operator
+            );
         }
         Ok(SayOptions {
             operator: self.operator.clone(),
@@ -98,7 +101,10 @@ impl OperatorArgs {
 
 fn main() {
     let cli = Cli::parse();
-    let quiet = matches!(cli.command, Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. });
+    let quiet = matches!(
+        cli.command,
+        Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. }
+    );
     if quiet && std::env::var_os("RUST_LOG").is_none() {
         // The transcript is the output; logs stay available with RUST_LOG.
         fleet_net::logging::set_default_level("warn");
@@ -125,7 +131,12 @@ fn main() {
 async fn run(cli: Cli) -> anyhow::Result<i32> {
     let keys = cli.net.keys();
     match cli.command {
-        Command::Demo { scenario, speed, seed, operator } => {
+        Command::Demo {
+            scenario,
+            speed,
+            seed,
+            operator,
+        } => {
             let scenario = Scenario::load(&scenario)?;
             demo(&cli.net, scenario, speed, seed, &operator).await
         }
@@ -139,7 +150,11 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             services.start_world_model(initial).await?;
             services.start_grounding().await?;
             services.start_hub(router);
-            eprintln!("operator-hub: fleet {:?} listening on {}", keys.fleet(), services.endpoints().join(", "));
+            eprintln!(
+                "operator-hub: fleet {:?} listening on {}",
+                keys.fleet(),
+                services.endpoints().join(", ")
+            );
             tokio::select! {
                 _ = shutdown.wait() => {}
                 exit = services.next_exit() => {
@@ -152,10 +167,22 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             services.stop(Duration::from_secs(2)).await;
             Ok(0)
         }
-        Command::Say { robot, json, operator, text } => {
+        Command::Say {
+            robot,
+            json,
+            operator,
+            text,
+        } => {
             let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
             let options = operator.options(robot, json)?;
-            let outcome = console::say(&session, &keys, &options, &text.join(" "), &mut std::io::stdout()).await?;
+            let outcome = console::say(
+                &session,
+                &keys,
+                &options,
+                &text.join(" "),
+                &mut std::io::stdout(),
+            )
+            .await?;
             let _ = session.close().await;
             Ok(outcome.exit_code())
         }
@@ -169,33 +196,58 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
 }
 
 /// Opens the hub's router session and the in-process service set joined to it.
-async fn start_hub(net: &NetArgs, shutdown: Shutdown) -> anyhow::Result<(zenoh::Session, Services)> {
+async fn start_hub(
+    net: &NetArgs,
+    shutdown: Shutdown,
+) -> anyhow::Result<(zenoh::Session, Services)> {
     let mut net = net.clone();
     if net.listen.is_empty() {
-        net.listen.push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
+        net.listen
+            .push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
     }
     let router = fleet_net::open(net.to_config(Mode::Router)?)
         .await
-        .with_context(|| format!("cannot listen on {} (is another hub running? try --listen tcp/127.0.0.1:0)", net.listen.join(", ")))?;
-    let endpoints: Vec<String> = fleet_net::listening_endpoints(&router).await.into_iter().filter(|e| e.starts_with("tcp/")).collect();
+        .with_context(|| {
+            format!(
+                "cannot listen on {} (is another hub running? try --listen tcp/127.0.0.1:0)",
+                net.listen.join(", ")
+            )
+        })?;
+    let endpoints: Vec<String> = fleet_net::listening_endpoints(&router)
+        .await
+        .into_iter()
+        .filter(|e| e.starts_with("tcp/"))
+        .collect();
     if endpoints.is_empty() {
         bail!("the hub is not listening on any TCP endpoint");
     }
     Ok((router, Services::new(endpoints, net.keys(), shutdown)))
 }
 
-async fn demo(net: &NetArgs, scenario: Scenario, speed: f64, seed: Option<u64>, operator: &OperatorArgs) -> anyhow::Result<i32> {
+async fn demo(
+    net: &NetArgs,
+    scenario: Scenario,
+    speed: f64,
+    seed: Option<u64>,
+    operator: &OperatorArgs,
+) -> anyhow::Result<i32> {
     let mut net = net.clone();
     // Everything is in this process: no need to look for anyone on the LAN.
     net.no_multicast_scouting = true;
     let shutdown = Shutdown::on_signals();
     let (router, mut services) = start_hub(&net, shutdown.clone()).await?;
     let keys = net.keys();
-    let robots: Vec<(String, Platform)> = scenario.robots.iter().map(|r| (r.name.get_ref().clone(), r.platform.into())).collect();
+    let robots: Vec<(String, Platform)> = scenario
+        .robots
+        .iter()
+        .map(|r| (r.name.get_ref().clone(), r.platform.into()))
+        .collect();
     services.start_world_model(scenario.map_knowledge()).await?;
     services.start_grounding().await?;
     services.start_hub(router);
-    services.start_simulator(scenario.clone(), speed, seed).await?;
+    services
+        .start_simulator(scenario.clone(), speed, seed)
+        .await?;
     for (name, platform) in &robots {
         services.start_agent(name, *platform).await?;
     }
@@ -207,10 +259,17 @@ async fn demo(net: &NetArgs, scenario: Scenario, speed: f64, seed: Option<u64>, 
     let options = operator.options(None, false)?;
     let interactive = std::io::stdin().is_terminal();
     let names: Vec<String> = robots.iter().map(|(n, p)| format!("{n} ({p})")).collect();
-    println!("Fleet {:?}, scenario {:?}: {}.", keys.fleet(), scenario.name, names.join(", "));
+    println!(
+        "Fleet {:?}, scenario {:?}: {}.",
+        keys.fleet(),
+        scenario.name,
+        names.join(", ")
+    );
     println!("Hub listening on {}.", services.endpoints().join(", "));
     if interactive {
-        let example = robots.first().map_or("husky".to_string(), |(n, _)| n.clone());
+        let example = robots
+            .first()
+            .map_or("husky".to_string(), |(n, _)| n.clone());
         println!("Type a command, e.g. \"{example}, drive to the cone\"; Ctrl-D to quit.");
     }
     let mut lines = tokio::io::BufReader::new(tokio::io::stdin()).lines();
@@ -251,11 +310,25 @@ async fn demo(net: &NetArgs, scenario: Scenario, speed: f64, seed: Option<u64>, 
 }
 
 /// Waits until the hub sees `expected` robots with their state.
-async fn wait_for_fleet(session: &zenoh::Session, keys: &schemas::keys::Keys, expected: usize, within: Duration) -> anyhow::Result<()> {
+async fn wait_for_fleet(
+    session: &zenoh::Session,
+    keys: &schemas::keys::Keys,
+    expected: usize,
+    within: Duration,
+) -> anyhow::Result<()> {
     let deadline = tokio::time::Instant::now() + within;
     loop {
-        let roster: Option<Roster> = fleet_net::wire::get(session, &keys.hub_roster(), &RosterQuery, Duration::from_secs(1)).await.ok();
-        let ready = roster.as_ref().map_or(0, |r| r.robots.iter().filter(|e| e.platform.is_some()).count());
+        let roster: Option<Roster> = fleet_net::wire::get(
+            session,
+            &keys.hub_roster(),
+            &RosterQuery,
+            Duration::from_secs(1),
+        )
+        .await
+        .ok();
+        let ready = roster.as_ref().map_or(0, |r| {
+            r.robots.iter().filter(|e| e.platform.is_some()).count()
+        });
         if ready >= expected {
             return Ok(());
         }

@@ -72,7 +72,10 @@ impl SeenCommands {
     const CAPACITY: usize = 4096;
 
     fn new() -> Self {
-        Self { order: VecDeque::new(), set: HashSet::new() }
+        Self {
+            order: VecDeque::new(),
+            set: HashSet::new(),
+        }
     }
 
     /// Records `id`; false if it was already there.
@@ -81,25 +84,35 @@ impl SeenCommands {
             return false;
         }
         self.order.push_back(id);
-        if self.order.len() > Self::CAPACITY {
-            if let Some(old) = self.order.pop_front() {
-                self.set.remove(&old);
-            }
+        if self.order.len() > Self::CAPACITY
+            && let Some(old) = self.order.pop_front()
+        {
+            self.set.remove(&old);
         }
         true
     }
 }
 
 fn unix_ms() -> u64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_millis() as u64).unwrap_or(0)
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_millis() as u64)
+        .unwrap_or(0)
 }
 
 fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh { key: key.to_string(), message: e.to_string() }
+    move |e| WireError::Zenoh {
+        key: key.to_string(),
+        message: e.to_string(),
+    }
 }
 
 /// Runs the agent of robot `config.name` until `shutdown` fires.
-pub async fn run(session: Session, config: AgentConfig, shutdown: Shutdown) -> Result<(), AgentError> {
+pub async fn run(
+    session: Session,
+    config: AgentConfig,
+    shutdown: Shutdown,
+) -> Result<(), AgentError> {
     if !schemas::keys::valid_name(&config.name) {
         return Err(AgentError::BadName(config.name));
     }
@@ -110,19 +123,39 @@ pub async fn run(session: Session, config: AgentConfig, shutdown: Shutdown) -> R
     let counters = Counters::default();
 
     let alive_key = keys.alive("robot", &name);
-    let _token = session.liveliness().declare_token(&alive_key).await.map_err(zenoh_err(&alive_key))?;
+    let _token = session
+        .liveliness()
+        .declare_token(&alive_key)
+        .await
+        .map_err(zenoh_err(&alive_key))?;
     let cmd_key = keys.robot_cmd(&name);
-    let commands = session.declare_queryable(&cmd_key).await.map_err(zenoh_err(&cmd_key))?;
+    let commands = session
+        .declare_queryable(&cmd_key)
+        .await
+        .map_err(zenoh_err(&cmd_key))?;
     let odom_key = keys.sim_odom(&name);
-    let odometry = session.declare_subscriber(&odom_key).await.map_err(zenoh_err(&odom_key))?;
+    let odometry = session
+        .declare_subscriber(&odom_key)
+        .await
+        .map_err(zenoh_err(&odom_key))?;
     let det_key = keys.detections(&name);
-    let detections = session.declare_subscriber(&det_key).await.map_err(zenoh_err(&det_key))?;
+    let detections = session
+        .declare_subscriber(&det_key)
+        .await
+        .map_err(zenoh_err(&det_key))?;
     let changes_key = keys.world_changes();
-    let changes = session.declare_subscriber(&changes_key).await.map_err(zenoh_err(&changes_key))?;
+    let changes = session
+        .declare_subscriber(&changes_key)
+        .await
+        .map_err(zenoh_err(&changes_key))?;
 
     let mut ctx = MissionCtx::new(
         limits.radius,
-        Tracker { lookahead: 0.8, max_speed: limits.max_speed, max_turn_rate: limits.max_turn_rate },
+        Tracker {
+            lookahead: 0.8,
+            max_speed: limits.max_speed,
+            max_turn_rate: limits.max_turn_rate,
+        },
     );
     let mut twist = Twist2::default();
     let mut battery = 1.0f32;
@@ -197,12 +230,11 @@ pub async fn run(session: Session, config: AgentConfig, shutdown: Shutdown) -> R
             }
             sample = changes.recv_async() => {
                 let Ok(sample) = sample else { break };
-                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
-                    if let Applied::Gap { have, got } = ctx.world.apply(change) {
+                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters)
+                    && let Applied::Gap { have, got } = ctx.world.apply(change) {
                         tracing::debug!("world feed gap ({have} → {got}); resynchronising");
                         fetch_world(&session, &keys, &mut ctx).await;
                     }
-                }
             }
             _ = resync.tick() => {
                 if !ctx.world.is_ready() {
@@ -264,7 +296,14 @@ pub async fn run(session: Session, config: AgentConfig, shutdown: Shutdown) -> R
 }
 
 async fn fetch_world(session: &Session, keys: &Keys, ctx: &mut MissionCtx) {
-    match wire::get::<WorldQuery, WorldSnapshot>(session, &keys.world_query(), &WorldQuery::All, Duration::from_secs(1)).await {
+    match wire::get::<WorldQuery, WorldSnapshot>(
+        session,
+        &keys.world_query(),
+        &WorldQuery::All,
+        Duration::from_secs(1),
+    )
+    .await
+    {
         Ok(snapshot) => ctx.world.apply_snapshot(snapshot),
         Err(e) => tracing::debug!("world snapshot: {e}"),
     }
@@ -285,7 +324,13 @@ async fn emit(
     status: MissionStatus,
     text: String,
 ) {
-    let event = MissionEvent { command_id, robot: robot.to_string(), seq: *seq, status, text };
+    let event = MissionEvent {
+        command_id,
+        robot: robot.to_string(),
+        seq: *seq,
+        status,
+        text,
+    };
     *seq += 1;
     if let Err(e) = wire::put(session, &keys.robot_mission(robot), &event).await {
         tracing::error!("mission event lost: {e}");

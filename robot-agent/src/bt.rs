@@ -27,13 +27,20 @@ pub struct Condition<C> {
 
 impl<C> Condition<C> {
     pub fn new(name: impl Into<String>, check: impl Fn(&C) -> bool + Send + 'static) -> Self {
-        Self { name: name.into(), check: Box::new(check) }
+        Self {
+            name: name.into(),
+            check: Box::new(check),
+        }
     }
 }
 
 impl<C> Behavior<C> for Condition<C> {
     fn tick(&mut self, ctx: &mut C) -> Status {
-        if (self.check)(ctx) { Status::Success } else { Status::Failure }
+        if (self.check)(ctx) {
+            Status::Success
+        } else {
+            Status::Failure
+        }
     }
 
     fn name(&self) -> String {
@@ -44,24 +51,42 @@ impl<C> Behavior<C> for Condition<C> {
 pub enum Node<C> {
     /// Ticks children in order; remembers the child it reached, so a finished child is not
     /// redone on later ticks (a "sequence with memory").
-    Sequence { children: Vec<Node<C>>, current: usize },
+    Sequence {
+        children: Vec<Node<C>>,
+        current: usize,
+    },
     /// Reactive fallback: ticks children from the first on every tick and halts any later
     /// child that was running when an earlier one stops failing.
-    Fallback { children: Vec<Node<C>>, running: Option<usize> },
-    Leaf { behavior: Box<dyn Behavior<C>>, status: Option<Status> },
+    Fallback {
+        children: Vec<Node<C>>,
+        running: Option<usize>,
+    },
+    Leaf {
+        behavior: Box<dyn Behavior<C>>,
+        status: Option<Status>,
+    },
 }
 
 impl<C> Node<C> {
     pub fn sequence(children: Vec<Node<C>>) -> Self {
-        Node::Sequence { children, current: 0 }
+        Node::Sequence {
+            children,
+            current: 0,
+        }
     }
 
     pub fn fallback(children: Vec<Node<C>>) -> Self {
-        Node::Fallback { children, running: None }
+        Node::Fallback {
+            children,
+            running: None,
+        }
     }
 
     pub fn leaf(behavior: impl Behavior<C> + 'static) -> Self {
-        Node::Leaf { behavior: Box::new(behavior), status: None }
+        Node::Leaf {
+            behavior: Box::new(behavior),
+            status: None,
+        }
     }
 
     pub fn tick(&mut self, ctx: &mut C) -> Status {
@@ -86,10 +111,10 @@ impl<C> Node<C> {
                     if status == Status::Failure {
                         continue;
                     }
-                    if let Some(r) = *running {
-                        if r > i {
-                            children[r].halt(ctx);
-                        }
+                    if let Some(r) = *running
+                        && r > i
+                    {
+                        children[r].halt(ctx);
                     }
                     *running = (status == Status::Running).then_some(i);
                     return status;
@@ -147,7 +172,11 @@ impl<C> Node<C> {
         let pad = "  ".repeat(depth);
         match self {
             Node::Sequence { children, .. } | Node::Fallback { children, .. } => {
-                let kind = if matches!(self, Node::Sequence { .. }) { "Sequence" } else { "Fallback" };
+                let kind = if matches!(self, Node::Sequence { .. }) {
+                    "Sequence"
+                } else {
+                    "Fallback"
+                };
                 out.push_str(&format!("{pad}{kind}\n"));
                 for c in children {
                     c.render_into(depth + 1, out);
@@ -205,8 +234,15 @@ mod tests {
             Node::leaf(Countdown { name: "b", left: 1 }),
         ]);
         let statuses: Vec<Status> = (0..3).map(|_| tree.tick(&mut ctx)).collect();
-        assert_eq!(statuses, [Status::Running, Status::Running, Status::Success]);
-        assert_eq!(ctx.ticks, ["a", "a", "b", "b"], "a finished child is not ticked again");
+        assert_eq!(
+            statuses,
+            [Status::Running, Status::Running, Status::Success]
+        );
+        assert_eq!(
+            ctx.ticks,
+            ["a", "a", "b", "b"],
+            "a finished child is not ticked again"
+        );
     }
 
     #[test]
@@ -214,20 +250,34 @@ mod tests {
         let mut ctx = Log::default();
         let mut tree = Node::fallback(vec![
             Node::leaf(Condition::new("done?", |c: &Log| c.ticks.len() >= 3)),
-            Node::leaf(Countdown { name: "act", left: 10 }),
+            Node::leaf(Countdown {
+                name: "act",
+                left: 10,
+            }),
         ]);
         assert_eq!(tree.tick(&mut ctx), Status::Running);
         assert_eq!(tree.tick(&mut ctx), Status::Running);
         assert_eq!(tree.tick(&mut ctx), Status::Running);
-        assert_eq!(tree.tick(&mut ctx), Status::Success, "the condition now holds");
+        assert_eq!(
+            tree.tick(&mut ctx),
+            Status::Success,
+            "the condition now holds"
+        );
         assert_eq!(ctx.halts, ["act"], "the running action was halted");
-        assert!(tree.render().contains("done? [Success]"), "{}", tree.render());
+        assert!(
+            tree.render().contains("done? [Success]"),
+            "{}",
+            tree.render()
+        );
     }
 
     #[test]
     fn halt_reaches_the_running_leaf() {
         let mut ctx = Log::default();
-        let mut tree = Node::sequence(vec![Node::fallback(vec![Node::leaf(Countdown { name: "x", left: 5 })])]);
+        let mut tree = Node::sequence(vec![Node::fallback(vec![Node::leaf(Countdown {
+            name: "x",
+            left: 5,
+        })])]);
         tree.tick(&mut ctx);
         tree.halt(&mut ctx);
         assert_eq!(ctx.halts, ["x"]);

@@ -13,16 +13,23 @@ pub struct Tracker {
 impl Tracker {
     /// The velocity that follows `path` from `pose`, ending at its last point.
     pub fn command(&self, pose: Pose2, path: &[Vec2]) -> Twist2 {
-        let Some(&goal) = path.last() else { return Twist2::default() };
+        let Some(&goal) = path.last() else {
+            return Twist2::default();
+        };
         let target = lookahead_point(pose.position(), path, self.lookahead);
         let local = pose.to_local(target);
         let heading_error = local.y.atan2(local.x);
         let to_goal = pose.position().distance(goal);
         if heading_error.abs() > 0.8 {
             // Turn in place first: a skid-steer base turns on the spot better than it arcs.
-            return Twist2 { v: 0.0, w: self.max_turn_rate.copysign(heading_error) * 0.8 };
+            return Twist2 {
+                v: 0.0,
+                w: self.max_turn_rate.copysign(heading_error) * 0.8,
+            };
         }
-        let v = (self.max_speed * (1.0 - heading_error.abs() / 1.2)).min(0.8 * to_goal + 0.05).max(0.05);
+        let v = (self.max_speed * (1.0 - heading_error.abs() / 1.2))
+            .min(0.8 * to_goal + 0.05)
+            .max(0.05);
         let curvature = 2.0 * local.y / (local.x * local.x + local.y * local.y).max(1e-6);
         let w = (v * curvature).clamp(-self.max_turn_rate, self.max_turn_rate);
         Twist2 { v, w }
@@ -38,7 +45,11 @@ fn lookahead_point(p: Vec2, path: &[Vec2], distance: f64) -> Vec2 {
         let (a, b) = (w[0], w[1]);
         let (abx, aby) = (b.x - a.x, b.y - a.y);
         let len2 = abx * abx + aby * aby;
-        let t = if len2 == 0.0 { 0.0 } else { (((p.x - a.x) * abx + (p.y - a.y) * aby) / len2).clamp(0.0, 1.0) };
+        let t = if len2 == 0.0 {
+            0.0
+        } else {
+            (((p.x - a.x) * abx + (p.y - a.y) * aby) / len2).clamp(0.0, 1.0)
+        };
         let d = p.distance(Vec2::new(a.x + t * abx, a.y + t * aby));
         if d < best.0 {
             best = (d, i, t);
@@ -48,7 +59,10 @@ fn lookahead_point(p: Vec2, path: &[Vec2], distance: f64) -> Vec2 {
     if path.len() < 2 {
         return last;
     }
-    let mut from = Vec2::new(path[i].x + t * (path[i + 1].x - path[i].x), path[i].y + t * (path[i + 1].y - path[i].y));
+    let mut from = Vec2::new(
+        path[i].x + t * (path[i + 1].x - path[i].x),
+        path[i].y + t * (path[i + 1].y - path[i].y),
+    );
     let mut left = distance;
     while i + 1 < path.len() {
         let to = path[i + 1];
@@ -68,24 +82,37 @@ fn lookahead_point(p: Vec2, path: &[Vec2], distance: f64) -> Vec2 {
 mod tests {
     use super::*;
 
-    const T: Tracker = Tracker { lookahead: 0.8, max_speed: 1.0, max_turn_rate: 1.5 };
+    const T: Tracker = Tracker {
+        lookahead: 0.8,
+        max_speed: 1.0,
+        max_turn_rate: 1.5,
+    };
 
     #[test]
     fn drives_straight_along_a_straight_path() {
-        let c = T.command(Pose2::new(0.0, 0.0, 0.0), &[Vec2::new(0.0, 0.0), Vec2::new(10.0, 0.0)]);
+        let c = T.command(
+            Pose2::new(0.0, 0.0, 0.0),
+            &[Vec2::new(0.0, 0.0), Vec2::new(10.0, 0.0)],
+        );
         assert!(c.v > 0.9 && c.w.abs() < 1e-9, "{c:?}");
     }
 
     #[test]
     fn turns_in_place_toward_a_goal_behind() {
-        let c = T.command(Pose2::new(0.0, 0.0, 0.0), &[Vec2::new(0.0, 0.0), Vec2::new(-5.0, 0.1)]);
+        let c = T.command(
+            Pose2::new(0.0, 0.0, 0.0),
+            &[Vec2::new(0.0, 0.0), Vec2::new(-5.0, 0.1)],
+        );
         assert_eq!(c.v, 0.0);
         assert!(c.w.abs() > 1.0);
     }
 
     #[test]
     fn steers_toward_the_side_of_the_path() {
-        let c = T.command(Pose2::new(0.0, 0.0, 0.0), &[Vec2::new(0.0, 0.0), Vec2::new(3.0, 1.0)]);
+        let c = T.command(
+            Pose2::new(0.0, 0.0, 0.0),
+            &[Vec2::new(0.0, 0.0), Vec2::new(3.0, 1.0)],
+        );
         assert!(c.w > 0.0 && c.v > 0.0, "left turn: {c:?}");
     }
 }

@@ -14,7 +14,10 @@ pub fn describe(frames: &[Detections], pose: Pose2) -> String {
         let mut in_frame: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
         for d in &frame.detections {
             let local = pose.to_local(d.position);
-            in_frame.entry(d.object_type.as_str()).or_default().push(local.y.atan2(local.x));
+            in_frame
+                .entry(d.object_type.as_str())
+                .or_default()
+                .push(local.y.atan2(local.x));
         }
         for (class, bearings) in in_frame {
             let entry = counts.entry(class.to_string()).or_insert((0, 0.0));
@@ -51,7 +54,11 @@ fn direction(bearing: f64) -> &'static str {
 }
 
 fn article(word: &str) -> &'static str {
-    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
 }
 
 fn plural(word: &str) -> String {
@@ -64,8 +71,12 @@ fn plural(word: &str) -> String {
 }
 
 fn number(n: usize) -> String {
-    const WORDS: [&str; 11] = ["no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"];
-    WORDS.get(n).map_or_else(|| n.to_string(), |w| (*w).to_string())
+    const WORDS: [&str; 11] = [
+        "no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+    ];
+    WORDS
+        .get(n)
+        .map_or_else(|| n.to_string(), |w| (*w).to_string())
 }
 
 fn and_list(items: &[String]) -> String {
@@ -96,18 +107,36 @@ mod tests {
     }
 
     fn frame(detections: Vec<Detection>) -> Detections {
-        Detections { robot: "h".into(), sim_time_ms: 0, robot_pose: Pose2::default(), detections }
+        Detections {
+            robot: "h".into(),
+            sim_time_ms: 0,
+            robot_pose: Pose2::default(),
+            detections,
+        }
     }
 
     #[test]
     fn counts_classes_and_places_single_objects() {
         let frames = [
-            frame(vec![det("barrel", 5.0, 1.0), det("barrel", 5.0, -1.0), det("cone", 6.0, 0.0)]),
+            frame(vec![
+                det("barrel", 5.0, 1.0),
+                det("barrel", 5.0, -1.0),
+                det("cone", 6.0, 0.0),
+            ]),
             frame(vec![det("barrel", 5.0, 1.0)]),
         ];
-        assert_eq!(describe(&frames, Pose2::default()), "I see two barrels and a cone ahead.");
+        assert_eq!(
+            describe(&frames, Pose2::default()),
+            "I see two barrels and a cone ahead."
+        );
         let frames = [frame(vec![det("gas-can", 2.0, 2.0)])];
-        assert_eq!(describe(&frames, Pose2::default()), "I see a gas can on my left.");
-        assert_eq!(describe(&[], Pose2::default()), "I don't see anything I recognise.");
+        assert_eq!(
+            describe(&frames, Pose2::default()),
+            "I see a gas can on my left."
+        );
+        assert_eq!(
+            describe(&[], Pose2::default()),
+            "I don't see anything I recognise."
+        );
     }
 }

@@ -23,7 +23,11 @@ pub struct Grid {
 #[derive(Debug, Clone, PartialEq)]
 enum Shape {
     /// Oriented box: centre, yaw, half extents.
-    Box { centre: Vec2, yaw: f64, half: Vec2 },
+    Box {
+        centre: Vec2,
+        yaw: f64,
+        half: Vec2,
+    },
     Polygon(Vec<Vec2>),
 }
 
@@ -53,7 +57,10 @@ impl Shape {
         match self {
             Shape::Box { centre, half, .. } => {
                 let r = half.x.hypot(half.y);
-                (Vec2::new(centre.x - r, centre.y - r), Vec2::new(centre.x + r, centre.y + r))
+                (
+                    Vec2::new(centre.x - r, centre.y - r),
+                    Vec2::new(centre.x + r, centre.y + r),
+                )
             }
             Shape::Polygon(poly) => bounds_of(poly.iter().copied()),
         }
@@ -76,14 +83,26 @@ fn inside(poly: &[Vec2], p: Vec2) -> bool {
 fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     let (abx, aby) = (b.x - a.x, b.y - a.y);
     let len2 = abx * abx + aby * aby;
-    let t = if len2 == 0.0 { 0.0 } else { (((p.x - a.x) * abx + (p.y - a.y) * aby) / len2).clamp(0.0, 1.0) };
+    let t = if len2 == 0.0 {
+        0.0
+    } else {
+        (((p.x - a.x) * abx + (p.y - a.y) * aby) / len2).clamp(0.0, 1.0)
+    };
     p.distance(Vec2::new(a.x + t * abx, a.y + t * aby))
 }
 
 fn bounds_of(points: impl Iterator<Item = Vec2>) -> (Vec2, Vec2) {
     points.fold(
-        (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY)),
-        |(lo, hi), p| (Vec2::new(lo.x.min(p.x), lo.y.min(p.y)), Vec2::new(hi.x.max(p.x), hi.y.max(p.y))),
+        (
+            Vec2::new(f64::INFINITY, f64::INFINITY),
+            Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| {
+            (
+                Vec2::new(lo.x.min(p.x), lo.y.min(p.y)),
+                Vec2::new(hi.x.max(p.x), hi.y.max(p.y)),
+            )
+        },
     )
 }
 
@@ -118,8 +137,17 @@ pub fn distance_to_object(o: &WorldObject, p: Vec2) -> f64 {
 impl Grid {
     /// Rasterises every obstacle except `ignore` (the goal itself), inflated by `inflation`
     /// metres, over an area covering `must_cover` plus a margin.
-    pub fn build(objects: &[WorldObject], ignore: Option<Uuid>, inflation: f64, must_cover: &[Vec2]) -> Grid {
-        let shapes: Vec<Shape> = objects.iter().filter(|o| Some(o.id) != ignore).filter_map(shape_of).collect();
+    pub fn build(
+        objects: &[WorldObject],
+        ignore: Option<Uuid>,
+        inflation: f64,
+        must_cover: &[Vec2],
+    ) -> Grid {
+        let shapes: Vec<Shape> = objects
+            .iter()
+            .filter(|o| Some(o.id) != ignore)
+            .filter_map(shape_of)
+            .collect();
         let margin = 6.0;
         let (lo, hi) = bounds_of(
             must_cover
@@ -134,10 +162,18 @@ impl Grid {
         // Large worlds are capped so one bad coordinate cannot exhaust memory.
         let width = (((hi.x - lo.x + 2.0 * margin) / RESOLUTION).ceil() as i32).clamp(1, 2500);
         let height = (((hi.y - lo.y + 2.0 * margin) / RESOLUTION).ceil() as i32).clamp(1, 2500);
-        let mut grid = Grid { origin, width, height, blocked: vec![false; (width * height) as usize] };
+        let mut grid = Grid {
+            origin,
+            width,
+            height,
+            blocked: vec![false; (width * height) as usize],
+        };
         for s in &shapes {
             let (a, b) = s.bounds();
-            let (c0, c1) = (grid.cell(Vec2::new(a.x - inflation, a.y - inflation)), grid.cell(Vec2::new(b.x + inflation, b.y + inflation)));
+            let (c0, c1) = (
+                grid.cell(Vec2::new(a.x - inflation, a.y - inflation)),
+                grid.cell(Vec2::new(b.x + inflation, b.y + inflation)),
+            );
             for cy in c0.1.max(0)..=c1.1.min(height - 1) {
                 for cx in c0.0.max(0)..=c1.0.min(width - 1) {
                     if s.distance(grid.centre((cx, cy))) <= inflation {
@@ -150,11 +186,17 @@ impl Grid {
     }
 
     pub fn cell(&self, p: Vec2) -> Cell {
-        (((p.x - self.origin.x) / RESOLUTION).floor() as i32, ((p.y - self.origin.y) / RESOLUTION).floor() as i32)
+        (
+            ((p.x - self.origin.x) / RESOLUTION).floor() as i32,
+            ((p.y - self.origin.y) / RESOLUTION).floor() as i32,
+        )
     }
 
     pub fn centre(&self, c: Cell) -> Vec2 {
-        Vec2::new(self.origin.x + (c.0 as f64 + 0.5) * RESOLUTION, self.origin.y + (c.1 as f64 + 0.5) * RESOLUTION)
+        Vec2::new(
+            self.origin.x + (c.0 as f64 + 0.5) * RESOLUTION,
+            self.origin.y + (c.1 as f64 + 0.5) * RESOLUTION,
+        )
     }
 
     pub fn in_bounds(&self, c: Cell) -> bool {
@@ -202,7 +244,10 @@ pub(crate) mod tests {
             label: None,
             pose: Pose2::new(x, y, 0.0),
             velocity: Vec2::default(),
-            geometry: Geometry::Box { length: 0.6, width: 0.6 },
+            geometry: Geometry::Box {
+                length: 0.6,
+                width: 0.6,
+            },
             color: None,
             properties: BTreeMap::new(),
             source: Source::Map,
@@ -217,9 +262,17 @@ pub(crate) mod tests {
         let b = barrel(3.0, 0.0);
         let g = Grid::build(std::slice::from_ref(&b), None, 0.5, &[Vec2::new(0.0, 0.0)]);
         assert!(!g.is_free(g.cell(Vec2::new(3.0, 0.0))));
-        assert!(!g.is_free(g.cell(Vec2::new(3.7, 0.0))), "0.3 half width + 0.5 inflation");
+        assert!(
+            !g.is_free(g.cell(Vec2::new(3.7, 0.0))),
+            "0.3 half width + 0.5 inflation"
+        );
         assert!(g.is_free(g.cell(Vec2::new(3.9, 0.0))));
-        let g = Grid::build(std::slice::from_ref(&b), Some(b.id), 0.5, &[Vec2::new(0.0, 0.0)]);
+        let g = Grid::build(
+            std::slice::from_ref(&b),
+            Some(b.id),
+            0.5,
+            &[Vec2::new(0.0, 0.0)],
+        );
         assert!(g.is_free(g.cell(Vec2::new(3.0, 0.0))));
         assert!((distance_to_object(&b, Vec2::new(4.0, 0.0)) - 0.7).abs() < 1e-9);
     }

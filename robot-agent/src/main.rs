@@ -20,7 +20,8 @@ struct Cli {
 }
 
 fn parse_platform(s: &str) -> Result<Platform, String> {
-    Platform::from_name(s).ok_or_else(|| format!("unknown platform {s:?}: expected husky, husky-ur5 or roman"))
+    Platform::from_name(s)
+        .ok_or_else(|| format!("unknown platform {s:?}: expected husky, husky-ur5 or roman"))
 }
 
 #[tokio::main]

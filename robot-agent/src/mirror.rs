@@ -20,7 +20,10 @@ pub enum Applied {
     /// Already contained in what we have.
     Stale,
     /// Revisions were skipped: ask for a new snapshot.
-    Gap { have: u64, got: u64 },
+    Gap {
+        have: u64,
+        got: u64,
+    },
     /// No snapshot yet; kept for when it arrives.
     Buffered,
 }
@@ -59,7 +62,10 @@ impl WorldMirror {
             return Applied::Stale;
         }
         if change.revision > have + 1 {
-            return Applied::Gap { have, got: change.revision };
+            return Applied::Gap {
+                have,
+                got: change.revision,
+            };
         }
         match change.change {
             ChangeKind::Inserted(o) | ChangeKind::Modified(o) => {
@@ -100,14 +106,20 @@ mod tests {
     }
 
     fn change(revision: u64, n: u128) -> WorldChange {
-        WorldChange { revision, change: ChangeKind::Inserted(obj(n)) }
+        WorldChange {
+            revision,
+            change: ChangeKind::Inserted(obj(n)),
+        }
     }
 
     #[test]
     fn snapshot_then_feed_with_no_gap_and_no_duplicate() {
         let mut m = WorldMirror::default();
         assert_eq!(m.apply(change(3, 3)), Applied::Buffered);
-        m.apply_snapshot(WorldSnapshot { revision: 2, objects: vec![obj(1)] });
+        m.apply_snapshot(WorldSnapshot {
+            revision: 2,
+            objects: vec![obj(1)],
+        });
         assert_eq!(m.revision(), Some(3), "the buffered change was applied");
         assert_eq!(m.apply(change(3, 3)), Applied::Stale);
         assert_eq!(m.apply(change(4, 4)), Applied::Applied);

@@ -73,13 +73,17 @@ impl MissionCtx {
 
     /// Whether the robot is at the goal: close to its surface, or on a bodiless place.
     fn is_at(&self, goal: &Goal) -> bool {
-        let Some(d) = self.distance_to(goal) else { return false };
+        let Some(d) = self.distance_to(goal) else {
+            return false;
+        };
         d <= self.arrive_threshold(goal)
     }
 
     fn arrive_threshold(&self, goal: &Goal) -> f64 {
         match self.world.get(goal.object).map(|o| &o.geometry) {
-            Some(Geometry::Box { .. }) | Some(Geometry::Polygon(_)) => self.radius + ARRIVE_CLEARANCE,
+            Some(Geometry::Box { .. }) | Some(Geometry::Polygon(_)) => {
+                self.radius + ARRIVE_CLEARANCE
+            }
             _ => ARRIVE_AT_POINT,
         }
     }
@@ -95,7 +99,9 @@ impl MissionCtx {
     }
 
     fn goal_position(&self, goal: &Goal) -> Vec2 {
-        self.world.get(goal.object).map_or(goal.position, |o| o.pose.position())
+        self.world
+            .get(goal.object)
+            .map_or(goal.position, |o| o.pose.position())
     }
 }
 
@@ -103,7 +109,10 @@ impl MissionCtx {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MissionError {
     #[error("I can't {what}: this platform has no {capability:?} capability")]
-    Incapable { what: String, capability: Capability },
+    Incapable {
+        what: String,
+        capability: Capability,
+    },
     #[error("I can't {0} yet")]
     Unsupported(String),
     #[error("the mission has no actions")]
@@ -131,7 +140,10 @@ pub fn completion_words(action: &Action) -> Option<String> {
 }
 
 /// Builds the tree for `actions`, refusing what the platform cannot do.
-pub fn build(actions: &[Action], capabilities: &[Capability]) -> Result<Node<MissionCtx>, MissionError> {
+pub fn build(
+    actions: &[Action],
+    capabilities: &[Capability],
+) -> Result<Node<MissionCtx>, MissionError> {
     if actions.is_empty() {
         return Err(MissionError::Empty);
     }
@@ -139,20 +151,26 @@ pub fn build(actions: &[Action], capabilities: &[Capability]) -> Result<Node<Mis
     for (i, action) in actions.iter().enumerate() {
         let needed = action.required_capability();
         if !capabilities.contains(&needed) {
-            return Err(MissionError::Incapable { what: action_words(action), capability: needed });
+            return Err(MissionError::Incapable {
+                what: action_words(action),
+                capability: needed,
+            });
         }
         steps.push(match action {
             Action::Navigate { goal, .. } => {
                 let g = goal.clone();
                 Node::fallback(vec![
-                    Node::leaf(Condition::new(format!("at({})", goal.phrase), move |c: &MissionCtx| {
-                        c.is_at(&g)
-                    })),
+                    Node::leaf(Condition::new(
+                        format!("at({})", goal.phrase),
+                        move |c: &MissionCtx| c.is_at(&g),
+                    )),
                     Node::leaf(GoTo::new(goal.clone())),
                 ])
             }
             Action::Report => Node::fallback(vec![
-                Node::leaf(Condition::new("reported", move |c: &MissionCtx| c.reported.contains(&i))),
+                Node::leaf(Condition::new("reported", move |c: &MissionCtx| {
+                    c.reported.contains(&i)
+                })),
                 Node::leaf(Report { step: i }),
             ]),
             other => return Err(MissionError::Unsupported(action_words(other))),
@@ -179,11 +197,18 @@ const MAX_REPLANS: u32 = 3;
 
 impl GoTo {
     pub fn new(goal: Goal) -> Self {
-        Self { goal, path: None, started: None, progress: None, replans: 0 }
+        Self {
+            goal,
+            path: None,
+            started: None,
+            progress: None,
+            replans: 0,
+        }
     }
 
     fn fail(&mut self, ctx: &mut MissionCtx, why: String) -> Status {
-        ctx.said.push(format!("I could not reach {}: {why}.", self.goal.phrase));
+        ctx.said
+            .push(format!("I could not reach {}: {why}.", self.goal.phrase));
         self.halt(ctx);
         Status::Failure
     }
@@ -223,7 +248,12 @@ impl Behavior<MissionCtx> for GoTo {
         if self.path.is_none() {
             let objects = ctx.world.objects();
             let goal = ctx.goal_position(&self.goal);
-            let grid = Grid::build(&objects, Some(self.goal.object), ctx.radius + 0.1, &[pose.position(), goal]);
+            let grid = Grid::build(
+                &objects,
+                Some(self.goal.object),
+                ctx.radius + 0.1,
+                &[pose.position(), goal],
+            );
             match plan(&grid, pose.position(), goal) {
                 Ok(mut path) => {
                     trim_end(&mut path, ctx.stop_short(&self.goal));
@@ -296,36 +326,67 @@ mod tests {
     use uuid::Uuid;
 
     fn goal(x: f64, y: f64) -> Goal {
-        Goal { object: Uuid::new_v4(), phrase: "the cone".into(), object_type: "cone".into(), position: Vec2::new(x, y) }
+        Goal {
+            object: Uuid::new_v4(),
+            phrase: "the cone".into(),
+            object_type: "cone".into(),
+            position: Vec2::new(x, y),
+        }
     }
 
     fn navigate(x: f64, y: f64) -> Action {
-        Action::Navigate { goal: goal(x, y), relation: Relation::At, modifiers: vec![] }
+        Action::Navigate {
+            goal: goal(x, y),
+            relation: Relation::At,
+            modifiers: vec![],
+        }
     }
 
     fn ctx() -> MissionCtx {
-        let mut c = MissionCtx::new(0.45, Tracker { lookahead: 0.8, max_speed: 1.0, max_turn_rate: 1.5 });
-        c.world.apply_snapshot(schemas::world::WorldSnapshot { revision: 0, objects: vec![] });
+        let mut c = MissionCtx::new(
+            0.45,
+            Tracker {
+                lookahead: 0.8,
+                max_speed: 1.0,
+                max_turn_rate: 1.5,
+            },
+        );
+        c.world.apply_snapshot(schemas::world::WorldSnapshot {
+            revision: 0,
+            objects: vec![],
+        });
         c
     }
 
     #[test]
     fn paths_are_trimmed_short_of_the_goal() {
-        let mut path = vec![Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0), Vec2::new(4.0, 0.5)];
+        let mut path = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(4.0, 0.0),
+            Vec2::new(4.0, 0.5),
+        ];
         trim_end(&mut path, 1.0);
         assert_eq!(path, vec![Vec2::new(0.0, 0.0), Vec2::new(3.5, 0.0)]);
     }
 
     #[test]
     fn a_platform_without_the_capability_refuses() {
-        let push = Action::Push { goal: goal(1.0, 0.0) };
-        let err = build(&[push], &[Capability::Drive, Capability::Camera]).err().expect("refused");
+        let push = Action::Push {
+            goal: goal(1.0, 0.0),
+        };
+        let err = build(&[push], &[Capability::Drive, Capability::Camera])
+            .err()
+            .expect("refused");
         assert!(err.to_string().contains("push the cone"), "{err}");
     }
 
     #[test]
     fn navigation_drives_until_the_goal_condition_holds() {
-        let mut tree = build(&[navigate(5.0, 0.0), Action::Report], &[Capability::Drive, Capability::Camera]).expect("ok");
+        let mut tree = build(
+            &[navigate(5.0, 0.0), Action::Report],
+            &[Capability::Drive, Capability::Camera],
+        )
+        .expect("ok");
         let mut c = ctx();
         c.pose = Some(Pose2::default());
         assert_eq!(tree.tick(&mut c), Status::Running);
@@ -336,7 +397,11 @@ mod tests {
         c.said.clear();
         assert_eq!(tree.tick(&mut c), Status::Success);
         assert_eq!(c.said.len(), 1, "{:?}", c.said);
-        assert!(c.said[0].starts_with("I don't see"), "the report: {:?}", c.said);
+        assert!(
+            c.said[0].starts_with("I don't see"),
+            "the report: {:?}",
+            c.said
+        );
     }
 
     #[test]

@@ -42,7 +42,10 @@ pub enum DecodeError {
         found: u16,
     },
     #[error("{expected}: {count} trailing bytes after the message")]
-    TrailingBytes { expected: &'static str, count: usize },
+    TrailingBytes {
+        expected: &'static str,
+        count: usize,
+    },
     #[error("{expected}: malformed payload: {reason}")]
     Malformed {
         expected: &'static str,

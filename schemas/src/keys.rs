@@ -171,7 +171,10 @@ mod tests {
     #[test]
     fn names_are_parsed_back_from_keys() {
         let k = Keys::new("f1");
-        assert_eq!(k.robot_from_alive("fleet/f1/alive/robot/roman"), Some("roman"));
+        assert_eq!(
+            k.robot_from_alive("fleet/f1/alive/robot/roman"),
+            Some("roman")
+        );
         assert_eq!(k.robot_from_alive("fleet/f2/alive/robot/roman"), None);
         assert_eq!(
             k.robot_from_key("fleet/f1/robot/husky/mission"),

@@ -1,9 +1,11 @@
 //! Field order is protocol: these bytes may only change together with `PROTOCOL_VERSION`.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use schemas::common::{Pose2, Twist2};
+use schemas::encode;
 use schemas::mission::{AckOutcome, CommandAck, MissionEvent, MissionStatus};
 use schemas::sim::{DriveCommand, Odometry};
-use schemas::encode;
 use uuid::Uuid;
 
 #[test]

@@ -1,5 +1,7 @@
 //! Every message survives encode → decode unchanged, and decode refuses damaged envelopes.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::collections::BTreeMap;
 
 use schemas::codec::{ALL_KINDS, peek_kind};

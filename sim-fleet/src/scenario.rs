@@ -185,7 +185,11 @@ impl Scenario {
             message,
         };
         if !schemas::keys::valid_name(&self.name) {
-            return Err(err(0..0, "name".into(), format!("{:?} is not a valid name", self.name)));
+            return Err(err(
+                0..0,
+                "name".into(),
+                format!("{:?} is not a valid name", self.name),
+            ));
         }
         let mut robot_names = HashSet::new();
         for (i, r) in self.robots.iter().enumerate() {
@@ -194,11 +198,17 @@ impl Scenario {
                 return Err(err(
                     r.name.span(),
                     format!("robot[{i}].name"),
-                    format!("{name:?} cannot be a robot name (no spaces, '/', '*', '$', '?', '#', '@')"),
+                    format!(
+                        "{name:?} cannot be a robot name (no spaces, '/', '*', '$', '?', '#', '@')"
+                    ),
                 ));
             }
             if !robot_names.insert(name.clone()) {
-                return Err(err(r.name.span(), format!("robot[{i}].name"), format!("duplicate robot name {name:?}")));
+                return Err(err(
+                    r.name.span(),
+                    format!("robot[{i}].name"),
+                    format!("duplicate robot name {name:?}"),
+                ));
             }
         }
         let mut ids = HashSet::new();
@@ -207,7 +217,11 @@ impl Scenario {
                 return Err(err(id.span(), field, "id must not be empty".into()));
             }
             if !ids.insert(id.get_ref().clone()) {
-                return Err(err(id.span(), field, format!("duplicate id {:?}", id.get_ref())));
+                return Err(err(
+                    id.span(),
+                    field,
+                    format!("duplicate id {:?}", id.get_ref()),
+                ));
             }
             Ok(())
         };
@@ -227,22 +241,38 @@ impl Scenario {
             if let Some(size) = &o.size {
                 let s = size.get_ref();
                 if !(s.x > 0.0 && s.y > 0.0 && s.x.is_finite() && s.y.is_finite()) {
-                    return Err(err(size.span(), format!("object[{i}].size"), "both extents must be positive metres".into()));
+                    return Err(err(
+                        size.span(),
+                        format!("object[{i}].size"),
+                        "both extents must be positive metres".into(),
+                    ));
                 }
             }
         }
         for (i, r) in self.regions.iter().enumerate() {
             let poly = r.polygon.get_ref();
             if poly.len() < 3 {
-                return Err(err(r.polygon.span(), format!("region[{i}].polygon"), format!("a polygon needs at least 3 points, got {}", poly.len())));
+                return Err(err(
+                    r.polygon.span(),
+                    format!("region[{i}].polygon"),
+                    format!("a polygon needs at least 3 points, got {}", poly.len()),
+                ));
             }
             if polygon_area(poly).abs() < 1e-9 {
-                return Err(err(r.polygon.span(), format!("region[{i}].polygon"), "the polygon has no area".into()));
+                return Err(err(
+                    r.polygon.span(),
+                    format!("region[{i}].polygon"),
+                    "the polygon has no area".into(),
+                ));
             }
         }
         for (i, p) in self.people.iter().enumerate() {
             if !(p.speed > 0.0 && p.speed.is_finite()) {
-                return Err(err(p.id.span(), format!("person[{i}].speed"), "speed must be positive".into()));
+                return Err(err(
+                    p.id.span(),
+                    format!("person[{i}].speed"),
+                    "speed must be positive".into(),
+                ));
             }
         }
         let obstacles = crate::world::Obstacles::from_scenario(self);
@@ -250,7 +280,11 @@ impl Scenario {
             let platform = Platform::from(r.platform);
             let pose = Pose2::from(*r.pose.get_ref());
             if let Some(what) = obstacles.colliding(pose.position(), platform.limits().radius) {
-                return Err(err(r.pose.span(), format!("robot[{i}].pose"), format!("robot {:?} starts inside {what}", r.name.get_ref())));
+                return Err(err(
+                    r.pose.span(),
+                    format!("robot[{i}].pose"),
+                    format!("robot {:?} starts inside {what}", r.name.get_ref()),
+                ));
             }
         }
         Ok(())
@@ -262,19 +296,51 @@ impl Scenario {
     pub fn map_knowledge(&self) -> Vec<WorldObject> {
         let mut out = Vec::new();
         for r in &self.regions {
-            let poly: Vec<Vec2> = r.polygon.get_ref().iter().map(|p| Vec2::new(p[0], p[1])).collect();
+            let poly: Vec<Vec2> = r
+                .polygon
+                .get_ref()
+                .iter()
+                .map(|p| Vec2::new(p[0], p[1]))
+                .collect();
             let c = centroid(&poly);
-            out.push(self.map_object(r.id.get_ref(), Category::Region, &r.region_type, None, Pose2::new(c.x, c.y, 0.0), Geometry::Polygon(poly), None));
+            out.push(self.map_object(
+                r.id.get_ref(),
+                Category::Region,
+                &r.region_type,
+                None,
+                Pose2::new(c.x, c.y, 0.0),
+                Geometry::Polygon(poly),
+                None,
+            ));
         }
         for w in &self.waypoints {
-            out.push(self.map_object(w.id.get_ref(), Category::Waypoint, "waypoint", None, w.pose.into(), Geometry::Point, None));
+            out.push(self.map_object(
+                w.id.get_ref(),
+                Category::Waypoint,
+                "waypoint",
+                None,
+                w.pose.into(),
+                Geometry::Point,
+                None,
+            ));
         }
         for o in self.objects.iter().filter(|o| o.known) {
             let geometry = match &o.size {
-                Some(s) => Geometry::Box { length: s.get_ref().x, width: s.get_ref().y },
+                Some(s) => Geometry::Box {
+                    length: s.get_ref().x,
+                    width: s.get_ref().y,
+                },
                 None => Geometry::Point,
             };
-            let mut obj = self.map_object(o.id.get_ref(), Category::Object, &o.object_type, o.subtype.clone(), o.pose.into(), geometry, o.color.clone());
+            let mut obj = self.map_object(
+                o.id.get_ref(),
+                Category::Object,
+                &o.object_type,
+                o.subtype.clone(),
+                o.pose.into(),
+                geometry,
+                o.color.clone(),
+            );
             obj.label = None;
             out.push(obj);
         }
@@ -293,7 +359,10 @@ impl Scenario {
         color: Option<String>,
     ) -> WorldObject {
         WorldObject {
-            id: Uuid::new_v5(&Uuid::NAMESPACE_URL, format!("fleet-map:{}:{id}", self.name).as_bytes()),
+            id: Uuid::new_v5(
+                &Uuid::NAMESPACE_URL,
+                format!("fleet-map:{}:{id}", self.name).as_bytes(),
+            ),
             category,
             object_type: object_type.to_string(),
             subtype,
@@ -312,7 +381,11 @@ impl Scenario {
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|b| *b == b'\n')
+        .count()
+        + 1
 }
 
 /// Best effort at naming the field at `offset`: the key on that line, inside its table.
@@ -322,7 +395,10 @@ fn field_at(text: &str, offset: Option<usize>) -> String {
     };
     let before = &text[..offset.min(text.len())];
     let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
-    let line_end = text[line_start..].find('\n').map(|i| line_start + i).unwrap_or(text.len());
+    let line_end = text[line_start..]
+        .find('\n')
+        .map(|i| line_start + i)
+        .unwrap_or(text.len());
     let line = &text[line_start..line_end];
     let mut table = String::new();
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
@@ -336,7 +412,11 @@ fn field_at(text: &str, offset: Option<usize>) -> String {
             table = name.trim().to_string();
         }
     }
-    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty() && !k.starts_with('['));
+    let key = line
+        .split('=')
+        .next()
+        .map(str::trim)
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
     match (table.is_empty(), key) {
         (true, Some(k)) => k.to_string(),
         (false, Some(k)) => format!("{table}.{k}"),
@@ -397,7 +477,11 @@ path = [[2.0, 3.0], [12.0, 3.0]]
         assert_eq!(s.robots.len(), 1);
         assert_eq!(s.objects[0].truth.get("full"), Some(&true));
         let map = s.map_knowledge();
-        assert_eq!(map.len(), 2, "a region and a waypoint; the cone is not known");
+        assert_eq!(
+            map.len(),
+            2,
+            "a region and a waypoint; the cone is not known"
+        );
         assert_eq!(map, s.map_knowledge(), "map ids are stable");
     }
 
@@ -412,7 +496,10 @@ path = [[2.0, 3.0], [12.0, 3.0]]
 
     #[test]
     fn a_missing_field_and_a_wrong_type_are_named() {
-        let bad = GOOD.replace("pose = { x = 6.0, y = 1.5 }", "pose = { x = \"six\", y = 1.5 }");
+        let bad = GOOD.replace(
+            "pose = { x = 6.0, y = 1.5 }",
+            "pose = { x = \"six\", y = 1.5 }",
+        );
         let e = Scenario::parse("t.toml", &bad).expect_err("bad type");
         assert_eq!(e.line, 10);
         assert_eq!(e.field, "object[0].pose");
@@ -427,19 +514,31 @@ path = [[2.0, 3.0], [12.0, 3.0]]
         let bad = GOOD.replace("id = \"alpha\"", "id = \"cone-1\"");
         let e = Scenario::parse("t.toml", &bad).expect_err("duplicate id");
         assert_eq!((e.line, e.field.as_str()), (18, "waypoint[0].id"));
-        let bad = GOOD.replace("[[0.0, -2.0], [40.0, -2.0], [40.0, 2.0], [0.0, 2.0]]", "[[0.0, 0.0], [1.0, 1.0]]");
+        let bad = GOOD.replace(
+            "[[0.0, -2.0], [40.0, -2.0], [40.0, 2.0], [0.0, 2.0]]",
+            "[[0.0, 0.0], [1.0, 1.0]]",
+        );
         let e = Scenario::parse("t.toml", &bad).expect_err("short polygon");
         assert_eq!(e.field, "region[0].polygon");
-        let bad = GOOD.replace("pose = { x = 0.0, y = 0.0, yaw = 0.0 }", "pose = { x = 6.0, y = 1.5, yaw = 0.0 }");
+        let bad = GOOD.replace(
+            "pose = { x = 0.0, y = 0.0, yaw = 0.0 }",
+            "pose = { x = 6.0, y = 1.5, yaw = 0.0 }",
+        );
         let e = Scenario::parse("t.toml", &bad).expect_err("inside the cone");
         assert_eq!(e.field, "robot[0].pose");
         let bad = GOOD.replace("name = \"husky\"", "name = \"my husky\"");
-        assert_eq!(Scenario::parse("t.toml", &bad).expect_err("space").field, "robot[0].name");
+        assert_eq!(
+            Scenario::parse("t.toml", &bad).expect_err("space").field,
+            "robot[0].name"
+        );
     }
 
     #[test]
     fn unknown_fields_are_refused() {
-        let bad = GOOD.replace("color", "colour").replace("truth = { full = true }", "truth = { full = true }\ncolour = \"red\"");
+        let bad = GOOD.replace("color", "colour").replace(
+            "truth = { full = true }",
+            "truth = { full = true }\ncolour = \"red\"",
+        );
         let e = Scenario::parse("t.toml", &bad).expect_err("unknown field");
         assert!(e.message.contains("colour"), "{e}");
     }

@@ -95,7 +95,10 @@ impl Sensors {
                 continue;
             }
             let sigma = self.camera.position_sigma + self.camera.sigma_per_metre * range;
-            let noisy = Vec2::new(local.x + self.gaussian(sigma), local.y + self.gaussian(sigma));
+            let noisy = Vec2::new(
+                local.x + self.gaussian(sigma),
+                local.y + self.gaussian(sigma),
+            );
             let (s, c) = believed.yaw.sin_cos();
             let in_map = Vec2::new(
                 believed.x + c * noisy.x - s * noisy.y,

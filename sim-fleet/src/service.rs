@@ -72,9 +72,15 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
         .map_err(zenoh_err(&alive_key))?;
 
     let cmd_key = keys.sim_cmd_vel("*");
-    let commands = session.declare_subscriber(&cmd_key).await.map_err(zenoh_err(&cmd_key))?;
+    let commands = session
+        .declare_subscriber(&cmd_key)
+        .await
+        .map_err(zenoh_err(&cmd_key))?;
     let truth_key = keys.sim_truth();
-    let truth = session.declare_queryable(&truth_key).await.map_err(zenoh_err(&truth_key))?;
+    let truth = session
+        .declare_queryable(&truth_key)
+        .await
+        .map_err(zenoh_err(&truth_key))?;
 
     let mut sensors = Sensors::new(config.seed, CameraModel::default());
     let period = Duration::from_secs_f64(config.step_ms as f64 / 1000.0 / config.speed);
@@ -115,7 +121,7 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                     let mut w = lock(&world);
                     w.step(config.step_ms);
                     let odometry: Vec<_> = w.robots.iter().map(|r| (r.name.clone(), sensors.odometry(r, w.time_ms))).collect();
-                    let frames: Vec<_> = if step % config.camera_every == 0 {
+                    let frames: Vec<_> = if step.is_multiple_of(config.camera_every) {
                         (0..w.robots.len()).map(|i| sensors.camera_frame(&w, i, odometry[i].1.pose)).collect()
                     } else {
                         Vec::new()
@@ -140,5 +146,7 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
 
 fn lock(world: &Mutex<SimWorld>) -> std::sync::MutexGuard<'_, SimWorld> {
     // A panic while holding the lock would already have ended the service; recover the data.
-    world.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    world
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }

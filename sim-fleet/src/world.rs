@@ -28,15 +28,31 @@ impl Obstacles {
             if let Some(size) = &o.size {
                 let size = size.get_ref();
                 let half = Vector::new((size.x / 2.0) as f32, (size.y / 2.0) as f32);
-                let pose = Pose::new(Vector::new(o.pose.x as f32, o.pose.y as f32), o.pose.yaw as f32);
-                obs.boxes.push((format!("{} {:?}", o.object_type, o.id.get_ref()), pose, Cuboid::new(half)));
+                let pose = Pose::new(
+                    Vector::new(o.pose.x as f32, o.pose.y as f32),
+                    o.pose.yaw as f32,
+                );
+                obs.boxes.push((
+                    format!("{} {:?}", o.object_type, o.id.get_ref()),
+                    pose,
+                    Cuboid::new(half),
+                ));
             }
         }
         for r in s.regions.iter().filter(|r| r.region_type == "building") {
-            let pts: Vec<Vector> = r.polygon.get_ref().iter().map(|p| Vector::new(p[0] as f32, p[1] as f32)).collect();
+            let pts: Vec<Vector> = r
+                .polygon
+                .get_ref()
+                .iter()
+                .map(|p| Vector::new(p[0] as f32, p[1] as f32))
+                .collect();
             let mut closed = pts.clone();
             closed.push(pts[0]);
-            obs.buildings.push((format!("building {:?}", r.id.get_ref()), pts, Polyline::new(closed, None)));
+            obs.buildings.push((
+                format!("building {:?}", r.id.get_ref()),
+                pts,
+                Polyline::new(closed, None),
+            ));
         }
         obs
     }
@@ -46,13 +62,17 @@ impl Obstacles {
         let ball = Ball::new(radius as f32);
         let at = Pose::from_translation(vector(p));
         for (name, pose, cuboid) in &self.boxes {
-            if parry2d::query::intersection_test(&at, &ball, pose, cuboid).is_ok_and(|i| i.intersecting) {
+            if parry2d::query::intersection_test(&at, &ball, pose, cuboid)
+                .is_ok_and(|i| i.intersecting)
+            {
                 return Some(name);
             }
         }
         for (name, outline, polyline) in &self.buildings {
             let inside = parry2d::utils::point_in_poly2d(vector(p), outline);
-            let touching = parry2d::query::intersection_test(&at, &ball, &Pose::identity(), polyline).is_ok_and(|i| i.intersecting);
+            let touching =
+                parry2d::query::intersection_test(&at, &ball, &Pose::identity(), polyline)
+                    .is_ok_and(|i| i.intersecting);
             if inside || touching {
                 return Some(name);
             }
@@ -145,7 +165,10 @@ impl SimWorld {
                     subtype: o.subtype.clone(),
                     color: o.color.clone(),
                     pose: o.pose.into(),
-                    size: o.size.as_ref().map(|s| Vec2::new(s.get_ref().x, s.get_ref().y)),
+                    size: o
+                        .size
+                        .as_ref()
+                        .map(|s| Vec2::new(s.get_ref().x, s.get_ref().y)),
                 })
                 .collect(),
             people: s
@@ -191,7 +214,9 @@ impl SimWorld {
             } else {
                 Twist2 {
                     v: r.command.v.clamp(-r.limits.max_speed, r.limits.max_speed),
-                    w: r.command.w.clamp(-r.limits.max_turn_rate, r.limits.max_turn_rate),
+                    w: r.command
+                        .w
+                        .clamp(-r.limits.max_turn_rate, r.limits.max_turn_rate),
                 }
             };
             r.twist.v = approach(r.twist.v, target.v, r.limits.max_accel * dt);
@@ -202,9 +227,15 @@ impl SimWorld {
                 r.pose.y + r.twist.v * dt * yaw.sin(),
                 wrap_angle(r.pose.yaw + r.twist.w * dt),
             );
-            let moved_into = self.obstacles.colliding(next.position(), r.limits.radius).is_some()
+            let moved_into = self
+                .obstacles
+                .colliding(next.position(), r.limits.radius)
+                .is_some()
                 && next.position() != r.pose.position();
-            let was_free = self.obstacles.colliding(r.pose.position(), r.limits.radius).is_none();
+            let was_free = self
+                .obstacles
+                .colliding(r.pose.position(), r.limits.radius)
+                .is_none();
             if moved_into && was_free {
                 // Bumped: turning in place is still allowed, driving on is not.
                 r.pose.yaw = next.yaw;
@@ -218,7 +249,9 @@ impl SimWorld {
             r.battery = (r.battery - drain).max(0.0);
         }
         for p in &mut self.people {
-            let Some(target) = p.path.get(p.next).copied() else { continue };
+            let Some(target) = p.path.get(p.next).copied() else {
+                continue;
+            };
             let here = p.pose.position();
             let d = here.distance(target);
             let stepd = p.speed * dt;
@@ -241,17 +274,29 @@ impl SimWorld {
             robots: self
                 .robots
                 .iter()
-                .map(|r| TrueRobot { name: r.name.clone(), platform: r.platform, pose: r.pose })
+                .map(|r| TrueRobot {
+                    name: r.name.clone(),
+                    platform: r.platform,
+                    pose: r.pose,
+                })
                 .collect(),
             objects: self
                 .objects
                 .iter()
-                .map(|o| TrueObject { id: o.id.clone(), object_type: o.object_type.clone(), pose: o.pose })
+                .map(|o| TrueObject {
+                    id: o.id.clone(),
+                    object_type: o.object_type.clone(),
+                    pose: o.pose,
+                })
                 .collect(),
             people: self
                 .people
                 .iter()
-                .map(|p| TrueObject { id: p.id.clone(), object_type: "person".into(), pose: p.pose })
+                .map(|p| TrueObject {
+                    id: p.id.clone(),
+                    object_type: "person".into(),
+                    pose: p.pose,
+                })
                 .collect(),
         }
     }
@@ -307,19 +352,27 @@ mod tests {
 
     #[test]
     fn obstacles_block_the_base() {
-        let mut w = world("[[object]]\nid = \"b\"\ntype = \"barrel\"\npose = { x = 2.0, y = 0.0 }\nsize = { x = 0.6, y = 0.6 }\n");
+        let mut w = world(
+            "[[object]]\nid = \"b\"\ntype = \"barrel\"\npose = { x = 2.0, y = 0.0 }\nsize = { x = 0.6, y = 0.6 }\n",
+        );
         for _ in 0..200 {
             w.command("h", Twist2 { v: 1.0, w: 0.0 });
             w.step(50);
         }
         let r = &w.robots[0];
         assert!(r.blocked);
-        assert!(r.pose.x < 2.0 - 0.3 - 0.45 + 0.06, "stopped before the barrel at x = {}", r.pose.x);
+        assert!(
+            r.pose.x < 2.0 - 0.3 - 0.45 + 0.06,
+            "stopped before the barrel at x = {}",
+            r.pose.x
+        );
     }
 
     #[test]
     fn people_walk_their_path_and_stop() {
-        let mut w = world("[[person]]\nid = \"p\"\npose = { x = 0.0, y = 3.0 }\npath = [[0.0, 3.0], [9.0, 3.0]]\n");
+        let mut w = world(
+            "[[person]]\nid = \"p\"\npose = { x = 0.0, y = 3.0 }\npath = [[0.0, 3.0], [9.0, 3.0]]\n",
+        );
         for _ in 0..400 {
             w.step(50);
         }

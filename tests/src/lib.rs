@@ -14,7 +14,10 @@ use anyhow::{Context, bail};
 
 /// The workspace root (where `scenarios/` lives).
 pub fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
 }
 
 /// A scenario file shipped in `scenarios/`.
@@ -25,17 +28,27 @@ pub fn scenario(name: &str) -> PathBuf {
 /// Path of a workspace binary, next to this test's executable (`target/<profile>/`).
 pub fn bin(name: &str) -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe()?;
-    let dir = exe.parent().and_then(Path::parent).context("test executable has no target dir")?;
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .context("test executable has no target dir")?;
     let path = dir.join(name);
     if !path.exists() {
-        bail!("{} is not built; run `cargo build --workspace` (the README's test command does)", path.display());
+        bail!(
+            "{} is not built; run `cargo build --workspace` (the README's test command does)",
+            path.display()
+        );
     }
     Ok(path)
 }
 
 /// A fleet name unique to this test.
 pub fn unique_fleet(tag: &str) -> String {
-    format!("t-{tag}-{}-{}", std::process::id(), Instant::now().elapsed().as_nanos() % 1_000_000)
+    format!(
+        "t-{tag}-{}-{}",
+        std::process::id(),
+        Instant::now().elapsed().as_nanos() % 1_000_000
+    )
 }
 
 /// A child process killed when dropped, with its stderr collected line by line.
@@ -48,9 +61,14 @@ pub struct Proc {
 
 impl Proc {
     pub fn spawn(name: &str, mut command: Command) -> anyhow::Result<Proc> {
-        command.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+        command
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
         command.current_dir(workspace());
-        let mut child = command.spawn().with_context(|| format!("starting {name}"))?;
+        let mut child = command
+            .spawn()
+            .with_context(|| format!("starting {name}"))?;
         let (tx, rx) = mpsc::channel();
         if let Some(stderr) = child.stderr.take() {
             std::thread::spawn(move || {
@@ -61,7 +79,12 @@ impl Proc {
                 }
             });
         }
-        Ok(Proc { name: name.to_string(), child, stderr: rx, seen: Vec::new() })
+        Ok(Proc {
+            name: name.to_string(),
+            child,
+            stderr: rx,
+            seen: Vec::new(),
+        })
     }
 
     /// Waits for a stderr line containing `needle`; returns it.
@@ -79,7 +102,10 @@ impl Proc {
                 }
                 Err(_) => {
                     let log = self.log();
-                    bail!("{} did not print {needle:?} within {within:?}; it printed:\n{log}", self.name)
+                    bail!(
+                        "{} did not print {needle:?} within {within:?}; it printed:\n{log}",
+                        self.name
+                    )
                 }
             }
         }
@@ -116,7 +142,11 @@ impl Drop for Proc {
 
 /// Network flags every test process gets.
 pub fn net_flags(fleet: &str, connect: Option<&str>) -> Vec<String> {
-    let mut flags = vec!["--fleet".into(), fleet.into(), "--no-multicast-scouting".into()];
+    let mut flags = vec![
+        "--fleet".into(),
+        fleet.into(),
+        "--no-multicast-scouting".into(),
+    ];
     if let Some(ep) = connect {
         flags.push("--connect".into());
         flags.push(ep.into());
@@ -127,7 +157,8 @@ pub fn net_flags(fleet: &str, connect: Option<&str>) -> Vec<String> {
 /// Starts `operator-hub serve` on a free loopback port; returns it and its endpoint.
 pub fn start_hub(fleet: &str) -> anyhow::Result<(Proc, String)> {
     let mut cmd = Command::new(bin("operator-hub")?);
-    cmd.args(net_flags(fleet, None)).args(["--listen", "tcp/127.0.0.1:0", "serve"]);
+    cmd.args(net_flags(fleet, None))
+        .args(["--listen", "tcp/127.0.0.1:0", "serve"]);
     let mut hub = Proc::spawn("operator-hub serve", cmd)?;
     let line = hub.wait_for_line("listening on", Duration::from_secs(20))?;
     let endpoint = line
@@ -141,14 +172,18 @@ pub fn start_hub(fleet: &str) -> anyhow::Result<(Proc, String)> {
 /// Starts a peer process (`sim-fleet`, `robot-agent`, …) joined to the hub.
 pub fn start_peer(binary: &str, fleet: &str, hub: &str, args: &[&str]) -> anyhow::Result<Proc> {
     let mut cmd = Command::new(bin(binary)?);
-    cmd.args(net_flags(fleet, Some(hub))).args(["--listen", "tcp/127.0.0.1:0"]).args(args);
+    cmd.args(net_flags(fleet, Some(hub)))
+        .args(["--listen", "tcp/127.0.0.1:0"])
+        .args(args);
     Proc::spawn(binary, cmd)
 }
 
 /// Runs `operator-hub` with `args` against the fleet, bounded by `within`.
 pub fn hub_cli(fleet: &str, hub: &str, args: &[&str], within: Duration) -> anyhow::Result<Output> {
     let mut cmd = Command::new(bin("operator-hub")?);
-    cmd.args(net_flags(fleet, Some(hub))).args(args).current_dir(workspace());
+    cmd.args(net_flags(fleet, Some(hub)))
+        .args(args)
+        .current_dir(workspace());
     run_bounded(cmd, within)
 }
 
@@ -171,7 +206,11 @@ pub fn run_bounded(mut cmd: Command, within: Duration) -> anyhow::Result<Output>
 }
 
 /// Polls `check` until it returns `Some`, or fails after `within`.
-pub fn eventually<T>(within: Duration, what: &str, mut check: impl FnMut() -> Option<T>) -> anyhow::Result<T> {
+pub fn eventually<T>(
+    within: Duration,
+    what: &str,
+    mut check: impl FnMut() -> Option<T>,
+) -> anyhow::Result<T> {
     let deadline = Instant::now() + within;
     loop {
         if let Some(v) = check() {

@@ -2,6 +2,8 @@
 //! per robot, `operator-hub serve`, and `operator-hub say` / `robots` as an operator would run
 //! them.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::time::Duration;
 
 use fleet_tests::*;
@@ -23,35 +25,90 @@ async fn drive_to_the_cone_across_processes() -> anyhow::Result<()> {
     let fleet = unique_fleet("cone");
     let one_cone = scenario("one-cone.toml");
     let (_hub, ep) = start_hub(&fleet)?;
-    let _sim = start_peer("sim-fleet", &fleet, &ep, &["--scenario", one_cone.to_str().unwrap_or_default(), "--speed", "2"])?;
-    let _agent = start_peer("robot-agent", &fleet, &ep, &["--name", "husky", "--platform", "husky"])?;
+    let _sim = start_peer(
+        "sim-fleet",
+        &fleet,
+        &ep,
+        &[
+            "--scenario",
+            one_cone.to_str().unwrap_or_default(),
+            "--speed",
+            "2",
+        ],
+    )?;
+    let _agent = start_peer(
+        "robot-agent",
+        &fleet,
+        &ep,
+        &["--name", "husky", "--platform", "husky"],
+    )?;
 
     eventually(Duration::from_secs(20), "husky in the roster", || {
-        robots_alive(&fleet, &ep).filter(|s| s.contains("\"robot\":\"husky\"") && s.contains("\"platform\":\"husky\""))
+        robots_alive(&fleet, &ep)
+            .filter(|s| s.contains("\"robot\":\"husky\"") && s.contains("\"platform\":\"husky\""))
     })?;
     let keys = Keys::new(fleet.clone());
     let session = client(&ep).await?;
     // The cone enters the world model only through the robot's camera.
     let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
     loop {
-        let query = WorldQuery::ByType { object_type: Some("cone".into()), subtype: None };
-        let world: Result<WorldSnapshot, _> = fleet_net::wire::get(&session, &keys.world_query(), &query, Duration::from_secs(2)).await;
+        let query = WorldQuery::ByType {
+            object_type: Some("cone".into()),
+            subtype: None,
+        };
+        let world: Result<WorldSnapshot, _> = fleet_net::wire::get(
+            &session,
+            &keys.world_query(),
+            &query,
+            Duration::from_secs(2),
+        )
+        .await;
         if world.is_ok_and(|w| !w.objects.is_empty()) {
             break;
         }
-        anyhow::ensure!(tokio::time::Instant::now() < deadline, "the world model never saw the cone");
+        anyhow::ensure!(
+            tokio::time::Instant::now() < deadline,
+            "the world model never saw the cone"
+        );
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
 
-    let out = hub_cli(&fleet, &ep, &["say", "drive to the cone"], Duration::from_secs(120))?;
+    let out = hub_cli(
+        &fleet,
+        &ep,
+        &["say", "drive to the cone"],
+        Duration::from_secs(120),
+    )?;
     let text = stdout(&out);
-    assert_eq!(out.status.code(), Some(0), "say failed:\n{text}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(text.contains("husky (understood): navigate to the cone"), "{text}");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "say failed:\n{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("husky (understood): navigate to the cone"),
+        "{text}"
+    );
     assert!(text.contains("I reached the cone. [succeeded]"), "{text}");
 
-    let truth: GroundTruth = fleet_net::wire::get(&session, &keys.sim_truth(), &TruthQuery, Duration::from_secs(5)).await?;
-    let robot = truth.robots.iter().find(|r| r.name == "husky").expect("husky in the truth");
-    let cone = truth.objects.iter().find(|o| o.id == "cone-1").expect("cone in the truth");
+    let truth: GroundTruth = fleet_net::wire::get(
+        &session,
+        &keys.sim_truth(),
+        &TruthQuery,
+        Duration::from_secs(5),
+    )
+    .await?;
+    let robot = truth
+        .robots
+        .iter()
+        .find(|r| r.name == "husky")
+        .expect("husky in the truth");
+    let cone = truth
+        .objects
+        .iter()
+        .find(|o| o.id == "cone-1")
+        .expect("cone in the truth");
     let distance = robot.pose.position().distance(cone.pose.position());
     assert!(distance <= 1.0, "husky ended {distance:.2} m from the cone");
     Ok(())
@@ -61,8 +118,15 @@ async fn drive_to_the_cone_across_processes() -> anyhow::Result<()> {
 async fn a_killed_robot_is_reported_gone_within_five_seconds() -> anyhow::Result<()> {
     let fleet = unique_fleet("kill");
     let (_hub, ep) = start_hub(&fleet)?;
-    let mut agent = start_peer("robot-agent", &fleet, &ep, &["--name", "husky", "--platform", "husky"])?;
-    eventually(Duration::from_secs(20), "husky alive", || robots_alive(&fleet, &ep).filter(|s| s.contains("\"robot\":\"husky\"")))?;
+    let mut agent = start_peer(
+        "robot-agent",
+        &fleet,
+        &ep,
+        &["--name", "husky", "--platform", "husky"],
+    )?;
+    eventually(Duration::from_secs(20), "husky alive", || {
+        robots_alive(&fleet, &ep).filter(|s| s.contains("\"robot\":\"husky\""))
+    })?;
 
     agent.kill();
     let killed = std::time::Instant::now();

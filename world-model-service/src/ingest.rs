@@ -24,20 +24,39 @@ pub struct Gates {
 
 impl Default for Gates {
     fn default() -> Self {
-        Self { object: 1.0, person: 1.5, max_weight: 20 }
+        Self {
+            object: 1.0,
+            person: 1.5,
+            max_weight: 20,
+        }
     }
 }
 
 /// Fuses one frame of detections into the store; returns the changes made.
-pub fn ingest(store: &mut Store, frame: &Detections, gates: Gates, now_unix_ms: u64) -> Vec<WorldChange> {
+pub fn ingest(
+    store: &mut Store,
+    frame: &Detections,
+    gates: Gates,
+    now_unix_ms: u64,
+) -> Vec<WorldChange> {
     let mut changes = Vec::new();
     let mut used = HashSet::new();
     for d in &frame.detections {
-        let gate = if d.is_person { gates.person } else { gates.object };
-        let category = if d.is_person { Category::Person } else { Category::Object };
+        let gate = if d.is_person {
+            gates.person
+        } else {
+            gates.object
+        };
+        let category = if d.is_person {
+            Category::Person
+        } else {
+            Category::Object
+        };
         let best = store
             .objects()
-            .filter(|o| o.category == category && o.object_type == d.object_type && !used.contains(&o.id))
+            .filter(|o| {
+                o.category == category && o.object_type == d.object_type && !used.contains(&o.id)
+            })
             .map(|o| (o.pose.position().distance(d.position), o.id))
             .filter(|(dist, _)| *dist <= gate)
             .min_by(|a, b| a.0.total_cmp(&b.0));
@@ -46,12 +65,18 @@ pub fn ingest(store: &mut Store, frame: &Detections, gates: Gates, now_unix_ms: 
                 used.insert(o.id);
                 let n = o.observations.min(gates.max_weight) as f64;
                 let old = o.pose.position();
-                let new = Vec2::new((old.x * n + d.position.x) / (n + 1.0), (old.y * n + d.position.y) / (n + 1.0));
+                let new = Vec2::new(
+                    (old.x * n + d.position.x) / (n + 1.0),
+                    (old.y * n + d.position.y) / (n + 1.0),
+                );
                 if d.is_person {
                     // People move: follow the detection, and estimate velocity from the jump.
-                    let dt = (now_unix_ms.saturating_sub(o.updated_unix_ms) as f64 / 1000.0).max(0.05);
-                    o.velocity = Vec2::new((d.position.x - old.x) / dt, (d.position.y - old.y) / dt);
-                    o.pose = Pose2::new(d.position.x, d.position.y, o.velocity.y.atan2(o.velocity.x));
+                    let dt =
+                        (now_unix_ms.saturating_sub(o.updated_unix_ms) as f64 / 1000.0).max(0.05);
+                    o.velocity =
+                        Vec2::new((d.position.x - old.x) / dt, (d.position.y - old.y) / dt);
+                    o.pose =
+                        Pose2::new(d.position.x, d.position.y, o.velocity.y.atan2(o.velocity.x));
                 } else {
                     o.pose = Pose2::new(new.x, new.y, o.pose.yaw);
                 }
@@ -88,7 +113,10 @@ fn new_object(d: &Detection, category: Category, robot: &str, now_unix_ms: u64) 
         pose: Pose2::new(d.position.x, d.position.y, 0.0),
         velocity: Vec2::default(),
         geometry: match d.size {
-            Some(s) => Geometry::Box { length: s.x, width: s.y },
+            Some(s) => Geometry::Box {
+                length: s.x,
+                width: s.y,
+            },
             None => Geometry::Point,
         },
         color: d.color.clone(),
@@ -117,7 +145,12 @@ mod tests {
     }
 
     fn frame(robot: &str, detections: Vec<Detection>) -> Detections {
-        Detections { robot: robot.into(), sim_time_ms: 0, robot_pose: Pose2::default(), detections }
+        Detections {
+            robot: robot.into(),
+            sim_time_ms: 0,
+            robot_pose: Pose2::default(),
+            detections,
+        }
     }
 
     #[test]
@@ -125,9 +158,19 @@ mod tests {
         let mut s = Store::new();
         for i in 0..10 {
             let jitter = if i % 2 == 0 { 0.05 } else { -0.05 };
-            ingest(&mut s, &frame("a", vec![det("cone", 6.0 + jitter, 1.5)]), Gates::default(), i);
+            ingest(
+                &mut s,
+                &frame("a", vec![det("cone", 6.0 + jitter, 1.5)]),
+                Gates::default(),
+                i,
+            );
         }
-        ingest(&mut s, &frame("b", vec![det("cone", 6.1, 1.4)]), Gates::default(), 11);
+        ingest(
+            &mut s,
+            &frame("b", vec![det("cone", 6.1, 1.4)]),
+            Gates::default(),
+            11,
+        );
         assert_eq!(s.len(), 1, "two robots, one cone");
         let o = s.objects().next().expect("one");
         assert!((o.pose.x - 6.0).abs() < 0.05 && (o.pose.y - 1.5).abs() < 0.05);
@@ -139,14 +182,26 @@ mod tests {
         let mut s = Store::new();
         let changes = ingest(
             &mut s,
-            &frame("a", vec![det("cone", 6.0, 1.5), det("cone", 6.0, -1.5), det("barrel", 6.0, 1.5)]),
+            &frame(
+                "a",
+                vec![
+                    det("cone", 6.0, 1.5),
+                    det("cone", 6.0, -1.5),
+                    det("barrel", 6.0, 1.5),
+                ],
+            ),
             Gates::default(),
             0,
         );
         assert_eq!(changes.len(), 3);
         assert_eq!(s.len(), 3);
         // Two cones close together in one frame are not merged into one.
-        ingest(&mut s, &frame("a", vec![det("cone", 6.0, 1.5), det("cone", 6.2, 1.5)]), Gates::default(), 1);
+        ingest(
+            &mut s,
+            &frame("a", vec![det("cone", 6.0, 1.5), det("cone", 6.2, 1.5)]),
+            Gates::default(),
+            1,
+        );
         assert_eq!(s.len(), 4);
     }
 }

@@ -26,7 +26,11 @@ pub struct WorldModelConfig {
 
 impl WorldModelConfig {
     pub fn new(keys: Keys) -> Self {
-        Self { keys, initial: Vec::new(), gates: Gates::default() }
+        Self {
+            keys,
+            initial: Vec::new(),
+            gates: Gates::default(),
+        }
     }
 }
 
@@ -38,11 +42,18 @@ pub fn unix_ms() -> u64 {
 }
 
 fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh { key: key.to_string(), message: e.to_string() }
+    move |e| WireError::Zenoh {
+        key: key.to_string(),
+        message: e.to_string(),
+    }
 }
 
 /// Serves the world model until `shutdown` fires.
-pub async fn run(session: Session, config: WorldModelConfig, shutdown: Shutdown) -> Result<(), WireError> {
+pub async fn run(
+    session: Session,
+    config: WorldModelConfig,
+    shutdown: Shutdown,
+) -> Result<(), WireError> {
     let keys = config.keys;
     let counters = Arc::new(Counters::default());
     let mut store = Store::new();
@@ -53,15 +64,31 @@ pub async fn run(session: Session, config: WorldModelConfig, shutdown: Shutdown)
     }
 
     let alive_key = keys.alive("world", "world-model");
-    let _token = session.liveliness().declare_token(&alive_key).await.map_err(zenoh_err(&alive_key))?;
+    let _token = session
+        .liveliness()
+        .declare_token(&alive_key)
+        .await
+        .map_err(zenoh_err(&alive_key))?;
     let query_key = keys.world_query();
-    let queries = session.declare_queryable(&query_key).await.map_err(zenoh_err(&query_key))?;
+    let queries = session
+        .declare_queryable(&query_key)
+        .await
+        .map_err(zenoh_err(&query_key))?;
     let edit_key = keys.world_edit();
-    let edits = session.declare_queryable(&edit_key).await.map_err(zenoh_err(&edit_key))?;
+    let edits = session
+        .declare_queryable(&edit_key)
+        .await
+        .map_err(zenoh_err(&edit_key))?;
     let det_key = keys.detections_all();
-    let detections = session.declare_subscriber(&det_key).await.map_err(zenoh_err(&det_key))?;
+    let detections = session
+        .declare_subscriber(&det_key)
+        .await
+        .map_err(zenoh_err(&det_key))?;
     let changes_key = keys.world_changes();
-    let publisher = session.declare_publisher(changes_key.clone()).await.map_err(zenoh_err(&changes_key))?;
+    let publisher = session
+        .declare_publisher(changes_key.clone())
+        .await
+        .map_err(zenoh_err(&changes_key))?;
     tracing::info!(objects = store.len(), "world model serving");
 
     let publish = |changes: Vec<WorldChange>| {

@@ -73,7 +73,10 @@ impl Store {
         let revision = self.next_revision();
         object.revision = revision;
         self.objects.insert(object.id, object.clone());
-        Ok(WorldChange { revision, change: ChangeKind::Inserted(object) })
+        Ok(WorldChange {
+            revision,
+            change: ChangeKind::Inserted(object),
+        })
     }
 
     pub fn modify(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
@@ -83,7 +86,10 @@ impl Store {
         let revision = self.next_revision();
         object.revision = revision;
         self.objects.insert(object.id, object.clone());
-        Ok(WorldChange { revision, change: ChangeKind::Modified(object) })
+        Ok(WorldChange {
+            revision,
+            change: ChangeKind::Modified(object),
+        })
     }
 
     pub fn delete(&mut self, id: Uuid) -> Result<WorldChange, StoreError> {
@@ -91,7 +97,10 @@ impl Store {
             return Err(StoreError::Unknown(id));
         }
         let revision = self.next_revision();
-        Ok(WorldChange { revision, change: ChangeKind::Deleted(id) })
+        Ok(WorldChange {
+            revision,
+            change: ChangeKind::Deleted(id),
+        })
     }
 
     pub fn query(&self, query: &WorldQuery) -> Result<Vec<WorldObject>, StoreError> {
@@ -99,9 +108,16 @@ impl Store {
         Ok(match query {
             WorldQuery::All => all.cloned().collect(),
             WorldQuery::ById(id) => self.objects.get(id).cloned().into_iter().collect(),
-            WorldQuery::ByType { object_type, subtype } => all
+            WorldQuery::ByType {
+                object_type,
+                subtype,
+            } => all
                 .filter(|o| object_type.as_ref().is_none_or(|t| &o.object_type == t))
-                .filter(|o| subtype.as_ref().is_none_or(|s| o.subtype.as_ref() == Some(s)))
+                .filter(|o| {
+                    subtype
+                        .as_ref()
+                        .is_none_or(|s| o.subtype.as_ref() == Some(s))
+                })
                 .cloned()
                 .collect(),
             WorldQuery::InPolygon(polygon) => {
@@ -113,24 +129,36 @@ impl Store {
             WorldQuery::InRegion(id) => {
                 let region = self.objects.get(id).ok_or(StoreError::Unknown(*id))?;
                 match (&region.category, &region.geometry) {
-                    (Category::Region, Geometry::Polygon(p)) if p.len() >= 3 => self.inside(p, Some(*id)),
+                    (Category::Region, Geometry::Polygon(p)) if p.len() >= 3 => {
+                        self.inside(p, Some(*id))
+                    }
                     _ => return Err(StoreError::NotARegion(*id)),
                 }
             }
             WorldQuery::ByLabel(label) => all
-                .filter(|o| o.label.as_ref().is_some_and(|l| l.eq_ignore_ascii_case(label)))
+                .filter(|o| {
+                    o.label
+                        .as_ref()
+                        .is_some_and(|l| l.eq_ignore_ascii_case(label))
+                })
                 .cloned()
                 .collect(),
         })
     }
 
     fn inside(&self, polygon: &[Vec2], except: Option<Uuid>) -> Vec<WorldObject> {
-        let poly: Vec<Vector> = polygon.iter().map(|p| Vector::new(p.x as f32, p.y as f32)).collect();
+        let poly: Vec<Vector> = polygon
+            .iter()
+            .map(|p| Vector::new(p.x as f32, p.y as f32))
+            .collect();
         self.objects
             .values()
             .filter(|o| Some(o.id) != except)
             .filter(|o| {
-                parry2d::utils::point_in_poly2d(Vector::new(o.pose.x as f32, o.pose.y as f32), &poly)
+                parry2d::utils::point_in_poly2d(
+                    Vector::new(o.pose.x as f32, o.pose.y as f32),
+                    &poly,
+                )
             })
             .cloned()
             .collect()
@@ -194,13 +222,31 @@ pub(crate) mod tests {
             s.insert(o.clone()).expect("new");
         }
         let ids = |v: Vec<WorldObject>| v.into_iter().map(|o| o.id).collect::<Vec<_>>();
-        assert_eq!(ids(s.query(&WorldQuery::ById(cone.id)).expect("ok")), vec![cone.id]);
-        let by_type = WorldQuery::ByType { object_type: Some("barrel".into()), subtype: None };
+        assert_eq!(
+            ids(s.query(&WorldQuery::ById(cone.id)).expect("ok")),
+            vec![cone.id]
+        );
+        let by_type = WorldQuery::ByType {
+            object_type: Some("barrel".into()),
+            subtype: None,
+        };
         assert_eq!(ids(s.query(&by_type).expect("ok")), vec![barrel.id]);
-        assert_eq!(ids(s.query(&WorldQuery::ByLabel("road-1".into())).expect("ok")), vec![road.id]);
-        assert_eq!(ids(s.query(&WorldQuery::InRegion(road.id)).expect("ok")), vec![cone.id]);
-        assert_eq!(s.query(&WorldQuery::InRegion(cone.id)), Err(StoreError::NotARegion(cone.id)));
+        assert_eq!(
+            ids(s.query(&WorldQuery::ByLabel("road-1".into())).expect("ok")),
+            vec![road.id]
+        );
+        assert_eq!(
+            ids(s.query(&WorldQuery::InRegion(road.id)).expect("ok")),
+            vec![cone.id]
+        );
+        assert_eq!(
+            s.query(&WorldQuery::InRegion(cone.id)),
+            Err(StoreError::NotARegion(cone.id))
+        );
         assert_eq!(s.query(&WorldQuery::All).expect("ok").len(), 3);
-        assert_eq!(s.query(&WorldQuery::InPolygon(vec![])), Err(StoreError::BadPolygon));
+        assert_eq!(
+            s.query(&WorldQuery::InPolygon(vec![])),
+            Err(StoreError::BadPolygon)
+        );
     }
 }

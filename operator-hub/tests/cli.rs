@@ -1,0 +1,88 @@
+//! `operator-hub` refuses bad input clearly, and the embedded demo runs a piped script.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn hub() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_operator-hub"));
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    c
+}
+
+#[test]
+fn a_bad_scenario_is_refused_with_line_and_field() {
+    let dir = std::env::temp_dir().join(format!("hub-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        "name = \"bad\"\n[[waypoint]]\nid = \"alpha\"\npose = { x = \"ten\", y = 0.0 }\n",
+    )
+    .expect("write");
+    let out = hub()
+        .args(["--listen", "tcp/127.0.0.1:0", "demo", "--scenario"])
+        .arg(&file)
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml:4: waypoint[0].pose"), "{err}");
+}
+
+#[test]
+fn say_needs_text() {
+    let out = hub().arg("say").output().expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// The README's demo command, with piped input: each line runs after the last mission ended,
+/// and the exit code says whether all succeeded.
+#[test]
+fn the_demo_runs_a_piped_script() {
+    let mut child = hub()
+        .args([
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "demo",
+            "--scenario",
+            "scenarios/one-cone.toml",
+            "--speed",
+            "3",
+        ])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    {
+        use std::io::Write;
+        let mut stdin = child.stdin.take().expect("stdin");
+        stdin
+            .write_all(b"# a comment line is skipped\ndrive to the cone\nreport\n")
+            .expect("write");
+    }
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    let out = rx
+        .recv_timeout(Duration::from_secs(120))
+        .expect("demo finished in time")
+        .expect("output");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("> drive to the cone"), "{text}");
+    assert!(
+        text.contains("husky: I reached the cone. [succeeded]"),
+        "{text}"
+    );
+    assert!(text.contains("husky: I see a cone"), "{text}");
+    assert!(!text.contains("comment"), "{text}");
+}

@@ -1,0 +1,59 @@
+//! `sim-fleet` refuses bad input with a clear message and a non-zero exit.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::Command;
+
+fn sim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sim-fleet"))
+}
+
+#[test]
+fn a_bad_scenario_names_the_line_and_field() {
+    let dir = std::env::temp_dir().join(format!("sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, "name = \"bad\"\n[[robot]]\nname = \"h\"\nplatform = \"tank\"\npose = { x = 0.0, y = 0.0 }\n").expect("write");
+    let out = sim()
+        .arg("--scenario")
+        .arg(&file)
+        .arg("--no-multicast-scouting")
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml:4: robot[0].platform"), "{err}");
+    assert!(
+        err.contains("husky-ur5"),
+        "the message lists the valid platforms: {err}"
+    );
+}
+
+#[test]
+fn a_missing_scenario_and_a_bad_flag_fail_clearly() {
+    let out = sim()
+        .args(["--scenario", "/nonexistent/x.toml"])
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.toml"));
+    let out = sim().arg("--sped").arg("2").output().expect("runs");
+    assert_eq!(out.status.code(), Some(2), "clap usage error");
+}
+
+#[test]
+fn every_shipped_scenario_loads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenarios/") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            sim_fleet::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            count += 1;
+        }
+    }
+    assert!(
+        count >= 4,
+        "one-cone, two-cones, three-cones and field at least"
+    );
+}
