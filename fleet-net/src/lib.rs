@@ -7,6 +7,8 @@
 //! - [`wire`]: typed helpers over the `schemas` codec: publish a message, decode a sample,
 //!   answer a query, send a query and wait for one typed reply, all with clear errors.
 //! - [`shutdown`]: the shutdown signal services take as an argument, and Ctrl-C/SIGTERM wiring.
+//! - [`presence`]: what every service declares: its liveliness token and a health queryable
+//!   reporting its counters.
 //! - [`logging`]: tracing set-up from `RUST_LOG`.
 //!
 //! Services never build their own sessions: the binary (or a test) opens one with
@@ -14,6 +16,7 @@
 
 pub mod args;
 pub mod logging;
+pub mod presence;
 pub mod shutdown;
 pub mod wire;
 

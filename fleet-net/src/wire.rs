@@ -31,6 +31,14 @@ pub enum WireError {
     Remote { key: String, message: String },
 }
 
+/// Maps a zenoh error on `key` into a [`WireError`].
+pub fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
+    move |e| WireError::Zenoh {
+        key: key.to_string(),
+        message: e.to_string(),
+    }
+}
+
 /// Counts what a service refused, so operators can see bad traffic without reading logs.
 #[derive(Debug, Default)]
 pub struct Counters {

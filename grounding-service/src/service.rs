@@ -20,13 +20,6 @@ pub struct GroundingConfig {
     pub world_timeout: Duration,
 }
 
-fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    }
-}
-
 /// Serves grounding requests until `shutdown` fires.
 pub async fn run(
     session: Session,
@@ -34,18 +27,15 @@ pub async fn run(
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
     let keys = config.keys;
-    let counters = Counters::default();
-    let alive_key = keys.alive("grounding", "grounding");
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(zenoh_err(&alive_key))?;
+    let counters = Arc::new(Counters::default());
+    let _presence =
+        fleet_net::presence::declare(&session, &keys, "grounding", "grounding", counters.clone())
+            .await?;
     let key = keys.grounding();
     let queries = session
         .declare_queryable(&key)
         .await
-        .map_err(zenoh_err(&key))?;
+        .map_err(wire::zenoh_err(&key))?;
     tracing::info!("grounding serving");
     loop {
         tokio::select! {

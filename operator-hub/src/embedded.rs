@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use fleet_net::Shutdown;
+use fleet_net::{Mode, NetArgs, Shutdown};
 use grounding_service::{GroundingConfig, MinimalGrounder};
 use robot_agent::AgentConfig;
 use schemas::common::Platform;
@@ -132,6 +132,36 @@ impl Services {
 }
 
 impl Services {
+    /// Opens the hub's router session on `net`'s listen endpoints (default
+    /// `tcp/127.0.0.1:7447`) and an empty service set joined to it.
+    pub async fn start_router(
+        net: &NetArgs,
+        shutdown: Shutdown,
+    ) -> anyhow::Result<(zenoh::Session, Services)> {
+        let mut net = net.clone();
+        if net.listen.is_empty() {
+            net.listen
+                .push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
+        }
+        let router = fleet_net::open(net.to_config(Mode::Router)?)
+            .await
+            .with_context(|| {
+                format!(
+                    "cannot listen on {} (is another hub running? try --listen tcp/127.0.0.1:0)",
+                    net.listen.join(", ")
+                )
+            })?;
+        let endpoints: Vec<String> = fleet_net::listening_endpoints(&router)
+            .await
+            .into_iter()
+            .filter(|e| e.starts_with("tcp/"))
+            .collect();
+        if endpoints.is_empty() {
+            anyhow::bail!("the hub is not listening on any TCP endpoint");
+        }
+        Ok((router, Services::new(endpoints, net.keys(), shutdown)))
+    }
+
     /// Runs the hub itself on `session` (the router session the others joined).
     pub fn start_hub(&mut self, session: zenoh::Session) {
         let config = crate::hub::HubConfig::new(self.keys.clone());

@@ -72,52 +72,41 @@ fn lock(state: &Shared) -> std::sync::MutexGuard<'_, HubState> {
     state.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    }
-}
-
 /// Runs the hub until `shutdown` fires.
 pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Result<(), WireError> {
     let keys = config.keys.clone();
     let state: Shared = Arc::default();
     let counters = Arc::new(Counters::default());
 
-    let alive_key = keys.alive("hub", "hub");
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(zenoh_err(&alive_key))?;
+    let _presence =
+        fleet_net::presence::declare(&session, &keys, "hub", "hub", counters.clone()).await?;
     let robots_key = keys.alive_robots();
     let liveliness = session
         .liveliness()
         .declare_subscriber(&robots_key)
         .history(true)
         .await
-        .map_err(zenoh_err(&robots_key))?;
+        .map_err(wire::zenoh_err(&robots_key))?;
     let state_key = keys.robot_state_all();
     let states = session
         .declare_subscriber(&state_key)
         .await
-        .map_err(zenoh_err(&state_key))?;
+        .map_err(wire::zenoh_err(&state_key))?;
     let mission_key = keys.robot_mission_all();
     let missions = session
         .declare_subscriber(&mission_key)
         .await
-        .map_err(zenoh_err(&mission_key))?;
+        .map_err(wire::zenoh_err(&mission_key))?;
     let say_key = keys.hub_say();
     let says = session
         .declare_queryable(&say_key)
         .await
-        .map_err(zenoh_err(&say_key))?;
+        .map_err(wire::zenoh_err(&say_key))?;
     let roster_key = keys.hub_roster();
     let rosters = session
         .declare_queryable(&roster_key)
         .await
-        .map_err(zenoh_err(&roster_key))?;
+        .map_err(wire::zenoh_err(&roster_key))?;
     tracing::info!(fleet = %keys.fleet(), "hub serving");
 
     loop {

@@ -146,7 +146,7 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
                 None => Vec::new(),
             };
             let shutdown = Shutdown::on_signals();
-            let (router, mut services) = start_hub(&cli.net, shutdown.clone()).await?;
+            let (router, mut services) = Services::start_router(&cli.net, shutdown.clone()).await?;
             services.start_world_model(initial).await?;
             services.start_grounding().await?;
             services.start_hub(router);
@@ -195,35 +195,6 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
     }
 }
 
-/// Opens the hub's router session and the in-process service set joined to it.
-async fn start_hub(
-    net: &NetArgs,
-    shutdown: Shutdown,
-) -> anyhow::Result<(zenoh::Session, Services)> {
-    let mut net = net.clone();
-    if net.listen.is_empty() {
-        net.listen
-            .push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
-    }
-    let router = fleet_net::open(net.to_config(Mode::Router)?)
-        .await
-        .with_context(|| {
-            format!(
-                "cannot listen on {} (is another hub running? try --listen tcp/127.0.0.1:0)",
-                net.listen.join(", ")
-            )
-        })?;
-    let endpoints: Vec<String> = fleet_net::listening_endpoints(&router)
-        .await
-        .into_iter()
-        .filter(|e| e.starts_with("tcp/"))
-        .collect();
-    if endpoints.is_empty() {
-        bail!("the hub is not listening on any TCP endpoint");
-    }
-    Ok((router, Services::new(endpoints, net.keys(), shutdown)))
-}
-
 async fn demo(
     net: &NetArgs,
     scenario: Scenario,
@@ -235,7 +206,7 @@ async fn demo(
     // Everything is in this process: no need to look for anyone on the LAN.
     net.no_multicast_scouting = true;
     let shutdown = Shutdown::on_signals();
-    let (router, mut services) = start_hub(&net, shutdown.clone()).await?;
+    let (router, mut services) = Services::start_router(&net, shutdown.clone()).await?;
     let keys = net.keys();
     let robots: Vec<(String, Platform)> = scenario
         .robots

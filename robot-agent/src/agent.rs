@@ -2,6 +2,7 @@
 //! publishes state and mission events.
 
 use std::collections::{HashSet, VecDeque};
+use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use fleet_net::wire::{self, Counters};
@@ -100,13 +101,6 @@ fn unix_ms() -> u64 {
         .unwrap_or(0)
 }
 
-fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    }
-}
-
 /// Runs the agent of robot `config.name` until `shutdown` fires.
 pub async fn run(
     session: Session,
@@ -120,34 +114,30 @@ pub async fn run(
     let name = config.name.clone();
     let capabilities = config.platform.capabilities().to_vec();
     let limits = config.platform.limits();
-    let counters = Counters::default();
+    let counters = Arc::new(Counters::default());
 
-    let alive_key = keys.alive("robot", &name);
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(zenoh_err(&alive_key))?;
+    let _presence =
+        fleet_net::presence::declare(&session, &keys, "robot", &name, counters.clone()).await?;
     let cmd_key = keys.robot_cmd(&name);
     let commands = session
         .declare_queryable(&cmd_key)
         .await
-        .map_err(zenoh_err(&cmd_key))?;
+        .map_err(wire::zenoh_err(&cmd_key))?;
     let odom_key = keys.sim_odom(&name);
     let odometry = session
         .declare_subscriber(&odom_key)
         .await
-        .map_err(zenoh_err(&odom_key))?;
+        .map_err(wire::zenoh_err(&odom_key))?;
     let det_key = keys.detections(&name);
     let detections = session
         .declare_subscriber(&det_key)
         .await
-        .map_err(zenoh_err(&det_key))?;
+        .map_err(wire::zenoh_err(&det_key))?;
     let changes_key = keys.world_changes();
     let changes = session
         .declare_subscriber(&changes_key)
         .await
-        .map_err(zenoh_err(&changes_key))?;
+        .map_err(wire::zenoh_err(&changes_key))?;
 
     let mut ctx = MissionCtx::new(
         limits.radius,

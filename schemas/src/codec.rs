@@ -155,4 +155,6 @@ messages! {
     operator::RosterQuery = 83,
     operator::Roster = 84,
     common::ServiceError = 100,
+    common::HealthQuery = 101,
+    common::ServiceHealth = 102,
 }

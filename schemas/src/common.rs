@@ -182,3 +182,17 @@ impl std::fmt::Display for ServiceError {
         f.write_str(&self.message)
     }
 }
+
+/// Request for a service's health counters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HealthQuery;
+
+/// A service's health: what it refused and how long it has run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServiceHealth {
+    /// Role and name, e.g. `world/world-model`, `robot/husky`.
+    pub service: String,
+    /// Payloads that did not decode and were refused or dropped.
+    pub malformed: u64,
+    pub uptime_ms: u64,
+}

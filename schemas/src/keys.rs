@@ -129,6 +129,14 @@ impl Keys {
         format!("fleet/{}/operator/{operator}/events", self.fleet)
     }
 
+    // Health.
+
+    /// Health counters of one service, queryable (`HealthQuery` → `ServiceHealth`); `role`
+    /// and `name` as in [`Keys::alive`].
+    pub fn health(&self, role: &str, name: &str) -> String {
+        format!("fleet/{}/health/{role}/{name}", self.fleet)
+    }
+
     // Liveliness.
 
     /// Liveliness token of a process: `role` is `robot`, `hub`, `sim`, `world` or `grounding`.
@@ -166,6 +174,10 @@ mod tests {
         assert_eq!(k.world_changes(), "fleet/f1/world/changes");
         assert_eq!(k.alive("robot", "husky"), "fleet/f1/alive/robot/husky");
         assert_eq!(k.all(), "fleet/f1/**");
+        assert_eq!(
+            k.health("world", "world-model"),
+            "fleet/f1/health/world/world-model"
+        );
     }
 
     #[test]

@@ -5,7 +5,9 @@
 use std::collections::BTreeMap;
 
 use schemas::codec::{ALL_KINDS, peek_kind};
-use schemas::common::{Capability, Platform, Pose2, ServiceError, Twist2, Vec2};
+use schemas::common::{
+    Capability, HealthQuery, Platform, Pose2, ServiceError, ServiceHealth, Twist2, Vec2,
+};
 use schemas::grounding::*;
 use schemas::mission::*;
 use schemas::operator::*;
@@ -334,6 +336,12 @@ fn grounding_and_operator_messages_roundtrip() {
         }],
     });
     roundtrip(ServiceError::new("bad request"));
+    roundtrip(HealthQuery);
+    roundtrip(ServiceHealth {
+        service: "world/world-model".into(),
+        malformed: 3,
+        uptime_ms: 1000,
+    });
 }
 
 #[test]

@@ -128,3 +128,65 @@ impl Sensors {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+    use schemas::common::Twist2;
+
+    /// Runs a scripted drive and returns everything the sensors produced, as text.
+    fn run(seed: u64) -> String {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/three-cones.toml");
+        let scenario = Scenario::load(std::path::Path::new(path)).expect("shipped scenario");
+        let mut world = SimWorld::new(&scenario);
+        let mut sensors = Sensors::new(seed, CameraModel::default());
+        let mut log = String::new();
+        for step in 0..200u64 {
+            let w = if step < 100 { 0.3 } else { -0.3 };
+            world.command("husky", Twist2 { v: 0.8, w });
+            world.step(50);
+            let odom = sensors.odometry(&world.robots[0], world.time_ms);
+            log.push_str(&format!("{odom:?}\n"));
+            if step % 4 == 0 {
+                log.push_str(&format!(
+                    "{:?}\n",
+                    sensors.camera_frame(&world, 0, odom.pose)
+                ));
+            }
+        }
+        log.push_str(&format!("{:?}", world.truth()));
+        log
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_run() {
+        assert_eq!(run(42), run(42));
+        assert_ne!(run(42), run(43), "the seed drives the noise");
+    }
+
+    #[test]
+    fn the_camera_sees_only_its_field_of_view_and_range() {
+        let text = "name = \"c\"\n[[robot]]\nname = \"h\"\nplatform = \"husky\"\npose = { x = 0.0, y = 0.0 }\n\
+            [[object]]\nid = \"ahead\"\ntype = \"cone\"\npose = { x = 5.0, y = 0.0 }\n\
+            [[object]]\nid = \"behind\"\ntype = \"barrel\"\npose = { x = -5.0, y = 0.0 }\n\
+            [[object]]\nid = \"far\"\ntype = \"crate\"\npose = { x = 15.0, y = 0.0 }\n\
+            [[object]]\nid = \"side\"\ntype = \"box\"\npose = { x = 2.0, y = 4.0 }\n";
+        let world = SimWorld::new(&Scenario::parse("c.toml", text).expect("valid"));
+        let mut sensors = Sensors::new(
+            1,
+            CameraModel {
+                miss_probability: 0.0,
+                ..CameraModel::default()
+            },
+        );
+        let frame = sensors.camera_frame(&world, 0, world.robots[0].pose);
+        let seen: Vec<&str> = frame
+            .detections
+            .iter()
+            .map(|d| d.object_type.as_str())
+            .collect();
+        assert_eq!(seen, ["cone"]);
+        assert!(frame.detections[0].position.distance(Vec2::new(5.0, 0.0)) < 0.5);
+    }
+}

@@ -48,13 +48,6 @@ pub enum SimError {
     BadSpeed(f64),
 }
 
-fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    }
-}
-
 /// Runs the simulator until `shutdown` fires.
 pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Result<(), SimError> {
     if !(config.speed > 0.0 && config.speed.is_finite()) {
@@ -64,23 +57,25 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
     let world = Arc::new(Mutex::new(SimWorld::new(&config.scenario)));
     let counters = Arc::new(Counters::default());
 
-    let alive_key = keys.alive("sim", &config.scenario.name);
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(zenoh_err(&alive_key))?;
+    let _presence = fleet_net::presence::declare(
+        &session,
+        &keys,
+        "sim",
+        &config.scenario.name,
+        counters.clone(),
+    )
+    .await?;
 
     let cmd_key = keys.sim_cmd_vel("*");
     let commands = session
         .declare_subscriber(&cmd_key)
         .await
-        .map_err(zenoh_err(&cmd_key))?;
+        .map_err(wire::zenoh_err(&cmd_key))?;
     let truth_key = keys.sim_truth();
     let truth = session
         .declare_queryable(&truth_key)
         .await
-        .map_err(zenoh_err(&truth_key))?;
+        .map_err(wire::zenoh_err(&truth_key))?;
 
     let mut sensors = Sensors::new(config.seed, CameraModel::default());
     let period = Duration::from_secs_f64(config.step_ms as f64 / 1000.0 / config.speed);

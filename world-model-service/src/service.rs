@@ -41,13 +41,6 @@ pub fn unix_ms() -> u64 {
         .unwrap_or(0)
 }
 
-fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
-    move |e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    }
-}
-
 /// Serves the world model until `shutdown` fires.
 pub async fn run(
     session: Session,
@@ -63,32 +56,29 @@ pub async fn run(
         }
     }
 
-    let alive_key = keys.alive("world", "world-model");
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(zenoh_err(&alive_key))?;
+    let _presence =
+        fleet_net::presence::declare(&session, &keys, "world", "world-model", counters.clone())
+            .await?;
     let query_key = keys.world_query();
     let queries = session
         .declare_queryable(&query_key)
         .await
-        .map_err(zenoh_err(&query_key))?;
+        .map_err(wire::zenoh_err(&query_key))?;
     let edit_key = keys.world_edit();
     let edits = session
         .declare_queryable(&edit_key)
         .await
-        .map_err(zenoh_err(&edit_key))?;
+        .map_err(wire::zenoh_err(&edit_key))?;
     let det_key = keys.detections_all();
     let detections = session
         .declare_subscriber(&det_key)
         .await
-        .map_err(zenoh_err(&det_key))?;
+        .map_err(wire::zenoh_err(&det_key))?;
     let changes_key = keys.world_changes();
     let publisher = session
         .declare_publisher(changes_key.clone())
         .await
-        .map_err(zenoh_err(&changes_key))?;
+        .map_err(wire::zenoh_err(&changes_key))?;
     tracing::info!(objects = store.len(), "world model serving");
 
     let publish = |changes: Vec<WorldChange>| {

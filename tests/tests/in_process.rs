@@ -1,0 +1,281 @@
+//! Several services in one process, each on its own Zenoh session: the shape services take
+//! (a session and a shutdown signal) lets one test drive the whole fleet directly.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::time::Duration;
+
+use fleet_net::{NetArgs, Shutdown, wire};
+use operator_hub::console::{self, Outcome, SayOptions};
+use operator_hub::embedded::Services;
+use schemas::common::{HealthQuery, ServiceHealth};
+use schemas::keys::Keys;
+use schemas::mission::{AckOutcome, Action, CommandAck, CommandBody, Mission, RobotCommand};
+use schemas::operator::{Roster, RosterQuery};
+use schemas::world::{WorldQuery, WorldSnapshot};
+use sim_fleet::Scenario;
+use uuid::Uuid;
+
+const T: Duration = Duration::from_secs(5);
+
+struct Fleet {
+    services: Services,
+    session: zenoh::Session,
+    keys: Keys,
+}
+
+async fn fleet(tag: &str, scenario: &str) -> Fleet {
+    let net = NetArgs {
+        fleet: fleet_tests::unique_fleet(tag),
+        listen: vec!["tcp/127.0.0.1:0".into()],
+        no_multicast_scouting: true,
+        ..NetArgs::default()
+    };
+    let scenario = Scenario::load(&fleet_tests::scenario(scenario)).unwrap();
+    let (router, mut services) = Services::start_router(&net, Shutdown::new()).await.unwrap();
+    services
+        .start_world_model(scenario.map_knowledge())
+        .await
+        .unwrap();
+    services.start_grounding().await.unwrap();
+    services.start_hub(router);
+    services
+        .start_simulator(scenario.clone(), 3.0, None)
+        .await
+        .unwrap();
+    for r in &scenario.robots {
+        services
+            .start_agent(r.name.get_ref(), r.platform.into())
+            .await
+            .unwrap();
+    }
+    let session = services.session().await.unwrap();
+    let keys = net.keys();
+    let expected = scenario.robots.len();
+    tokio::time::timeout(Duration::from_secs(20), async {
+        loop {
+            let roster: Option<Roster> = wire::get(&session, &keys.hub_roster(), &RosterQuery, T)
+                .await
+                .ok();
+            if roster.is_some_and(|r| {
+                r.robots.iter().filter(|e| e.platform.is_some()).count() == expected
+            }) {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await
+    .expect("the fleet came up");
+    Fleet {
+        services,
+        session,
+        keys,
+    }
+}
+
+impl Fleet {
+    async fn wait_for(&self, class: &str, count: usize) {
+        tokio::time::timeout(Duration::from_secs(20), async {
+            loop {
+                let q = WorldQuery::ByType {
+                    object_type: Some(class.into()),
+                    subtype: None,
+                };
+                let w: Option<WorldSnapshot> =
+                    wire::get(&self.session, &self.keys.world_query(), &q, T)
+                        .await
+                        .ok();
+                if w.is_some_and(|w| w.objects.len() >= count) {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        })
+        .await
+        .expect("the world model perceived it");
+    }
+
+    async fn say(&self, text: &str, json: bool) -> (Outcome, String) {
+        let options = SayOptions {
+            operator: "tester".into(),
+            robot: None,
+            json,
+            answer_timeout: T,
+            mission_timeout: Duration::from_secs(60),
+        };
+        let mut out = Vec::new();
+        let outcome = tokio::time::timeout(
+            Duration::from_secs(90),
+            console::say(&self.session, &self.keys, &options, text, &mut out),
+        )
+        .await
+        .expect("the exchange ended")
+        .expect("the hub answered");
+        (outcome, String::from_utf8(out).unwrap())
+    }
+
+    async fn health(&self, role: &str, name: &str) -> ServiceHealth {
+        wire::get(
+            &self.session,
+            &self.keys.health(role, name),
+            &HealthQuery,
+            T,
+        )
+        .await
+        .unwrap()
+    }
+
+    async fn stop(self) {
+        let _ = self.session.close().await;
+        tokio::time::timeout(
+            Duration::from_secs(10),
+            self.services.stop(Duration::from_secs(3)),
+        )
+        .await
+        .expect("services stop on shutdown");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn two_cones_ask_a_question_and_the_answer_drives() {
+    let f = fleet("ask", "two-cones.toml").await;
+    f.wait_for("cone", 2).await;
+
+    let (outcome, text) = f.say("drive to the cone", true).await;
+    assert_eq!(outcome, Outcome::Asked, "{text}");
+    let reply: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(reply["type"], "question");
+    assert_eq!(
+        reply["text"],
+        "Did you mean the left cone or the right cone?"
+    );
+    assert_eq!(reply["candidates"].as_array().map(Vec::len), Some(2));
+
+    let (outcome, text) = f.say("the left one", false).await;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(
+        text.contains("I reached the left cone. [succeeded]"),
+        "{text}"
+    );
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn unknown_words_and_unknown_robots_get_clear_answers() {
+    let f = fleet("words", "one-cone.toml").await;
+    let (outcome, text) = f.say("flarb to the zorp", true).await;
+    assert_eq!(outcome, Outcome::NotUnderstood);
+    let reply: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(reply["type"], "not_understood");
+    assert_eq!(reply["unknown_words"], serde_json::json!(["flarb", "zorp"]));
+
+    let mut options = SayOptions {
+        operator: "tester".into(),
+        robot: Some("optimus".into()),
+        json: false,
+        answer_timeout: T,
+        mission_timeout: T,
+    };
+    let mut out = Vec::new();
+    let outcome = console::say(&f.session, &f.keys, &options, "report", &mut out)
+        .await
+        .unwrap();
+    assert_eq!(outcome, Outcome::Failed);
+    assert!(String::from_utf8_lossy(&out).contains("I don't know a robot named \"optimus\""));
+    options.robot = Some("husky".into());
+    let (outcome, _) = (
+        console::say(&f.session, &f.keys, &options, "report", &mut Vec::new())
+            .await
+            .unwrap(),
+        (),
+    );
+    assert_eq!(outcome, Outcome::Succeeded);
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn malformed_payloads_get_an_error_reply_and_are_counted() {
+    let f = fleet("garbage", "one-cone.toml").await;
+    for (key, role, name) in [
+        (f.keys.hub_say(), "hub", "hub"),
+        (f.keys.world_query(), "world", "world-model"),
+        (f.keys.robot_cmd("husky"), "robot", "husky"),
+    ] {
+        let before = f.health(role, name).await.malformed;
+        let replies = f
+            .session
+            .get(&key)
+            .payload(vec![9u8, 9, 9, 9, 9])
+            .timeout(T)
+            .await
+            .unwrap();
+        let reply = tokio::time::timeout(T, replies.recv_async())
+            .await
+            .expect("an answer")
+            .expect("a reply");
+        let err = reply.result().expect_err("an error reply");
+        let err: schemas::common::ServiceError =
+            schemas::decode(&err.payload().to_bytes()).unwrap();
+        assert!(
+            err.message.contains("protocol version"),
+            "{key}: {}",
+            err.message
+        );
+        assert_eq!(f.health(role, name).await.malformed, before + 1, "{key}");
+    }
+    // A malformed publication cannot be answered, but it is counted.
+    let before = f.health("world", "world-model").await.malformed;
+    f.session
+        .put(f.keys.detections("husky"), vec![1u8, 0, 99, 0])
+        .await
+        .unwrap();
+    tokio::time::timeout(T, async {
+        while f.health("world", "world-model").await.malformed == before {
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await
+    .expect("the bad detection frame was counted");
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_retried_command_runs_once() {
+    let f = fleet("retry", "one-cone.toml").await;
+    let command = RobotCommand {
+        command_id: Uuid::new_v4(),
+        operator: "tester".into(),
+        utterance: "report".into(),
+        body: CommandBody::Execute(Mission {
+            actions: vec![Action::Report],
+        }),
+    };
+    let key = f.keys.robot_cmd("husky");
+    let first: CommandAck = wire::get(&f.session, &key, &command, T).await.unwrap();
+    let second: CommandAck = wire::get(&f.session, &key, &command, T).await.unwrap();
+    assert_eq!(first.outcome, AckOutcome::Accepted);
+    assert_eq!(second.outcome, AckOutcome::Duplicate);
+
+    // A husky has no arm: pushing is refused in words, not attempted.
+    let push = RobotCommand {
+        command_id: Uuid::new_v4(),
+        body: CommandBody::Execute(Mission {
+            actions: vec![Action::Push {
+                goal: schemas::mission::Goal {
+                    object: Uuid::new_v4(),
+                    phrase: "the barrel".into(),
+                    object_type: "barrel".into(),
+                    position: schemas::common::Vec2::new(1.0, 0.0),
+                },
+            }],
+        }),
+        ..command
+    };
+    let ack: CommandAck = wire::get(&f.session, &key, &push, T).await.unwrap();
+    match ack.outcome {
+        AckOutcome::Rejected { reason } => assert!(reason.contains("push the barrel"), "{reason}"),
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+    f.stop().await;
+}
