@@ -8,6 +8,9 @@ use crate::WireError;
 /// listening endpoint of `operator-hub serve` and `operator-hub demo`.
 pub const DEFAULT_HUB_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
+/// How long a client waits for its router before giving up, ms.
+pub const CLIENT_CONNECT_TIMEOUT_MS: u64 = 5000;
+
 /// Fleet used when none is named.
 pub const DEFAULT_FLEET: &str = "default";
 
@@ -106,10 +109,21 @@ impl NetArgs {
         }
         if !connect.is_empty() {
             insert(&mut config, "connect/endpoints", &json_list(&connect))?;
-            // Keep retrying in the background instead of failing at start-up: processes of a
-            // fleet start in any order and links come back after an outage.
-            insert(&mut config, "connect/timeout_ms", "-1")?;
-            insert(&mut config, "connect/exit_on_failure", "false")?;
+            if mode == Mode::Client {
+                // A client (the operator's `say`, `robots`) is useless without its router:
+                // fail within seconds with a clear error rather than wait forever.
+                insert(
+                    &mut config,
+                    "connect/timeout_ms",
+                    &CLIENT_CONNECT_TIMEOUT_MS.to_string(),
+                )?;
+                insert(&mut config, "connect/exit_on_failure", "true")?;
+            } else {
+                // Peers and routers keep retrying in the background instead of failing at
+                // start-up: a fleet's processes start in any order and links come back.
+                insert(&mut config, "connect/timeout_ms", "-1")?;
+                insert(&mut config, "connect/exit_on_failure", "false")?;
+            }
         }
         if !self.listen.is_empty() {
             insert(&mut config, "listen/endpoints", &json_list(&self.listen))?;

@@ -26,9 +26,12 @@ pub use wire::{Counters, WireError};
 
 /// Opens a Zenoh session, naming the failure in terms a user can act on.
 pub async fn open(config: zenoh::Config) -> Result<zenoh::Session, WireError> {
-    zenoh::open(config)
-        .await
-        .map_err(|e| WireError::Open(e.to_string()))
+    let endpoints = config.get_json("connect/endpoints").unwrap_or_default();
+    zenoh::open(config).await.map_err(|e| {
+        WireError::Open(format!(
+            "{e} (connect endpoints: {endpoints}; is the hub or router running and reachable?)"
+        ))
+    })
 }
 
 /// The TCP locators `session` listens on, as endpoints another session can connect to.

@@ -132,34 +132,43 @@ impl Services {
 }
 
 impl Services {
-    /// Opens the hub's router session on `net`'s listen endpoints (default
-    /// `tcp/127.0.0.1:7447`) and an empty service set joined to it.
+    /// Opens the hub's session and an empty service set joined to it. As a router (the
+    /// default) the hub listens on `net`'s endpoints (default `tcp/127.0.0.1:7447`) and the
+    /// in-process services join it there; as a peer or client of other routers (`--mode`,
+    /// `--connect`), they join those routers too.
     pub async fn start_router(
         net: &NetArgs,
         shutdown: Shutdown,
     ) -> anyhow::Result<(zenoh::Session, Services)> {
         let mut net = net.clone();
-        if net.listen.is_empty() {
+        let mode = net.mode.unwrap_or(Mode::Router);
+        if mode == Mode::Router && net.listen.is_empty() {
             net.listen
                 .push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
         }
-        let router = fleet_net::open(net.to_config(Mode::Router)?)
+        let hub = fleet_net::open(net.to_config(Mode::Router)?)
             .await
             .with_context(|| {
                 format!(
-                    "cannot listen on {} (is another hub running? try --listen tcp/127.0.0.1:0)",
+                    "cannot start the hub on {} (is another hub running? try --listen tcp/127.0.0.1:0)",
                     net.listen.join(", ")
                 )
             })?;
-        let endpoints: Vec<String> = fleet_net::listening_endpoints(&router)
-            .await
-            .into_iter()
-            .filter(|e| e.starts_with("tcp/"))
-            .collect();
+        let endpoints: Vec<String> = if mode == Mode::Router {
+            fleet_net::listening_endpoints(&hub)
+                .await
+                .into_iter()
+                .filter(|e| e.starts_with("tcp/"))
+                .collect()
+        } else if net.connect.is_empty() {
+            vec![fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string()]
+        } else {
+            net.connect.clone()
+        };
         if endpoints.is_empty() {
             anyhow::bail!("the hub is not listening on any TCP endpoint");
         }
-        Ok((router, Services::new(endpoints, net.keys(), shutdown)))
+        Ok((hub, Services::new(endpoints, net.keys(), shutdown)))
     }
 
     /// Runs the hub itself on `session` (the router session the others joined).

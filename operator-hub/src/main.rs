@@ -107,7 +107,7 @@ fn main() {
     );
     if quiet && std::env::var_os("RUST_LOG").is_none() {
         // The transcript is the output; logs stay available with RUST_LOG.
-        fleet_net::logging::set_default_level("warn");
+        fleet_net::logging::set_default_level("warn,zenoh=error");
     }
     fleet_net::logging::init();
     let runtime = match tokio::runtime::Runtime::new() {
@@ -150,8 +150,12 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             services.start_world_model(initial).await?;
             services.start_grounding().await?;
             services.start_hub(router);
+            let how = match cli.net.mode {
+                None | Some(Mode::Router) => "listening on",
+                Some(_) => "connected through",
+            };
             eprintln!(
-                "operator-hub: fleet {:?} listening on {}",
+                "operator-hub: fleet {:?} {how} {}",
                 keys.fleet(),
                 services.endpoints().join(", ")
             );
