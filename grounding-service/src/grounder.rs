@@ -152,7 +152,11 @@ impl MinimalGrounder {
                             .is_some_and(|l| l.eq_ignore_ascii_case(label))
                 }
                 (Some(c), _) => {
-                    o.object_type == *c && matches!(o.category, Category::Object | Category::Person)
+                    o.object_type == *c
+                        && matches!(
+                            o.category,
+                            Category::Object | Category::Person | Category::Region
+                        )
                 }
                 _ => false,
             })

@@ -118,11 +118,11 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                 let mut s = lock(&state);
                 match sample.kind() {
                     SampleKind::Put => {
-                        tracing::info!(%robot, "robot joined");
+                        tracing::info!(%robot, "robot joined the fleet");
                         s.alive.entry(robot).or_default();
                     }
                     SampleKind::Delete => {
-                        tracing::warn!(%robot, "robot lost");
+                        tracing::info!(%robot, "robot left the fleet");
                         s.alive.remove(&robot);
                     }
                 }

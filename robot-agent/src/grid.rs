@@ -80,7 +80,7 @@ fn inside(poly: &[Vec2], p: Vec2) -> bool {
     inside
 }
 
-fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+fn closest_on_segment(p: Vec2, a: Vec2, b: Vec2) -> Vec2 {
     let (abx, aby) = (b.x - a.x, b.y - a.y);
     let len2 = abx * abx + aby * aby;
     let t = if len2 == 0.0 {
@@ -88,7 +88,11 @@ fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
     } else {
         (((p.x - a.x) * abx + (p.y - a.y) * aby) / len2).clamp(0.0, 1.0)
     };
-    p.distance(Vec2::new(a.x + t * abx, a.y + t * aby))
+    Vec2::new(a.x + t * abx, a.y + t * aby)
+}
+
+fn segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    p.distance(closest_on_segment(p, a, b))
 }
 
 fn bounds_of(points: impl Iterator<Item = Vec2>) -> (Vec2, Vec2) {
@@ -130,7 +134,20 @@ pub fn distance_to_object(o: &WorldObject, p: Vec2) -> f64 {
             half: Vec2::new(length / 2.0, width / 2.0),
         }
         .distance(p),
+        Geometry::Polygon(poly) if poly.len() >= 3 => Shape::Polygon(poly.clone()).distance(p),
         _ => o.pose.position().distance(p),
+    }
+}
+
+/// Where to drive to reach `o` from `p`: its centre, or the nearest point of a region's
+/// outline (the inside of a building is not a place to drive to).
+pub fn approach_point(o: &WorldObject, p: Vec2) -> Vec2 {
+    match &o.geometry {
+        Geometry::Polygon(poly) if poly.len() >= 3 => (0..poly.len())
+            .map(|i| closest_on_segment(p, poly[i], poly[(i + 1) % poly.len()]))
+            .min_by(|a, b| p.distance(*a).total_cmp(&p.distance(*b)))
+            .unwrap_or_else(|| o.pose.position()),
+        _ => o.pose.position(),
     }
 }
 

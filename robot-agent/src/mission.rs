@@ -16,7 +16,7 @@ use schemas::world::Geometry;
 use crate::bt::{Behavior, Condition, Node, Status};
 use crate::control::Tracker;
 use crate::describe::describe;
-use crate::grid::{Grid, distance_to_object};
+use crate::grid::{Grid, approach_point, distance_to_object};
 use crate::mirror::WorldMirror;
 use crate::planner::plan;
 
@@ -93,15 +93,26 @@ impl MissionCtx {
     fn stop_short(&self, goal: &Goal) -> f64 {
         let extent = match self.world.get(goal.object).map(|o| &o.geometry) {
             Some(Geometry::Box { length, width }) => length.max(*width) / 2.0,
+            // A region stays in the grid, so the path already ends outside it.
+            Some(Geometry::Polygon(_)) => return 0.0,
             _ => 0.0,
         };
         (extent + self.arrive_threshold(goal) - 0.15).max(0.0)
     }
 
-    fn goal_position(&self, goal: &Goal) -> Vec2 {
+    /// Where to drive for `goal`, seen from `from`.
+    fn goal_position(&self, goal: &Goal, from: Vec2) -> Vec2 {
         self.world
             .get(goal.object)
-            .map_or(goal.position, |o| o.pose.position())
+            .map_or(goal.position, |o| approach_point(o, from))
+    }
+
+    /// Whether the goal is a region the robot must stay out of (a building), rather than an
+    /// object it may plan right up to.
+    fn goal_is_region(&self, goal: &Goal) -> bool {
+        self.world
+            .get(goal.object)
+            .is_some_and(|o| matches!(o.geometry, Geometry::Polygon(_)))
     }
 }
 
@@ -247,13 +258,9 @@ impl Behavior<MissionCtx> for GoTo {
         }
         if self.path.is_none() {
             let objects = ctx.world.objects();
-            let goal = ctx.goal_position(&self.goal);
-            let grid = Grid::build(
-                &objects,
-                Some(self.goal.object),
-                ctx.radius + 0.1,
-                &[pose.position(), goal],
-            );
+            let goal = ctx.goal_position(&self.goal, pose.position());
+            let ignore = (!ctx.goal_is_region(&self.goal)).then_some(self.goal.object);
+            let grid = Grid::build(&objects, ignore, ctx.radius + 0.1, &[pose.position(), goal]);
             match plan(&grid, pose.position(), goal) {
                 Ok(mut path) => {
                     trim_end(&mut path, ctx.stop_short(&self.goal));
