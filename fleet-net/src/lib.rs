@@ -45,8 +45,8 @@ pub async fn listening_endpoints(session: &zenoh::Session) -> Vec<String> {
         .collect()
 }
 
-/// A config for an in-process session joining `endpoints` as a client: no scouting, no
-/// listener, retrying in the background if the router is not up yet.
+/// A config for a client session joining `endpoints` (tools and tests): no scouting, no
+/// listener, giving up if the router does not answer within seconds.
 pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireError> {
     let args = NetArgs {
         mode: Some(Mode::Client),
@@ -55,4 +55,18 @@ pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireEr
         ..NetArgs::default()
     };
     args.to_config(Mode::Client)
+}
+
+/// A config for an in-process service joining `endpoints` as a peer on loopback: it listens on
+/// a free loopback port (so other peers may link to it directly), scouts nothing by multicast,
+/// and keeps retrying if a link drops.
+pub fn local_peer_config(endpoints: &[String]) -> Result<zenoh::Config, WireError> {
+    let args = NetArgs {
+        mode: Some(Mode::Peer),
+        connect: endpoints.to_vec(),
+        listen: vec!["tcp/127.0.0.1:0".to_string()],
+        no_multicast_scouting: true,
+        ..NetArgs::default()
+    };
+    args.to_config(Mode::Peer)
 }

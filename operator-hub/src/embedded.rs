@@ -1,5 +1,5 @@
-//! Starting fleet services inside this process, each on its own Zenoh session joined to the
-//! hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
+//! Starting fleet services inside this process, each on its own Zenoh peer session joined to
+//! the hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -38,9 +38,9 @@ impl Services {
         &self.endpoints
     }
 
-    /// A new client session joined to the hub.
+    /// A new peer session joined to the hub, on loopback.
     pub async fn session(&self) -> anyhow::Result<zenoh::Session> {
-        let config = fleet_net::local_client_config(&self.endpoints)?;
+        let config = fleet_net::local_peer_config(&self.endpoints)?;
         Ok(fleet_net::open(config).await?)
     }
 
