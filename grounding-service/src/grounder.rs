@@ -47,7 +47,7 @@ impl Grounder for MinimalGrounder {
     fn ground(&self, request: &GroundRequest, world: &WorldSnapshot) -> GroundReply {
         let tokens = tokenize(&request.utterance);
         let viewpoint = request.robot.as_ref().map(|r| r.pose).unwrap_or_default();
-        let verb = tokens.iter().find_map(|t| self.lexicon.verb(t));
+        let verb = tokens.iter().find_map(|t| verb(&self.lexicon, t));
         let (reference, unknown) = self.reference(&tokens);
 
         if verb.is_none()
@@ -98,6 +98,53 @@ impl Grounder for MinimalGrounder {
     }
 }
 
+/// The skeleton's two verbs, read from the lexicon.
+fn verb(lexicon: &Lexicon, word: &str) -> Option<&'static str> {
+    match lexicon.sense(word, "VB")? {
+        "navigate" => Some("navigate"),
+        "report" => Some("report"),
+        _ => None,
+    }
+}
+
+/// The longest object-class phrase at the start of `tokens`: (class, words used).
+fn class_at(lexicon: &Lexicon, tokens: &[String]) -> Option<(String, usize)> {
+    lexicon
+        .entries()
+        .iter()
+        .filter(|e| matches!(e.tag.as_str(), "NN" | "NNS"))
+        .filter(|e| {
+            !matches!(
+                e.sense.as_str(),
+                "left" | "right" | "middle" | "one" | "location" | "commander"
+            )
+        })
+        .filter(|e| {
+            e.words.len() <= tokens.len() && e.words.iter().zip(tokens).all(|(w, t)| w == t)
+        })
+        .max_by_key(|e| e.words.len())
+        .map(|e| (e.sense.clone(), e.words.len()))
+}
+
+/// A spatial word, reduced to the skeleton's five orderings.
+fn spatial(lexicon: &Lexicon, word: &str) -> Option<&'static str> {
+    let sense = lexicon
+        .sense(word, "JJ")
+        .or_else(|| lexicon.sense(word, "JJS"))?;
+    match sense {
+        "left" | "leftmost" => Some("left"),
+        "right" | "rightmost" => Some("right"),
+        "middle" => Some("middle"),
+        "near" | "nearest" => Some("near"),
+        "far" | "farthest" => Some("far"),
+        _ => None,
+    }
+}
+
+fn ordinal(lexicon: &Lexicon, word: &str) -> Option<usize> {
+    lexicon.sense(word, "OD")?.parse().ok()
+}
+
 fn quoted(words: &[String]) -> String {
     let q: Vec<String> = words.iter().map(|w| format!("\"{w}\"")).collect();
     q.join(", ")
@@ -111,7 +158,7 @@ impl MinimalGrounder {
         let mut i = 0;
         while i < tokens.len() {
             let t = &tokens[i];
-            if let Some((class, used)) = self.lexicon.class_at(&tokens[i..]) {
+            if let Some((class, used)) = class_at(&self.lexicon, &tokens[i..]) {
                 if class == "waypoint" {
                     r.label = tokens.get(i + used).cloned();
                     i += used + 1;
@@ -121,11 +168,11 @@ impl MinimalGrounder {
                 r.class.get_or_insert_with(|| class.to_string());
                 continue;
             }
-            if let Some(s) = self.lexicon.spatial(t) {
+            if let Some(s) = spatial(&self.lexicon, t) {
                 r.spatial = Some(s.to_string());
-            } else if let Some(n) = self.lexicon.ordinals.get(t.as_str()) {
-                r.ordinal = Some(*n);
-            } else if self.lexicon.verb(t).is_none() && !self.lexicon.is_function_word(t) {
+            } else if let Some(n) = ordinal(&self.lexicon, t) {
+                r.ordinal = Some(n);
+            } else if !self.lexicon.vocabulary().any(|v| v == t) {
                 unknown.push(t.clone());
             }
             i += 1;
@@ -172,7 +219,11 @@ impl MinimalGrounder {
 
     fn navigate(&self, r: &Reference, candidates: &[WorldObject], viewpoint: Pose2) -> Grounding {
         let class = r.class.as_deref().unwrap_or("object");
-        let word = self.lexicon.class_word(class);
+        let word = self
+            .lexicon
+            .word_for(class, "NN")
+            .unwrap_or_else(|| class.to_string());
+        let word = word.as_str();
         let chosen = select(candidates, r.spatial.as_deref(), r.ordinal, viewpoint);
         match chosen.as_slice() {
             [] if class == "waypoint" => Grounding::NoReferent {
@@ -538,6 +589,6 @@ mod tests {
     fn the_shipped_lexicon_parses() {
         let l =
             Lexicon::parse("data/lexicon.toml", crate::lexicon::DEFAULT_LEXICON).expect("parses");
-        assert_eq!(l.verb("drive"), Some("navigate"));
+        assert_eq!(verb(&l, "drive"), Some("navigate"));
     }
 }

@@ -1,10 +1,11 @@
-//! The lexicon data file: which words name which classes, verbs and spatial relations.
+//! The lexicon data file (`data/lexicon.toml`): words and multi-word phrases, each with a
+//! part-of-speech tag (a preterminal of the grammar) and a sense (what it means).
 
 use std::collections::BTreeMap;
 
 use serde::Deserialize;
 
-/// The lexicon shipped with the service (`data/lexicon.toml`).
+/// The lexicon shipped with the service.
 pub const DEFAULT_LEXICON: &str = include_str!("../data/lexicon.toml");
 
 #[derive(Debug, thiserror::Error)]
@@ -14,21 +15,64 @@ pub struct LexiconError {
     pub message: String,
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// One reading of a word or phrase.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Entry {
+    /// The words, lower case.
+    pub words: Vec<String>,
+    /// Part-of-speech tag, e.g. `NN`, `VB`, `JJS`.
+    pub tag: String,
+    /// What it means, e.g. the object class `barrel`, the action `navigate`, `leftmost`.
+    pub sense: String,
+}
+
+#[derive(Debug, Deserialize)]
+struct File {
+    #[serde(default)]
+    ignore: Vec<String>,
+    #[serde(flatten)]
+    tags: BTreeMap<String, BTreeMap<String, Vec<String>>>,
+}
+
+#[derive(Debug, Clone)]
 pub struct Lexicon {
-    pub function_words: Vec<String>,
-    pub verbs: BTreeMap<String, Vec<String>>,
-    pub classes: BTreeMap<String, Vec<String>>,
-    pub spatial: BTreeMap<String, Vec<String>>,
-    pub ordinals: BTreeMap<String, usize>,
+    entries: Vec<Entry>,
+    ignore: Vec<String>,
+    /// Longest phrase, in words.
+    longest: usize,
 }
 
 impl Lexicon {
     pub fn parse(file: &str, text: &str) -> Result<Lexicon, LexiconError> {
-        toml::from_str(text).map_err(|e| LexiconError {
+        let parsed: File = toml::from_str(text).map_err(|e| LexiconError {
             file: file.into(),
             message: e.to_string(),
+        })?;
+        let mut entries = Vec::new();
+        for (tag, senses) in parsed.tags {
+            for (sense, phrases) in senses {
+                for phrase in phrases {
+                    let words: Vec<String> =
+                        phrase.split_whitespace().map(str::to_lowercase).collect();
+                    if words.is_empty() {
+                        return Err(LexiconError {
+                            file: file.into(),
+                            message: format!("{tag}.{sense}: an empty phrase"),
+                        });
+                    }
+                    entries.push(Entry {
+                        words,
+                        tag: tag.clone(),
+                        sense: sense.clone(),
+                    });
+                }
+            }
+        }
+        let longest = entries.iter().map(|e| e.words.len()).max().unwrap_or(1);
+        Ok(Lexicon {
+            entries,
+            ignore: parsed.ignore,
+            longest,
         })
     }
 
@@ -38,46 +82,97 @@ impl Lexicon {
         Lexicon::parse("data/lexicon.toml", DEFAULT_LEXICON).expect("shipped lexicon parses")
     }
 
-    pub fn verb(&self, word: &str) -> Option<&str> {
-        self.verbs
-            .iter()
-            .find(|(_, ws)| ws.iter().any(|w| w == word))
-            .map(|(v, _)| v.as_str())
-    }
-
-    pub fn spatial(&self, word: &str) -> Option<&str> {
-        self.spatial
-            .iter()
-            .find(|(_, ws)| ws.iter().any(|w| w == word))
-            .map(|(s, _)| s.as_str())
-    }
-
-    pub fn is_function_word(&self, word: &str) -> bool {
-        self.function_words.iter().any(|w| w == word)
-    }
-
-    /// The longest class phrase starting at `tokens[0]`: (class, tokens used).
-    pub fn class_at(&self, tokens: &[String]) -> Option<(&str, usize)> {
-        let mut best: Option<(&str, usize)> = None;
-        for (class, phrases) in &self.classes {
-            for phrase in phrases {
-                let words: Vec<&str> = phrase.split_whitespace().collect();
-                let matches =
-                    words.len() <= tokens.len() && words.iter().zip(tokens).all(|(w, t)| w == t);
-                if matches && best.is_none_or(|(_, n)| words.len() > n) {
-                    best = Some((class.as_str(), words.len()));
-                }
+    /// A copy with `names` (waypoint labels, robot names) added as proper nouns.
+    pub fn with_names<'a>(&self, names: impl IntoIterator<Item = &'a str>) -> Lexicon {
+        let mut lex = self.clone();
+        for name in names {
+            let words: Vec<String> = crate::tokens::tokenize(name);
+            if words.is_empty() {
+                continue;
             }
+            lex.longest = lex.longest.max(words.len());
+            lex.entries.push(Entry {
+                sense: words.join(" "),
+                words,
+                tag: "NNP".into(),
+            });
         }
-        best
+        lex
     }
 
-    /// The word people use for a class ("pelican-case" → "pelican case").
-    pub fn class_word<'a>(&'a self, class: &'a str) -> &'a str {
-        self.classes
-            .get(class)
-            .and_then(|p| p.first())
-            .map(String::as_str)
-            .unwrap_or(class)
+    pub fn is_ignored(&self, word: &str) -> bool {
+        self.ignore.iter().any(|w| w == word)
+    }
+
+    pub fn longest_phrase(&self) -> usize {
+        self.longest
+    }
+
+    /// Every reading of exactly these words.
+    pub fn lookup(&self, words: &[String]) -> impl Iterator<Item = &Entry> {
+        self.entries.iter().filter(move |e| e.words == words)
+    }
+
+    /// Whether any entry starts with these words (so a longer phrase may still match).
+    pub fn knows(&self, words: &[String]) -> bool {
+        self.lookup(words).next().is_some()
+    }
+
+    /// Every single word the lexicon knows, for spelling correction.
+    pub fn vocabulary(&self) -> impl Iterator<Item = &str> {
+        self.entries
+            .iter()
+            .flat_map(|e| e.words.iter().map(String::as_str))
+            .chain(self.ignore.iter().map(String::as_str))
+    }
+
+    /// The sense of a word read with `tag`, if any.
+    pub fn sense(&self, word: &str, tag: &str) -> Option<&str> {
+        self.entries
+            .iter()
+            .find(|e| e.tag == tag && e.words.len() == 1 && e.words[0] == word)
+            .map(|e| e.sense.as_str())
+    }
+
+    /// The first phrase naming `sense` with `tag` ("pelican-case", "NN" → "pelican case").
+    pub fn word_for(&self, sense: &str, tag: &str) -> Option<String> {
+        self.entries
+            .iter()
+            .find(|e| e.tag == tag && e.sense == sense)
+            .map(|e| e.words.join(" "))
+    }
+
+    pub fn entries(&self) -> &[Entry] {
+        &self.entries
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_lexicon_has_words_tags_and_senses() {
+        let lex = Lexicon::shipped();
+        let w = |s: &str| s.split(' ').map(str::to_string).collect::<Vec<_>>();
+        let barrel: Vec<_> = lex.lookup(&w("barrel")).collect();
+        assert_eq!(barrel[0].tag, "NN");
+        assert_eq!(barrel[0].sense, "barrel");
+        assert!(
+            lex.lookup(&w("pelican case"))
+                .any(|e| e.sense == "pelican-case")
+        );
+        assert!(lex.lookup(&w("left")).any(|e| e.tag == "JJ"));
+        assert!(lex.lookup(&w("left")).any(|e| e.tag == "NN"));
+        assert_eq!(lex.sense("drive", "VB"), Some("navigate"));
+        assert_eq!(lex.word_for("gas-can", "NN").as_deref(), Some("gas can"));
+        assert!(lex.is_ignored("please"));
+        let named = lex.with_names(["alpha"]);
+        assert!(named.lookup(&w("alpha")).any(|e| e.tag == "NNP"));
+    }
+
+    #[test]
+    fn empty_phrases_are_refused() {
+        assert!(Lexicon::parse("x", "[NN]\nbarrel = [\"\"]\n").is_err());
     }
 }

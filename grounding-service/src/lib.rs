@@ -4,13 +4,15 @@
 //!
 //! # Layout
 //! - [`tokens`]: normalisation (case and punctuation do not matter).
-//! - [`lexicon`]: the word data file `data/lexicon.toml`.
+//! - [`lexicon`]: the word data file `data/lexicon.toml` (tags and senses).
+//! - [`parse`]: the grammar data file `data/grammar.cfg` and the CKY parser with a beam.
 //! - [`grounder`]: the [`Grounder`] seam and the skeleton's [`MinimalGrounder`]; the CKY parser
 //!   and the DCG/ADCG models implement the same trait.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
 pub mod grounder;
 pub mod lexicon;
+pub mod parse;
 pub mod service;
 pub mod tokens;
 

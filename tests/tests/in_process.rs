@@ -279,3 +279,108 @@ async fn a_retried_command_runs_once() {
     }
     f.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn edits_by_id_feed_the_change_stream_in_revision_order() {
+    use schemas::world::{ChangeKind, EditReply, WorldChange, WorldEdit};
+
+    let f = fleet("edit", "one-cone.toml").await;
+    let changes = f
+        .session
+        .declare_subscriber(f.keys.world_changes())
+        .await
+        .unwrap();
+    let waypoints: WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &WorldQuery::ByLabel("road-1".into()),
+        T,
+    )
+    .await
+    .unwrap();
+    assert_eq!(
+        waypoints.objects.len(),
+        1,
+        "map knowledge is in the model from the start"
+    );
+
+    let mut marker = waypoints.objects[0].clone();
+    marker.id = Uuid::new_v4();
+    marker.label = Some("charlie".into());
+    marker.category = schemas::world::Category::Waypoint;
+    marker.object_type = "waypoint".into();
+    marker.geometry = schemas::world::Geometry::Point;
+    let inserted: EditReply = wire::get(
+        &f.session,
+        &f.keys.world_edit(),
+        &WorldEdit::Insert(marker.clone()),
+        T,
+    )
+    .await
+    .unwrap();
+    let again = wire::get::<_, EditReply>(
+        &f.session,
+        &f.keys.world_edit(),
+        &WorldEdit::Insert(marker.clone()),
+        T,
+    )
+    .await;
+    assert!(again.unwrap_err().to_string().contains("already exists"));
+    marker.pose.x += 1.0;
+    let modified: EditReply = wire::get(
+        &f.session,
+        &f.keys.world_edit(),
+        &WorldEdit::Modify(marker.clone()),
+        T,
+    )
+    .await
+    .unwrap();
+    let deleted: EditReply = wire::get(
+        &f.session,
+        &f.keys.world_edit(),
+        &WorldEdit::Delete(marker.id),
+        T,
+    )
+    .await
+    .unwrap();
+    assert!(inserted.revision < modified.revision && modified.revision < deleted.revision);
+
+    // The feed carries every change (perception's too) with revisions that only grow.
+    let mut last = 0;
+    let mut seen = Vec::new();
+    tokio::time::timeout(T, async {
+        while seen.len() < 3 {
+            let sample = changes.recv_async().await.unwrap();
+            let change: WorldChange = schemas::decode(&sample.payload().to_bytes()).unwrap();
+            assert!(
+                change.revision > last,
+                "revision {} after {last}",
+                change.revision
+            );
+            last = change.revision;
+            match change.change {
+                ChangeKind::Inserted(o) | ChangeKind::Modified(o) if o.id == marker.id => {
+                    seen.push(change.revision)
+                }
+                ChangeKind::Deleted(id) if id == marker.id => seen.push(change.revision),
+                _ => {}
+            }
+        }
+    })
+    .await
+    .expect("all three edits on the feed");
+    assert_eq!(
+        seen,
+        [inserted.revision, modified.revision, deleted.revision]
+    );
+    let gone: WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &WorldQuery::ById(marker.id),
+        T,
+    )
+    .await
+    .unwrap();
+    assert!(gone.objects.is_empty());
+    f.stop().await;
+}
