@@ -6,6 +6,8 @@
 //! - [`tokens`]: normalisation (case and punctuation do not matter).
 //! - [`lexicon`]: the word data file `data/lexicon.toml` (tags and senses).
 //! - [`parse`]: the grammar data file `data/grammar.cfg` and the CKY parser with a beam.
+//! - [`semantics`]: the symbol space, the grounding world, and the compositional interpreter
+//!   that annotates the corpus.
 //! - [`grounder`]: the [`Grounder`] seam and the skeleton's [`MinimalGrounder`]; the CKY parser
 //!   and the DCG/ADCG models implement the same trait.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
@@ -13,6 +15,7 @@
 pub mod grounder;
 pub mod lexicon;
 pub mod parse;
+pub mod semantics;
 pub mod service;
 pub mod tokens;
 

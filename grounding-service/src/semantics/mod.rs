@@ -1,0 +1,10 @@
+//! Meaning (paper §3.2.2): the symbolic representation, the world as grounding sees it, and
+//! the compositional interpretation of parse trees that annotates the corpus.
+//!
+//! - [`symbols`]: [`symbols::Symbol`] and its parts (relations, actions, modifiers, sequencing).
+//! - [`world`]: [`world::GroundingWorld`], things seen from the addressed robot.
+//! - [`interpret`]: [`interpret::Interpreter`], the meaning of a tree and of each phrase.
+
+pub mod interpret;
+pub mod symbols;
+pub mod world;
