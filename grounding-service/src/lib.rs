@@ -8,10 +8,12 @@
 //! - [`parse`]: the grammar data file `data/grammar.cfg` and the CKY parser with a beam.
 //! - [`semantics`]: the symbol space, the grounding world, and the compositional interpreter
 //!   that annotates the corpus.
+//! - [`corpus`]: the annotated synthetic corpus: format and seeded generator.
 //! - [`grounder`]: the [`Grounder`] seam and the skeleton's [`MinimalGrounder`]; the CKY parser
 //!   and the DCG/ADCG models implement the same trait.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
+pub mod corpus;
 pub mod grounder;
 pub mod lexicon;
 pub mod parse;

@@ -1,12 +1,13 @@
-//! `grounding-service`: language grounding as its own process.
+//! `grounding-service`: language grounding as its own process, and its offline tools.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
+use grounding_service::corpus::{self, GeneratorConfig};
 use grounding_service::lexicon::Lexicon;
 use grounding_service::{GroundingConfig, MinimalGrounder};
 
@@ -14,31 +15,112 @@ use grounding_service::{GroundingConfig, MinimalGrounder};
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// Lexicon file [default: the shipped data/lexicon.toml].
-    #[arg(long)]
+    #[arg(long, global = true)]
     lexicon: Option<PathBuf>,
     #[command(flatten)]
     net: NetArgs,
 }
 
-#[tokio::main]
-async fn main() -> anyhow::Result<()> {
-    fleet_net::logging::init();
-    let cli = Cli::parse();
-    let lexicon = match &cli.lexicon {
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Serve grounding requests over Zenoh (the default).
+    Serve,
+    /// Regenerate the annotated synthetic corpus (docs/corpus.md).
+    Corpus {
+        /// Directory for worlds.jsonl and instructions.jsonl.
+        #[arg(long, default_value = "grounding-service/data/corpus")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Number of worlds; object counts spread evenly over 0..=99.
+        #[arg(long, default_value_t = 300)]
+        worlds: usize,
+        /// Instructions per world.
+        #[arg(long, default_value_t = 4)]
+        per_world: usize,
+    },
+}
+
+fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
+    Ok(match path {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             Lexicon::parse(&path.display().to_string(), &text)?
         }
         None => Lexicon::shipped(),
-    };
-    let config = GroundingConfig {
-        keys: cli.net.keys(),
-        grounder: Arc::new(MinimalGrounder::new(lexicon)),
-        world_timeout: Duration::from_secs(2),
-    };
-    let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
-    grounding_service::run(session, config, Shutdown::on_signals()).await?;
+    })
+}
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    fleet_net::logging::init();
+    let cli = Cli::parse();
+    let lexicon = load_lexicon(&cli.lexicon)?;
+    match cli.command.unwrap_or(Command::Serve) {
+        Command::Serve => {
+            let config = GroundingConfig {
+                keys: cli.net.keys(),
+                grounder: Arc::new(MinimalGrounder::new(lexicon)),
+                world_timeout: Duration::from_secs(2),
+            };
+            let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+            grounding_service::run(session, config, Shutdown::on_signals()).await?;
+        }
+        Command::Corpus {
+            out,
+            seed,
+            worlds,
+            per_world,
+        } => {
+            let mut parser = grounding_service::parse::Parser::shipped()?;
+            parser.lexicon = lexicon;
+            let config = GeneratorConfig {
+                seed,
+                worlds,
+                per_world,
+                max_objects: 99,
+            };
+            let (worlds, examples) = corpus::generate(&config, &parser);
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            for (name, write) in [
+                (
+                    "worlds.jsonl",
+                    Box::new(|f: std::fs::File| {
+                        corpus::format::write_lines(
+                            "worlds.jsonl",
+                            std::io::BufWriter::new(f),
+                            &worlds,
+                        )
+                    })
+                        as Box<dyn Fn(std::fs::File) -> Result<(), corpus::format::CorpusError>>,
+                ),
+                (
+                    "instructions.jsonl",
+                    Box::new(|f: std::fs::File| {
+                        corpus::format::write_lines(
+                            "instructions.jsonl",
+                            std::io::BufWriter::new(f),
+                            &examples,
+                        )
+                    }),
+                ),
+            ] {
+                let path = out.join(name);
+                let file = std::fs::File::create(&path)
+                    .with_context(|| format!("creating {}", path.display()))?;
+                write(file)?;
+            }
+            println!(
+                "{} worlds, {} instructions written to {}",
+                worlds.len(),
+                examples.len(),
+                out.display()
+            );
+        }
+    }
     Ok(())
 }

@@ -1,0 +1,142 @@
+//! The corpus file format (documented in `docs/corpus.md`): JSON lines, one world or one
+//! instruction per line.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, Write};
+
+use schemas::common::{Pose2, Vec2};
+use schemas::world::Category;
+use serde::{Deserialize, Serialize};
+
+use crate::semantics::symbols::Symbol;
+use crate::semantics::world::{GroundingWorld, Thing};
+
+/// One object of a corpus world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorpusObject {
+    pub id: String,
+    #[serde(rename = "type")]
+    pub class: String,
+    pub x: f64,
+    pub y: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub color: Option<String>,
+    /// Waypoint names.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub properties: BTreeMap<String, f64>,
+}
+
+/// A world: the robot at the origin facing +x, and its objects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorpusWorld {
+    pub world: usize,
+    pub objects: Vec<CorpusObject>,
+}
+
+impl CorpusWorld {
+    pub fn grounding_world(&self) -> GroundingWorld {
+        GroundingWorld {
+            viewpoint: Pose2::default(),
+            things: self
+                .objects
+                .iter()
+                .map(|o| Thing {
+                    id: o.id.clone(),
+                    class: o.class.clone(),
+                    category: if o.class == "waypoint" {
+                        Category::Waypoint
+                    } else {
+                        Category::Object
+                    },
+                    position: Vec2::new(o.x, o.y),
+                    label: o.label.clone(),
+                    color: o.color.clone(),
+                    properties: o.properties.clone(),
+                })
+                .collect(),
+            speaker: "operator".into(),
+            robot: "husky".into(),
+        }
+    }
+
+    /// Objects that are not waypoints, as the runtime table counts them.
+    pub fn object_count(&self) -> usize {
+        self.objects
+            .iter()
+            .filter(|o| o.class != "waypoint")
+            .count()
+    }
+}
+
+/// One annotated instruction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Example {
+    pub id: usize,
+    pub world: usize,
+    pub text: String,
+    /// The bracketed parse the annotation belongs to.
+    pub parse: String,
+    /// The true symbols of each phrase of the parse, in pre-order.
+    pub phrases: Vec<Vec<Symbol>>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CorpusError {
+    #[error("{file}:{line}: {message}")]
+    Format {
+        file: String,
+        line: usize,
+        message: String,
+    },
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Reads JSON lines of `T`, naming the line of any bad record.
+pub fn read_lines<T: for<'de> Deserialize<'de>>(
+    file: &str,
+    reader: impl BufRead,
+) -> Result<Vec<T>, CorpusError> {
+    let mut out = Vec::new();
+    for (n, line) in reader.lines().enumerate() {
+        let line = line.map_err(|source| CorpusError::Io {
+            file: file.into(),
+            source,
+        })?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record = serde_json::from_str(&line).map_err(|e| CorpusError::Format {
+            file: file.into(),
+            line: n + 1,
+            message: e.to_string(),
+        })?;
+        out.push(record);
+    }
+    Ok(out)
+}
+
+pub fn write_lines<T: Serialize>(
+    file: &str,
+    mut writer: impl Write,
+    records: &[T],
+) -> Result<(), CorpusError> {
+    for r in records {
+        let line = serde_json::to_string(r).map_err(|e| CorpusError::Format {
+            file: file.into(),
+            line: 0,
+            message: e.to_string(),
+        })?;
+        writeln!(writer, "{line}").map_err(|source| CorpusError::Io {
+            file: file.into(),
+            source,
+        })?;
+    }
+    Ok(())
+}

@@ -1,0 +1,623 @@
+//! The synthetic corpus generator: random worlds of 0 to 99 objects, and instructions that
+//! refer to them the ways people do, each checked and annotated phrase by phrase by the
+//! interpreter. Seeded, so one command regenerates the shipped files exactly.
+
+use std::collections::BTreeMap;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::format::{CorpusObject, CorpusWorld, Example};
+use crate::parse::Parser;
+use crate::semantics::interpret::{Interpreter, Meaning, Target, phrase_symbols};
+use crate::semantics::symbols::{ActionKind, Relation, Sequencing};
+use crate::semantics::world::GroundingWorld;
+
+/// Classes objects are drawn from, with the word the generator uses for each.
+const CLASSES: &[(&str, &str)] = &[
+    ("barrel", "barrel"),
+    ("cone", "cone"),
+    ("crate", "crate"),
+    ("pelican-case", "pelican case"),
+    ("gas-can", "gas can"),
+    ("trash-bin", "trash bin"),
+    ("debris", "debris"),
+    ("doorway", "doorway"),
+    ("light-pole", "light pole"),
+    ("bench", "bench"),
+    ("generator", "generator"),
+    ("backpack", "backpack"),
+    ("barrier", "barrier"),
+    ("chair", "chair"),
+    ("table", "table"),
+    ("bicycle", "bicycle"),
+];
+const COLOURS: &[&str] = &[
+    "red", "blue", "green", "orange", "yellow", "black", "white", "gray",
+];
+const PROPERTIES: &[&str] = &["full", "empty", "heavy", "light", "dangerous", "safe"];
+const WAYPOINTS: &[&str] = &["alpha", "bravo", "charlie"];
+
+#[derive(Debug, Clone)]
+pub struct GeneratorConfig {
+    pub seed: u64,
+    pub worlds: usize,
+    pub per_world: usize,
+    pub max_objects: usize,
+}
+
+impl Default for GeneratorConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            worlds: 300,
+            per_world: 4,
+            max_objects: 99,
+        }
+    }
+}
+
+/// What an instruction was generated to mean.
+#[derive(Debug, Clone, PartialEq)]
+enum Intent {
+    Command {
+        steps: Vec<(ActionKind, Option<String>, Option<Relation>)>,
+        sequencing: Option<Sequencing>,
+    },
+    Ambiguous {
+        candidates: Vec<String>,
+    },
+    Facts(Vec<(String, String, String)>),
+}
+
+pub fn generate(config: &GeneratorConfig, parser: &Parser) -> (Vec<CorpusWorld>, Vec<Example>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut worlds = Vec::new();
+    let mut examples = Vec::new();
+    for w in 0..config.worlds {
+        // Object counts spread evenly over 0..=max so every bin of ten has worlds.
+        let n = (w * (config.max_objects + 1) / config.worlds.max(1)).min(config.max_objects);
+        let world = random_world(&mut rng, w, n);
+        let gw = world.grounding_world();
+        let mut made = 0;
+        let mut attempts = 0;
+        while made < config.per_world && attempts < config.per_world * 40 {
+            attempts += 1;
+            let Some((text, intent)) = instruction(&mut rng, &gw, parser) else {
+                continue;
+            };
+            let Some(example) = annotate(parser, &gw, examples.len(), w, &text, &intent) else {
+                continue;
+            };
+            examples.push(example);
+            made += 1;
+        }
+        worlds.push(world);
+    }
+    (worlds, examples)
+}
+
+fn random_world(rng: &mut ChaCha8Rng, index: usize, n: usize) -> CorpusWorld {
+    let mut objects: Vec<CorpusObject> = Vec::new();
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    // Few classes per world, so references need spatial words to be unique.
+    let palette: Vec<(&str, &str)> = (0..rng.random_range(2..=6usize))
+        .map(|_| CLASSES[rng.random_range(0..CLASSES.len())])
+        .collect();
+    let place = |rng: &mut ChaCha8Rng, objects: &[CorpusObject]| {
+        for _ in 0..200 {
+            let (x, y) = (
+                rng.random_range(2.0..40.0f64),
+                rng.random_range(-20.0..20.0f64),
+            );
+            if objects.iter().all(|o| (o.x - x).hypot(o.y - y) > 1.0) {
+                return Some((x, y));
+            }
+        }
+        None
+    };
+    for _ in 0..n {
+        let (class, _) = palette[rng.random_range(0..palette.len())];
+        let Some((x, y)) = place(rng, &objects) else {
+            break;
+        };
+        let k = counts.entry(class).or_insert(0);
+        *k += 1;
+        let mut properties = BTreeMap::new();
+        if rng.random_bool(0.3) {
+            let p = PROPERTIES[rng.random_range(0..PROPERTIES.len())];
+            properties.insert(p.to_string(), 0.9);
+        }
+        objects.push(CorpusObject {
+            id: format!("{class}-{k}"),
+            class: class.to_string(),
+            x: round(x),
+            y: round(y),
+            color: rng
+                .random_bool(0.5)
+                .then(|| COLOURS[rng.random_range(0..COLOURS.len())].to_string()),
+            label: None,
+            properties,
+        });
+    }
+    for name in WAYPOINTS {
+        let Some((x, y)) = place(rng, &objects) else {
+            break;
+        };
+        objects.push(CorpusObject {
+            id: name.to_string(),
+            class: "waypoint".into(),
+            x: round(x),
+            y: round(y),
+            color: None,
+            label: Some(name.to_string()),
+            properties: BTreeMap::new(),
+        });
+    }
+    CorpusWorld {
+        world: index,
+        objects,
+    }
+}
+
+fn round(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}
+
+fn pick<'a, T>(rng: &mut ChaCha8Rng, items: &'a [T]) -> &'a T {
+    &items[rng.random_range(0..items.len())]
+}
+
+fn word_for(class: &str) -> &'static str {
+    CLASSES
+        .iter()
+        .find(|(c, _)| *c == class)
+        .map_or("object", |(_, w)| w)
+}
+
+/// Ways to refer to object `i` that might single it out; the interpreter decides which do.
+fn references(rng: &mut ChaCha8Rng, gw: &GroundingWorld, i: usize) -> Vec<String> {
+    let t = &gw.things[i];
+    if t.class == "waypoint" {
+        return vec![format!("waypoint {}", t.id)];
+    }
+    let w = word_for(&t.class);
+    let mut refs = vec![format!("the {w}")];
+    for sel in [
+        "leftmost",
+        "rightmost",
+        "nearest",
+        "closest",
+        "farthest",
+        "left",
+        "right",
+        "middle",
+        "far",
+    ] {
+        refs.push(format!("the {sel} {w}"));
+    }
+    refs.push(format!("the {w} on the left"));
+    refs.push(format!("the {w} on the right"));
+    for (n, ord) in ["first", "second", "third"].iter().enumerate() {
+        if n < 3 {
+            refs.push(format!("the {ord} {w} from the left"));
+            refs.push(format!("the {ord} {w} from the right"));
+        }
+    }
+    if let Some(c) = &t.color {
+        refs.push(format!("the {c} {w}"));
+        refs.push(format!("the leftmost {c} {w}"));
+    }
+    for p in t.properties.keys() {
+        refs.push(format!("the {p} {w}"));
+    }
+    // A landmark of another class that is itself unique.
+    let others: Vec<usize> = (0..gw.things.len())
+        .filter(|&j| gw.things[j].class != t.class && gw.things[j].class != "waypoint")
+        .collect();
+    if !others.is_empty() {
+        let j = *pick(rng, &others);
+        let lw = word_for(&gw.things[j].class);
+        for prep in [
+            "near",
+            "next to",
+            "behind",
+            "in front of",
+            "to the left of",
+            "to the right of",
+        ] {
+            refs.push(format!("the {w} {prep} the {lw}"));
+        }
+    }
+    refs
+}
+
+/// Resolves `phrase` in `gw`; returns the referents.
+fn referents(parser: &Parser, gw: &GroundingWorld, phrase: &str) -> Option<Vec<usize>> {
+    let parsed = parser.parse(phrase, &gw.names());
+    let tree = parsed.trees.first()?.simplified();
+    match Interpreter::new(gw).meaning(&tree) {
+        Meaning::Answer { referents, .. } => Some(referents),
+        _ => None,
+    }
+}
+
+/// A unique way to refer to object `i`, if the generator finds one.
+fn unique_reference(
+    rng: &mut ChaCha8Rng,
+    parser: &Parser,
+    gw: &GroundingWorld,
+    i: usize,
+) -> Option<String> {
+    let mut refs = references(rng, gw, i);
+    // Prefer variety: shuffle, then take the first that singles the object out.
+    for k in (1..refs.len()).rev() {
+        let j = rng.random_range(0..=k);
+        refs.swap(k, j);
+    }
+    refs.into_iter()
+        .find(|r| referents(parser, gw, r).is_some_and(|ids| ids == [i]))
+}
+
+/// One random instruction and what it should mean.
+fn instruction(
+    rng: &mut ChaCha8Rng,
+    gw: &GroundingWorld,
+    parser: &Parser,
+) -> Option<(String, Intent)> {
+    let objects: Vec<usize> = (0..gw.things.len())
+        .filter(|&i| gw.things[i].class != "waypoint")
+        .collect();
+    let waypoints: Vec<usize> = (0..gw.things.len())
+        .filter(|&i| gw.things[i].class == "waypoint")
+        .collect();
+    let target_of = |rng: &mut ChaCha8Rng, places: bool| -> Option<(usize, String)> {
+        let pool = if !objects.is_empty() && (!places || rng.random_bool(0.85)) {
+            &objects
+        } else if places {
+            &waypoints
+        } else {
+            return None;
+        };
+        let i = *pick(rng, pool);
+        unique_reference(rng, parser, gw, i).map(|r| (i, r))
+    };
+    let target = |rng: &mut ChaCha8Rng| target_of(rng, true);
+    let id = |i: usize| gw.things[i].id.clone();
+    let verb = |rng: &mut ChaCha8Rng| *pick(rng, &["drive", "go", "navigate", "move", "head"]);
+    let kind = rng.random_range(0..100u32);
+    Some(match kind {
+        0..=29 => {
+            let (i, r) = target(rng)?;
+            (
+                format!("{} to {r}", verb(rng)),
+                Intent::Command {
+                    steps: vec![(ActionKind::Navigate, Some(id(i)), None)],
+                    sequencing: None,
+                },
+            )
+        }
+        30..=37 => {
+            let (i, r) = target(rng)?;
+            let (prep, rel) = *pick(
+                rng,
+                &[
+                    ("behind", Relation::Behind),
+                    ("in front of", Relation::InFrontOf),
+                    ("to the left of", Relation::LeftOf),
+                    ("to the right of", Relation::RightOf),
+                    ("near", Relation::Near),
+                ],
+            );
+            (
+                format!("{} {prep} {r}", verb(rng)),
+                Intent::Command {
+                    steps: vec![(ActionKind::Navigate, Some(id(i)), Some(rel))],
+                    sequencing: None,
+                },
+            )
+        }
+        38..=47 => {
+            let (i, r) = target_of(rng, false)?;
+            let (v, a) = *pick(
+                rng,
+                &[
+                    ("push", ActionKind::Push),
+                    ("clear", ActionKind::Clear),
+                    ("pick up", ActionKind::PickUp),
+                    ("inspect", ActionKind::Inspect),
+                    ("grab", ActionKind::PickUp),
+                ],
+            );
+            (
+                format!("{v} {r}"),
+                Intent::Command {
+                    steps: vec![(a, Some(id(i)), None)],
+                    sequencing: None,
+                },
+            )
+        }
+        48..=53 => {
+            let (text, step) = pick(
+                rng,
+                &[
+                    ("report", (ActionKind::Report, None)),
+                    (
+                        "follow me",
+                        (ActionKind::Follow, Some("operator".to_string())),
+                    ),
+                    ("stop", (ActionKind::Stop, None)),
+                    ("wait", (ActionKind::Wait, None)),
+                    ("describe", (ActionKind::Report, None)),
+                ],
+            )
+            .clone();
+            (
+                text.to_string(),
+                Intent::Command {
+                    steps: vec![(step.0, step.1, None)],
+                    sequencing: None,
+                },
+            )
+        }
+        54..=57 => {
+            let m = *pick(rng, &["quickly", "slowly", "covertly", "carefully"]);
+            if rng.random_bool(0.4) {
+                (
+                    format!("go {m}"),
+                    Intent::Command {
+                        steps: vec![(ActionKind::Modify, None, None)],
+                        sequencing: None,
+                    },
+                )
+            } else {
+                let (i, r) = target(rng)?;
+                let text = if rng.random_bool(0.5) {
+                    format!("{} {m} to {r}", verb(rng))
+                } else {
+                    format!("{} to {r} {m}", verb(rng))
+                };
+                (
+                    text,
+                    Intent::Command {
+                        steps: vec![(ActionKind::Navigate, Some(id(i)), None)],
+                        sequencing: None,
+                    },
+                )
+            }
+        }
+        58..=67 => {
+            let (i, r) = target(rng)?;
+            let (j, s) = target(rng)?;
+            match rng.random_range(0..4u32) {
+                0 => (
+                    format!("{} to {r} and then report", verb(rng)),
+                    Intent::Command {
+                        steps: vec![
+                            (ActionKind::Navigate, Some(id(i)), None),
+                            (ActionKind::Report, None, None),
+                        ],
+                        sequencing: None,
+                    },
+                ),
+                1 => (
+                    format!("{} to {r} and then {} to {s}", verb(rng), verb(rng)),
+                    Intent::Command {
+                        steps: vec![
+                            (ActionKind::Navigate, Some(id(i)), None),
+                            (ActionKind::Navigate, Some(id(j)), None),
+                        ],
+                        sequencing: None,
+                    },
+                ),
+                2 => (
+                    format!("{} to {r} but first {} to {s}", verb(rng), verb(rng)),
+                    Intent::Command {
+                        steps: vec![
+                            (ActionKind::Navigate, Some(id(j)), None),
+                            (ActionKind::Navigate, Some(id(i)), None),
+                        ],
+                        sequencing: None,
+                    },
+                ),
+                _ => (
+                    format!("{} to {r} then {} to {s}", verb(rng), verb(rng)),
+                    Intent::Command {
+                        steps: vec![
+                            (ActionKind::Navigate, Some(id(i)), None),
+                            (ActionKind::Navigate, Some(id(j)), None),
+                        ],
+                        sequencing: None,
+                    },
+                ),
+            }
+        }
+        68..=73 => {
+            let (i, r) = target(rng)?;
+            let (lead, seq) = *pick(
+                rng,
+                &[
+                    ("after that", Sequencing::Then),
+                    ("then", Sequencing::Then),
+                    ("instead", Sequencing::Instead),
+                ],
+            );
+            (
+                format!("{lead} {} to {r}", verb(rng)),
+                Intent::Command {
+                    steps: vec![(ActionKind::Navigate, Some(id(i)), None)],
+                    sequencing: Some(seq),
+                },
+            )
+        }
+        74..=83 => {
+            // Deliberately ambiguous: a class with several instances and no way to tell.
+            let mut by_class: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+            for &i in &objects {
+                by_class
+                    .entry(gw.things[i].class.as_str())
+                    .or_default()
+                    .push(i);
+            }
+            let several: Vec<(&str, Vec<usize>)> =
+                by_class.into_iter().filter(|(_, v)| v.len() > 1).collect();
+            if several.is_empty() {
+                return None;
+            }
+            let (class, ids) = pick(rng, &several).clone();
+            (
+                format!("{} to the {}", verb(rng), word_for(class)),
+                Intent::Ambiguous {
+                    candidates: ids.iter().map(|&i| id(i)).collect(),
+                },
+            )
+        }
+        84..=93 => {
+            if objects.is_empty() {
+                return None;
+            }
+            let i = *pick(rng, &objects);
+            let r = unique_reference(rng, parser, gw, i)?;
+            let p = *pick(rng, PROPERTIES);
+            let negated = rng.random_bool(0.25);
+            let text = if negated {
+                format!("{r} is not {p}")
+            } else {
+                format!("{r} is {p}")
+            };
+            (
+                text,
+                Intent::Facts(vec![(id(i), p.to_string(), (!negated).to_string())]),
+            )
+        }
+        94..=97 => {
+            let i = *pick(rng, &waypoints);
+            (
+                format!("your location is waypoint {}", gw.things[i].id),
+                Intent::Facts(vec![(
+                    "husky".into(),
+                    "location".into(),
+                    gw.things[i].id.clone(),
+                )]),
+            )
+        }
+        _ => (
+            "I am your commander".to_string(),
+            Intent::Facts(vec![("operator".into(), "role".into(), "commander".into())]),
+        ),
+    })
+}
+
+/// Parses and interprets `text`; if it means what it was generated to mean, annotates it.
+fn annotate(
+    parser: &Parser,
+    gw: &GroundingWorld,
+    id: usize,
+    world: usize,
+    text: &str,
+    intent: &Intent,
+) -> Option<Example> {
+    let parsed = parser.parse(text, &gw.names());
+    if !parsed.words.unknown.is_empty() {
+        return None;
+    }
+    let tree = parsed.trees.first()?.simplified();
+    let interp = Interpreter::new(gw);
+    let thing = |t: &Option<Target>| match t {
+        Some(Target::Thing(i)) => Some(gw.things[*i].id.clone()),
+        Some(Target::Speaker) => Some(gw.speaker.clone()),
+        Some(Target::Robot) => Some(gw.robot.clone()),
+        None => None,
+    };
+    let got = match interp.meaning(&tree) {
+        Meaning::Command {
+            actions,
+            sequencing,
+        } => {
+            if let [a] = actions.as_slice() {
+                if !a.candidates.is_empty() {
+                    Intent::Ambiguous {
+                        candidates: a
+                            .candidates
+                            .iter()
+                            .map(|&i| gw.things[i].id.clone())
+                            .collect(),
+                    }
+                } else {
+                    Intent::Command {
+                        steps: vec![(a.action?, thing(&a.target), a.relation)],
+                        sequencing,
+                    }
+                }
+            } else {
+                let steps = actions
+                    .iter()
+                    .map(|a| a.action.map(|k| (k, thing(&a.target), a.relation)))
+                    .collect::<Option<Vec<_>>>()?;
+                Intent::Command { steps, sequencing }
+            }
+        }
+        Meaning::Facts(facts) => Intent::Facts(
+            facts
+                .iter()
+                .map(|f| {
+                    (
+                        thing(&Some(f.subject.clone())).unwrap_or_default(),
+                        f.property.clone(),
+                        f.value.clone(),
+                    )
+                })
+                .collect(),
+        ),
+        Meaning::Answer { .. } => return None,
+    };
+    if &got != intent {
+        return None;
+    }
+    let phrases = phrase_symbols(&interp, &tree)
+        .into_iter()
+        .map(|s| s.into_iter().collect())
+        .collect();
+    Some(Example {
+        id,
+        world,
+        text: text.to_string(),
+        parse: tree.bracketed(),
+        phrases,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_corpus_is_annotated_and_reproducible() {
+        let parser = Parser::shipped().expect("grammar");
+        let config = GeneratorConfig {
+            seed: 3,
+            worlds: 20,
+            per_world: 3,
+            max_objects: 30,
+        };
+        let (worlds, examples) = generate(&config, &parser);
+        assert_eq!(worlds.len(), 20);
+        assert!(examples.len() >= 50, "{} examples", examples.len());
+        assert!(
+            examples
+                .iter()
+                .all(|e| !e.phrases.is_empty() && !e.phrases[0].is_empty()),
+            "every root phrase has symbols"
+        );
+        let again = generate(&config, &parser);
+        assert_eq!(again.1, examples, "same seed, same corpus");
+        let texts: Vec<&str> = examples.iter().map(|e| e.text.as_str()).collect();
+        assert!(texts.iter().any(|t| t.contains(" is ")), "declaratives");
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.contains("and then") || t.contains("but first")),
+            "sequences"
+        );
+    }
+}

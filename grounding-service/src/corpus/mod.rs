@@ -1,0 +1,8 @@
+//! The annotated synthetic corpus (paper §4: instructions, parse trees, worlds and the true
+//! symbols of every phrase): its file format and its generator.
+
+pub mod format;
+pub mod generate;
+
+pub use format::{CorpusObject, CorpusWorld, Example};
+pub use generate::{GeneratorConfig, generate};
