@@ -86,34 +86,18 @@ async fn main() -> anyhow::Result<()> {
             };
             let (worlds, examples) = corpus::generate(&config, &parser);
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            for (name, write) in [
-                (
-                    "worlds.jsonl",
-                    Box::new(|f: std::fs::File| {
-                        corpus::format::write_lines(
-                            "worlds.jsonl",
-                            std::io::BufWriter::new(f),
-                            &worlds,
-                        )
-                    })
-                        as Box<dyn Fn(std::fs::File) -> Result<(), corpus::format::CorpusError>>,
-                ),
-                (
-                    "instructions.jsonl",
-                    Box::new(|f: std::fs::File| {
-                        corpus::format::write_lines(
-                            "instructions.jsonl",
-                            std::io::BufWriter::new(f),
-                            &examples,
-                        )
-                    }),
-                ),
-            ] {
+            let create = |name: &str| {
                 let path = out.join(name);
-                let file = std::fs::File::create(&path)
-                    .with_context(|| format!("creating {}", path.display()))?;
-                write(file)?;
-            }
+                std::fs::File::create(&path)
+                    .map(std::io::BufWriter::new)
+                    .with_context(|| format!("creating {}", path.display()))
+            };
+            corpus::format::write_lines("worlds.jsonl", create("worlds.jsonl")?, &worlds)?;
+            corpus::format::write_lines(
+                "instructions.jsonl",
+                create("instructions.jsonl")?,
+                &examples,
+            )?;
             println!(
                 "{} worlds, {} instructions written to {}",
                 worlds.len(),
