@@ -93,8 +93,20 @@ impl NetArgs {
         schemas::keys::Keys::new(self.fleet.clone())
     }
 
-    /// Builds the zenoh configuration, with `default_mode` when `--mode` is not given.
+    /// Builds the zenoh configuration for a tool (`say`, `robots`), with `default_mode` when
+    /// `--mode` is not given: a client gives up within seconds if its router is not there.
     pub fn to_config(&self, default_mode: Mode) -> Result<zenoh::Config, WireError> {
+        self.build(default_mode, false)
+    }
+
+    /// Builds the zenoh configuration for a long-running service: whatever the mode, it waits
+    /// for its router or peers and reconnects after an outage, so a fleet's processes can
+    /// start in any order.
+    pub fn to_service_config(&self, default_mode: Mode) -> Result<zenoh::Config, WireError> {
+        self.build(default_mode, true)
+    }
+
+    fn build(&self, default_mode: Mode, patient: bool) -> Result<zenoh::Config, WireError> {
         self.validate()?;
         let mut config = match &self.config {
             Some(path) => zenoh::Config::from_file(path)
@@ -109,7 +121,7 @@ impl NetArgs {
         }
         if !connect.is_empty() {
             insert(&mut config, "connect/endpoints", &json_list(&connect))?;
-            if mode == Mode::Client {
+            if mode == Mode::Client && !patient {
                 // A client (the operator's `say`, `robots`) is useless without its router:
                 // fail within seconds with a clear error rather than wait forever.
                 insert(
@@ -119,8 +131,8 @@ impl NetArgs {
                 )?;
                 insert(&mut config, "connect/exit_on_failure", "true")?;
             } else {
-                // Peers and routers keep retrying in the background instead of failing at
-                // start-up: a fleet's processes start in any order and links come back.
+                // Services keep retrying instead of failing at start-up: a fleet's processes
+                // start in any order and links come back.
                 insert(&mut config, "connect/timeout_ms", "-1")?;
                 insert(&mut config, "connect/exit_on_failure", "false")?;
             }

@@ -56,17 +56,3 @@ pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireEr
     };
     args.to_config(Mode::Client)
 }
-
-/// A config for an in-process service joining `endpoints` as a peer on loopback: it listens on
-/// a free loopback port (so other peers may link to it directly), scouts nothing by multicast,
-/// and keeps retrying if a link drops.
-pub fn local_peer_config(endpoints: &[String]) -> Result<zenoh::Config, WireError> {
-    let args = NetArgs {
-        mode: Some(Mode::Peer),
-        connect: endpoints.to_vec(),
-        listen: vec!["tcp/127.0.0.1:0".to_string()],
-        no_multicast_scouting: true,
-        ..NetArgs::default()
-    };
-    args.to_config(Mode::Peer)
-}

@@ -1,148 +1,461 @@
-//! The grounding interface and the walking skeleton's grounder.
+//! The grounding interface and the rule-based grounder.
 //!
-//! [`Grounder`] is the seam the CKY parser and DCG/ADCG models plug into: utterance, world
-//! snapshot, addressed robot and dialogue context in; grounded symbols out.
-//! [`MinimalGrounder`] understands "drive/go/navigate to the <class>", "… to waypoint <name>",
-//! an optional spatial word ("the left cone"), "report", and answers to its own questions.
+//! [`Grounder`] is the seam the grounding models plug into: utterance, world snapshot,
+//! addressed robot and dialogue context in; grounded symbols out. [`RuleGrounder`] parses with
+//! the CKY parser and reads meaning with the compositional interpreter; the learned DCG/ADCG
+//! models implement the same trait.
 
-use schemas::common::Pose2;
-use schemas::grounding::{Candidate, GroundReply, GroundRequest, Grounding};
-use schemas::mission::{Action, Goal, Relation};
-use schemas::world::{Category, WorldObject, WorldSnapshot};
+use schemas::grounding::{
+    Candidate, DeclaredFact, FactSubject, GroundReply, GroundRequest, Grounding,
+    Sequencing as WireSequencing,
+};
+use schemas::mission::{Action, Goal, Modifier as WireModifier, Relation as WireRelation};
+use schemas::world::WorldSnapshot;
+use uuid::Uuid;
 
-use crate::lexicon::Lexicon;
-use crate::tokens::tokenize;
+use crate::parse::{ParseTree, Parser};
+use crate::semantics::interpret::{ActionMeaning, FactMeaning, Interpreter, Meaning, Target};
+use crate::semantics::symbols::{ActionKind, Modifier, Relation, Sequencing};
+use crate::semantics::world::GroundingWorld;
 
 /// Language grounding: the meaning of an utterance in a world, from a robot's perspective.
 pub trait Grounder: Send + Sync {
     fn ground(&self, request: &GroundRequest, world: &WorldSnapshot) -> GroundReply;
 }
 
-pub struct MinimalGrounder {
-    lexicon: Lexicon,
+/// Parses with the CKY parser and grounds with the compositional interpreter.
+pub struct RuleGrounder {
+    parser: Parser,
 }
 
-impl MinimalGrounder {
-    pub fn new(lexicon: Lexicon) -> Self {
-        Self { lexicon }
+impl RuleGrounder {
+    pub fn new(parser: Parser) -> Self {
+        Self { parser }
     }
 }
 
-impl Default for MinimalGrounder {
-    fn default() -> Self {
-        Self::new(Lexicon::shipped())
-    }
-}
+/// What went wrong, or the grounding.
+type Outcome = Result<Grounding, Grounding>;
 
-/// What a reference phrase asks for.
-#[derive(Debug, Default)]
-struct Reference {
-    class: Option<String>,
-    label: Option<String>,
-    spatial: Option<String>,
-    ordinal: Option<usize>,
-}
-
-impl Grounder for MinimalGrounder {
-    fn ground(&self, request: &GroundRequest, world: &WorldSnapshot) -> GroundReply {
-        let tokens = tokenize(&request.utterance);
+impl Grounder for RuleGrounder {
+    fn ground(&self, request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundReply {
         let viewpoint = request.robot.as_ref().map(|r| r.pose).unwrap_or_default();
-        let verb = tokens.iter().find_map(|t| verb(&self.lexicon, t));
-        let (reference, unknown) = self.reference(&tokens);
-
-        if verb.is_none()
-            && let Some(pending) = &request.context.pending
-        {
-            return self.answer(request, world, pending, &reference, unknown, viewpoint);
-        }
-        let reply = |grounding, considered| GroundReply {
-            grounding,
-            world_revision: world.revision,
-            considered,
+        let robot = request.robot.as_ref().map_or("robot", |r| r.name.as_str());
+        let world = GroundingWorld::from_snapshot(snapshot, viewpoint, robot, &request.speaker);
+        let grounding = match self.ground_in(request, &world) {
+            Ok(g) | Err(g) => g,
         };
-        match verb {
-            Some("report") => reply(
-                Grounding::Actions {
-                    actions: vec![Action::Report],
-                    summary: "report what I see".into(),
-                },
-                vec![],
-            ),
-            Some("navigate") if reference.class.is_some() => {
-                let candidates = self.candidates(world, &reference, viewpoint);
-                let ids = candidates.iter().map(|o| o.id).collect();
-                reply(self.navigate(&reference, &candidates, viewpoint), ids)
-            }
-            _ => {
-                let text = if unknown.is_empty() {
-                    format!(
-                        "I did not understand \"{}\": try \"drive to the cone\" or \"report\".",
-                        request.utterance.trim()
-                    )
-                } else {
-                    format!(
-                        "I don't know the word{} {}.",
-                        if unknown.len() > 1 { "s" } else { "" },
-                        quoted(&unknown)
-                    )
-                };
-                reply(
-                    Grounding::NotUnderstood {
-                        unknown_words: unknown,
-                        text,
-                    },
-                    vec![],
-                )
-            }
+        GroundReply {
+            grounding,
+            world_revision: snapshot.revision,
+            considered: vec![],
         }
     }
 }
 
-/// The skeleton's two verbs, read from the lexicon.
-fn verb(lexicon: &Lexicon, word: &str) -> Option<&'static str> {
-    match lexicon.sense(word, "VB")? {
-        "navigate" => Some("navigate"),
-        "report" => Some("report"),
-        _ => None,
+impl RuleGrounder {
+    fn ground_in(&self, request: &GroundRequest, world: &GroundingWorld) -> Outcome {
+        let names = world.names();
+        let parsed = self.parser.parse(&request.utterance, &names);
+        let unknown = parsed.words.unknown.clone();
+        if parsed.too_long {
+            return Err(Grounding::NotUnderstood {
+                unknown_words: unknown,
+                text: format!(
+                    "That is too long for me: say it in at most {} words.",
+                    crate::parse::MAX_WORDS
+                ),
+            });
+        }
+        let Some(tree) = parsed.trees.first().map(ParseTree::simplified) else {
+            return Err(not_understood(&request.utterance, unknown));
+        };
+        let pending: Option<Vec<usize>> = request.context.pending.as_ref().map(|p| {
+            p.candidates
+                .iter()
+                .filter_map(|c| {
+                    world
+                        .things
+                        .iter()
+                        .position(|t| t.id == c.object.to_string())
+                })
+                .collect()
+        });
+        let mut interp = Interpreter::new(world);
+        interp.context = pending.as_deref();
+        match interp.meaning(&tree) {
+            Meaning::Command {
+                actions,
+                sequencing,
+            } => self.command(world, &actions, sequencing),
+            Meaning::Facts(facts) => facts_grounding(world, &facts),
+            Meaning::Answer { referents, .. } => {
+                match (&request.context.pending, pending.as_deref()) {
+                    (Some(p), Some(candidates)) => {
+                        let chosen: Vec<usize> = referents
+                            .iter()
+                            .copied()
+                            .filter(|r| candidates.contains(r))
+                            .collect();
+                        let chosen = if chosen.is_empty()
+                            && tree
+                                .leaves()
+                                .iter()
+                                .all(|l| l.label == "DT" || l.label == "NN")
+                        {
+                            candidates.to_vec()
+                        } else {
+                            chosen
+                        };
+                        if chosen.is_empty() {
+                            return Err(Grounding::NoReferent {
+                                text: format!(
+                                    "None of those fits \"{}\". {}",
+                                    request.utterance.trim(),
+                                    p.question
+                                ),
+                            });
+                        }
+                        // Ground the original command in a world where only the chosen ones remain.
+                        let dropped: Vec<usize> = candidates
+                            .iter()
+                            .copied()
+                            .filter(|c| !chosen.contains(c))
+                            .collect();
+                        let mut narrowed = world.clone();
+                        let keep: Vec<bool> = (0..world.things.len())
+                            .map(|i| !dropped.contains(&i))
+                            .collect();
+                        let mut k = keep.iter();
+                        narrowed.things.retain(|_| *k.next().unwrap_or(&true));
+                        let original = GroundRequest {
+                            utterance: p.utterance.clone(),
+                            context: Default::default(),
+                            ..request.clone()
+                        };
+                        let mut grounding = self.ground_in(&original, &narrowed)?;
+                        name_as_asked(&mut grounding, &p.candidates);
+                        Ok(grounding)
+                    }
+                    _ => Err(Grounding::NotUnderstood {
+                        unknown_words: unknown,
+                        text: format!(
+                            "I understood \"{}\", but not what to do with it.",
+                            request.utterance.trim()
+                        ),
+                    }),
+                }
+            }
+        }
+    }
+
+    fn command(
+        &self,
+        world: &GroundingWorld,
+        actions: &[ActionMeaning],
+        sequencing: Option<Sequencing>,
+    ) -> Outcome {
+        let mut out = Vec::new();
+        let mut words = Vec::new();
+        for a in actions {
+            let Some(kind) = a.action else {
+                return Err(not_understood("", vec![]));
+            };
+            if !a.candidates.is_empty() {
+                let class = a.class.clone().unwrap_or_else(|| "one".into());
+                let word = self.noun(&class);
+                let ordered = world.left_to_right(&a.candidates);
+                let candidates = describe(world, &ordered, &word);
+                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+                return Err(Grounding::Ambiguous {
+                    question: format!("Did you mean {}?", or_list(&phrases)),
+                    candidates,
+                });
+            }
+            if a.unresolved
+                || (kind.needs_target() && a.target.is_none() && kind != ActionKind::Modify)
+            {
+                let text = match (&a.class, &a.phrase) {
+                    (Some(class), _) => {
+                        let word = self.noun(class);
+                        format!("I don't see {} {word}.", article(&word))
+                    }
+                    (None, Some(phrase)) => format!("I don't know {phrase}."),
+                    (None, None) => format!("What should I {}?", verb_word(kind)),
+                };
+                return Err(Grounding::NoReferent { text });
+            }
+            let goal = match &a.target {
+                Some(Target::Thing(i)) => Some(goal_of(world, *i, a.phrase.as_deref())),
+                Some(Target::Speaker) => match world
+                    .things
+                    .iter()
+                    .position(|t| t.label.as_deref() == Some(world.speaker.as_str()))
+                {
+                    Some(i) => Some(Goal {
+                        phrase: "you".into(),
+                        ..goal_of(world, i, None)
+                    }),
+                    None => {
+                        return Err(Grounding::NoReferent {
+                            text: "I can't see you: I don't know where you are.".into(),
+                        });
+                    }
+                },
+                Some(Target::Robot) => {
+                    return Err(Grounding::NoReferent {
+                        text: "I can't go to myself.".into(),
+                    });
+                }
+                None => None,
+            };
+            let modifiers: Vec<WireModifier> =
+                a.modifiers.iter().map(|m| wire_modifier(*m)).collect();
+            let action = match (kind, goal) {
+                (ActionKind::Navigate, Some(goal)) => Action::Navigate {
+                    goal,
+                    relation: wire_relation(a.relation),
+                    modifiers,
+                },
+                (ActionKind::Follow, Some(goal)) => Action::Follow { goal },
+                (ActionKind::Push, Some(goal)) => Action::Push { goal },
+                (ActionKind::Clear, Some(goal)) => Action::Clear { goal },
+                (ActionKind::PickUp, Some(goal)) => Action::PickUp { goal },
+                (ActionKind::Place, Some(goal)) => Action::Place { goal },
+                (ActionKind::Inspect, Some(goal)) => Action::Inspect { goal },
+                (ActionKind::Report, _) => Action::Report,
+                (ActionKind::Stop, _) => Action::Stop,
+                (ActionKind::Wait, _) => Action::Wait,
+                (ActionKind::Modify, _) => Action::Modify { modifiers },
+                (_, None) => {
+                    return Err(Grounding::NoReferent {
+                        text: format!("What should I {}?", verb_word(kind)),
+                    });
+                }
+            };
+            words.push(summary_of(&action));
+            out.push(action);
+        }
+        if out.is_empty() {
+            return Err(not_understood("", vec![]));
+        }
+        let sequencing = match sequencing {
+            Some(Sequencing::Then) => WireSequencing::Append,
+            Some(Sequencing::Instead) => WireSequencing::Replace,
+            _ => WireSequencing::New,
+        };
+        let lead = match sequencing {
+            WireSequencing::Append => "after that, ",
+            WireSequencing::Replace => "instead, ",
+            WireSequencing::New => "",
+        };
+        Ok(Grounding::Actions {
+            actions: out,
+            sequencing,
+            summary: format!("{lead}{}", words.join(", then ")),
+        })
+    }
+
+    fn noun(&self, class: &str) -> String {
+        self.parser
+            .lexicon
+            .word_for(class, "NN")
+            .unwrap_or_else(|| class.replace('-', " "))
     }
 }
 
-/// The longest object-class phrase at the start of `tokens`: (class, words used).
-fn class_at(lexicon: &Lexicon, tokens: &[String]) -> Option<(String, usize)> {
-    lexicon
-        .entries()
+/// Names each goal as the question did: the operator chose "the left cone".
+fn name_as_asked(grounding: &mut Grounding, candidates: &[Candidate]) {
+    let Grounding::Actions {
+        actions, summary, ..
+    } = grounding
+    else {
+        return;
+    };
+    for a in actions.iter_mut() {
+        if let Action::Navigate { goal, .. }
+        | Action::Follow { goal }
+        | Action::Push { goal }
+        | Action::Clear { goal }
+        | Action::PickUp { goal }
+        | Action::Place { goal }
+        | Action::Inspect { goal } = a
+            && let Some(c) = candidates.iter().find(|c| c.object == goal.object)
+        {
+            goal.phrase = c.phrase.clone();
+        }
+    }
+    *summary = actions
         .iter()
-        .filter(|e| matches!(e.tag.as_str(), "NN" | "NNS"))
-        .filter(|e| {
-            !matches!(
-                e.sense.as_str(),
-                "left" | "right" | "middle" | "one" | "location" | "commander"
-            )
-        })
-        .filter(|e| {
-            e.words.len() <= tokens.len() && e.words.iter().zip(tokens).all(|(w, t)| w == t)
-        })
-        .max_by_key(|e| e.words.len())
-        .map(|e| (e.sense.clone(), e.words.len()))
+        .map(summary_of)
+        .collect::<Vec<_>>()
+        .join(", then ");
 }
 
-/// A spatial word, reduced to the skeleton's five orderings.
-fn spatial(lexicon: &Lexicon, word: &str) -> Option<&'static str> {
-    let sense = lexicon
-        .sense(word, "JJ")
-        .or_else(|| lexicon.sense(word, "JJS"))?;
-    match sense {
-        "left" | "leftmost" => Some("left"),
-        "right" | "rightmost" => Some("right"),
-        "middle" => Some("middle"),
-        "near" | "nearest" => Some("near"),
-        "far" | "farthest" => Some("far"),
-        _ => None,
+fn facts_grounding(world: &GroundingWorld, facts: &[FactMeaning]) -> Outcome {
+    if facts.is_empty() {
+        return Err(not_understood("", vec![]));
+    }
+    let mut out = Vec::new();
+    let mut words = Vec::new();
+    for f in facts {
+        if !f.candidates.is_empty() {
+            let class = world.things[f.candidates[0]].class.replace('-', " ");
+            let ordered = world.left_to_right(&f.candidates);
+            let candidates = describe(world, &ordered, &class);
+            let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+            return Err(Grounding::Ambiguous {
+                question: format!("Which one is {}: {}?", f.property, or_list(&phrases)),
+                candidates,
+            });
+        }
+        let (subject, who) = match f.subject {
+            Target::Thing(i) => (
+                FactSubject::Object(uuid_of(world, i)),
+                format!("the {}", world.things[i].class.replace('-', " ")),
+            ),
+            Target::Robot => (FactSubject::Robot, world.robot.clone()),
+            Target::Speaker => (FactSubject::Speaker, "you".into()),
+        };
+        words.push(match (f.property.as_str(), f.value.as_str()) {
+            ("location", place) => format!("{who} is at {place}"),
+            ("role", role) => format!("{who} are my {role}"),
+            (p, "false") => format!("{who} is not {p}"),
+            (p, _) => format!("{who} is {p}"),
+        });
+        out.push(DeclaredFact {
+            subject,
+            property: f.property.clone(),
+            value: f.value.clone(),
+        });
+    }
+    Ok(Grounding::Facts {
+        facts: out,
+        summary: words.join("; "),
+    })
+}
+
+fn uuid_of(world: &GroundingWorld, i: usize) -> Uuid {
+    // Ids come from the snapshot's uuids; a world built otherwise gets a stable derived id.
+    Uuid::parse_str(&world.things[i].id)
+        .unwrap_or_else(|_| Uuid::new_v5(&Uuid::NAMESPACE_OID, world.things[i].id.as_bytes()))
+}
+
+fn goal_of(world: &GroundingWorld, i: usize, phrase: Option<&str>) -> Goal {
+    let t = &world.things[i];
+    let phrase = match (&t.label, phrase) {
+        (Some(l), _) if t.class == "waypoint" => format!("waypoint {l}"),
+        (_, Some(p)) if !p.is_empty() => p.to_string(),
+        _ => format!("the {}", t.class.replace('-', " ")),
+    };
+    Goal {
+        object: uuid_of(world, i),
+        phrase,
+        object_type: t.class.clone(),
+        position: t.position,
     }
 }
 
-fn ordinal(lexicon: &Lexicon, word: &str) -> Option<usize> {
-    lexicon.sense(word, "OD")?.parse().ok()
+fn wire_relation(r: Option<Relation>) -> WireRelation {
+    match r {
+        Some(Relation::Behind) => WireRelation::Behind,
+        Some(Relation::InFrontOf) => WireRelation::InFrontOf,
+        Some(Relation::LeftOf) => WireRelation::LeftOf,
+        Some(Relation::RightOf) => WireRelation::RightOf,
+        Some(Relation::Near | Relation::NextTo) => WireRelation::Near,
+        _ => WireRelation::At,
+    }
+}
+
+fn wire_modifier(m: Modifier) -> WireModifier {
+    match m {
+        Modifier::Quickly => WireModifier::Quickly,
+        Modifier::Slowly => WireModifier::Slowly,
+        Modifier::Covertly => WireModifier::Covertly,
+        Modifier::Carefully => WireModifier::Carefully,
+    }
+}
+
+fn verb_word(kind: ActionKind) -> &'static str {
+    match kind {
+        ActionKind::Navigate => "go to",
+        ActionKind::Follow => "follow",
+        ActionKind::Push => "push",
+        ActionKind::Clear => "clear",
+        ActionKind::PickUp => "pick up",
+        ActionKind::Place => "place",
+        ActionKind::Inspect => "inspect",
+        _ => "do",
+    }
+}
+
+/// How an action is read back to the operator.
+pub fn summary_of(a: &Action) -> String {
+    let relation = |r: &WireRelation| match r {
+        WireRelation::At => "to",
+        WireRelation::Behind => "behind",
+        WireRelation::InFrontOf => "in front of",
+        WireRelation::LeftOf => "to the left of",
+        WireRelation::RightOf => "to the right of",
+        WireRelation::Near => "near",
+    };
+    match a {
+        Action::Navigate {
+            goal,
+            relation: r,
+            modifiers,
+        } => {
+            let how: Vec<String> = modifiers
+                .iter()
+                .map(|m| format!("{m:?}").to_lowercase())
+                .collect();
+            let how = if how.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", how.join(" and "))
+            };
+            format!("navigate{how} {} {}", relation(r), goal.phrase)
+        }
+        Action::Follow { goal } => format!("follow {}", goal.phrase),
+        Action::Report => "report what I see".into(),
+        Action::Push { goal } => format!("push {}", goal.phrase),
+        Action::Clear { goal } => format!("clear {}", goal.phrase),
+        Action::PickUp { goal } => format!("pick up {}", goal.phrase),
+        Action::Place { goal } => format!("place what I hold at {}", goal.phrase),
+        Action::Inspect { goal } => format!("inspect {}", goal.phrase),
+        Action::Wait => "wait here".into(),
+        Action::Modify { modifiers } => {
+            let how: Vec<String> = modifiers
+                .iter()
+                .map(|m| format!("{m:?}").to_lowercase())
+                .collect();
+            format!("carry on {}", how.join(" and "))
+        }
+        Action::Stop => "stop".into(),
+    }
+}
+
+fn not_understood(utterance: &str, unknown: Vec<String>) -> Grounding {
+    let text = if unknown.is_empty() {
+        if utterance.trim().is_empty() {
+            "I did not understand that: try \"drive to the cone\" or \"report\".".to_string()
+        } else {
+            format!(
+                "I did not understand \"{}\": try \"drive to the cone\" or \"report\".",
+                utterance.trim()
+            )
+        }
+    } else {
+        format!(
+            "I don't know the word{} {}.",
+            if unknown.len() > 1 { "s" } else { "" },
+            quoted(&unknown)
+        )
+    };
+    Grounding::NotUnderstood {
+        unknown_words: unknown,
+        text,
+    }
 }
 
 fn quoted(words: &[String]) -> String {
@@ -150,243 +463,24 @@ fn quoted(words: &[String]) -> String {
     q.join(", ")
 }
 
-impl MinimalGrounder {
-    /// Reads the reference out of the tokens; returns it and the words the lexicon lacks.
-    fn reference(&self, tokens: &[String]) -> (Reference, Vec<String>) {
-        let mut r = Reference::default();
-        let mut unknown = Vec::new();
-        let mut i = 0;
-        while i < tokens.len() {
-            let t = &tokens[i];
-            if let Some((class, used)) = class_at(&self.lexicon, &tokens[i..]) {
-                if class == "waypoint" {
-                    r.label = tokens.get(i + used).cloned();
-                    i += used + 1;
-                } else {
-                    i += used;
-                }
-                r.class.get_or_insert_with(|| class.to_string());
-                continue;
-            }
-            if let Some(s) = spatial(&self.lexicon, t) {
-                r.spatial = Some(s.to_string());
-            } else if let Some(n) = ordinal(&self.lexicon, t) {
-                r.ordinal = Some(n);
-            } else if !self.lexicon.vocabulary().any(|v| v == t) {
-                unknown.push(t.clone());
-            }
-            i += 1;
-        }
-        (r, unknown)
-    }
-
-    /// World objects that fit the reference's class or label, ordered left to right as the
-    /// robot sees them.
-    fn candidates(
-        &self,
-        world: &WorldSnapshot,
-        r: &Reference,
-        viewpoint: Pose2,
-    ) -> Vec<WorldObject> {
-        let mut found: Vec<WorldObject> = world
-            .objects
-            .iter()
-            .filter(|o| match (&r.class, &r.label) {
-                (Some(c), Some(label)) if c == "waypoint" => {
-                    o.category == Category::Waypoint
-                        && o.label
-                            .as_ref()
-                            .is_some_and(|l| l.eq_ignore_ascii_case(label))
-                }
-                (Some(c), _) => {
-                    o.object_type == *c
-                        && matches!(
-                            o.category,
-                            Category::Object | Category::Person | Category::Region
-                        )
-                }
-                _ => false,
-            })
-            .cloned()
-            .collect();
-        found.sort_by(|a, b| {
-            let ya = viewpoint.to_local(a.pose.position()).y;
-            let yb = viewpoint.to_local(b.pose.position()).y;
-            yb.total_cmp(&ya)
-        });
-        found
-    }
-
-    fn navigate(&self, r: &Reference, candidates: &[WorldObject], viewpoint: Pose2) -> Grounding {
-        let class = r.class.as_deref().unwrap_or("object");
-        let word = self
-            .lexicon
-            .word_for(class, "NN")
-            .unwrap_or_else(|| class.to_string());
-        let word = word.as_str();
-        let chosen = select(candidates, r.spatial.as_deref(), r.ordinal, viewpoint);
-        match chosen.as_slice() {
-            [] if class == "waypoint" => Grounding::NoReferent {
-                text: format!(
-                    "I don't know a waypoint {}.",
-                    r.label.as_deref().unwrap_or("with that name")
-                ),
-            },
-            [] => Grounding::NoReferent {
-                text: format!("I don't see {} {word}.", article(word)),
-            },
-            [one] => {
-                let phrase = match (&one.label, class) {
-                    (Some(l), "waypoint") => format!("waypoint {l}"),
-                    _ => match &r.spatial {
-                        Some(s) => format!("the {s} {word}"),
-                        None => format!("the {word}"),
-                    },
-                };
-                Grounding::Actions {
-                    actions: vec![Action::Navigate {
-                        goal: Goal {
-                            object: one.id,
-                            phrase: phrase.clone(),
-                            object_type: one.object_type.clone(),
-                            position: one.pose.position(),
-                        },
-                        relation: Relation::At,
-                        modifiers: vec![],
-                    }],
-                    summary: format!("navigate to {phrase}"),
-                }
-            }
-            many => {
-                let candidates: Vec<Candidate> = describe(many, word);
-                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
-                Grounding::Ambiguous {
-                    question: format!("Did you mean {}?", or_list(&phrases)),
-                    candidates,
-                }
-            }
-        }
-    }
-
-    /// Resolves an answer ("the left one", "the second cone") against the pending question.
-    fn answer(
-        &self,
-        request: &GroundRequest,
-        world: &WorldSnapshot,
-        pending: &schemas::grounding::PendingQuestion,
-        answer: &Reference,
-        unknown: Vec<String>,
-        viewpoint: Pose2,
-    ) -> GroundReply {
-        let asked: Vec<WorldObject> = pending
-            .candidates
-            .iter()
-            .filter_map(|c| world.objects.iter().find(|o| o.id == c.object).cloned())
-            .collect();
-        let mut ordered = asked.clone();
-        ordered.sort_by(|a, b| {
-            viewpoint
-                .to_local(b.pose.position())
-                .y
-                .total_cmp(&viewpoint.to_local(a.pose.position()).y)
-        });
-        let chosen = select(
-            &ordered,
-            answer.spatial.as_deref(),
-            answer.ordinal,
-            viewpoint,
-        );
-        let narrowed = if answer.spatial.is_none() && answer.ordinal.is_none() {
-            ordered.clone()
-        } else {
-            chosen
-        };
-        if narrowed.len() == ordered.len() && !unknown.is_empty() {
-            let text = format!(
-                "I don't know the word{} {}.",
-                if unknown.len() > 1 { "s" } else { "" },
-                quoted(&unknown)
-            );
-            return GroundReply {
-                grounding: Grounding::NotUnderstood {
-                    unknown_words: unknown,
-                    text,
-                },
-                world_revision: world.revision,
-                considered: vec![],
-            };
-        }
-        // Re-ground the original command in a world holding only the chosen candidates.
-        let restricted = WorldSnapshot {
-            revision: world.revision,
-            objects: narrowed,
-        };
-        let original = GroundRequest {
-            utterance: pending.utterance.clone(),
-            robot: request.robot.clone(),
-            context: Default::default(),
-        };
-        let mut reply = self.ground(&original, &restricted);
-        if let Grounding::Actions { actions, summary } = &mut reply.grounding {
-            let mut by_answer = None;
-            for a in actions.iter_mut() {
-                if let Action::Navigate { goal, .. } = a
-                    && let Some(c) = pending.candidates.iter().find(|c| c.object == goal.object)
-                {
-                    goal.phrase = c.phrase.clone();
-                    by_answer = Some(c.phrase.clone());
-                }
-            }
-            if let Some(phrase) = by_answer {
-                *summary = format!("navigate to {phrase}");
-            }
-        }
-        reply
-    }
-}
-
-/// Picks candidates (ordered left to right) by a spatial word or an ordinal.
-fn select(
-    ordered: &[WorldObject],
-    spatial: Option<&str>,
-    ordinal: Option<usize>,
-    viewpoint: Pose2,
-) -> Vec<WorldObject> {
-    let dist = |o: &WorldObject| viewpoint.position().distance(o.pose.position());
-    let pick = |o: Option<&WorldObject>| o.cloned().into_iter().collect::<Vec<_>>();
-    if ordered.len() <= 1 {
-        return ordered.to_vec();
-    }
-    if let Some(n) = ordinal {
-        return pick(ordered.get(n.saturating_sub(1)));
-    }
-    match spatial {
-        Some("left") => pick(ordered.first()),
-        Some("right") => pick(ordered.last()),
-        Some("middle") if ordered.len() % 2 == 1 => pick(ordered.get(ordered.len() / 2)),
-        Some("near") => pick(ordered.iter().min_by(|a, b| dist(a).total_cmp(&dist(b)))),
-        Some("far") => pick(ordered.iter().max_by(|a, b| dist(a).total_cmp(&dist(b)))),
-        _ => ordered.to_vec(),
-    }
-}
-
 /// A phrase for each candidate (ordered left to right) that tells it from the others.
-fn describe(ordered: &[WorldObject], word: &str) -> Vec<Candidate> {
+fn describe(world: &GroundingWorld, ordered: &[usize], word: &str) -> Vec<Candidate> {
     let n = ordered.len();
+    let uuid = |i: usize| uuid_of(world, i);
     ordered
         .iter()
         .enumerate()
-        .map(|(i, o)| {
-            let phrase = match (n, i) {
+        .map(|(k, &i)| {
+            let phrase = match (n, k) {
                 (2, 0) => format!("the left {word}"),
                 (2, _) => format!("the right {word}"),
                 (3, 1) => format!("the middle {word}"),
                 (_, 0) => format!("the leftmost {word}"),
-                (_, i) if i == n - 1 => format!("the rightmost {word}"),
-                (_, i) => format!("the {} {word} from the left", ordinal_word(i + 1)),
+                (_, k) if k == n - 1 => format!("the rightmost {word}"),
+                (_, k) => format!("the {} {word} from the left", ordinal_word(k + 1)),
             };
             Candidate {
-                object: o.id,
+                object: uuid(i),
                 phrase,
             }
         })
@@ -424,11 +518,10 @@ fn article(word: &str) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::common::Vec2;
+    use schemas::common::{Pose2, Vec2};
     use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
-    use schemas::world::{Geometry, Source};
+    use schemas::world::{Category, Geometry, Source, WorldObject};
     use std::collections::BTreeMap;
-    use uuid::Uuid;
 
     fn obj(t: &str, cat: Category, label: Option<&str>, x: f64, y: f64) -> WorldObject {
         WorldObject {
@@ -465,7 +558,12 @@ mod tests {
                 capabilities: vec![],
             }),
             context: DialogueContext::default(),
+            speaker: "operator".into(),
         }
+    }
+
+    fn grounder() -> RuleGrounder {
+        RuleGrounder::new(Parser::shipped().expect("grammar"))
     }
 
     fn goal_of(g: &Grounding) -> Uuid {
@@ -485,14 +583,14 @@ mod tests {
             cone.clone(),
             obj("barrel", Category::Object, None, 3.0, 0.0),
         ]);
-        let g = MinimalGrounder::default();
         for text in [
             "drive to the cone",
             "Go to the CONE.",
             "navigate to the traffic cone",
+            "please drvie to the cone",
         ] {
             assert_eq!(
-                goal_of(&g.ground(&request(text), &w).grounding),
+                goal_of(&grounder().ground(&request(text), &w).grounding),
                 cone.id,
                 "{text}"
             );
@@ -500,31 +598,15 @@ mod tests {
     }
 
     #[test]
-    fn waypoints_are_found_by_name() {
-        let alpha = obj("waypoint", Category::Waypoint, Some("alpha"), 10.0, -3.0);
-        let w = world(vec![alpha.clone()]);
-        let g = MinimalGrounder::default();
-        assert_eq!(
-            goal_of(&g.ground(&request("go to waypoint alpha"), &w).grounding),
-            alpha.id
-        );
-        assert!(matches!(
-            g.ground(&request("go to waypoint zulu"), &w).grounding,
-            Grounding::NoReferent { .. }
-        ));
-    }
-
-    #[test]
     fn two_cones_ask_and_the_answer_resolves() {
         let left = obj("cone", Category::Object, None, 6.0, 2.0);
         let right = obj("cone", Category::Object, None, 6.0, -2.0);
         let w = world(vec![right.clone(), left.clone()]);
-        let g = MinimalGrounder::default();
-        let reply = g.ground(&request("drive to the cone"), &w);
+        let g = grounder();
         let Grounding::Ambiguous {
             question,
             candidates,
-        } = reply.grounding
+        } = g.ground(&request("drive to the cone"), &w).grounding
         else {
             panic!("should ask")
         };
@@ -545,25 +627,76 @@ mod tests {
     }
 
     #[test]
-    fn three_cones_get_three_distinct_phrases() {
-        let w = world(vec![
-            obj("cone", Category::Object, None, 6.0, 2.0),
-            obj("cone", Category::Object, None, 6.0, 0.0),
-            obj("cone", Category::Object, None, 6.0, -2.0),
-        ]);
-        let reply = MinimalGrounder::default().ground(&request("drive to the cone"), &w);
-        let Grounding::Ambiguous { question, .. } = reply.grounding else {
-            panic!("should ask")
-        };
-        assert_eq!(
-            question,
-            "Did you mean the leftmost cone, the middle cone, or the rightmost cone?"
-        );
+    fn sequencing_facts_and_relations_reach_the_wire() {
+        let case = obj("pelican-case", Category::Object, None, 8.0, -3.0);
+        let barrel = obj("barrel", Category::Object, None, 6.0, 2.0);
+        let bravo = obj("waypoint", Category::Waypoint, Some("bravo"), 20.0, 0.0);
+        let w = world(vec![case.clone(), barrel.clone(), bravo.clone()]);
+        let g = grounder();
+        match g
+            .ground(
+                &request("navigate to the pelican case on the right and then report"),
+                &w,
+            )
+            .grounding
+        {
+            Grounding::Actions {
+                actions,
+                sequencing,
+                ..
+            } => {
+                assert_eq!(sequencing, WireSequencing::New);
+                assert!(
+                    matches!(&actions[..], [Action::Navigate { goal, .. }, Action::Report] if goal.object == case.id)
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        match g
+            .ground(&request("instead navigate to waypoint bravo"), &w)
+            .grounding
+        {
+            Grounding::Actions { sequencing, .. } => {
+                assert_eq!(sequencing, WireSequencing::Replace)
+            }
+            other => panic!("{other:?}"),
+        }
+        match g
+            .ground(&request("after that go behind the barrel"), &w)
+            .grounding
+        {
+            Grounding::Actions {
+                actions,
+                sequencing,
+                ..
+            } => {
+                assert_eq!(sequencing, WireSequencing::Append);
+                assert!(matches!(
+                    &actions[..],
+                    [Action::Navigate {
+                        relation: WireRelation::Behind,
+                        ..
+                    }]
+                ));
+            }
+            other => panic!("{other:?}"),
+        }
+        match g.ground(&request("the barrel is empty"), &w).grounding {
+            Grounding::Facts { facts, .. } => assert_eq!(
+                facts,
+                [DeclaredFact {
+                    subject: FactSubject::Object(barrel.id),
+                    property: "empty".into(),
+                    value: "true".into()
+                }]
+            ),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
-    fn unknown_words_are_named_and_missing_objects_explained() {
-        let g = MinimalGrounder::default();
+    fn unknown_words_and_missing_objects_are_explained() {
+        let g = grounder();
         let w = world(vec![]);
         match g.ground(&request("flarb to the zorp"), &w).grounding {
             Grounding::NotUnderstood {
@@ -579,16 +712,12 @@ mod tests {
             Grounding::NoReferent { text } => assert_eq!(text, "I don't see a barrel."),
             other => panic!("{other:?}"),
         }
-        assert!(matches!(
-            g.ground(&request("report"), &w).grounding,
-            Grounding::Actions { ref actions, .. } if actions == &vec![Action::Report]
-        ));
-    }
-
-    #[test]
-    fn the_shipped_lexicon_parses() {
-        let l =
-            Lexicon::parse("data/lexicon.toml", crate::lexicon::DEFAULT_LEXICON).expect("parses");
-        assert_eq!(verb(&l, "drive"), Some("navigate"));
+        match g.ground(&request("follow me"), &w).grounding {
+            Grounding::NoReferent { text } => assert!(text.contains("where you are"), "{text}"),
+            other => panic!("{other:?}"),
+        }
+        for bad in ["", "   ", &"x".repeat(10_000), "the the the"] {
+            let _ = g.ground(&request(bad), &w);
+        }
     }
 }

@@ -9,8 +9,8 @@
 //! - [`semantics`]: the symbol space, the grounding world, and the compositional interpreter
 //!   that annotates the corpus.
 //! - [`corpus`]: the annotated synthetic corpus: format and seeded generator.
-//! - [`grounder`]: the [`Grounder`] seam and the skeleton's [`MinimalGrounder`]; the CKY parser
-//!   and the DCG/ADCG models implement the same trait.
+//! - [`grounder`]: the [`Grounder`] seam and [`RuleGrounder`] (CKY parse + compositional
+//!   interpretation); the learned DCG/ADCG models implement the same trait.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
 pub mod corpus;
@@ -21,5 +21,5 @@ pub mod semantics;
 pub mod service;
 pub mod tokens;
 
-pub use grounder::{Grounder, MinimalGrounder};
+pub use grounder::{Grounder, RuleGrounder};
 pub use service::{GroundingConfig, run};

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use grounding_service::corpus::{self, GeneratorConfig};
 use grounding_service::lexicon::Lexicon;
-use grounding_service::{GroundingConfig, MinimalGrounder};
+use grounding_service::{GroundingConfig, RuleGrounder};
 
 /// Grounds operators' utterances against the fleet's world model.
 #[derive(Debug, Parser)]
@@ -55,6 +55,17 @@ fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
     })
 }
 
+/// The shipped grammar over `lexicon`.
+fn parser_with(lexicon: Lexicon) -> anyhow::Result<grounding_service::parse::Parser> {
+    let tags = grounding_service::parse::tags_of(&lexicon);
+    let grammar = grounding_service::parse::Grammar::parse(
+        "data/grammar.cfg",
+        grounding_service::parse::grammar::DEFAULT_GRAMMAR,
+        tags.iter().map(String::as_str),
+    )?;
+    Ok(grounding_service::parse::Parser::new(grammar, lexicon))
+}
+
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
@@ -64,10 +75,11 @@ async fn main() -> anyhow::Result<()> {
         Command::Serve => {
             let config = GroundingConfig {
                 keys: cli.net.keys(),
-                grounder: Arc::new(MinimalGrounder::new(lexicon)),
+                grounder: Arc::new(RuleGrounder::new(parser_with(lexicon)?)),
                 world_timeout: Duration::from_secs(2),
             };
-            let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+            tracing::info!(connect = ?cli.net.connect, "joining the fleet");
+            let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;
             grounding_service::run(session, config, Shutdown::on_signals()).await?;
         }
         Command::Corpus {
@@ -76,8 +88,7 @@ async fn main() -> anyhow::Result<()> {
             worlds,
             per_world,
         } => {
-            let mut parser = grounding_service::parse::Parser::shipped()?;
-            parser.lexicon = lexicon;
+            let parser = parser_with(lexicon)?;
             let config = GeneratorConfig {
                 seed,
                 worlds,

@@ -134,6 +134,14 @@ pub async fn say(
             }
             return Ok(Outcome::NotUnderstood);
         }
+        SayReply::Noted { text } => {
+            if options.json {
+                line(out, json!({"type": "noted", "text": text}).to_string());
+            } else {
+                line(out, format!("hub: {text}"));
+            }
+            return Ok(Outcome::Succeeded);
+        }
         SayReply::Refused { text } => {
             if options.json {
                 line(out, json!({"type": "refused", "text": text}).to_string());

@@ -1,12 +1,12 @@
-//! Starting fleet services inside this process, each on its own Zenoh peer session joined to
-//! the hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
+//! Starting fleet services inside this process, each on its own Zenoh client session of the
+//! hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
 
 use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
 use fleet_net::{Mode, NetArgs, Shutdown};
-use grounding_service::{GroundingConfig, MinimalGrounder};
+use grounding_service::{GroundingConfig, RuleGrounder};
 use robot_agent::AgentConfig;
 use schemas::common::Platform;
 use schemas::keys::Keys;
@@ -38,9 +38,13 @@ impl Services {
         &self.endpoints
     }
 
-    /// A new peer session joined to the hub, on loopback.
+    /// A new client session of the hub's router.
+    ///
+    /// Clients, not peers: a peer reaches another peer through a router only once the two have
+    /// linked or the router brokers for them, and queries sent in that window go unanswered. A
+    /// star of clients around the hub's router has no such window.
     pub async fn session(&self) -> anyhow::Result<zenoh::Session> {
-        let config = fleet_net::local_peer_config(&self.endpoints)?;
+        let config = fleet_net::local_client_config(&self.endpoints)?;
         Ok(fleet_net::open(config).await?)
     }
 
@@ -75,7 +79,9 @@ impl Services {
     pub async fn start_grounding(&mut self) -> anyhow::Result<()> {
         let config = GroundingConfig {
             keys: self.keys.clone(),
-            grounder: Arc::new(MinimalGrounder::default()),
+            grounder: Arc::new(RuleGrounder::new(
+                grounding_service::parse::Parser::shipped()?,
+            )),
             world_timeout: Duration::from_secs(2),
         };
         self.spawn("grounding".into(), |s, sd| {

@@ -8,13 +8,15 @@ use std::time::{Duration, Instant};
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
 use schemas::grounding::{
-    DialogueContext, GroundReply, GroundRequest, Grounding, PendingQuestion, RobotContext,
+    DeclaredFact, DialogueContext, FactSubject, GroundReply, GroundRequest, Grounding,
+    PendingQuestion, RobotContext, Sequencing,
 };
 use schemas::keys::Keys;
 use schemas::mission::{
-    AckOutcome, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState,
+    AckOutcome, Action, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState,
 };
 use schemas::operator::{OperatorEvent, Roster, RosterEntry, RosterQuery, SayReply, Utterance};
+use schemas::world::{Belief, EditReply, Source, WorldEdit, WorldQuery, WorldSnapshot};
 use uuid::Uuid;
 use zenoh::Session;
 use zenoh::sample::SampleKind;
@@ -279,6 +281,7 @@ async fn handle_utterance(
         context.pending = None;
     }
     let request = GroundRequest {
+        speaker: u.operator.clone(),
         utterance: text.clone(),
         robot: robot_context,
         context,
@@ -299,14 +302,24 @@ async fn handle_utterance(
         }
     };
     match reply.grounding {
-        Grounding::Actions { actions, summary } => {
+        Grounding::Actions {
+            actions,
+            sequencing,
+            summary,
+        } => {
+            let mission = Mission {
+                actions: actions.clone(),
+            };
+            let body = match (actions.as_slice(), sequencing) {
+                ([Action::Stop], _) => CommandBody::Stop,
+                (_, Sequencing::Append) => CommandBody::Append(mission),
+                (_, Sequencing::New | Sequencing::Replace) => CommandBody::Execute(mission),
+            };
             let command = RobotCommand {
                 command_id: Uuid::new_v4(),
                 operator: u.operator.clone(),
                 utterance: text,
-                body: CommandBody::Execute(Mission {
-                    actions: actions.clone(),
-                }),
+                body,
             };
             lock(state)
                 .commands
@@ -358,6 +371,18 @@ async fn handle_utterance(
             }
         }
         Grounding::NoReferent { text } => SayReply::Refused { text },
+        Grounding::Facts { facts, summary } => {
+            for fact in &facts {
+                if let Err(e) = record_fact(session, config, &u.operator, fact).await {
+                    return SayReply::Refused {
+                        text: format!("I could not record that: {e}"),
+                    };
+                }
+            }
+            SayReply::Noted {
+                text: format!("Noted: {summary}."),
+            }
+        }
         Grounding::NotUnderstood {
             unknown_words,
             text,
@@ -366,6 +391,57 @@ async fn handle_utterance(
             text,
         },
     }
+}
+
+/// How much one declaration moves a property belief (Beta pseudo-counts).
+const DECLARATION_WEIGHT: f64 = 4.0;
+
+/// Takes a declared fact into the world model: a boolean property of an object updates its
+/// belief; facts about the robot or the speaker are logged for the planners that use them.
+async fn record_fact(
+    session: &Session,
+    config: &HubConfig,
+    operator: &str,
+    fact: &DeclaredFact,
+) -> Result<(), WireError> {
+    let FactSubject::Object(id) = fact.subject else {
+        tracing::info!(%operator, ?fact, "declared");
+        return Ok(());
+    };
+    let keys = &config.keys;
+    let snapshot: WorldSnapshot = wire::get(
+        session,
+        &keys.world_query(),
+        &WorldQuery::ById(id),
+        config.grounding_timeout,
+    )
+    .await?;
+    let Some(mut object) = snapshot.objects.into_iter().next() else {
+        return Err(WireError::Remote {
+            key: keys.world_query(),
+            message: format!("object {id} is no longer in the world model"),
+        });
+    };
+    let belief = object
+        .properties
+        .entry(fact.property.clone())
+        .or_insert(Belief {
+            alpha: 1.0,
+            beta: 1.0,
+        });
+    match fact.value.as_str() {
+        "false" => belief.beta += DECLARATION_WEIGHT,
+        _ => belief.alpha += DECLARATION_WEIGHT,
+    }
+    object.source = Source::Operator(operator.to_string());
+    let _: EditReply = wire::get(
+        session,
+        &keys.world_edit(),
+        &WorldEdit::Modify(object),
+        config.grounding_timeout,
+    )
+    .await?;
+    Ok(())
 }
 
 /// Sends a command, retrying with the same id until the robot acknowledges it.

@@ -10,7 +10,8 @@ use fleet_net::{Shutdown, WireError};
 use schemas::common::{Platform, Twist2};
 use schemas::keys::Keys;
 use schemas::mission::{
-    AckOutcome, CommandAck, CommandBody, MissionEvent, MissionStatus, RobotCommand, RobotState,
+    AckOutcome, CommandAck, CommandBody, Mission, MissionEvent, MissionStatus, RobotCommand,
+    RobotState,
 };
 use schemas::sim::{Detections, DriveCommand, Odometry};
 use schemas::world::{WorldChange, WorldQuery, WorldSnapshot};
@@ -150,6 +151,8 @@ pub async fn run(
     let mut twist = Twist2::default();
     let mut battery = 1.0f32;
     let mut running: Option<Running> = None;
+    // Missions to run after the current one ("after that …"), with their next event number.
+    let mut queued: VecDeque<(Uuid, Mission, u32)> = VecDeque::new();
     let mut last: Option<(Uuid, MissionStatus)> = None;
     let mut seen = SeenCommands::new();
     let mut tick = tokio::time::interval(config.tick);
@@ -168,6 +171,7 @@ pub async fn run(
                 } else {
                     match cmd.body {
                         CommandBody::Stop => {
+                            queued.clear();
                             if let Some(mut r) = running.take() {
                                 r.tree.halt(&mut ctx);
                                 emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Canceled, "Stopped.".into()).await;
@@ -176,20 +180,31 @@ pub async fn run(
                             send_drive(&session, &keys, &name, Twist2::default()).await;
                             AckOutcome::Accepted
                         }
-                        CommandBody::Execute(m) => match mission::build(&m.actions, &capabilities) {
-                            Ok(tree) => {
+                        CommandBody::Execute(m) => match mission::build(&m.actions, &capabilities, &ctx) {
+                            Ok(_) => {
+                                queued.clear();
                                 if let Some(mut r) = running.take() {
                                     r.tree.halt(&mut ctx);
                                     emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Canceled, "Dropping my previous mission for a new one.".into()).await;
                                 }
-                                ctx.reported.clear();
-                                ctx.said.clear();
-                                let words: Vec<String> = m.actions.iter().map(action_words).collect();
-                                let mut r = Running { command_id: cmd.command_id, actions: m.actions.clone(), tree, finished: 0, seq: 0 };
-                                emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Running, format!("On it: I will {}.", words.join(", then "))).await;
-                                last = Some((r.command_id, MissionStatus::Running));
+                                running = begin(&session, &keys, &name, &capabilities, &mut ctx, cmd.command_id, m).await;
+                                last = running.as_ref().map(|r| (r.command_id, MissionStatus::Running));
                                 tracing::info!(robot = %name, command = %cmd.command_id, utterance = %cmd.utterance, "mission accepted");
-                                running = Some(r);
+                                AckOutcome::Accepted
+                            }
+                            Err(e) => AckOutcome::Rejected { reason: e.to_string() },
+                        },
+                        CommandBody::Append(m) => match mission::build(&m.actions, &capabilities, &ctx) {
+                            Ok(_) if running.is_some() => {
+                                let words: Vec<String> = m.actions.iter().map(action_words).collect();
+                                let mut seq = 0;
+                                emit(&session, &keys, &name, cmd.command_id, &mut seq, MissionStatus::Running, format!("Queued: after my current mission I will {}.", words.join(", then "))).await;
+                                queued.push_back((cmd.command_id, m, seq));
+                                AckOutcome::Accepted
+                            }
+                            Ok(_) => {
+                                running = begin(&session, &keys, &name, &capabilities, &mut ctx, cmd.command_id, m).await;
+                                last = running.as_ref().map(|r| (r.command_id, MissionStatus::Running));
                                 AckOutcome::Accepted
                             }
                             Err(e) => AckOutcome::Rejected { reason: e.to_string() },
@@ -261,6 +276,13 @@ pub async fn run(
                     tracing::info!(robot = %name, command = %r.command_id, ?status, "mission ended");
                     running = None;
                     ctx.path.clear();
+                    if let Some((id, m, seq)) = queued.pop_front() {
+                        running = begin(&session, &keys, &name, &capabilities, &mut ctx, id, m).await;
+                        if let Some(r) = running.as_mut() {
+                            r.seq = r.seq.max(seq + 1);
+                        }
+                        last = running.as_ref().map(|r| (r.command_id, MissionStatus::Running)).or(last);
+                    }
                 }
             }
             _ = state_tick.tick() => {
@@ -283,6 +305,57 @@ pub async fn run(
     }
     send_drive(&session, &keys, &name, Twist2::default()).await;
     Ok(())
+}
+
+/// Builds and starts a mission, announcing it; a mission that cannot be built is reported
+/// failed.
+async fn begin(
+    session: &Session,
+    keys: &Keys,
+    robot: &str,
+    capabilities: &[schemas::common::Capability],
+    ctx: &mut MissionCtx,
+    command_id: Uuid,
+    mission: Mission,
+) -> Option<Running> {
+    ctx.reported.clear();
+    ctx.said.clear();
+    let mut seq = 0;
+    match mission::build(&mission.actions, capabilities, ctx) {
+        Ok(tree) => {
+            let words: Vec<String> = mission.actions.iter().map(action_words).collect();
+            emit(
+                session,
+                keys,
+                robot,
+                command_id,
+                &mut seq,
+                MissionStatus::Running,
+                format!("On it: I will {}.", words.join(", then ")),
+            )
+            .await;
+            Some(Running {
+                command_id,
+                actions: mission.actions,
+                tree,
+                finished: 0,
+                seq,
+            })
+        }
+        Err(e) => {
+            emit(
+                session,
+                keys,
+                robot,
+                command_id,
+                &mut seq,
+                MissionStatus::Failed,
+                format!("{e}."),
+            )
+            .await;
+            None
+        }
+    }
 }
 
 async fn fetch_world(session: &Session, keys: &Keys, ctx: &mut MissionCtx) {

@@ -28,8 +28,15 @@ fn parse_platform(s: &str) -> Result<Platform, String> {
 async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
+    if !schemas::keys::valid_name(&cli.name) {
+        anyhow::bail!(
+            "robot name {:?} cannot be part of a key expression (no spaces, '/', '*', '$', '?', '#', '@')",
+            cli.name
+        );
+    }
     let config = AgentConfig::new(cli.name, cli.platform, cli.net.keys());
-    let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+    tracing::info!(connect = ?cli.net.connect, "joining the fleet");
+    let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;
     robot_agent::run(session, config, Shutdown::on_signals()).await?;
     Ok(())
 }

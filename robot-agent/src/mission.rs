@@ -9,7 +9,7 @@ use std::collections::{HashSet, VecDeque};
 use std::time::{Duration, Instant};
 
 use schemas::common::{Capability, Pose2, Twist2, Vec2};
-use schemas::mission::{Action, Goal};
+use schemas::mission::{Action, Goal, Relation};
 use schemas::sim::Detections;
 use schemas::world::Geometry;
 
@@ -107,6 +107,32 @@ impl MissionCtx {
             .map_or(goal.position, |o| approach_point(o, from))
     }
 
+    /// For a relation other than "at": the place on that side of the goal, as seen from the
+    /// robot now ("behind" is the far side).
+    pub fn approach_point(&self, goal: &Goal, relation: Relation) -> Option<Vec2> {
+        let pose = self.pose?;
+        let centre = self
+            .world
+            .get(goal.object)
+            .map_or(goal.position, |o| o.pose.position());
+        let extent = match self.world.get(goal.object).map(|o| &o.geometry) {
+            Some(Geometry::Box { length, width }) => length.hypot(*width) / 2.0,
+            _ => 0.0,
+        };
+        let (dx, dy) = (centre.x - pose.x, centre.y - pose.y);
+        let len = dx.hypot(dy).max(1e-6);
+        let (ux, uy) = (dx / len, dy / len);
+        let d = extent + self.radius + 0.6;
+        let (ox, oy) = match relation {
+            Relation::At | Relation::Near => return None,
+            Relation::Behind => (ux, uy),
+            Relation::InFrontOf => (-ux, -uy),
+            Relation::LeftOf => (-uy, ux),
+            Relation::RightOf => (uy, -ux),
+        };
+        Some(Vec2::new(centre.x + ox * d, centre.y + oy * d))
+    }
+
     /// Whether the goal is a region the robot must stay out of (a building), rather than an
     /// object it may plan right up to.
     fn goal_is_region(&self, goal: &Goal) -> bool {
@@ -133,20 +159,40 @@ pub enum MissionError {
 /// What the action is, in words, for replies.
 pub fn action_words(a: &Action) -> String {
     match a {
-        Action::Navigate { goal, .. } => format!("go to {}", goal.phrase),
+        Action::Navigate { goal, relation, .. } => match relation {
+            Relation::At | Relation::Near => format!("go to {}", goal.phrase),
+            Relation::Behind => format!("go behind {}", goal.phrase),
+            Relation::InFrontOf => format!("go in front of {}", goal.phrase),
+            Relation::LeftOf => format!("go to the left of {}", goal.phrase),
+            Relation::RightOf => format!("go to the right of {}", goal.phrase),
+        },
         Action::Follow { goal } => format!("follow {}", goal.phrase),
         Action::Report => "report".into(),
         Action::Push { goal } => format!("push {}", goal.phrase),
+        Action::Clear { goal } => format!("clear {}", goal.phrase),
+        Action::PickUp { goal } => format!("pick up {}", goal.phrase),
+        Action::Place { goal } => format!("place what I hold at {}", goal.phrase),
+        Action::Inspect { goal } => format!("inspect {}", goal.phrase),
+        Action::Wait => "wait here".into(),
+        Action::Modify { modifiers } => format!("change how I drive ({modifiers:?})"),
+        Action::Stop => "stop".into(),
     }
 }
 
 /// What the robot says when step `action` of a mission is done, unless the step spoke itself.
 pub fn completion_words(action: &Action) -> Option<String> {
     match action {
-        Action::Navigate { goal, .. } => Some(format!("I reached {}.", goal.phrase)),
+        Action::Navigate { goal, relation, .. } => Some(match relation {
+            Relation::At | Relation::Near => format!("I reached {}.", goal.phrase),
+            _ => format!("I am {}.", action_words(action).trim_start_matches("go ")),
+        }),
         Action::Follow { goal } => Some(format!("I stopped following {}.", goal.phrase)),
         Action::Push { goal } => Some(format!("I pushed {}.", goal.phrase)),
-        Action::Report => None,
+        Action::Clear { goal } => Some(format!("I cleared {}.", goal.phrase)),
+        Action::PickUp { goal } => Some(format!("I picked up {}.", goal.phrase)),
+        Action::Place { goal } => Some(format!("I placed it at {}.", goal.phrase)),
+        Action::Wait | Action::Stop => Some("I am holding here.".into()),
+        Action::Report | Action::Inspect { .. } | Action::Modify { .. } => None,
     }
 }
 
@@ -154,6 +200,7 @@ pub fn completion_words(action: &Action) -> Option<String> {
 pub fn build(
     actions: &[Action],
     capabilities: &[Capability],
+    ctx: &MissionCtx,
 ) -> Result<Node<MissionCtx>, MissionError> {
     if actions.is_empty() {
         return Err(MissionError::Empty);
@@ -168,32 +215,64 @@ pub fn build(
             });
         }
         steps.push(match action {
-            Action::Navigate { goal, .. } => {
-                let g = goal.clone();
-                Node::fallback(vec![
-                    Node::leaf(Condition::new(
-                        format!("at({})", goal.phrase),
-                        move |c: &MissionCtx| c.is_at(&g),
-                    )),
-                    Node::leaf(GoTo::new(goal.clone())),
-                ])
+            Action::Navigate { goal, relation, .. } => {
+                go_to(goal, ctx.approach_point(goal, *relation))
             }
-            Action::Report => Node::fallback(vec![
-                Node::leaf(Condition::new("reported", move |c: &MissionCtx| {
-                    c.reported.contains(&i)
-                })),
-                Node::leaf(Report { step: i }),
-            ]),
+            Action::Report => report(i),
+            // Inspecting is going up to the object and describing what is there.
+            Action::Inspect { goal } => Node::sequence(vec![go_to(goal, None), report(i)]),
+            Action::Wait | Action::Stop => Node::leaf(Hold),
             other => return Err(MissionError::Unsupported(action_words(other))),
         });
     }
     Ok(Node::sequence(steps))
 }
 
+fn go_to(goal: &Goal, point: Option<Vec2>) -> Node<MissionCtx> {
+    let g = goal.clone();
+    Node::fallback(vec![
+        Node::leaf(Condition::new(
+            format!("at({})", goal.phrase),
+            move |c: &MissionCtx| match point {
+                Some(p) => c
+                    .pose
+                    .is_some_and(|pose| pose.position().distance(p) <= ARRIVE_AT_POINT),
+                None => c.is_at(&g),
+            },
+        )),
+        Node::leaf(GoTo::new(goal.clone(), point)),
+    ])
+}
+
+fn report(step: usize) -> Node<MissionCtx> {
+    Node::fallback(vec![
+        Node::leaf(Condition::new("reported", move |c: &MissionCtx| {
+            c.reported.contains(&step)
+        })),
+        Node::leaf(Report { step }),
+    ])
+}
+
+/// Stops the base and holds position ("wait", "stop").
+pub struct Hold;
+
+impl Behavior<MissionCtx> for Hold {
+    fn tick(&mut self, ctx: &mut MissionCtx) -> Status {
+        ctx.drive = Some(Twist2::default());
+        Status::Success
+    }
+
+    fn name(&self) -> String {
+        "hold".into()
+    }
+}
+
 /// Drives to a goal object: plans on the grid from the world mirror, tracks the path,
 /// replans when stuck, gives up after repeated failures.
 pub struct GoTo {
     goal: Goal,
+    /// A place relative to the goal ("behind it") to drive to instead of the goal itself.
+    point: Option<Vec2>,
     path: Option<Vec<Vec2>>,
     started: Option<Instant>,
     /// Best distance so far and when it was reached, to notice being stuck.
@@ -207,9 +286,10 @@ const STUCK_AFTER: Duration = Duration::from_secs(8);
 const MAX_REPLANS: u32 = 3;
 
 impl GoTo {
-    pub fn new(goal: Goal) -> Self {
+    pub fn new(goal: Goal, point: Option<Vec2>) -> Self {
         Self {
             goal,
+            point,
             path: None,
             started: None,
             progress: None,
@@ -237,8 +317,15 @@ impl Behavior<MissionCtx> for GoTo {
         if !ctx.world.is_ready() && ctx.now.duration_since(started) < WAIT_FOR_WORLD {
             return Status::Running;
         }
-        let distance = ctx.distance_to(&self.goal).unwrap_or(f64::INFINITY);
-        if ctx.is_at(&self.goal) {
+        let distance = match self.point {
+            Some(p) => pose.position().distance(p),
+            None => ctx.distance_to(&self.goal).unwrap_or(f64::INFINITY),
+        };
+        let arrived = match self.point {
+            Some(p) => pose.position().distance(p) <= ARRIVE_AT_POINT,
+            None => ctx.is_at(&self.goal),
+        };
+        if arrived {
             ctx.drive = Some(Twist2::default());
             ctx.path.clear();
             self.path = None;
@@ -258,12 +345,18 @@ impl Behavior<MissionCtx> for GoTo {
         }
         if self.path.is_none() {
             let objects = ctx.world.objects();
-            let goal = ctx.goal_position(&self.goal, pose.position());
-            let ignore = (!ctx.goal_is_region(&self.goal)).then_some(self.goal.object);
+            let goal = self
+                .point
+                .unwrap_or_else(|| ctx.goal_position(&self.goal, pose.position()));
+            // Driving to the goal itself, its body is the destination; driving around it, an obstacle.
+            let ignore = (self.point.is_none() && !ctx.goal_is_region(&self.goal))
+                .then_some(self.goal.object);
             let grid = Grid::build(&objects, ignore, ctx.radius + 0.1, &[pose.position(), goal]);
             match plan(&grid, pose.position(), goal) {
                 Ok(mut path) => {
-                    trim_end(&mut path, ctx.stop_short(&self.goal));
+                    if self.point.is_none() {
+                        trim_end(&mut path, ctx.stop_short(&self.goal));
+                    }
                     tracing::debug!(goal = %self.goal.phrase, ?pose, ?path, "planned");
                     ctx.path = path.clone();
                     self.path = Some(path);
@@ -381,7 +474,7 @@ mod tests {
         let push = Action::Push {
             goal: goal(1.0, 0.0),
         };
-        let err = build(&[push], &[Capability::Drive, Capability::Camera])
+        let err = build(&[push], &[Capability::Drive, Capability::Camera], &ctx())
             .err()
             .expect("refused");
         assert!(err.to_string().contains("push the cone"), "{err}");
@@ -392,6 +485,7 @@ mod tests {
         let mut tree = build(
             &[navigate(5.0, 0.0), Action::Report],
             &[Capability::Drive, Capability::Camera],
+            &ctx(),
         )
         .expect("ok");
         let mut c = ctx();
@@ -413,7 +507,7 @@ mod tests {
 
     #[test]
     fn without_odometry_the_mission_fails_in_words() {
-        let mut tree = build(&[navigate(5.0, 0.0)], &[Capability::Drive]).expect("ok");
+        let mut tree = build(&[navigate(5.0, 0.0)], &[Capability::Drive], &ctx()).expect("ok");
         let mut c = ctx();
         c.now = Instant::now();
         assert_eq!(tree.tick(&mut c), Status::Running);

@@ -45,6 +45,39 @@ pub struct GroundRequest {
     pub utterance: String,
     pub robot: Option<RobotContext>,
     pub context: DialogueContext,
+    /// Who is speaking: "me" is the person with this label, if the world has one.
+    pub speaker: String,
+}
+
+/// How a command relates to the mission before it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Sequencing {
+    /// A new mission.
+    New,
+    /// After the current mission ("after that …").
+    Append,
+    /// Instead of the current or pending mission ("instead …").
+    Replace,
+}
+
+/// What a declared fact is about.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum FactSubject {
+    Object(Uuid),
+    /// The addressed robot ("your location is …").
+    Robot,
+    /// The speaker ("I am your commander").
+    Speaker,
+}
+
+/// A fact an operator declared.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeclaredFact {
+    pub subject: FactSubject,
+    /// "full", "dangerous", "location", "role", …
+    pub property: String,
+    /// "true", "false", or a name ("alpha", "commander").
+    pub value: String,
 }
 
 /// The grounded meaning of an utterance.
@@ -53,6 +86,7 @@ pub enum Grounding {
     /// Unambiguous actions, ready for the mission planner.
     Actions {
         actions: Vec<Action>,
+        sequencing: Sequencing,
         /// How the utterance was understood, in words ("navigate to the cone").
         summary: String,
     },
@@ -67,6 +101,11 @@ pub enum Grounding {
     NotUnderstood {
         unknown_words: Vec<String>,
         text: String,
+    },
+    /// Declarative knowledge.
+    Facts {
+        facts: Vec<DeclaredFact>,
+        summary: String,
     },
 }
 

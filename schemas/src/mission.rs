@@ -15,6 +15,8 @@ pub enum Relation {
     InFrontOf,
     LeftOf,
     RightOf,
+    /// Close to the object, on whichever side is nearest.
+    Near,
 }
 
 /// How an action should be carried out.
@@ -52,14 +54,44 @@ pub enum Action {
     Push {
         goal: Goal,
     },
+    /// Move the object out of the way (grasp, lift, carry, place clear).
+    Clear {
+        goal: Goal,
+    },
+    PickUp {
+        goal: Goal,
+    },
+    /// Set down what is held, at the goal.
+    Place {
+        goal: Goal,
+    },
+    /// Go and look at the object closely.
+    Inspect {
+        goal: Goal,
+    },
+    /// Hold position.
+    Wait,
+    /// Change how the current mission is carried out ("go covertly").
+    Modify {
+        modifiers: Vec<Modifier>,
+    },
+    /// Halt and stop the base.
+    Stop,
 }
 
 impl Action {
     /// The capability the action needs, for refusing what a platform cannot do.
     pub fn required_capability(&self) -> Capability {
         match self {
-            Action::Navigate { .. } | Action::Follow { .. } => Capability::Drive,
+            Action::Navigate { .. }
+            | Action::Follow { .. }
+            | Action::Inspect { .. }
+            | Action::Wait
+            | Action::Modify { .. }
+            | Action::Stop => Capability::Drive,
             Action::Report => Capability::Camera,
+            Action::Clear { .. } | Action::PickUp { .. } => Capability::Grasp,
+            Action::Place { .. } => Capability::Place,
             Action::Push { .. } => Capability::Push,
         }
     }
@@ -77,6 +109,8 @@ pub enum CommandBody {
     Execute(Mission),
     /// Halt the current mission and stop the base.
     Stop,
+    /// Run this mission after the current one ("after that …").
+    Append(Mission),
 }
 
 /// A command to one robot. `command_id` makes retries idempotent: a robot executes each id at

@@ -42,6 +42,8 @@ pub enum SayReply {
     },
     /// Understood, but it cannot be carried out (no such robot, no such object, not capable).
     Refused { text: String },
+    /// A declared fact, taken into the world model.
+    Noted { text: String },
 }
 
 impl SayReply {
@@ -50,7 +52,8 @@ impl SayReply {
             SayReply::Dispatched { summary, .. } => summary,
             SayReply::Question { text, .. }
             | SayReply::NotUnderstood { text, .. }
-            | SayReply::Refused { text } => text,
+            | SayReply::Refused { text }
+            | SayReply::Noted { text } => text,
         }
     }
 }

@@ -199,10 +199,30 @@ fn mission_messages_roundtrip() {
                 Action::Report,
                 Action::Follow { goal: goal() },
                 Action::Push { goal: goal() },
+                Action::Clear { goal: goal() },
+                Action::PickUp { goal: goal() },
+                Action::Place { goal: goal() },
+                Action::Inspect { goal: goal() },
+                Action::Wait,
+                Action::Modify {
+                    modifiers: vec![Modifier::Quickly],
+                },
+                Action::Stop,
+                Action::Navigate {
+                    goal: goal(),
+                    relation: Relation::Near,
+                    modifiers: vec![],
+                },
             ],
         }),
     };
     roundtrip(command.clone());
+    roundtrip(RobotCommand {
+        body: CommandBody::Append(Mission {
+            actions: vec![Action::Report],
+        }),
+        ..command.clone()
+    });
     roundtrip(RobotCommand {
         body: CommandBody::Stop,
         ..command
@@ -266,11 +286,33 @@ fn grounding_and_operator_messages_roundtrip() {
             }),
             previous_actions: vec![navigate()],
         },
+        speaker: "op".into(),
     });
     for grounding in [
         Grounding::Actions {
             actions: vec![navigate()],
+            sequencing: Sequencing::Append,
             summary: "navigate to the cone".into(),
+        },
+        Grounding::Facts {
+            facts: vec![
+                DeclaredFact {
+                    subject: FactSubject::Object(id(1)),
+                    property: "full".into(),
+                    value: "true".into(),
+                },
+                DeclaredFact {
+                    subject: FactSubject::Robot,
+                    property: "location".into(),
+                    value: "alpha".into(),
+                },
+                DeclaredFact {
+                    subject: FactSubject::Speaker,
+                    property: "role".into(),
+                    value: "commander".into(),
+                },
+            ],
+            summary: "noted".into(),
         },
         Grounding::Ambiguous {
             question: "Which cone?".into(),
@@ -314,6 +356,9 @@ fn grounding_and_operator_messages_roundtrip() {
         },
         SayReply::Refused {
             text: "no robot".into(),
+        },
+        SayReply::Noted {
+            text: "Noted.".into(),
         },
     ] {
         roundtrip(reply);

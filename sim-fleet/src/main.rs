@@ -34,7 +34,8 @@ async fn main() -> anyhow::Result<()> {
     if let Some(seed) = cli.seed {
         config.seed = seed;
     }
-    let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+    tracing::info!(connect = ?cli.net.connect, "joining the fleet");
+    let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;
     sim_fleet::run(session, config, Shutdown::on_signals())
         .await
         .context("simulator stopped")

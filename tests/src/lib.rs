@@ -169,12 +169,11 @@ pub fn start_hub(fleet: &str) -> anyhow::Result<(Proc, String)> {
     Ok((hub, endpoint))
 }
 
-/// Starts a peer process (`sim-fleet`, `robot-agent`, …) joined to the hub.
-pub fn start_peer(binary: &str, fleet: &str, hub: &str, args: &[&str]) -> anyhow::Result<Proc> {
+/// Starts a service process (`sim-fleet`, `robot-agent`, …) as a client of the hub, as it
+/// runs by default.
+pub fn start_service(binary: &str, fleet: &str, hub: &str, args: &[&str]) -> anyhow::Result<Proc> {
     let mut cmd = Command::new(bin(binary)?);
-    cmd.args(net_flags(fleet, Some(hub)))
-        .args(["--listen", "tcp/127.0.0.1:0"])
-        .args(args);
+    cmd.args(net_flags(fleet, Some(hub))).args(args);
     Proc::spawn(binary, cmd)
 }
 

@@ -25,7 +25,7 @@ async fn drive_to_the_cone_across_processes() -> anyhow::Result<()> {
     let fleet = unique_fleet("cone");
     let one_cone = scenario("one-cone.toml");
     let (_hub, ep) = start_hub(&fleet)?;
-    let _sim = start_peer(
+    let _sim = start_service(
         "sim-fleet",
         &fleet,
         &ep,
@@ -36,7 +36,7 @@ async fn drive_to_the_cone_across_processes() -> anyhow::Result<()> {
             "2",
         ],
     )?;
-    let _agent = start_peer(
+    let _agent = start_service(
         "robot-agent",
         &fleet,
         &ep,
@@ -118,7 +118,7 @@ async fn drive_to_the_cone_across_processes() -> anyhow::Result<()> {
 async fn a_killed_robot_is_reported_gone_within_five_seconds() -> anyhow::Result<()> {
     let fleet = unique_fleet("kill");
     let (_hub, ep) = start_hub(&fleet)?;
-    let mut agent = start_peer(
+    let mut agent = start_service(
         "robot-agent",
         &fleet,
         &ep,

@@ -26,7 +26,8 @@ async fn main() -> anyhow::Result<()> {
     if let Some(path) = &cli.map {
         config.initial = sim_fleet::Scenario::load(path)?.map_knowledge();
     }
-    let session = fleet_net::open(cli.net.to_config(Mode::Peer)?).await?;
+    tracing::info!(connect = ?cli.net.connect, "joining the fleet");
+    let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;
     world_model_service::run(session, config, Shutdown::on_signals()).await?;
     Ok(())
 }

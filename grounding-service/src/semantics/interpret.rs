@@ -32,6 +32,8 @@ pub struct ActionMeaning {
     pub class: Option<String>,
     /// Set when the words named a target but nothing in the world fits.
     pub unresolved: bool,
+    /// The words that named the target ("the leftmost barrel").
+    pub phrase: Option<String>,
 }
 
 /// A declared fact.
@@ -78,6 +80,16 @@ pub struct Interpreter<'w> {
     pub world: &'w GroundingWorld,
     /// Candidates of a pending question, for answers like "the left one".
     pub context: Option<&'w [usize]>,
+}
+
+/// The words a phrase covers, as parsed.
+pub fn words_of(t: &ParseTree) -> String {
+    let words: Vec<&str> = t
+        .leaves()
+        .iter()
+        .filter_map(|l| l.word.as_ref().map(|(w, _)| w.as_str()))
+        .collect();
+    words.join(" ")
 }
 
 fn leaf_sense(t: &ParseTree) -> Option<&str> {
@@ -207,7 +219,10 @@ impl<'w> Interpreter<'w> {
                     }
                 }
                 "VP" | "NP_PP" => self.fill_action(c, a),
-                "NP" => self.set_target(self.np(c, false), a),
+                "NP" => {
+                    a.phrase = Some(words_of(c));
+                    self.set_target(self.np(c, false), a);
+                }
                 "PP" => self.prepositional_goal(c, a),
                 _ => {}
             }
@@ -225,7 +240,10 @@ impl<'w> Interpreter<'w> {
                         a.relation = Some(Relation::Near);
                     }
                 }
-                "NP" => self.set_target(self.np(c, false), a),
+                "NP" => {
+                    a.phrase = Some(words_of(c));
+                    self.set_target(self.np(c, false), a);
+                }
                 "PP" => self.prepositional_goal(c, a),
                 _ => {}
             }
