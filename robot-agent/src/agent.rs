@@ -254,11 +254,11 @@ pub async fn run(
                 if let Some(drive) = ctx.drive {
                     send_drive(&session, &keys, &name, drive).await;
                 }
-                let mut said: Vec<String> = std::mem::take(&mut ctx.said);
+                // Steps that finished this tick speak first: anything said this tick came from
+                // a later step.
                 let finished = if status == Status::Success { r.actions.len() } else { r.tree.finished_children().unwrap_or(0) };
-                for action in r.actions.iter().take(finished).skip(r.finished) {
-                    said.extend(mission::completion_words(action));
-                }
+                let mut said: Vec<String> = r.actions.iter().take(finished).skip(r.finished).filter_map(mission::completion_words).collect();
+                said.append(&mut ctx.said);
                 r.finished = r.finished.max(finished);
                 let final_status = match status {
                     Status::Running => None,

@@ -22,6 +22,9 @@ use crate::planner::plan;
 
 /// Gap between the robot's body and an object's surface that counts as "at" the object, m.
 pub const ARRIVE_CLEARANCE: f64 = 0.3;
+/// Clearance kept from obstacles when planning, beyond the robot's radius, m. Perceived
+/// footprints carry no heading, so a rotated box reaches a little beyond its grid cells.
+pub const PLANNING_MARGIN: f64 = 0.2;
 /// How close the robot's centre must come to a place without a body (a waypoint), m.
 pub const ARRIVE_AT_POINT: f64 = 0.4;
 
@@ -351,7 +354,12 @@ impl Behavior<MissionCtx> for GoTo {
             // Driving to the goal itself, its body is the destination; driving around it, an obstacle.
             let ignore = (self.point.is_none() && !ctx.goal_is_region(&self.goal))
                 .then_some(self.goal.object);
-            let grid = Grid::build(&objects, ignore, ctx.radius + 0.1, &[pose.position(), goal]);
+            let grid = Grid::build(
+                &objects,
+                ignore,
+                ctx.radius + PLANNING_MARGIN,
+                &[pose.position(), goal],
+            );
             match plan(&grid, pose.position(), goal) {
                 Ok(mut path) => {
                     if self.point.is_none() {
