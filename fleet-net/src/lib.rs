@@ -56,3 +56,11 @@ pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireEr
     };
     args.to_config(Mode::Client)
 }
+
+/// Wall-clock time, ms since the Unix epoch (0 if the clock is before it).
+pub fn unix_ms() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis() as u64)
+        .unwrap_or(0)
+}

@@ -233,7 +233,7 @@ impl RuleGrounder {
                     });
                 }
             };
-            words.push(summary_of(&action));
+            words.push(action.summary());
             out.push(action);
         }
         if out.is_empty() {
@@ -287,7 +287,7 @@ fn name_as_asked(grounding: &mut Grounding, candidates: &[Candidate]) {
     }
     *summary = actions
         .iter()
-        .map(summary_of)
+        .map(Action::summary)
         .collect::<Vec<_>>()
         .join(", then ");
 }
@@ -386,52 +386,6 @@ fn verb_word(kind: ActionKind) -> &'static str {
         ActionKind::Place => "place",
         ActionKind::Inspect => "inspect",
         _ => "do",
-    }
-}
-
-/// How an action is read back to the operator.
-pub fn summary_of(a: &Action) -> String {
-    let relation = |r: &WireRelation| match r {
-        WireRelation::At => "to",
-        WireRelation::Behind => "behind",
-        WireRelation::InFrontOf => "in front of",
-        WireRelation::LeftOf => "to the left of",
-        WireRelation::RightOf => "to the right of",
-        WireRelation::Near => "near",
-    };
-    match a {
-        Action::Navigate {
-            goal,
-            relation: r,
-            modifiers,
-        } => {
-            let how: Vec<String> = modifiers
-                .iter()
-                .map(|m| format!("{m:?}").to_lowercase())
-                .collect();
-            let how = if how.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", how.join(" and "))
-            };
-            format!("navigate{how} {} {}", relation(r), goal.phrase)
-        }
-        Action::Follow { goal } => format!("follow {}", goal.phrase),
-        Action::Report => "report what I see".into(),
-        Action::Push { goal } => format!("push {}", goal.phrase),
-        Action::Clear { goal } => format!("clear {}", goal.phrase),
-        Action::PickUp { goal } => format!("pick up {}", goal.phrase),
-        Action::Place { goal } => format!("place what I hold at {}", goal.phrase),
-        Action::Inspect { goal } => format!("inspect {}", goal.phrase),
-        Action::Wait => "wait here".into(),
-        Action::Modify { modifiers } => {
-            let how: Vec<String> = modifiers
-                .iter()
-                .map(|m| format!("{m:?}").to_lowercase())
-                .collect();
-            format!("carry on {}", how.join(" and "))
-        }
-        Action::Stop => "stop".into(),
     }
 }
 

@@ -3,7 +3,7 @@
 
 use std::collections::{HashSet, VecDeque};
 use std::sync::Arc;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
@@ -93,13 +93,6 @@ impl SeenCommands {
         }
         true
     }
-}
-
-fn unix_ms() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_millis() as u64)
-        .unwrap_or(0)
 }
 
 /// Runs the agent of robot `config.name` until `shutdown` fires.
@@ -295,7 +288,7 @@ pub async fn run(
                     battery,
                     mission: last,
                     path: ctx.path.clone(),
-                    unix_ms: unix_ms(),
+                    unix_ms: fleet_net::unix_ms(),
                 };
                 if let Err(e) = wire::put(&session, &keys.robot_state(&name), &state).await {
                     tracing::debug!("state: {e}");

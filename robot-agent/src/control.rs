@@ -3,6 +3,8 @@
 
 use schemas::common::{Pose2, Twist2, Vec2};
 
+use crate::grid::closest_on_segment;
+
 #[derive(Debug, Clone, Copy)]
 pub struct Tracker {
     pub lookahead: f64,
@@ -39,30 +41,16 @@ impl Tracker {
 /// The point `distance` ahead along `path` from the path point nearest to `p`.
 fn lookahead_point(p: Vec2, path: &[Vec2], distance: f64) -> Vec2 {
     let Some(&last) = path.last() else { return p };
-    // Nearest segment.
-    let mut best = (f64::INFINITY, 0usize, 0.0f64);
-    for (i, w) in path.windows(2).enumerate() {
-        let (a, b) = (w[0], w[1]);
-        let (abx, aby) = (b.x - a.x, b.y - a.y);
-        let len2 = abx * abx + aby * aby;
-        let t = if len2 == 0.0 {
-            0.0
-        } else {
-            (((p.x - a.x) * abx + (p.y - a.y) * aby) / len2).clamp(0.0, 1.0)
-        };
-        let d = p.distance(Vec2::new(a.x + t * abx, a.y + t * aby));
-        if d < best.0 {
-            best = (d, i, t);
-        }
-    }
-    let (_, mut i, t) = best;
     if path.len() < 2 {
         return last;
     }
-    let mut from = Vec2::new(
-        path[i].x + t * (path[i + 1].x - path[i].x),
-        path[i].y + t * (path[i + 1].y - path[i].y),
-    );
+    // The nearest point of the path, and the segment it is on.
+    let (mut i, mut from) = path
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| (i, closest_on_segment(p, w[0], w[1])))
+        .min_by(|a, b| p.distance(a.1).total_cmp(&p.distance(b.1)))
+        .unwrap_or((0, path[0]));
     let mut left = distance;
     while i + 1 < path.len() {
         let to = path[i + 1];

@@ -80,7 +80,8 @@ fn inside(poly: &[Vec2], p: Vec2) -> bool {
     inside
 }
 
-fn closest_on_segment(p: Vec2, a: Vec2, b: Vec2) -> Vec2 {
+/// The point of segment `a`–`b` nearest to `p`.
+pub fn closest_on_segment(p: Vec2, a: Vec2, b: Vec2) -> Vec2 {
     let (abx, aby) = (b.x - a.x, b.y - a.y);
     let len2 = abx * abx + aby * aby;
     let t = if len2 == 0.0 {

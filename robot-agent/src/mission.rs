@@ -161,25 +161,7 @@ pub enum MissionError {
 
 /// What the action is, in words, for replies.
 pub fn action_words(a: &Action) -> String {
-    match a {
-        Action::Navigate { goal, relation, .. } => match relation {
-            Relation::At | Relation::Near => format!("go to {}", goal.phrase),
-            Relation::Behind => format!("go behind {}", goal.phrase),
-            Relation::InFrontOf => format!("go in front of {}", goal.phrase),
-            Relation::LeftOf => format!("go to the left of {}", goal.phrase),
-            Relation::RightOf => format!("go to the right of {}", goal.phrase),
-        },
-        Action::Follow { goal } => format!("follow {}", goal.phrase),
-        Action::Report => "report".into(),
-        Action::Push { goal } => format!("push {}", goal.phrase),
-        Action::Clear { goal } => format!("clear {}", goal.phrase),
-        Action::PickUp { goal } => format!("pick up {}", goal.phrase),
-        Action::Place { goal } => format!("place what I hold at {}", goal.phrase),
-        Action::Inspect { goal } => format!("inspect {}", goal.phrase),
-        Action::Wait => "wait here".into(),
-        Action::Modify { modifiers } => format!("change how I drive ({modifiers:?})"),
-        Action::Stop => "stop".into(),
-    }
+    a.summary()
 }
 
 /// What the robot says when step `action` of a mission is done, unless the step spoke itself.
@@ -187,7 +169,7 @@ pub fn completion_words(action: &Action) -> Option<String> {
     match action {
         Action::Navigate { goal, relation, .. } => Some(match relation {
             Relation::At | Relation::Near => format!("I reached {}.", goal.phrase),
-            _ => format!("I am {}.", action_words(action).trim_start_matches("go ")),
+            r => format!("I am {} {}.", r.preposition(), goal.phrase),
         }),
         Action::Follow { goal } => Some(format!("I stopped following {}.", goal.phrase)),
         Action::Push { goal } => Some(format!("I pushed {}.", goal.phrase)),

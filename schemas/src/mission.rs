@@ -79,7 +79,69 @@ pub enum Action {
     Stop,
 }
 
+impl Relation {
+    /// The preposition that says it ("to" for `At`).
+    pub fn preposition(self) -> &'static str {
+        match self {
+            Relation::At => "to",
+            Relation::Behind => "behind",
+            Relation::InFrontOf => "in front of",
+            Relation::LeftOf => "to the left of",
+            Relation::RightOf => "to the right of",
+            Relation::Near => "near",
+        }
+    }
+}
+
+impl Modifier {
+    pub fn word(self) -> &'static str {
+        match self {
+            Modifier::Quickly => "quickly",
+            Modifier::Slowly => "slowly",
+            Modifier::Covertly => "covertly",
+            Modifier::Carefully => "carefully",
+        }
+    }
+}
+
+fn modifier_words(modifiers: &[Modifier]) -> String {
+    modifiers
+        .iter()
+        .map(|m| m.word())
+        .collect::<Vec<_>>()
+        .join(" and ")
+}
+
 impl Action {
+    /// The action in words, as an instruction: "navigate quickly behind the barrel".
+    pub fn summary(&self) -> String {
+        match self {
+            Action::Navigate {
+                goal,
+                relation,
+                modifiers,
+            } => {
+                let how = modifier_words(modifiers);
+                let how = if how.is_empty() {
+                    how
+                } else {
+                    format!(" {how}")
+                };
+                format!("navigate{how} {} {}", relation.preposition(), goal.phrase)
+            }
+            Action::Follow { goal } => format!("follow {}", goal.phrase),
+            Action::Report => "report what I see".into(),
+            Action::Push { goal } => format!("push {}", goal.phrase),
+            Action::Clear { goal } => format!("clear {}", goal.phrase),
+            Action::PickUp { goal } => format!("pick up {}", goal.phrase),
+            Action::Place { goal } => format!("place what I hold at {}", goal.phrase),
+            Action::Inspect { goal } => format!("inspect {}", goal.phrase),
+            Action::Wait => "wait here".into(),
+            Action::Modify { modifiers } => format!("carry on {}", modifier_words(modifiers)),
+            Action::Stop => "stop".into(),
+        }
+    }
+
     /// The capability the action needs, for refusing what a platform cannot do.
     pub fn required_capability(&self) -> Capability {
         match self {

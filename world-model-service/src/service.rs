@@ -4,7 +4,6 @@
 //! the change feed is published in revision order with no gaps.
 
 use std::sync::Arc;
-use std::time::{SystemTime, UNIX_EPOCH};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
@@ -32,13 +31,6 @@ impl WorldModelConfig {
             gates: Gates::default(),
         }
     }
-}
-
-pub fn unix_ms() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_millis() as u64)
-        .unwrap_or(0)
 }
 
 /// Serves the world model until `shutdown` fires.
@@ -130,7 +122,7 @@ pub async fn run(
             sample = detections.recv_async() => {
                 let Ok(sample) = sample else { break };
                 let Some(frame) = wire::decode_sample::<Detections>(&sample, &counters) else { continue };
-                let changes = ingest::ingest(&mut store, &frame, config.gates, unix_ms());
+                let changes = ingest::ingest(&mut store, &frame, config.gates, fleet_net::unix_ms());
                 publish(changes).await;
             }
         }
