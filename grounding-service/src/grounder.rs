@@ -67,8 +67,23 @@ impl RuleGrounder {
                 ),
             });
         }
+        // When nothing useful comes out, the words we had to guess at are as much at fault as
+        // the unknown ones.
+        let doubtful = {
+            let mut words = unknown.clone();
+            words.extend(
+                parsed
+                    .words
+                    .corrected
+                    .iter()
+                    .map(|(typed, _)| typed.clone()),
+            );
+            let order = crate::tokens::tokenize(&request.utterance);
+            words.sort_by_key(|w| order.iter().position(|o| o == w));
+            words
+        };
         let Some(tree) = parsed.trees.first().map(ParseTree::simplified) else {
-            return Err(not_understood(&request.utterance, unknown));
+            return Err(not_understood(&request.utterance, doubtful));
         };
         let pending: Option<Vec<usize>> = request.context.pending.as_ref().map(|p| {
             p.candidates
@@ -83,7 +98,7 @@ impl RuleGrounder {
         });
         let mut interp = Interpreter::new(world);
         interp.context = pending.as_deref();
-        match interp.meaning(&tree) {
+        let outcome = match interp.meaning(&tree) {
             Meaning::Command {
                 actions,
                 sequencing,
@@ -138,7 +153,7 @@ impl RuleGrounder {
                         Ok(grounding)
                     }
                     _ => Err(Grounding::NotUnderstood {
-                        unknown_words: unknown,
+                        unknown_words: doubtful.clone(),
                         text: format!(
                             "I understood \"{}\", but not what to do with it.",
                             request.utterance.trim()
@@ -146,6 +161,17 @@ impl RuleGrounder {
                     }),
                 }
             }
+        };
+        match outcome {
+            Err(Grounding::NotUnderstood { unknown_words, .. })
+                if unknown_words.is_empty() && !doubtful.is_empty() =>
+            {
+                Err(not_understood(&request.utterance, doubtful))
+            }
+            Err(Grounding::NotUnderstood { unknown_words, .. }) if unknown_words.is_empty() => {
+                Err(not_understood(&request.utterance, vec![]))
+            }
+            other => other,
         }
     }
 
