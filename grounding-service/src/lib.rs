@@ -11,12 +11,16 @@
 //! - [`corpus`]: the annotated synthetic corpus: format and seeded generator.
 //! - [`grounder`]: the [`Grounder`] seam and [`RuleGrounder`] (CKY parse + compositional
 //!   interpretation); the learned DCG/ADCG models implement the same trait.
+//! - [`scenario_world`]: a scenario's world with ground-truth poses and scenario ids, for the
+//!   `ground` command and evaluations.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
 pub mod corpus;
+pub mod ground_cli;
 pub mod grounder;
 pub mod lexicon;
 pub mod parse;
+pub mod scenario_world;
 pub mod semantics;
 pub mod service;
 pub mod tokens;

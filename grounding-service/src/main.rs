@@ -28,6 +28,26 @@ struct Cli {
 enum Command {
     /// Serve grounding requests over Zenoh (the default).
     Serve,
+    /// Ground utterances in turn against a scenario's world (ground-truth poses), sharing
+    /// dialogue context; prints one JSON object per utterance.
+    Ground {
+        /// Scenario file.
+        #[arg(long)]
+        scenario: PathBuf,
+        /// The robot whose viewpoint grounds spatial words [default: the scenario's first].
+        #[arg(long)]
+        robot: Option<String>,
+        /// Who "me" is: a person's id in the scenario.
+        #[arg(long, default_value = "operator")]
+        speaker: String,
+        /// Grounding model: `rules`, the parser and compositional interpreter (the learned
+        /// DCG and ADCG models are not trained yet).
+        #[arg(long, value_enum, default_value = "rules")]
+        model: Model,
+        /// The utterances, in order.
+        #[arg(required = true, num_args = 1..)]
+        utterances: Vec<String>,
+    },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
         /// Directory for worlds.jsonl and instructions.jsonl.
@@ -42,6 +62,11 @@ enum Command {
         #[arg(long, default_value_t = 4)]
         per_world: usize,
     },
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Model {
+    Rules,
 }
 
 fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
@@ -81,6 +106,25 @@ async fn main() -> anyhow::Result<()> {
             tracing::info!(connect = ?cli.net.connect, "joining the fleet");
             let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;
             grounding_service::run(session, config, Shutdown::on_signals()).await?;
+        }
+        Command::Ground {
+            scenario,
+            robot,
+            speaker,
+            model: Model::Rules,
+            utterances,
+        } => {
+            let scenario = sim_fleet::Scenario::load(&scenario)?;
+            let lines = grounding_service::ground_cli::ground_utterances(
+                parser_with(lexicon)?,
+                &scenario,
+                robot.as_deref(),
+                &speaker,
+                &utterances,
+            )?;
+            for line in lines {
+                println!("{line}");
+            }
         }
         Command::Corpus {
             out,

@@ -110,6 +110,13 @@ impl<'w> Interpreter<'w> {
 
     /// The meaning of a whole (simplified) parse tree.
     pub fn meaning(&self, tree: &ParseTree) -> Meaning {
+        // "husky, go to the barrel": the name addresses; the rest is the utterance.
+        if let [name, rest] = tree.children.as_slice()
+            && tree.label == "ROOT"
+            && name.label == "NNP"
+        {
+            return self.meaning(rest);
+        }
         match tree.label.as_str() {
             "DECL" => Meaning::Facts(self.declaration(tree)),
             "NP" | "ANSWER" => match self.np(tree, false) {

@@ -1,0 +1,130 @@
+//! A scenario's world as grounding sees it, with ground-truth poses: for the `ground` command
+//! and evaluations, where ids must be the scenario's own.
+
+use std::collections::{BTreeMap, HashMap};
+
+use schemas::common::{Capability, Pose2, Vec2};
+use schemas::world::{Belief, Category, Geometry, Source, WorldObject, WorldSnapshot};
+use sim_fleet::Scenario;
+use uuid::Uuid;
+
+pub struct ScenarioWorld {
+    pub snapshot: WorldSnapshot,
+    /// Scenario id of every object, by its uuid in the snapshot.
+    ids: HashMap<Uuid, String>,
+    /// Robots: name, pose, capabilities.
+    pub robots: Vec<(String, Pose2, Vec<Capability>)>,
+}
+
+fn uuid_for(scenario: &str, id: &str) -> Uuid {
+    Uuid::new_v5(
+        &Uuid::NAMESPACE_URL,
+        format!("fleet-map:{scenario}:{id}").as_bytes(),
+    )
+}
+
+impl ScenarioWorld {
+    pub fn new(s: &Scenario) -> Self {
+        let mut objects = s.map_knowledge();
+        for o in s.objects.iter().filter(|o| !o.known) {
+            let mut properties = BTreeMap::new();
+            for (k, v) in &o.truth {
+                // Known to the speaker as the simulator knows it: a firm belief.
+                properties.insert(
+                    k.clone(),
+                    if *v {
+                        Belief {
+                            alpha: 9.0,
+                            beta: 1.0,
+                        }
+                    } else {
+                        Belief {
+                            alpha: 1.0,
+                            beta: 9.0,
+                        }
+                    },
+                );
+            }
+            objects.push(WorldObject {
+                id: uuid_for(&s.name, o.id.get_ref()),
+                category: Category::Object,
+                object_type: o.object_type.clone(),
+                subtype: o.subtype.clone(),
+                label: None,
+                pose: o.pose.into(),
+                velocity: Vec2::default(),
+                geometry: match &o.size {
+                    Some(sz) => Geometry::Box {
+                        length: sz.get_ref().x,
+                        width: sz.get_ref().y,
+                    },
+                    None => Geometry::Point,
+                },
+                color: o.color.clone(),
+                properties,
+                source: Source::Map,
+                observations: 1,
+                updated_unix_ms: 0,
+                revision: 0,
+            });
+        }
+        for p in &s.people {
+            objects.push(WorldObject {
+                id: uuid_for(&s.name, p.id.get_ref()),
+                category: Category::Person,
+                object_type: "person".into(),
+                subtype: None,
+                label: Some(p.id.get_ref().clone()),
+                pose: p.pose.into(),
+                velocity: Vec2::default(),
+                geometry: Geometry::Point,
+                color: None,
+                properties: BTreeMap::new(),
+                source: Source::Map,
+                observations: 1,
+                updated_unix_ms: 0,
+                revision: 0,
+            });
+        }
+        let mut ids = HashMap::new();
+        for (id, uuid) in s
+            .objects
+            .iter()
+            .map(|o| o.id.get_ref())
+            .chain(s.regions.iter().map(|r| r.id.get_ref()))
+            .chain(s.waypoints.iter().map(|w| w.id.get_ref()))
+            .chain(s.people.iter().map(|p| p.id.get_ref()))
+            .map(|id| (id.clone(), uuid_for(&s.name, id)))
+        {
+            ids.insert(uuid, id);
+        }
+        let robots = s
+            .robots
+            .iter()
+            .map(|r| {
+                let platform = schemas::common::Platform::from(r.platform);
+                (
+                    r.name.get_ref().clone(),
+                    Pose2::from(*r.pose.get_ref()),
+                    platform.capabilities().to_vec(),
+                )
+            })
+            .collect();
+        Self {
+            snapshot: WorldSnapshot {
+                revision: 1,
+                objects,
+            },
+            ids,
+            robots,
+        }
+    }
+
+    /// The scenario id of a snapshot object.
+    pub fn id(&self, uuid: Uuid) -> String {
+        self.ids
+            .get(&uuid)
+            .cloned()
+            .unwrap_or_else(|| uuid.to_string())
+    }
+}
