@@ -16,9 +16,11 @@
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
 pub mod corpus;
+pub mod eval;
 pub mod ground_cli;
 pub mod grounder;
 pub mod lexicon;
+pub mod model;
 pub mod parse;
 pub mod scenario_world;
 pub mod semantics;

@@ -48,6 +48,21 @@ enum Command {
         #[arg(required = true, num_args = 1..)]
         utterances: Vec<String>,
     },
+    /// Train on part of the corpus and test on the rest, once per model (a quick check; the
+    /// full evaluation writes a report).
+    Eval {
+        /// Corpus directory.
+        #[arg(long, default_value = "grounding-service/data/corpus")]
+        corpus: PathBuf,
+        /// Fraction of the corpus to train on.
+        #[arg(long, default_value_t = 0.8)]
+        fraction: f64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print the first wrong phrase of up to this many failures.
+        #[arg(long, default_value_t = 0)]
+        show: usize,
+    },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
         /// Directory for worlds.jsonl and instructions.jsonl.
@@ -124,6 +139,61 @@ async fn main() -> anyhow::Result<()> {
             )?;
             for line in lines {
                 println!("{line}");
+            }
+        }
+        Command::Eval {
+            corpus: dir,
+            fraction,
+            seed,
+            show,
+        } => {
+            let open = |name: &str| {
+                let path = dir.join(name);
+                std::fs::File::open(&path)
+                    .map(std::io::BufReader::new)
+                    .with_context(|| format!("opening {}", path.display()))
+            };
+            let worlds: Vec<corpus::CorpusWorld> =
+                corpus::format::read_lines("worlds.jsonl", open("worlds.jsonl")?)?;
+            let examples: Vec<corpus::Example> =
+                corpus::format::read_lines("instructions.jsonl", open("instructions.jsonl")?)?;
+            let parser = parser_with(lexicon)?;
+            for kind in [
+                grounding_service::model::ModelKind::Adcg,
+                grounding_service::model::ModelKind::Dcg,
+            ] {
+                let r = grounding_service::eval::run_split(
+                    kind, &parser, &worlds, &examples, fraction, 0, seed,
+                )?;
+                let mean =
+                    r.trials.iter().map(|t| t.seconds).sum::<f64>() / r.trials.len().max(1) as f64;
+                println!(
+                    "{}: trained on {} ({} factors, {} pooled, {} unreachable, {} iterations) in {:.1} s; tested {}: root {:.1} %, complete {:.1} %, mean {:.2} ms",
+                    kind.name(),
+                    r.stats.instructions,
+                    r.stats.factors,
+                    r.stats.pooled_rows,
+                    r.stats.unreachable,
+                    r.stats.iterations,
+                    r.train_seconds,
+                    r.trials.len(),
+                    100.0 * r.root_accuracy(),
+                    100.0 * r.complete_accuracy(),
+                    1000.0 * mean
+                );
+                if show > 0 {
+                    for (text, diffs) in grounding_service::eval::failures(
+                        kind, &parser, &worlds, &examples, fraction, seed, show,
+                    )? {
+                        println!("  {text:?}");
+                        for d in diffs {
+                            println!(
+                                "    phrase {} {}: missing {:?}, extra {:?}",
+                                d.position, d.label, d.missing, d.extra
+                            );
+                        }
+                    }
+                }
             }
         }
         Command::Corpus {

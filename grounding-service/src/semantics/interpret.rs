@@ -671,6 +671,28 @@ pub fn node_symbols(interp: &Interpreter, t: &ParseTree) -> BTreeSet<Symbol> {
             let a = interp.verb_phrase(t);
             s.extend(action_symbols(interp, &a));
         }
+        // "put the case on the road": the thing acted on and where.
+        "NP_PP" => {
+            for c in &t.children {
+                s.extend(node_symbols(interp, c));
+            }
+        }
+        // What a predicate says: "is waypoint alpha" names the place, "is empty" the property.
+        "VPZ" => {
+            for c in &t.children {
+                match c.label.as_str() {
+                    "NP" => s.extend(node_symbols(interp, c)),
+                    "ADJP" | "JJ" => {
+                        for l in c.leaves() {
+                            if let Some((_, p)) = &l.word {
+                                s.insert(Symbol::Property { name: p.clone() });
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
         "ADVP" => {
             for l in t.leaves() {
                 if let Some(modifier) = l.word.as_ref().and_then(|(_, m)| Modifier::from_sense(m)) {

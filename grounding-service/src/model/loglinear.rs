@@ -1,0 +1,268 @@
+//! The log-linear factor model: weights over hashed features, trained by maximum conditional
+//! log-likelihood with an L2 penalty, by L-BFGS.
+
+use std::collections::{BTreeSet, HashMap};
+
+use argmin::core::{CostFunction, Executor, Gradient, State};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::features::{DIMENSION, features};
+use super::space;
+use super::view::NodeView;
+use crate::corpus::{CorpusWorld, Example};
+use crate::parse::{ParseTree, Parser};
+use crate::semantics::symbols::Symbol;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ModelKind {
+    Dcg,
+    Adcg,
+}
+
+impl ModelKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Dcg => "dcg",
+            ModelKind::Adcg => "adcg",
+        }
+    }
+}
+
+/// A trained model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    pub kind: ModelKind,
+    pub weights: Vec<f64>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ModelFile {
+    kind: ModelKind,
+    /// Non-zero weights: `(feature index, weight)`.
+    weights: Vec<(u32, f32)>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("model file: {0}")]
+    Format(String),
+    #[error("training failed: {0}")]
+    Training(String),
+}
+
+impl Model {
+    pub fn probability(&self, feats: &[u32]) -> f64 {
+        let z: f64 = feats.iter().map(|&f| self.weights[f as usize]).sum();
+        1.0 / (1.0 + (-z).exp())
+    }
+
+    pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
+        let weights = self
+            .weights
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| w.abs() > 1e-6)
+            .map(|(i, w)| (i as u32, *w as f32))
+            .collect();
+        postcard::to_allocvec(&ModelFile {
+            kind: self.kind,
+            weights,
+        })
+        .map_err(|e| ModelError::Format(e.to_string()))
+    }
+
+    pub fn from_bytes(bytes: &[u8]) -> Result<Model, ModelError> {
+        let file: ModelFile =
+            postcard::from_bytes(bytes).map_err(|e| ModelError::Format(e.to_string()))?;
+        let mut weights = vec![0.0; DIMENSION];
+        for (i, w) in file.weights {
+            let slot = weights
+                .get_mut(i as usize)
+                .ok_or_else(|| ModelError::Format(format!("feature {i} out of range")))?;
+            *slot = f64::from(w);
+        }
+        Ok(Model {
+            kind: file.kind,
+            weights,
+        })
+    }
+}
+
+/// Training examples with identical features pooled: `(features, positives, negatives)`.
+struct Pooled {
+    rows: Vec<(Vec<u32>, f64, f64)>,
+    l2: f64,
+}
+
+impl CostFunction for Pooled {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, w: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        let mut loss = 0.5 * self.l2 * w.iter().map(|x| x * x).sum::<f64>();
+        for (f, pos, neg) in &self.rows {
+            let z: f64 = f.iter().map(|&i| w[i as usize]).sum();
+            // log(1 + e^-z) and log(1 + e^z), computed stably.
+            let softplus = |x: f64| if x > 30.0 { x } else { x.exp().ln_1p() };
+            loss += pos * softplus(-z) + neg * softplus(z);
+        }
+        Ok(loss)
+    }
+}
+
+impl Gradient for Pooled {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+
+    fn gradient(&self, w: &Vec<f64>) -> Result<Vec<f64>, argmin::core::Error> {
+        let mut g: Vec<f64> = w.iter().map(|x| self.l2 * x).collect();
+        for (f, pos, neg) in &self.rows {
+            let z: f64 = f.iter().map(|&i| w[i as usize]).sum();
+            let p = 1.0 / (1.0 + (-z).exp());
+            let d = pos * (p - 1.0) + neg * p;
+            for &i in f {
+                g[i as usize] += d;
+            }
+        }
+        Ok(g)
+    }
+}
+
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrainStats {
+    pub instructions: usize,
+    /// Instructions skipped because today's parser reads them differently than the corpus.
+    pub parse_mismatches: usize,
+    pub factors: usize,
+    pub pooled_rows: usize,
+    /// Gold symbols outside the searched space (the model can never express them).
+    pub unreachable: usize,
+    pub iterations: u64,
+}
+
+/// Negative symbols sampled per phrase from the complete space when training the DCG.
+const DCG_NEGATIVES: usize = 40;
+
+/// Trains a model of `kind` on `examples`.
+pub fn train(
+    kind: ModelKind,
+    parser: &Parser,
+    worlds: &[CorpusWorld],
+    examples: &[&Example],
+    seed: u64,
+) -> Result<(Model, TrainStats), ModelError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut pooled: HashMap<Vec<u32>, (f64, f64)> = HashMap::new();
+    let mut stats = TrainStats::default();
+    for ex in examples {
+        let Some(cw) = worlds.get(ex.world) else {
+            continue;
+        };
+        let world = cw.grounding_world();
+        let parsed = parser.parse(&ex.text, &world.names());
+        let Some(tree) = parsed.trees.first().map(ParseTree::simplified) else {
+            stats.parse_mismatches += 1;
+            continue;
+        };
+        if tree.bracketed() != ex.parse {
+            stats.parse_mismatches += 1;
+            continue;
+        }
+        stats.instructions += 1;
+        let complete = if kind == ModelKind::Dcg {
+            space::complete(&world)
+        } else {
+            Vec::new()
+        };
+        let gold: Vec<BTreeSet<Symbol>> = ex
+            .phrases
+            .iter()
+            .map(|p| p.iter().cloned().collect())
+            .collect();
+        let mut nodes = Vec::new();
+        preorder(&tree, &mut nodes);
+        let mut child_index = Vec::new();
+        child_positions(&tree, &mut 0, &mut child_index);
+        for (k, node) in nodes.iter().enumerate() {
+            let Some(truth) = gold.get(k) else { continue };
+            let children: Vec<&BTreeSet<Symbol>> =
+                child_index[k].iter().filter_map(|&c| gold.get(c)).collect();
+            let view = NodeView::new(&world, node, &children);
+            let mut candidates: BTreeSet<Symbol> =
+                space::adaptive(&world, &view).into_iter().collect();
+            if kind == ModelKind::Dcg && !complete.is_empty() {
+                // Hard negatives: every word-level symbol, which the DCG weighs at every phrase.
+                candidates.extend(
+                    complete
+                        .iter()
+                        .filter(|s| {
+                            !matches!(
+                                s,
+                                Symbol::Object { .. }
+                                    | Symbol::Action { .. }
+                                    | Symbol::Ambiguous { .. }
+                                    | Symbol::Fact { .. }
+                            )
+                        })
+                        .cloned(),
+                );
+                for _ in 0..DCG_NEGATIVES {
+                    candidates.insert(complete[rng.random_range(0..complete.len())].clone());
+                }
+                candidates.extend(truth.iter().cloned());
+            }
+            stats.unreachable += truth.iter().filter(|s| !candidates.contains(s)).count();
+            for s in &candidates {
+                let mut f = features(&world, &view, s);
+                f.sort_unstable();
+                let entry = pooled.entry(f).or_insert((0.0, 0.0));
+                if truth.contains(s) {
+                    entry.0 += 1.0;
+                } else {
+                    entry.1 += 1.0;
+                }
+                stats.factors += 1;
+            }
+        }
+    }
+    let rows: Vec<(Vec<u32>, f64, f64)> = pooled.into_iter().map(|(f, (p, n))| (f, p, n)).collect();
+    stats.pooled_rows = rows.len();
+    let problem = Pooled { rows, l2: 0.01 };
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7);
+    let result = Executor::new(problem, solver)
+        .configure(|state| state.param(vec![0.0; DIMENSION]).max_iters(200))
+        .run()
+        .map_err(|e| ModelError::Training(e.to_string()))?;
+    stats.iterations = result.state().get_iter();
+    let weights = result
+        .state()
+        .get_best_param()
+        .cloned()
+        .ok_or_else(|| ModelError::Training("no parameters".into()))?;
+    Ok((Model { kind, weights }, stats))
+}
+
+/// Nodes of `t` in pre-order.
+pub fn preorder<'a>(t: &'a ParseTree, out: &mut Vec<&'a ParseTree>) {
+    out.push(t);
+    for c in &t.children {
+        preorder(c, out);
+    }
+}
+
+/// For each node in pre-order, the pre-order positions of its children.
+pub fn child_positions(t: &ParseTree, next: &mut usize, out: &mut Vec<Vec<usize>>) -> usize {
+    let me = *next;
+    *next += 1;
+    out.push(Vec::new());
+    let mut mine = Vec::new();
+    for c in &t.children {
+        mine.push(child_positions(c, next, out));
+    }
+    out[me] = mine;
+    me
+}
