@@ -15,6 +15,9 @@ use crate::model::{Model, ModelKind, TrainStats, infer, train};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::symbols::Symbol;
 
+/// Held-out instructions tested per split (the DCG takes tens of ms on each).
+pub const MAX_TEST: usize = 200;
+
 /// The outcome on one held-out instruction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trial {
@@ -190,4 +193,36 @@ pub fn test(model: &Model, parser: &Parser, worlds: &[CorpusWorld], ex: &Example
         searched: inference.searched,
         complete_space: inference.complete,
     })
+}
+
+/// The full evaluation: every fraction, `splits` random splits each, both models.
+pub fn run_all(
+    parser: &Parser,
+    worlds: &[CorpusWorld],
+    examples: &[Example],
+    fractions: &[f64],
+    splits: usize,
+    seed: u64,
+    mut progress: impl FnMut(usize, usize, &SplitResult),
+) -> Result<Vec<SplitResult>, ModelError> {
+    let total = fractions.len() * splits * 2;
+    let mut results = Vec::with_capacity(total);
+    for &fraction in fractions {
+        for split in 0..splits {
+            for kind in [ModelKind::Adcg, ModelKind::Dcg] {
+                let r = run_split(
+                    kind,
+                    parser,
+                    worlds,
+                    examples,
+                    fraction,
+                    split,
+                    seed.wrapping_mul(1000).wrapping_add(split as u64),
+                )?;
+                progress(results.len() + 1, total, &r);
+                results.push(r);
+            }
+        }
+    }
+    Ok(results)
 }

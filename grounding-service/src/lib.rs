@@ -22,6 +22,7 @@ pub mod grounder;
 pub mod lexicon;
 pub mod model;
 pub mod parse;
+pub mod report;
 pub mod scenario_world;
 pub mod semantics;
 pub mod service;

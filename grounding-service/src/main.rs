@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use grounding_service::corpus::{self, GeneratorConfig};
 use grounding_service::lexicon::Lexicon;
+use grounding_service::model::ModelKind;
 use grounding_service::{GroundingConfig, RuleGrounder};
 
 /// Grounds operators' utterances against the fleet's world model.
@@ -48,20 +49,30 @@ enum Command {
         #[arg(required = true, num_args = 1..)]
         utterances: Vec<String>,
     },
-    /// Train on part of the corpus and test on the rest, once per model (a quick check; the
-    /// full evaluation writes a report).
+    /// Evaluate the DCG and ADCG models (paper §5.1): train on 20 %…80 % of the corpus, test on
+    /// the rest, several random splits each; write a markdown report with SVG plots.
     Eval {
         /// Corpus directory.
         #[arg(long, default_value = "grounding-service/data/corpus")]
         corpus: PathBuf,
-        /// Fraction of the corpus to train on.
-        #[arg(long, default_value_t = 0.8)]
-        fraction: f64,
+        /// Random splits per training fraction.
+        #[arg(long, default_value_t = 10)]
+        splits: usize,
+        /// Training fractions.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0.2,0.3,0.4,0.5,0.6,0.7,0.8"
+        )]
+        fractions: Vec<f64>,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Print the first wrong phrase of up to this many failures.
-        #[arg(long, default_value_t = 0)]
-        show: usize,
+        /// Directory for grounding-eval.md and its plots.
+        #[arg(long, default_value = "docs")]
+        out: PathBuf,
+        /// Instead of the report: print up to this many wrong groundings at the last fraction.
+        #[arg(long)]
+        show: Option<usize>,
     },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
@@ -143,8 +154,10 @@ async fn main() -> anyhow::Result<()> {
         }
         Command::Eval {
             corpus: dir,
-            fraction,
+            splits,
+            fractions,
             seed,
+            out,
             show,
         } => {
             let open = |name: &str| {
@@ -158,32 +171,15 @@ async fn main() -> anyhow::Result<()> {
             let examples: Vec<corpus::Example> =
                 corpus::format::read_lines("instructions.jsonl", open("instructions.jsonl")?)?;
             let parser = parser_with(lexicon)?;
-            for kind in [
-                grounding_service::model::ModelKind::Adcg,
-                grounding_service::model::ModelKind::Dcg,
-            ] {
-                let r = grounding_service::eval::run_split(
-                    kind, &parser, &worlds, &examples, fraction, 0, seed,
-                )?;
-                let mean =
-                    r.trials.iter().map(|t| t.seconds).sum::<f64>() / r.trials.len().max(1) as f64;
-                println!(
-                    "{}: trained on {} ({} factors, {} pooled, {} unreachable, {} iterations) in {:.1} s; tested {}: root {:.1} %, complete {:.1} %, mean {:.2} ms",
-                    kind.name(),
-                    r.stats.instructions,
-                    r.stats.factors,
-                    r.stats.pooled_rows,
-                    r.stats.unreachable,
-                    r.stats.iterations,
-                    r.train_seconds,
-                    r.trials.len(),
-                    100.0 * r.root_accuracy(),
-                    100.0 * r.complete_accuracy(),
-                    1000.0 * mean
-                );
-                if show > 0 {
+            if fractions.iter().any(|f| !(0.0 < *f && *f < 1.0)) {
+                anyhow::bail!("--fractions must lie strictly between 0 and 1");
+            }
+            let last = fractions.last().copied().unwrap_or(0.8);
+            if let Some(show) = show {
+                for kind in [ModelKind::Adcg, ModelKind::Dcg] {
+                    println!("{}:", kind.name());
                     for (text, diffs) in grounding_service::eval::failures(
-                        kind, &parser, &worlds, &examples, fraction, seed, show,
+                        kind, &parser, &worlds, &examples, last, seed, show,
                     )? {
                         println!("  {text:?}");
                         for d in diffs {
@@ -194,7 +190,50 @@ async fn main() -> anyhow::Result<()> {
                         }
                     }
                 }
+                return Ok(());
             }
+            let results = grounding_service::eval::run_all(
+                &parser,
+                &worlds,
+                &examples,
+                &fractions,
+                splits,
+                seed,
+                |done, total, r| {
+                    let width = 30;
+                    let filled = done * width / total.max(1);
+                    eprint!(
+                        "\r[{}{}] {done}/{total} {} {:.0} % split {}: root {:.1} %, complete {:.1} %, trained in {:.1} s   ",
+                        "#".repeat(filled),
+                        ".".repeat(width - filled),
+                        r.kind.name(),
+                        100.0 * r.fraction,
+                        r.split + 1,
+                        100.0 * r.root_accuracy(),
+                        100.0 * r.complete_accuracy(),
+                        r.train_seconds
+                    );
+                },
+            )?;
+            eprintln!();
+            let command =
+                format!("cargo run --release -p grounding-service -- eval --splits {splits}");
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let (accuracy_svg, space_svg) = grounding_service::report::plots(&results);
+            let write = |name: &str, text: &str| {
+                let path = out.join(name);
+                std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+            };
+            write(
+                "grounding-eval.md",
+                &grounding_service::report::markdown(&results, splits, &command),
+            )?;
+            write("grounding-accuracy.svg", &accuracy_svg)?;
+            write("grounding-search-space.svg", &space_svg)?;
+            println!(
+                "report written to {}",
+                out.join("grounding-eval.md").display()
+            );
         }
         Command::Corpus {
             out,
