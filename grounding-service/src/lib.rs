@@ -19,6 +19,7 @@ pub mod corpus;
 pub mod eval;
 pub mod ground_cli;
 pub mod grounder;
+pub mod handwritten;
 pub mod lexicon;
 pub mod model;
 pub mod parse;

@@ -74,6 +74,15 @@ enum Command {
         #[arg(long)]
         show: Option<usize>,
     },
+    /// Ground the hand-written test set and report how many come out right.
+    Check {
+        /// The set [default: the shipped data/handwritten.toml].
+        #[arg(long)]
+        file: Option<PathBuf>,
+        /// Where the scenarios the cases name are.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+    },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
         /// Directory for worlds.jsonl and instructions.jsonl.
@@ -233,6 +242,28 @@ async fn main() -> anyhow::Result<()> {
             println!(
                 "report written to {}",
                 out.join("grounding-eval.md").display()
+            );
+        }
+        Command::Check { file, scenarios } => {
+            let text = match &file {
+                Some(path) => std::fs::read_to_string(path)
+                    .with_context(|| format!("reading {}", path.display()))?,
+                None => grounding_service::handwritten::DEFAULT_SET.to_string(),
+            };
+            let cases = grounding_service::handwritten::parse(&text)?;
+            let checked =
+                grounding_service::handwritten::check(&parser_with(lexicon)?, &cases, &scenarios)?;
+            let right = checked.iter().filter(|c| c.ok()).count();
+            for c in checked.iter().filter(|c| !c.ok()) {
+                println!(
+                    "wrong: {:?}: expected {:?}, got {:?}",
+                    c.said, c.expected, c.got
+                );
+            }
+            println!(
+                "{right} of {} hand-written instructions grounded right ({:.1} %)",
+                checked.len(),
+                100.0 * right as f64 / checked.len().max(1) as f64
             );
         }
         Command::Corpus {

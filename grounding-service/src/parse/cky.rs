@@ -7,6 +7,10 @@ use super::grammar::{Grammar, Sym};
 use super::tree::ParseTree;
 use crate::lexicon::Lexicon;
 
+/// Log-weight of every lexical item: reading "light pole" as one noun beats reading it as an
+/// adjective and a noun.
+const LEAF_COST: f64 = -0.1;
+
 #[derive(Debug, Clone, Copy)]
 enum Back {
     /// A lexicon reading: index into the chart's `lexical` list.
@@ -91,7 +95,10 @@ pub fn parse(
                             sense: entry.sense.clone(),
                         });
                         let back = Back::Lex(chart.lexical.len() - 1);
-                        chart.at_mut(i, j, tag).push(Item { score: 0.0, back });
+                        chart.at_mut(i, j, tag).push(Item {
+                            score: LEAF_COST,
+                            back,
+                        });
                     }
                 }
                 if let Some(nnp) = nnp
