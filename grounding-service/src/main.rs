@@ -74,6 +74,17 @@ enum Command {
         #[arg(long)]
         show: Option<usize>,
     },
+    /// Train the DCG and ADCG models on the whole corpus and write the model files.
+    Train {
+        /// Corpus directory.
+        #[arg(long, default_value = "grounding-service/data/corpus")]
+        corpus: PathBuf,
+        /// Directory for dcg.model and adcg.model.
+        #[arg(long, default_value = "grounding-service/data/models")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// Ground the hand-written test set and report how many come out right.
     Check {
         /// The set [default: the shipped data/handwritten.toml].
@@ -113,6 +124,21 @@ fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
         }
         None => Lexicon::shipped(),
     })
+}
+
+/// Reads a corpus directory's worlds and instructions.
+fn read_corpus(
+    dir: &std::path::Path,
+) -> anyhow::Result<(Vec<corpus::CorpusWorld>, Vec<corpus::Example>)> {
+    let open = |name: &str| {
+        let path = dir.join(name);
+        std::fs::File::open(&path)
+            .map(std::io::BufReader::new)
+            .with_context(|| format!("opening {}", path.display()))
+    };
+    let worlds = corpus::format::read_lines("worlds.jsonl", open("worlds.jsonl")?)?;
+    let examples = corpus::format::read_lines("instructions.jsonl", open("instructions.jsonl")?)?;
+    Ok((worlds, examples))
 }
 
 /// The shipped grammar over `lexicon`.
@@ -169,16 +195,7 @@ async fn main() -> anyhow::Result<()> {
             out,
             show,
         } => {
-            let open = |name: &str| {
-                let path = dir.join(name);
-                std::fs::File::open(&path)
-                    .map(std::io::BufReader::new)
-                    .with_context(|| format!("opening {}", path.display()))
-            };
-            let worlds: Vec<corpus::CorpusWorld> =
-                corpus::format::read_lines("worlds.jsonl", open("worlds.jsonl")?)?;
-            let examples: Vec<corpus::Example> =
-                corpus::format::read_lines("instructions.jsonl", open("instructions.jsonl")?)?;
+            let (worlds, examples) = read_corpus(&dir)?;
             let parser = parser_with(lexicon)?;
             if fractions.iter().any(|f| !(0.0 < *f && *f < 1.0)) {
                 anyhow::bail!("--fractions must lie strictly between 0 and 1");
@@ -243,6 +260,33 @@ async fn main() -> anyhow::Result<()> {
                 "report written to {}",
                 out.join("grounding-eval.md").display()
             );
+        }
+        Command::Train {
+            corpus: dir,
+            out,
+            seed,
+        } => {
+            let (worlds, examples) = read_corpus(&dir)?;
+            let parser = parser_with(lexicon)?;
+            let all: Vec<&corpus::Example> = examples.iter().collect();
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            for kind in [ModelKind::Adcg, ModelKind::Dcg] {
+                let started = std::time::Instant::now();
+                let (model, stats) =
+                    grounding_service::model::train(kind, &parser, &worlds, &all, seed)?;
+                let path = out.join(format!("{}.model", kind.name()));
+                std::fs::write(&path, model.to_bytes()?)
+                    .with_context(|| format!("writing {}", path.display()))?;
+                println!(
+                    "{}: {} instructions, {} factors, {} L-BFGS iterations, {:.1} s -> {}",
+                    kind.name(),
+                    stats.instructions,
+                    stats.factors,
+                    stats.iterations,
+                    started.elapsed().as_secs_f64(),
+                    path.display()
+                );
+            }
         }
         Command::Check { file, scenarios } => {
             let text = match &file {
