@@ -147,17 +147,7 @@ impl<'a> NodeView<'a> {
                 "right" => Some(Relation::Right),
                 _ => None,
             });
-            let pp_objects: Vec<usize> = children.get(1).map_or(vec![], |g| {
-                g.iter()
-                    .filter_map(|s| {
-                        if let Symbol::Object { id } = s {
-                            index(id)
-                        } else {
-                            None
-                        }
-                    })
-                    .collect()
-            });
+            let pp_objects: Vec<usize> = children.get(1).map(|g| objects_of(g)).unwrap_or_default();
             match (prep, side, pp_objects.as_slice()) {
                 (Some("from"), Some(Relation::Right), _) => from_right = true,
                 (Some("from"), _, _) => {}
