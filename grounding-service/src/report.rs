@@ -124,7 +124,7 @@ pub fn markdown(results: &[SplitResult], splits: usize, command: &str) -> String
     );
     let _ = writeln!(
         out,
-        "| objects | instructions | worlds | DCG (s) | ADCG (s) |\n|---|---|---|---|---|"
+        "| objects | trials (all splits) | worlds | DCG (s) | ADCG (s) |\n|---|---|---|---|---|"
     );
     let rows = bins(results, top);
     for (bin, n, w, ds, as_, ..) in &rows {
