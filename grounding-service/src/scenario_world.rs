@@ -3,7 +3,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use schemas::common::{Capability, Pose2, Vec2};
+use schemas::common::{Capability, Pose2};
 use schemas::world::{Belief, Category, Geometry, Source, WorldObject, WorldSnapshot};
 use sim_fleet::Scenario;
 use uuid::Uuid;
@@ -45,46 +45,37 @@ impl ScenarioWorld {
                     },
                 );
             }
-            objects.push(WorldObject {
-                id: uuid_for(&s.name, o.id.get_ref()),
-                category: Category::Object,
-                object_type: o.object_type.clone(),
-                subtype: o.subtype.clone(),
-                label: None,
-                pose: o.pose.into(),
-                velocity: Vec2::default(),
-                geometry: match &o.size {
-                    Some(sz) => Geometry::Box {
-                        length: sz.get_ref().x,
-                        width: sz.get_ref().y,
-                    },
-                    None => Geometry::Point,
+            let mut object = WorldObject::new(
+                uuid_for(&s.name, o.id.get_ref()),
+                Category::Object,
+                o.object_type.clone(),
+                o.pose.into(),
+                Source::Map,
+            );
+            object.subtype = o.subtype.clone();
+            object.geometry = match &o.size {
+                Some(sz) => Geometry::Box {
+                    length: sz.get_ref().x,
+                    width: sz.get_ref().y,
                 },
-                color: o.color.clone(),
-                properties,
-                source: Source::Map,
-                observations: 1,
-                updated_unix_ms: 0,
-                revision: 0,
-            });
+                None => Geometry::Point,
+            };
+            object.color = o.color.clone();
+            object.properties = properties;
+            object.observations = 1;
+            objects.push(object);
         }
         for p in &s.people {
-            objects.push(WorldObject {
-                id: uuid_for(&s.name, p.id.get_ref()),
-                category: Category::Person,
-                object_type: "person".into(),
-                subtype: None,
-                label: Some(p.id.get_ref().clone()),
-                pose: p.pose.into(),
-                velocity: Vec2::default(),
-                geometry: Geometry::Point,
-                color: None,
-                properties: BTreeMap::new(),
-                source: Source::Map,
-                observations: 1,
-                updated_unix_ms: 0,
-                revision: 0,
-            });
+            let mut person = WorldObject::new(
+                uuid_for(&s.name, p.id.get_ref()),
+                Category::Person,
+                "person",
+                p.pose.into(),
+                Source::Map,
+            );
+            person.label = Some(p.id.get_ref().clone());
+            person.observations = 1;
+            objects.push(person);
         }
         let mut ids = HashMap::new();
         for (id, uuid) in s

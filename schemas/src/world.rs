@@ -87,6 +87,33 @@ pub struct WorldObject {
 }
 
 impl WorldObject {
+    /// An object with nothing known but what it is and where: no label, no velocity, no
+    /// footprint, no colour, no property beliefs, revision 0 (the store assigns one).
+    pub fn new(
+        id: Uuid,
+        category: Category,
+        object_type: impl Into<String>,
+        pose: Pose2,
+        source: Source,
+    ) -> Self {
+        Self {
+            id,
+            category,
+            object_type: object_type.into(),
+            subtype: None,
+            label: None,
+            pose,
+            velocity: Vec2::default(),
+            geometry: Geometry::Point,
+            color: None,
+            properties: BTreeMap::new(),
+            source,
+            observations: 0,
+            updated_unix_ms: 0,
+            revision: 0,
+        }
+    }
+
     /// Whether robots must drive around this object.
     pub fn is_obstacle(&self) -> bool {
         match self.category {

@@ -358,25 +358,16 @@ impl Scenario {
         geometry: Geometry,
         color: Option<String>,
     ) -> WorldObject {
-        WorldObject {
-            id: Uuid::new_v5(
-                &Uuid::NAMESPACE_URL,
-                format!("fleet-map:{}:{id}", self.name).as_bytes(),
-            ),
-            category,
-            object_type: object_type.to_string(),
-            subtype,
-            label: Some(id.to_string()),
-            pose,
-            velocity: Vec2::default(),
-            geometry,
-            color,
-            properties: BTreeMap::new(),
-            source: Source::Map,
-            observations: 0,
-            updated_unix_ms: 0,
-            revision: 0,
-        }
+        let uuid = Uuid::new_v5(
+            &Uuid::NAMESPACE_URL,
+            format!("fleet-map:{}:{id}", self.name).as_bytes(),
+        );
+        let mut object = WorldObject::new(uuid, category, object_type, pose, Source::Map);
+        object.subtype = subtype;
+        object.label = Some(id.to_string());
+        object.geometry = geometry;
+        object.color = color;
+        object
     }
 }
 

@@ -2,7 +2,7 @@
 //! mean of position, new objects for what matches nothing. (Tracking with Kalman filters and
 //! optimal assignment replaces this in the world-model issue.)
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::HashSet;
 
 use schemas::common::{Pose2, Vec2};
 use schemas::sim::{Detection, Detections};
@@ -104,28 +104,25 @@ pub fn ingest(
 }
 
 fn new_object(d: &Detection, category: Category, robot: &str, now_unix_ms: u64) -> WorldObject {
-    WorldObject {
-        id: Uuid::new_v4(),
+    let pose = Pose2::new(d.position.x, d.position.y, 0.0);
+    let mut o = WorldObject::new(
+        Uuid::new_v4(),
         category,
-        object_type: d.object_type.clone(),
-        subtype: d.subtype.clone(),
-        label: None,
-        pose: Pose2::new(d.position.x, d.position.y, 0.0),
-        velocity: Vec2::default(),
-        geometry: match d.size {
-            Some(s) => Geometry::Box {
-                length: s.x,
-                width: s.y,
-            },
-            None => Geometry::Point,
-        },
-        color: d.color.clone(),
-        properties: BTreeMap::new(),
-        source: Source::Robot(robot.to_string()),
-        observations: 1,
-        updated_unix_ms: now_unix_ms,
-        revision: 0,
+        d.object_type.clone(),
+        pose,
+        Source::Robot(robot.to_string()),
+    );
+    o.subtype = d.subtype.clone();
+    if let Some(s) = d.size {
+        o.geometry = Geometry::Box {
+            length: s.x,
+            width: s.y,
+        };
     }
+    o.color = d.color.clone();
+    o.observations = 1;
+    o.updated_unix_ms = now_unix_ms;
+    o
 }
 
 #[cfg(test)]
