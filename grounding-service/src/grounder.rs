@@ -498,28 +498,14 @@ fn article(word: &str) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::common::{Pose2, Vec2};
+    use schemas::common::Pose2;
     use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
-    use schemas::world::{Category, Geometry, Source, WorldObject};
-    use std::collections::BTreeMap;
+    use schemas::world::{Category, Source, WorldObject};
 
     fn obj(t: &str, cat: Category, label: Option<&str>, x: f64, y: f64) -> WorldObject {
-        WorldObject {
-            id: Uuid::new_v4(),
-            category: cat,
-            object_type: t.into(),
-            subtype: None,
-            label: label.map(str::to_string),
-            pose: Pose2::new(x, y, 0.0),
-            velocity: Vec2::default(),
-            geometry: Geometry::Point,
-            color: None,
-            properties: BTreeMap::new(),
-            source: Source::Map,
-            observations: 1,
-            updated_unix_ms: 0,
-            revision: 1,
-        }
+        let mut o = WorldObject::new(Uuid::new_v4(), cat, t, Pose2::new(x, y, 0.0), Source::Map);
+        o.label = label.map(str::to_string);
+        o
     }
 
     fn world(objects: Vec<WorldObject>) -> WorldSnapshot {

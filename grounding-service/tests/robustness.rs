@@ -6,27 +6,20 @@
 use grounding_service::parse::Parser;
 use grounding_service::{Grounder, RuleGrounder};
 use proptest::prelude::*;
-use schemas::common::{Pose2, Vec2};
+use schemas::common::Pose2;
 use schemas::grounding::{DialogueContext, GroundRequest, Grounding, RobotContext};
-use schemas::world::{Category, Geometry, Source, WorldObject, WorldSnapshot};
+use schemas::world::{Category, Source, WorldObject, WorldSnapshot};
 use uuid::Uuid;
 
 fn world() -> WorldSnapshot {
-    let obj = |t: &str, x: f64, y: f64| WorldObject {
-        id: Uuid::new_v4(),
-        category: Category::Object,
-        object_type: t.into(),
-        subtype: None,
-        label: None,
-        pose: Pose2::new(x, y, 0.0),
-        velocity: Vec2::default(),
-        geometry: Geometry::Point,
-        color: None,
-        properties: Default::default(),
-        source: Source::Map,
-        observations: 1,
-        updated_unix_ms: 0,
-        revision: 1,
+    let obj = |t: &str, x: f64, y: f64| {
+        WorldObject::new(
+            Uuid::new_v4(),
+            Category::Object,
+            t,
+            Pose2::new(x, y, 0.0),
+            Source::Map,
+        )
     };
     WorldSnapshot {
         revision: 1,

@@ -251,28 +251,20 @@ pub(crate) mod tests {
     use super::*;
     use schemas::common::Pose2;
     use schemas::world::{Category, Source};
-    use std::collections::BTreeMap;
 
     pub(crate) fn barrel(x: f64, y: f64) -> WorldObject {
-        WorldObject {
-            id: Uuid::new_v4(),
-            category: Category::Object,
-            object_type: "barrel".into(),
-            subtype: None,
-            label: None,
-            pose: Pose2::new(x, y, 0.0),
-            velocity: Vec2::default(),
-            geometry: Geometry::Box {
-                length: 0.6,
-                width: 0.6,
-            },
-            color: None,
-            properties: BTreeMap::new(),
-            source: Source::Map,
-            observations: 1,
-            updated_unix_ms: 0,
-            revision: 1,
-        }
+        let mut o = WorldObject::new(
+            Uuid::new_v4(),
+            Category::Object,
+            "barrel",
+            Pose2::new(x, y, 0.0),
+            Source::Map,
+        );
+        o.geometry = Geometry::Box {
+            length: 0.6,
+            width: 0.6,
+        };
+        o
     }
 
     #[test]

@@ -83,26 +83,17 @@ impl WorldMirror {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::common::{Pose2, Vec2};
-    use schemas::world::{Category, Geometry, Source};
+    use schemas::common::Pose2;
+    use schemas::world::{Category, Source};
 
     fn obj(n: u128) -> WorldObject {
-        WorldObject {
-            id: Uuid::from_u128(n),
-            category: Category::Object,
-            object_type: "cone".into(),
-            subtype: None,
-            label: None,
-            pose: Pose2::default(),
-            velocity: Vec2::default(),
-            geometry: Geometry::Point,
-            color: None,
-            properties: Default::default(),
-            source: Source::Map,
-            observations: 1,
-            updated_unix_ms: 0,
-            revision: 0,
-        }
+        WorldObject::new(
+            Uuid::from_u128(n),
+            Category::Object,
+            "cone",
+            Pose2::default(),
+            Source::Map,
+        )
     }
 
     fn change(revision: u64, n: u128) -> WorldChange {

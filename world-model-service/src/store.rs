@@ -172,22 +172,13 @@ pub(crate) mod tests {
     use schemas::world::Source;
 
     pub(crate) fn object(t: &str, x: f64, y: f64) -> WorldObject {
-        WorldObject {
-            id: Uuid::new_v4(),
-            category: Category::Object,
-            object_type: t.into(),
-            subtype: None,
-            label: None,
-            pose: Pose2::new(x, y, 0.0),
-            velocity: Vec2::default(),
-            geometry: Geometry::Point,
-            color: None,
-            properties: BTreeMap::new(),
-            source: Source::Map,
-            observations: 1,
-            updated_unix_ms: 0,
-            revision: 0,
-        }
+        WorldObject::new(
+            Uuid::new_v4(),
+            Category::Object,
+            t,
+            Pose2::new(x, y, 0.0),
+            Source::Map,
+        )
     }
 
     #[test]
