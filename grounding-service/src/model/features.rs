@@ -1,97 +1,98 @@
 //! Features of one factor: language (the phrase's label and words) × grounding (the symbol's
 //! kind and attribute) × world (orderings, memberships, child matches), hashed into a fixed
 //! weight vector.
+//!
+//! A factor's features come in two parts. The *base* features depend on the symbol only
+//! through its kind, attribute and whether a child expressed it, so a phrase's score for them
+//! is shared by many symbols (every action on every target); the DCG computes it once per
+//! phrase and kind. The *specific* features read the symbol's referent against the phrase's
+//! orderings and children.
 
+use super::keys::{Referent, SymbolKeys, key, relation_name};
 use super::view::NodeView;
-use crate::semantics::symbols::Symbol;
-use crate::semantics::world::GroundingWorld;
+use crate::semantics::symbols::{ActionKind, Symbol};
 
 /// Size of the hashed feature space (2^18 weights).
 pub const DIMENSION: usize = 1 << 18;
 
-/// FNV-1a over the parts of a feature.
-fn hash(parts: &[&str]) -> u32 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for b in p.bytes().chain(std::iter::once(0x1f)) {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
+/// A feature's index from its template's key and its parts.
+fn hash(parts: &[u64]) -> u32 {
+    let mut h: u64 = 0x243f_6a88_85a3_08d3;
+    for &p in parts {
+        h = (h.rotate_left(5) ^ p).wrapping_mul(0x517c_c1b7_2722_0a95);
     }
-    (h % DIMENSION as u64) as u32
+    h ^= h >> 29;
+    h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    ((h >> 32) % DIMENSION as u64) as u32
 }
 
-fn b(v: bool) -> &'static str {
-    if v { "1" } else { "0" }
+const fn b(v: bool) -> u64 {
+    if v { 1 } else { 0 }
 }
 
-/// The symbol's kind and main attribute, as strings.
-fn describe(world: &GroundingWorld, s: &Symbol) -> (&'static str, String) {
-    match s {
-        Symbol::Object { id } => (
-            "object",
-            world
-                .things
-                .iter()
-                .find(|t| &t.id == id)
-                .map_or_else(String::new, |t| t.class.clone()),
-        ),
-        Symbol::ObjectType { class } => ("type", class.clone()),
-        Symbol::Relation { relation } => ("relation", format!("{relation:?}").to_lowercase()),
-        Symbol::Property { name } => ("property", name.clone()),
-        Symbol::Ordinal { n } => ("ordinal", n.to_string()),
-        Symbol::Count { n } => ("count", n.to_string()),
-        Symbol::ActionType { action } => ("action_type", format!("{action:?}").to_lowercase()),
-        Symbol::Modifier { modifier } => ("modifier", format!("{modifier:?}").to_lowercase()),
-        Symbol::Sequence { sequencing } => ("sequence", format!("{sequencing:?}").to_lowercase()),
-        Symbol::Speaker => ("speaker", String::new()),
-        Symbol::Addressee => ("addressee", String::new()),
-        Symbol::Action { action, .. } => ("action", format!("{action:?}").to_lowercase()),
-        Symbol::Ambiguous { action, .. } => ("ambiguous", format!("{action:?}").to_lowercase()),
-        Symbol::Fact { property, .. } => ("fact", property.clone()),
-    }
-}
+const BIAS: u64 = key("bias");
+const UNION_CLASS: u64 = key("union+class");
+const HEAD: u64 = key("head");
+const UNION: u64 = key("union");
+const MATCH: u64 = key("match");
+const MATCH_UNION: u64 = key("match+union");
+const LEX: u64 = key("lex");
+const LEAF_MATCH: u64 = key("leafmatch");
+const OBJ: u64 = key("obj");
+const OBJ_ALL: u64 = key("obj-all");
+const SEL: u64 = key("sel");
+const ORD: u64 = key("ord");
+const CNT: u64 = key("cnt");
+const LANDMARK: u64 = key("lm");
+const NO_SELECTOR: u64 = key("nosel");
+const LEAF_CLASS: u64 = key("leafcls");
+const ACT: u64 = key("act");
+const ACT_KIND: u64 = key("act-kind");
+const AMBIGUOUS: u64 = key("amb");
+const FACT: u64 = key("fact");
 
-/// The sense a word would have for this attribute ("pick_up" ↔ "pickup", relations by name).
-fn normalise(s: &str) -> String {
-    s.replace('_', "")
-}
-
-/// Hashed feature indices of one (phrase, symbol) factor.
-pub fn features(world: &GroundingWorld, v: &NodeView, s: &Symbol) -> Vec<u32> {
-    let (kind, attr) = describe(world, s);
-    let label = v.label;
-    let in_union = v.union.contains(s);
-    let sense_match = v
-        .words
-        .iter()
-        .any(|(_, w)| normalise(w) == normalise(&attr));
-    let mut f = vec![
-        hash(&["bias", label, kind]),
-        hash(&["union+class", label, kind, b(in_union), b(v.has_class)]),
-        hash(&["head", label, kind, &attr, v.head]),
-        hash(&["union", label, kind, b(in_union)]),
-        hash(&["match", label, kind, b(sense_match)]),
-        hash(&["match+union", label, kind, b(sense_match), b(in_union)]),
-    ];
-    if let Some(sense) = v.sense {
-        f.push(hash(&["lex", label, sense, kind, &attr]));
-        f.push(hash(&[
-            "leafmatch",
+/// Features that depend on the symbol only through its kind, attribute and `in_union`.
+pub fn base_features(v: &NodeView, k: &SymbolKeys, in_union: bool, out: &mut Vec<u32>) {
+    let label = v.keys.label;
+    let sense_match = v.keys.word_plain.contains(&k.attr_plain);
+    out.extend([
+        hash(&[BIAS, label, k.kind]),
+        hash(&[UNION_CLASS, label, k.kind, b(in_union), b(v.has_class)]),
+        hash(&[HEAD, label, k.kind, k.attr, v.keys.head]),
+        hash(&[UNION, label, k.kind, b(in_union)]),
+        hash(&[MATCH, label, k.kind, b(sense_match)]),
+        hash(&[MATCH_UNION, label, k.kind, b(sense_match), b(in_union)]),
+    ]);
+    if let Some((sense, sense_plain)) = v.keys.sense {
+        out.push(hash(&[LEX, label, sense, k.kind, k.attr]));
+        out.push(hash(&[
+            LEAF_MATCH,
             label,
-            kind,
-            b(normalise(sense) == normalise(&attr)),
+            k.kind,
+            b(sense_plain == k.attr_plain),
         ]));
     }
-    let index = |id: &str| world.things.iter().position(|t| t.id == id);
+}
+
+/// Features that read the symbol's referent against the phrase.
+pub fn specific_features(
+    v: &NodeView,
+    k: &SymbolKeys,
+    s: &Symbol,
+    in_union: bool,
+    out: &mut Vec<u32>,
+) {
+    let label = v.keys.label;
     match s {
-        Symbol::Object { id } => {
-            let Some(o) = index(id) else { return f };
+        Symbol::Object { .. } => {
+            let Referent::Thing(o) = k.referent else {
+                return;
+            };
             let named = v.named.contains(&o);
             let unique = named && v.named.len() == 1;
-            f.push(hash(&["obj", label, b(in_union), b(named), b(unique)]));
-            f.push(hash(&[
-                "obj-all",
+            out.push(hash(&[OBJ, label, b(in_union), b(named), b(unique)]));
+            out.push(hash(&[
+                OBJ_ALL,
                 label,
                 b(v.named_all.contains(&o)),
                 b(!v.properties.is_empty()),
@@ -99,111 +100,152 @@ pub fn features(world: &GroundingWorld, v: &NodeView, s: &Symbol) -> Vec<u32> {
             let mut any_selector = false;
             for (r, picked) in &v.selected {
                 any_selector = true;
-                let rel = format!("{r:?}");
-                f.push(hash(&["sel", label, &rel, b(picked.contains(&o))]));
+                out.push(hash(&[
+                    SEL,
+                    label,
+                    key(relation_name(*r)),
+                    b(picked.contains(&o)),
+                ]));
             }
             if let Some(p) = v.ordinal_pick {
                 any_selector = true;
-                f.push(hash(&["ord", label, b(p == o)]));
+                out.push(hash(&[ORD, label, b(p == o)]));
             }
             if !v.count_pick.is_empty() {
                 any_selector = true;
-                f.push(hash(&["cnt", label, b(v.count_pick.contains(&o))]));
+                out.push(hash(&[CNT, label, b(v.count_pick.contains(&o))]));
             }
             if let Some((r, picked)) = v.landmark_pick {
                 any_selector = true;
-                f.push(hash(&[
-                    "lm",
+                out.push(hash(&[
+                    LANDMARK,
                     label,
-                    &format!("{r:?}"),
+                    key(relation_name(r)),
                     b(picked == Some(o)),
                 ]));
             }
-            f.push(hash(&[
-                "nosel",
+            out.push(hash(&[
+                NO_SELECTOR,
                 label,
                 b(any_selector),
                 b(named),
                 b(in_union),
             ]));
-            if let Some(sense) = v.sense {
-                f.push(hash(&[
-                    "leafcls",
+            if let Some((sense, _)) = v.keys.sense {
+                out.push(hash(&[
+                    LEAF_CLASS,
                     label,
-                    b(world.things[o].class == sense),
-                    b(world.things[o].label.as_deref() == Some(sense)),
+                    b(k.attr == sense),
+                    b(k.extra == sense),
                 ]));
             }
         }
-        Symbol::Action {
-            action,
-            target,
-            relation,
-        } => {
-            let target_ok = match target {
-                Some(t) if *t == world.speaker => v.speaker_in_children,
-                Some(t) => {
-                    index(t).is_some_and(|i| v.child_objects.contains(&i))
-                        && v.child_objects.len() == 1
-                }
-                None => v.child_objects.is_empty() && !v.speaker_in_children,
-            };
-            let relation_ok = *relation == v.goal_relation;
-            let modifying = v
-                .actions
-                .contains(&crate::semantics::symbols::ActionKind::Navigate)
-                && v.union.iter().any(|s| matches!(s, Symbol::Modifier { .. }));
-            let action_ok = match action {
-                crate::semantics::symbols::ActionKind::Modify => {
-                    modifying && v.child_objects.is_empty()
-                }
-                a => v.actions.contains(a),
-            };
-            f.push(hash(&[
-                "act",
+        Symbol::Action { target, .. } => {
+            let [action_ok, target_ok, relation_ok] = action_flags(v, k, s);
+            out.push(hash(&[
+                ACT,
                 label,
                 b(action_ok),
                 b(target_ok),
                 b(relation_ok),
             ]));
-            f.push(hash(&["act-kind", label, &attr, b(target.is_some())]));
+            out.push(hash(&[ACT_KIND, label, k.attr, b(target.is_some())]));
         }
-        Symbol::Ambiguous { action, class } => {
-            let several = v.child_objects.len() > 1
-                && v.child_objects
-                    .iter()
-                    .all(|&i| world.things[i].class == *class);
-            f.push(hash(&[
-                "amb",
-                label,
-                b(v.actions.contains(action)),
-                b(several),
-            ]));
+        Symbol::Ambiguous { .. } => {
+            let [acts, several] = ambiguity_flags(v, k, s);
+            out.push(hash(&[AMBIGUOUS, label, b(acts), b(several)]));
         }
-        Symbol::Fact {
-            object,
-            property,
-            value,
-        } => {
-            let subject = index(object).is_some_and(|i| v.first_child_objects == [i])
-                || (object == &world.robot && v.union.contains(&Symbol::Addressee))
-                || (object == &world.speaker && v.union.contains(&Symbol::Speaker));
-            let stated = v.predicate.iter().any(|w| w == property)
-                || (property == "location" && v.words.iter().any(|(_, w)| *w == "location"))
-                || (property == "role" && v.words.iter().any(|(_, w)| *w == "commander"));
-            let value_ok = match value.as_str() {
-                "true" => !v.negated,
-                "false" => v.negated,
-                name => {
-                    v.union
-                        .iter()
-                        .any(|s| matches!(s, Symbol::Object { id } if id == name))
-                        || v.words.iter().any(|(_, w)| *w == name)
-                }
-            };
-            f.push(hash(&["fact", label, b(subject), b(stated), b(value_ok)]));
+        Symbol::Fact { .. } => {
+            let [subject, stated, value_ok] = fact_flags(v, k);
+            out.push(hash(&[FACT, label, b(subject), b(stated), b(value_ok)]));
         }
         _ => {}
     }
-    f
+}
+
+/// Whether an action fits the phrase's verbs, its target the children's one referent, and
+/// its relation theirs.
+fn action_flags(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> [bool; 3] {
+    let Symbol::Action {
+        action, relation, ..
+    } = s
+    else {
+        return [false; 3];
+    };
+    let target_ok = match k.referent {
+        Referent::Speaker => v.speaker_in_children,
+        Referent::Thing(i) => v.child_objects.len() == 1 && v.child_objects[0] == i,
+        Referent::None => v.child_objects.is_empty() && !v.speaker_in_children,
+        Referent::Robot | Referent::Unknown => false,
+    };
+    let relation_ok = *relation == v.goal_relation;
+    let action_ok = match action {
+        ActionKind::Modify => v.keys.modifying && v.child_objects.is_empty(),
+        a => v.actions.contains(a),
+    };
+    [action_ok, target_ok, relation_ok]
+}
+
+/// Whether an ambiguity's action is the phrase's and its class that of several children.
+fn ambiguity_flags(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> [bool; 2] {
+    let Symbol::Ambiguous { action, .. } = s else {
+        return [false; 2];
+    };
+    [
+        v.actions.contains(action),
+        v.keys.child_class == Some(k.extra),
+    ]
+}
+
+/// Whether a fact's subject, property and value are what the phrase states.
+fn fact_flags(v: &NodeView, k: &SymbolKeys) -> [bool; 3] {
+    let subject = match k.referent {
+        Referent::Thing(i) => v.first_child_objects.len() == 1 && v.first_child_objects[0] == i,
+        Referent::Robot => v.keys.addressee_in_union,
+        Referent::Speaker => v.speaker_in_children,
+        Referent::None | Referent::Unknown => false,
+    };
+    let stated = v.keys.predicate.contains(&k.attr)
+        || (k.fact.location && v.keys.says_location)
+        || (k.fact.role && v.keys.says_commander);
+    let value_ok = match k.fact.truth {
+        Some(true) => !v.negated,
+        Some(false) => v.negated,
+        None => v.keys.union_objects.contains(&k.extra) || v.keys.words.contains(&k.extra),
+    };
+    [subject, stated, value_ok]
+}
+
+/// Bits that, with the symbol's kind, attribute and `in_union`, determine every feature of
+/// its factor; `None` for objects, whose features read orderings of the world. Symbols with
+/// equal signatures in one phrase have equal logits, which the DCG shares.
+pub fn signature(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> Option<u8> {
+    let bits = |flags: &[bool]| {
+        flags
+            .iter()
+            .enumerate()
+            .fold(0u8, |m, (i, &f)| m | (u8::from(f) << i))
+    };
+    match s {
+        Symbol::Object { .. } => None,
+        Symbol::Action { target, .. } => {
+            let flags = action_flags(v, k, s);
+            Some(bits(&flags) | (u8::from(target.is_some()) << 3))
+        }
+        Symbol::Ambiguous { .. } => Some(bits(&ambiguity_flags(v, k, s))),
+        Symbol::Fact { .. } => Some(bits(&fact_flags(v, k))),
+        _ => Some(0),
+    }
+}
+
+/// How many distinct values [`signature`] takes.
+pub const SIGNATURES: usize = 16;
+
+/// Every feature of one (phrase, symbol) factor.
+pub fn features(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> Vec<u32> {
+    let in_union = v.contains(k, s);
+    let mut out = Vec::with_capacity(16);
+    base_features(v, k, in_union, &mut out);
+    specific_features(v, k, s, in_union, &mut out);
+    out
 }

@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::features::{DIMENSION, features};
+use super::keys::{SymbolKeys, WorldIndex};
 use super::space;
 use super::view::NodeView;
 use crate::corpus::{CorpusWorld, Example};
@@ -36,7 +37,9 @@ impl ModelKind {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
     pub kind: ModelKind,
-    pub weights: Vec<f64>,
+    /// Single precision, as the model file keeps them: half the memory, so that the weights
+    /// a phrase reads stay in cache.
+    pub weights: Vec<f32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -55,9 +58,16 @@ pub enum ModelError {
 }
 
 impl Model {
+    /// The log-odds the features give.
+    pub fn logit(&self, feats: &[u32]) -> f64 {
+        feats
+            .iter()
+            .map(|&f| f64::from(self.weights[f as usize]))
+            .sum()
+    }
+
     pub fn probability(&self, feats: &[u32]) -> f64 {
-        let z: f64 = feats.iter().map(|&f| self.weights[f as usize]).sum();
-        1.0 / (1.0 + (-z).exp())
+        1.0 / (1.0 + (-self.logit(feats)).exp())
     }
 
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
@@ -66,7 +76,7 @@ impl Model {
             .iter()
             .enumerate()
             .filter(|(_, w)| w.abs() > 1e-6)
-            .map(|(i, w)| (i as u32, *w as f32))
+            .map(|(i, w)| (i as u32, *w))
             .collect();
         postcard::to_allocvec(&ModelFile {
             kind: self.kind,
@@ -83,7 +93,7 @@ impl Model {
             let slot = weights
                 .get_mut(i as usize)
                 .ok_or_else(|| ModelError::Format(format!("feature {i} out of range")))?;
-            *slot = f64::from(w);
+            *slot = w;
         }
         Ok(Model {
             kind: file.kind,
@@ -163,6 +173,7 @@ pub fn train(
             continue;
         };
         let world = cw.grounding_world();
+        let index = WorldIndex::new(&world);
         let parsed = parser.parse(&ex.text, &world.names());
         let Some(tree) = parsed.trees.first().map(ParseTree::simplified) else {
             stats.parse_mismatches += 1;
@@ -217,7 +228,7 @@ pub fn train(
             }
             stats.unreachable += truth.iter().filter(|s| !candidates.contains(s)).count();
             for s in &candidates {
-                let mut f = features(&world, &view, s);
+                let mut f = features(&view, &SymbolKeys::new(&index, s), s);
                 f.sort_unstable();
                 let entry = pooled.entry(f).or_insert((0.0, 0.0));
                 if truth.contains(s) {
@@ -243,6 +254,7 @@ pub fn train(
         .get_best_param()
         .cloned()
         .ok_or_else(|| ModelError::Training("no parameters".into()))?;
+    let weights = weights.into_iter().map(|w| w as f32).collect();
     Ok((Model { kind, weights }, stats))
 }
 

@@ -6,14 +6,18 @@
 //! and children already expressed.
 //!
 //! - [`view`]: what a factor sees of a phrase.
+//! - [`keys`]: integer keys of the strings features are made of.
 //! - [`features`]: hashed language × grounding × world features.
 //! - [`space`]: the complete and the adaptive symbol spaces.
 //! - [`loglinear`]: the weights, training by L-BFGS, model files.
 //! - [`infer`]: beam inference and its search-space counts.
+//! - [`reading`]: an utterance's meaning from the phrases' groundings.
 
 pub mod features;
 pub mod infer;
+pub mod keys;
 pub mod loglinear;
+pub mod reading;
 pub mod space;
 pub mod view;
 

@@ -64,7 +64,8 @@ const PROPERTIES: [&str; 16] = [
     "commander",
 ];
 
-fn primitives(world: &GroundingWorld) -> Vec<Symbol> {
+/// The world's objects and classes.
+fn things(world: &GroundingWorld) -> Vec<Symbol> {
     let mut s: Vec<Symbol> = world
         .things
         .iter()
@@ -74,38 +75,72 @@ fn primitives(world: &GroundingWorld) -> Vec<Symbol> {
     s.extend(classes.iter().map(|c| Symbol::ObjectType {
         class: c.to_string(),
     }));
-    s.extend(
-        RELATIONS
-            .iter()
-            .map(|&relation| Symbol::Relation { relation }),
-    );
+    s
+}
+
+/// The symbols a word can name whatever the world: relations, properties, numbers, actions,
+/// manners, orderings, the speaker and the addressee.
+fn word_symbols() -> Vec<Symbol> {
+    let mut s: Vec<Symbol> = RELATIONS
+        .iter()
+        .map(|&relation| Symbol::Relation { relation })
+        .collect();
     s.extend(PROPERTIES.iter().map(|p| Symbol::Property {
         name: p.to_string(),
     }));
     s.extend((1..=5).map(|n| Symbol::Ordinal { n }));
     s.extend((2..=5).map(|n| Symbol::Count { n }));
     s.extend(ACTIONS.iter().map(|&action| Symbol::ActionType { action }));
-    s.extend(
-        [
-            Modifier::Quickly,
-            Modifier::Slowly,
-            Modifier::Covertly,
-            Modifier::Carefully,
-        ]
-        .map(|modifier| Symbol::Modifier { modifier }),
-    );
-    s.extend(
-        [Sequencing::Then, Sequencing::First, Sequencing::Instead]
-            .map(|sequencing| Symbol::Sequence { sequencing }),
-    );
+    s.extend(MODIFIERS.map(|modifier| Symbol::Modifier { modifier }));
+    s.extend(SEQUENCINGS.map(|sequencing| Symbol::Sequence { sequencing }));
     s.push(Symbol::Speaker);
     s.push(Symbol::Addressee);
     s
 }
 
+const MODIFIERS: [Modifier; 4] = [
+    Modifier::Quickly,
+    Modifier::Slowly,
+    Modifier::Covertly,
+    Modifier::Carefully,
+];
+const SEQUENCINGS: [Sequencing; 3] = [Sequencing::Then, Sequencing::First, Sequencing::Instead];
+
+/// How many symbols [`complete`] holds, without building them.
+pub fn complete_len(world: &GroundingWorld) -> usize {
+    let n = world.things.len();
+    let classes = world
+        .things
+        .iter()
+        .map(|t| t.class.as_str())
+        .collect::<BTreeSet<_>>()
+        .len();
+    let waypoints = world
+        .things
+        .iter()
+        .filter(|t| t.class == "waypoint")
+        .count();
+    let words = RELATIONS.len()
+        + PROPERTIES.len()
+        + 5
+        + 4
+        + ACTIONS.len()
+        + MODIFIERS.len()
+        + SEQUENCINGS.len()
+        + 2;
+    let facts = n * (PROPERTIES.len() - 1) * 2 + waypoints + 1;
+    n + classes
+        + words
+        + ACTIONS.len() * (n + 2) * GOAL_RELATIONS.len()
+        + ACTIONS.len() * classes
+        + facts
+}
+
 /// Every symbol the world allows: the DCG searches all of them for every phrase.
 pub fn complete(world: &GroundingWorld) -> Vec<Symbol> {
-    let mut s = primitives(world);
+    let mut s = Vec::with_capacity(complete_len(world));
+    s.extend(things(world));
+    s.extend(word_symbols());
     let targets: Vec<Option<String>> = std::iter::once(None)
         .chain(std::iter::once(Some(world.speaker.clone())))
         .chain(world.things.iter().map(|t| Some(t.id.clone())))
@@ -182,10 +217,7 @@ pub fn adaptive(world: &GroundingWorld, v: &NodeView) -> Vec<Symbol> {
             _ => {}
         }
     }
-    for p in primitives(world)
-        .into_iter()
-        .filter(|p| !matches!(p, Symbol::Object { .. } | Symbol::ObjectType { .. }))
-    {
+    for p in word_symbols() {
         let named = match &p {
             Symbol::Relation { relation } => {
                 v.relations.contains(relation)
@@ -288,4 +320,34 @@ pub fn adaptive(world: &GroundingWorld, v: &NodeView) -> Vec<Symbol> {
         });
     }
     s.into_iter().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::semantics::world::Thing;
+    use schemas::common::Vec2;
+    use schemas::world::Category;
+
+    #[test]
+    fn the_complete_space_is_counted_as_it_is_built() {
+        let thing = |id: &str, class: &str| Thing {
+            id: id.into(),
+            class: class.into(),
+            category: Category::Object,
+            position: Vec2::new(1.0, 0.0),
+            label: (class == "waypoint").then(|| id.to_string()),
+            color: None,
+            properties: Default::default(),
+        };
+        let mut world = GroundingWorld::default();
+        assert_eq!(complete_len(&world), complete(&world).len());
+        world.things = vec![
+            thing("b1", "barrel"),
+            thing("b2", "barrel"),
+            thing("alpha", "waypoint"),
+            thing("c1", "cone"),
+        ];
+        assert_eq!(complete_len(&world), complete(&world).len());
+    }
 }

@@ -8,6 +8,8 @@ use crate::semantics::interpret::Interpreter;
 use crate::semantics::symbols::{ActionKind, Relation, Symbol};
 use crate::semantics::world::GroundingWorld;
 
+use super::keys::{SymbolKeys, fingerprint, key, plain_key, variant_bit};
+
 /// One phrase, with its children's groundings fixed.
 pub struct NodeView<'a> {
     pub label: &'a str,
@@ -44,6 +46,35 @@ pub struct NodeView<'a> {
     pub has_class: bool,
     /// The phrase's head word sense: its last noun, or its verb.
     pub head: &'a str,
+    /// The same, as keys, and what features ask of the phrase as a whole.
+    pub keys: ViewKeys,
+}
+
+/// A phrase's strings as keys, computed once per phrase for every factor to share.
+pub struct ViewKeys {
+    pub label: u64,
+    pub head: u64,
+    /// A leaf's sense: its key and its key without underscores.
+    pub sense: Option<(u64, u64)>,
+    /// Keys of the senses of every word.
+    pub words: Vec<u64>,
+    /// The same without underscores.
+    pub word_plain: Vec<u64>,
+    /// Keys of the ids of the objects the children expressed.
+    pub union_objects: Vec<u64>,
+    /// Keys of the predicate's senses.
+    pub predicate: Vec<u64>,
+    /// Which symbol variants the union holds (see [`variant_bit`]).
+    pub union_variants: u16,
+    /// Fingerprints of the union's symbols, sorted.
+    pub union_prints: Vec<u64>,
+    /// A navigation with a manner and nothing to go to: "go covertly".
+    pub modifying: bool,
+    pub addressee_in_union: bool,
+    /// The class every child object shares, when the children expressed several objects.
+    pub child_class: Option<u64>,
+    pub says_location: bool,
+    pub says_commander: bool,
 }
 
 fn is_class_noun(sense: &str) -> bool {
@@ -220,7 +251,41 @@ impl<'a> NodeView<'a> {
             .find(|(t, _)| matches!(*t, "NN" | "NNS" | "NNP"))
             .or_else(|| words.iter().find(|(t, _)| *t == "VB"))
             .map_or("-", |(_, s)| *s);
+        let keys = ViewKeys {
+            label: key(&node.label),
+            head: key(head),
+            sense: node.word.as_ref().map(|(_, s)| (key(s), plain_key(s))),
+            words: words.iter().map(|(_, w)| key(w)).collect(),
+            word_plain: words.iter().map(|(_, w)| plain_key(w)).collect(),
+            union_objects: child_objects
+                .iter()
+                .map(|&i| key(&world.things[i].id))
+                .collect(),
+            predicate: predicate.iter().map(|p| key(p)).collect(),
+            union_variants: union.iter().fold(0, |m, s| m | variant_bit(s)),
+            union_prints: {
+                let mut prints: Vec<u64> = union.iter().map(fingerprint).collect();
+                prints.sort_unstable();
+                prints
+            },
+            modifying: actions.contains(&ActionKind::Navigate)
+                && union.iter().any(|s| matches!(s, Symbol::Modifier { .. })),
+            addressee_in_union: union.contains(&Symbol::Addressee),
+            child_class: match child_objects.as_slice() {
+                [first, _, ..] => {
+                    let class = &world.things[*first].class;
+                    child_objects
+                        .iter()
+                        .all(|&i| world.things[i].class == *class)
+                        .then(|| key(class))
+                }
+                _ => None,
+            },
+            says_location: words.iter().any(|(_, w)| *w == "location"),
+            says_commander: words.iter().any(|(_, w)| *w == "commander"),
+        };
         NodeView {
+            keys,
             predicate,
             has_class: class.is_some(),
             head,
@@ -243,6 +308,20 @@ impl<'a> NodeView<'a> {
             actions,
             goal_relation,
         }
+    }
+}
+
+impl NodeView<'_> {
+    /// Whether a child expressed `s`.
+    pub fn contains(&self, k: &SymbolKeys, s: &Symbol) -> bool {
+        self.contains_with(k, s, || fingerprint(s))
+    }
+
+    /// The same, with the symbol's fingerprint from the caller (who may have it cached).
+    pub fn contains_with(&self, k: &SymbolKeys, s: &Symbol, print: impl FnOnce() -> u64) -> bool {
+        self.keys.union_variants & k.variant != 0
+            && self.keys.union_prints.binary_search(&print()).is_ok()
+            && self.union.contains(s)
     }
 }
 

@@ -92,7 +92,7 @@ pub fn words_of(t: &ParseTree) -> String {
     words.join(" ")
 }
 
-fn leaf_sense(t: &ParseTree) -> Option<&str> {
+pub fn leaf_sense(t: &ParseTree) -> Option<&str> {
     t.word.as_ref().map(|(_, s)| s.as_str())
 }
 
@@ -138,7 +138,7 @@ impl<'w> Interpreter<'w> {
                 },
             },
             _ => {
-                let (actions, sequencing) = self.sentence(tree);
+                let (actions, sequencing) = self.sentence(tree, &|vp| self.verb_phrase(vp));
                 Meaning::Command {
                     actions,
                     sequencing,
@@ -148,10 +148,15 @@ impl<'w> Interpreter<'w> {
     }
 
     /// Actions of a sentence in execution order, and how the sentence relates to what came
-    /// before it.
-    fn sentence(&self, t: &ParseTree) -> (Vec<ActionMeaning>, Option<Sequencing>) {
+    /// before it. The order comes from the syntax ("but first", "and then"); what each verb
+    /// phrase asks for comes from `verb_phrase`, so a learned model can supply it.
+    pub fn sentence(
+        &self,
+        t: &ParseTree,
+        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+    ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
         if is(t, "VP") {
-            return (vec![self.verb_phrase(t)], None);
+            return (vec![verb_phrase(t)], None);
         }
         let mut actions: Vec<ActionMeaning> = Vec::new();
         let mut sequencing = None;
@@ -167,7 +172,7 @@ impl<'w> Interpreter<'w> {
                     }
                 }
                 "VP" | "S" | "SEQP" => {
-                    let (inner, inner_seq) = self.sentence(c);
+                    let (inner, inner_seq) = self.sentence(c, verb_phrase);
                     let how = if is(c, "SEQP") {
                         inner_seq
                     } else {
