@@ -11,7 +11,7 @@ use schemas::mission::{Action, Relation};
 use serde_json::{Value, json};
 use sim_fleet::Scenario;
 
-use crate::grounder::{Grounder, RuleGrounder};
+use crate::grounder::{Grounder, ParseGrounder, Reader};
 use crate::parse::{ParseTree, Parser};
 use crate::scenario_world::ScenarioWorld;
 use crate::semantics::interpret::{Interpreter, Meaning};
@@ -28,6 +28,7 @@ pub enum GroundCliError {
 /// Grounds `utterances` in order; returns one JSON object each.
 pub fn ground_utterances(
     parser: Parser,
+    reader: Reader,
     scenario: &Scenario,
     robot: Option<&str>,
     speaker: &str,
@@ -48,8 +49,9 @@ pub fn ground_utterances(
             .cloned()
             .ok_or(GroundCliError::NoRobot)?,
     };
-    let reader = parser.clone();
-    let grounder = RuleGrounder::new(parser);
+    let parsing = parser.clone();
+    let model = reader.name();
+    let grounder = ParseGrounder::new(parser, reader);
     let mut context = DialogueContext::default();
     let mut out = Vec::new();
     for utterance in utterances {
@@ -78,7 +80,7 @@ pub fn ground_utterances(
         let reply = grounder.ground(&request, &world.snapshot);
         let elapsed_us = started.elapsed().as_micros() as u64;
         let gw = GroundingWorld::from_snapshot(&world.snapshot, pose, &name, speaker);
-        let parsed = reader.parse(utterance, &gw.names());
+        let parsed = parsing.parse(utterance, &gw.names());
         let tree = parsed.trees.first().map(ParseTree::simplified);
         let mut line = json!({
             "utterance": utterance,
@@ -89,7 +91,7 @@ pub fn ground_utterances(
             "ambiguity": null,
             "unknown_words": parsed.words.unknown,
             "parse": tree.as_ref().map(ParseTree::bracketed),
-            "model": "rules",
+            "model": model,
             "elapsed_us": elapsed_us,
         });
         match &reply.grounding {
@@ -259,6 +261,7 @@ mod tests {
         let utterances: Vec<String> = utterances.iter().map(|s| s.to_string()).collect();
         ground_utterances(
             Parser::shipped().expect("grammar"),
+            Reader::shipped(crate::model::ModelKind::Adcg).expect("model"),
             &scenario(name),
             None,
             "commander",
@@ -292,7 +295,7 @@ mod tests {
                 .as_str()
                 .is_some_and(|p| p.starts_with("(VP (VB drive)"))
         );
-        assert_eq!(out[0]["model"], "rules");
+        assert_eq!(out[0]["model"], "adcg");
         assert_eq!(out[1]["kind"], "fact");
         assert_eq!(
             out[1]["facts"][0],

@@ -1,9 +1,10 @@
-//! The grounding interface and the rule-based grounder.
+//! The grounding interface and the grounder the fleet uses.
 //!
-//! [`Grounder`] is the seam the grounding models plug into: utterance, world snapshot,
-//! addressed robot and dialogue context in; grounded symbols out. [`RuleGrounder`] parses with
-//! the CKY parser and reads meaning with the compositional interpreter; the learned DCG/ADCG
-//! models implement the same trait.
+//! [`Grounder`] is the seam: utterance, world snapshot, addressed robot and dialogue context
+//! in; grounded symbols out. [`ParseGrounder`] parses with the CKY parser and reads meaning
+//! with a [`Reader`]: the learned ADCG or DCG model (paper §3.2.2), or the compositional
+//! interpreter the corpus is annotated with. Everything after the meaning (questions,
+//! answers against the pending question, replies in words) is shared.
 
 use schemas::grounding::{
     Candidate, DeclaredFact, FactSubject, GroundReply, GroundRequest, Grounding,
@@ -13,6 +14,10 @@ use schemas::mission::{Action, Goal, Modifier as WireModifier, Relation as WireR
 use schemas::world::WorldSnapshot;
 use uuid::Uuid;
 
+use std::sync::Arc;
+
+use crate::model::loglinear::ModelError;
+use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::interpret::{ActionMeaning, FactMeaning, Interpreter, Meaning, Target};
 use crate::semantics::symbols::{ActionKind, Modifier, Relation, Sequencing};
@@ -23,21 +28,75 @@ pub trait Grounder: Send + Sync {
     fn ground(&self, request: &GroundRequest, world: &WorldSnapshot) -> GroundReply;
 }
 
-/// Parses with the CKY parser and grounds with the compositional interpreter.
-pub struct RuleGrounder {
-    parser: Parser,
+/// How meaning is read from a parse tree.
+#[derive(Clone)]
+pub enum Reader {
+    /// The compositional interpreter.
+    Rules,
+    /// A learned DCG or ADCG model.
+    Learned(Arc<Model>),
 }
 
-impl RuleGrounder {
-    pub fn new(parser: Parser) -> Self {
-        Self { parser }
+impl Reader {
+    /// The shipped learned model of `kind`.
+    pub fn shipped(kind: ModelKind) -> Result<Reader, ModelError> {
+        let bytes = match kind {
+            ModelKind::Adcg => crate::model::SHIPPED_ADCG,
+            ModelKind::Dcg => crate::model::SHIPPED_DCG,
+        };
+        Ok(Reader::Learned(Arc::new(Model::from_bytes(bytes)?)))
+    }
+
+    /// "rules", "dcg" or "adcg", as the JSON output and the logs name it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Reader::Rules => "rules",
+            Reader::Learned(model) => model.kind.name(),
+        }
+    }
+
+    fn meaning(
+        &self,
+        world: &GroundingWorld,
+        tree: &ParseTree,
+        context: Option<&[usize]>,
+    ) -> Meaning {
+        match self {
+            Reader::Rules => {
+                let mut interp = Interpreter::new(world);
+                interp.context = context;
+                interp.meaning(tree)
+            }
+            Reader::Learned(model) => reading::meaning(model, world, tree, context),
+        }
+    }
+}
+
+/// Parses with the CKY parser and reads meaning with a [`Reader`].
+pub struct ParseGrounder {
+    parser: Parser,
+    reader: Reader,
+}
+
+impl ParseGrounder {
+    pub fn new(parser: Parser, reader: Reader) -> Self {
+        Self { parser, reader }
+    }
+
+    /// With the compositional interpreter.
+    pub fn rules(parser: Parser) -> Self {
+        Self::new(parser, Reader::Rules)
+    }
+
+    pub fn reader(&self) -> &Reader {
+        &self.reader
     }
 }
 
 /// What went wrong, or the grounding.
 type Outcome = Result<Grounding, Grounding>;
 
-impl Grounder for RuleGrounder {
+impl Grounder for ParseGrounder {
     fn ground(&self, request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundReply {
         let viewpoint = request.robot.as_ref().map(|r| r.pose).unwrap_or_default();
         let robot = request.robot.as_ref().map_or("robot", |r| r.name.as_str());
@@ -53,7 +112,7 @@ impl Grounder for RuleGrounder {
     }
 }
 
-impl RuleGrounder {
+impl ParseGrounder {
     fn ground_in(&self, request: &GroundRequest, world: &GroundingWorld) -> Outcome {
         let names = world.names();
         let parsed = self.parser.parse(&request.utterance, &names);
@@ -96,9 +155,7 @@ impl RuleGrounder {
                 })
                 .collect()
         });
-        let mut interp = Interpreter::new(world);
-        interp.context = pending.as_deref();
-        let outcome = match interp.meaning(&tree) {
+        let outcome = match self.reader.meaning(world, &tree, pending.as_deref()) {
             Meaning::Command {
                 actions,
                 sequencing,
@@ -528,8 +585,16 @@ mod tests {
         }
     }
 
-    fn grounder() -> RuleGrounder {
-        RuleGrounder::new(Parser::shipped().expect("grammar"))
+    fn grounders() -> Vec<ParseGrounder> {
+        let parser = Parser::shipped().expect("grammar");
+        vec![
+            ParseGrounder::rules(parser.clone()),
+            ParseGrounder::new(
+                parser.clone(),
+                Reader::shipped(ModelKind::Adcg).expect("model"),
+            ),
+            ParseGrounder::new(parser, Reader::shipped(ModelKind::Dcg).expect("model")),
+        ]
     }
 
     fn goal_of(g: &Grounding) -> Uuid {
@@ -555,11 +620,14 @@ mod tests {
             "navigate to the traffic cone",
             "please drvie to the cone",
         ] {
-            assert_eq!(
-                goal_of(&grounder().ground(&request(text), &w).grounding),
-                cone.id,
-                "{text}"
-            );
+            for g in grounders() {
+                assert_eq!(
+                    goal_of(&g.ground(&request(text), &w).grounding),
+                    cone.id,
+                    "{text} ({})",
+                    g.reader().name()
+                );
+            }
         }
     }
 
@@ -568,28 +636,29 @@ mod tests {
         let left = obj("cone", Category::Object, None, 6.0, 2.0);
         let right = obj("cone", Category::Object, None, 6.0, -2.0);
         let w = world(vec![right.clone(), left.clone()]);
-        let g = grounder();
-        let Grounding::Ambiguous {
-            question,
-            candidates,
-        } = g.ground(&request("drive to the cone"), &w).grounding
-        else {
-            panic!("should ask")
-        };
-        assert_eq!(question, "Did you mean the left cone or the right cone?");
-        let mut answer = request("the right one");
-        answer.context.pending = Some(PendingQuestion {
-            utterance: "drive to the cone".into(),
-            question,
-            candidates,
-        });
-        assert_eq!(goal_of(&g.ground(&answer, &w).grounding), right.id);
-        answer.utterance = "the left cone".into();
-        assert_eq!(goal_of(&g.ground(&answer, &w).grounding), left.id);
-        assert_eq!(
-            goal_of(&g.ground(&request("drive to the left cone"), &w).grounding),
-            left.id
-        );
+        for g in grounders() {
+            let Grounding::Ambiguous {
+                question,
+                candidates,
+            } = g.ground(&request("drive to the cone"), &w).grounding
+            else {
+                panic!("should ask")
+            };
+            assert_eq!(question, "Did you mean the left cone or the right cone?");
+            let mut answer = request("the right one");
+            answer.context.pending = Some(PendingQuestion {
+                utterance: "drive to the cone".into(),
+                question,
+                candidates,
+            });
+            assert_eq!(goal_of(&g.ground(&answer, &w).grounding), right.id);
+            answer.utterance = "the left cone".into();
+            assert_eq!(goal_of(&g.ground(&answer, &w).grounding), left.id);
+            assert_eq!(
+                goal_of(&g.ground(&request("drive to the left cone"), &w).grounding),
+                left.id
+            );
+        }
     }
 
     #[test]
@@ -598,92 +667,94 @@ mod tests {
         let barrel = obj("barrel", Category::Object, None, 6.0, 2.0);
         let bravo = obj("waypoint", Category::Waypoint, Some("bravo"), 20.0, 0.0);
         let w = world(vec![case.clone(), barrel.clone(), bravo.clone()]);
-        let g = grounder();
-        match g
-            .ground(
-                &request("navigate to the pelican case on the right and then report"),
-                &w,
-            )
-            .grounding
-        {
-            Grounding::Actions {
-                actions,
-                sequencing,
-                ..
-            } => {
-                assert_eq!(sequencing, WireSequencing::New);
-                assert!(
-                    matches!(&actions[..], [Action::Navigate { goal, .. }, Action::Report] if goal.object == case.id)
-                );
+        for g in grounders() {
+            match g
+                .ground(
+                    &request("navigate to the pelican case on the right and then report"),
+                    &w,
+                )
+                .grounding
+            {
+                Grounding::Actions {
+                    actions,
+                    sequencing,
+                    ..
+                } => {
+                    assert_eq!(sequencing, WireSequencing::New);
+                    assert!(
+                        matches!(&actions[..], [Action::Navigate { goal, .. }, Action::Report] if goal.object == case.id)
+                    );
+                }
+                other => panic!("{other:?}"),
             }
-            other => panic!("{other:?}"),
-        }
-        match g
-            .ground(&request("instead navigate to waypoint bravo"), &w)
-            .grounding
-        {
-            Grounding::Actions { sequencing, .. } => {
-                assert_eq!(sequencing, WireSequencing::Replace)
+            match g
+                .ground(&request("instead navigate to waypoint bravo"), &w)
+                .grounding
+            {
+                Grounding::Actions { sequencing, .. } => {
+                    assert_eq!(sequencing, WireSequencing::Replace)
+                }
+                other => panic!("{other:?}"),
             }
-            other => panic!("{other:?}"),
-        }
-        match g
-            .ground(&request("after that go behind the barrel"), &w)
-            .grounding
-        {
-            Grounding::Actions {
-                actions,
-                sequencing,
-                ..
-            } => {
-                assert_eq!(sequencing, WireSequencing::Append);
-                assert!(matches!(
-                    &actions[..],
-                    [Action::Navigate {
-                        relation: WireRelation::Behind,
-                        ..
+            match g
+                .ground(&request("after that go behind the barrel"), &w)
+                .grounding
+            {
+                Grounding::Actions {
+                    actions,
+                    sequencing,
+                    ..
+                } => {
+                    assert_eq!(sequencing, WireSequencing::Append);
+                    assert!(matches!(
+                        &actions[..],
+                        [Action::Navigate {
+                            relation: WireRelation::Behind,
+                            ..
+                        }]
+                    ));
+                }
+                other => panic!("{other:?}"),
+            }
+            match g.ground(&request("the barrel is empty"), &w).grounding {
+                Grounding::Facts { facts, .. } => assert_eq!(
+                    facts,
+                    [DeclaredFact {
+                        subject: FactSubject::Object(barrel.id),
+                        property: "empty".into(),
+                        value: "true".into()
                     }]
-                ));
+                ),
+                other => panic!("{other:?}"),
             }
-            other => panic!("{other:?}"),
-        }
-        match g.ground(&request("the barrel is empty"), &w).grounding {
-            Grounding::Facts { facts, .. } => assert_eq!(
-                facts,
-                [DeclaredFact {
-                    subject: FactSubject::Object(barrel.id),
-                    property: "empty".into(),
-                    value: "true".into()
-                }]
-            ),
-            other => panic!("{other:?}"),
         }
     }
 
     #[test]
     fn unknown_words_and_missing_objects_are_explained() {
-        let g = grounder();
-        let w = world(vec![]);
-        match g.ground(&request("flarb to the zorp"), &w).grounding {
-            Grounding::NotUnderstood {
-                unknown_words,
-                text,
-            } => {
-                assert_eq!(unknown_words, ["flarb", "zorp"]);
-                assert!(text.contains("\"flarb\""), "{text}");
+        for g in grounders() {
+            let w = world(vec![]);
+            match g.ground(&request("flarb to the zorp"), &w).grounding {
+                Grounding::NotUnderstood {
+                    unknown_words,
+                    text,
+                } => {
+                    assert_eq!(unknown_words, ["flarb", "zorp"]);
+                    assert!(text.contains("\"flarb\""), "{text}");
+                }
+                other => panic!("{other:?}"),
             }
-            other => panic!("{other:?}"),
-        }
-        match g.ground(&request("drive to the barrel"), &w).grounding {
-            Grounding::NoReferent { text } => assert_eq!(text, "I don't see a barrel."),
-            other => panic!("{other:?}"),
-        }
-        match g.ground(&request("follow me"), &w).grounding {
-            Grounding::NoReferent { text } => assert!(text.contains("where you are"), "{text}"),
-            other => panic!("{other:?}"),
-        }
-        for bad in ["", "   ", &"x".repeat(10_000), "the the the"] {
-            let _ = g.ground(&request(bad), &w);
+            match g.ground(&request("drive to the barrel"), &w).grounding {
+                Grounding::NoReferent { text } => assert_eq!(text, "I don't see a barrel."),
+                other => panic!("{other:?}"),
+            }
+            match g.ground(&request("follow me"), &w).grounding {
+                Grounding::NoReferent { text } => assert!(text.contains("where you are"), "{text}"),
+                other => panic!("{other:?}"),
+            }
+            for bad in ["", "   ", &"x".repeat(10_000), "the the the"] {
+                let _ = g.ground(&request(bad), &w);
+            }
         }
     }
 }

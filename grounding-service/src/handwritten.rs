@@ -8,6 +8,7 @@ use serde_json::Value;
 use sim_fleet::Scenario;
 
 use crate::ground_cli::ground_utterances;
+use crate::grounder::Reader;
 use crate::parse::Parser;
 
 pub const DEFAULT_SET: &str = include_str!("../data/handwritten.toml");
@@ -63,9 +64,10 @@ pub fn parse(text: &str) -> Result<Vec<Case>, CheckError> {
         .map_err(|e| CheckError::Format(e.to_string()))
 }
 
-/// Grounds every case with `parser` against the scenarios in `scenarios`.
+/// Grounds every case with `parser` and `reader` against the scenarios in `scenarios`.
 pub fn check(
     parser: &Parser,
+    reader: &Reader,
     cases: &[Case],
     scenarios: &Path,
 ) -> Result<Vec<Checked>, CheckError> {
@@ -74,6 +76,7 @@ pub fn check(
         let scenario = Scenario::load(&scenarios.join(&case.scenario))?;
         let lines = ground_utterances(
             parser.clone(),
+            reader.clone(),
             &scenario,
             case.robot.as_deref(),
             &case.speaker,
@@ -162,25 +165,38 @@ pub fn render(line: &Value) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::ModelKind;
 
     #[test]
     fn at_least_nine_in_ten_hand_written_instructions_are_grounded_right() {
         let cases = parse(DEFAULT_SET).expect("the shipped set parses");
         assert!(cases.len() >= 100, "{} cases", cases.len());
         let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
-        let checked =
-            check(&Parser::shipped().expect("grammar"), &cases, &scenarios).expect("checks");
-        let right = checked.iter().filter(|c| c.ok()).count();
-        let wrong: Vec<String> = checked
-            .iter()
-            .filter(|c| !c.ok())
-            .map(|c| format!("{:?}: expected {:?}, got {:?}", c.said, c.expected, c.got))
-            .collect();
-        assert!(
-            right * 10 >= checked.len() * 9,
-            "{right}/{} right; wrong:\n{}",
-            checked.len(),
-            wrong.join("\n")
-        );
+        for reader in [
+            Reader::shipped(ModelKind::Adcg).expect("model"),
+            Reader::shipped(ModelKind::Dcg).expect("model"),
+            Reader::Rules,
+        ] {
+            let checked = check(
+                &Parser::shipped().expect("grammar"),
+                &reader,
+                &cases,
+                &scenarios,
+            )
+            .expect("checks");
+            let right = checked.iter().filter(|c| c.ok()).count();
+            let wrong: Vec<String> = checked
+                .iter()
+                .filter(|c| !c.ok())
+                .map(|c| format!("{:?}: expected {:?}, got {:?}", c.said, c.expected, c.got))
+                .collect();
+            assert!(
+                right * 10 >= checked.len() * 9,
+                "{}: {right}/{} right; wrong:\n{}",
+                reader.name(),
+                checked.len(),
+                wrong.join("\n")
+            );
+        }
     }
 }

@@ -9,8 +9,8 @@
 //! - [`semantics`]: the symbol space, the grounding world, and the compositional interpreter
 //!   that annotates the corpus.
 //! - [`corpus`]: the annotated synthetic corpus: format and seeded generator.
-//! - [`grounder`]: the [`Grounder`] seam and [`RuleGrounder`] (CKY parse + compositional
-//!   interpretation); the learned DCG/ADCG models implement the same trait.
+//! - [`grounder`]: the [`Grounder`] seam and [`ParseGrounder`]: CKY parse, then meaning read
+//!   by the learned ADCG/DCG model (the default) or by the compositional interpreter.
 //! - [`scenario_world`]: a scenario's world with ground-truth poses and scenario ids, for the
 //!   `ground` command and evaluations.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
@@ -29,5 +29,5 @@ pub mod semantics;
 pub mod service;
 pub mod tokens;
 
-pub use grounder::{Grounder, RuleGrounder};
+pub use grounder::{Grounder, ParseGrounder, Reader};
 pub use service::{GroundingConfig, run};

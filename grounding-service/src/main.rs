@@ -10,7 +10,7 @@ use fleet_net::{Mode, NetArgs, Shutdown};
 use grounding_service::corpus::{self, GeneratorConfig};
 use grounding_service::lexicon::Lexicon;
 use grounding_service::model::ModelKind;
-use grounding_service::{GroundingConfig, RuleGrounder};
+use grounding_service::{GroundingConfig, ParseGrounder, Reader};
 
 /// Grounds operators' utterances against the fleet's world model.
 #[derive(Debug, Parser)]
@@ -28,7 +28,11 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Serve grounding requests over Zenoh (the default).
-    Serve,
+    Serve {
+        /// Grounding model.
+        #[arg(long, value_enum, default_value = "adcg")]
+        model: Model,
+    },
     /// Ground utterances in turn against a scenario's world (ground-truth poses), sharing
     /// dialogue context; prints one JSON object per utterance.
     Ground {
@@ -41,9 +45,9 @@ enum Command {
         /// Who "me" is: a person's id in the scenario.
         #[arg(long, default_value = "operator")]
         speaker: String,
-        /// Grounding model: `rules`, the parser and compositional interpreter (the learned
-        /// DCG and ADCG models are not trained yet).
-        #[arg(long, value_enum, default_value = "rules")]
+        /// Grounding model: the learned `adcg` or `dcg` (shipped in data/models/), or `rules`,
+        /// the compositional interpreter the corpus is annotated with.
+        #[arg(long, value_enum, default_value = "adcg")]
         model: Model,
         /// The utterances, in order.
         #[arg(required = true, num_args = 1..)]
@@ -93,6 +97,9 @@ enum Command {
         /// Where the scenarios the cases name are.
         #[arg(long, default_value = "scenarios")]
         scenarios: PathBuf,
+        /// Grounding model.
+        #[arg(long, value_enum, default_value = "adcg")]
+        model: Model,
     },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
@@ -112,7 +119,19 @@ enum Command {
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum Model {
+    Adcg,
+    Dcg,
     Rules,
+}
+
+impl Model {
+    fn reader(self) -> anyhow::Result<Reader> {
+        Ok(match self {
+            Model::Adcg => Reader::shipped(ModelKind::Adcg)?,
+            Model::Dcg => Reader::shipped(ModelKind::Dcg)?,
+            Model::Rules => Reader::Rules,
+        })
+    }
 }
 
 fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
@@ -157,11 +176,11 @@ async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
     let lexicon = load_lexicon(&cli.lexicon)?;
-    match cli.command.unwrap_or(Command::Serve) {
-        Command::Serve => {
+    match cli.command.unwrap_or(Command::Serve { model: Model::Adcg }) {
+        Command::Serve { model } => {
             let config = GroundingConfig {
                 keys: cli.net.keys(),
-                grounder: Arc::new(RuleGrounder::new(parser_with(lexicon)?)),
+                grounder: Arc::new(ParseGrounder::new(parser_with(lexicon)?, model.reader()?)),
                 world_timeout: Duration::from_secs(2),
             };
             tracing::info!(connect = ?cli.net.connect, "joining the fleet");
@@ -172,12 +191,13 @@ async fn main() -> anyhow::Result<()> {
             scenario,
             robot,
             speaker,
-            model: Model::Rules,
+            model,
             utterances,
         } => {
             let scenario = sim_fleet::Scenario::load(&scenario)?;
             let lines = grounding_service::ground_cli::ground_utterances(
                 parser_with(lexicon)?,
+                model.reader()?,
                 &scenario,
                 robot.as_deref(),
                 &speaker,
@@ -288,15 +308,23 @@ async fn main() -> anyhow::Result<()> {
                 );
             }
         }
-        Command::Check { file, scenarios } => {
+        Command::Check {
+            file,
+            scenarios,
+            model,
+        } => {
             let text = match &file {
                 Some(path) => std::fs::read_to_string(path)
                     .with_context(|| format!("reading {}", path.display()))?,
                 None => grounding_service::handwritten::DEFAULT_SET.to_string(),
             };
             let cases = grounding_service::handwritten::parse(&text)?;
-            let checked =
-                grounding_service::handwritten::check(&parser_with(lexicon)?, &cases, &scenarios)?;
+            let checked = grounding_service::handwritten::check(
+                &parser_with(lexicon)?,
+                &model.reader()?,
+                &cases,
+                &scenarios,
+            )?;
             let right = checked.iter().filter(|c| c.ok()).count();
             for c in checked.iter().filter(|c| !c.ok()) {
                 println!(

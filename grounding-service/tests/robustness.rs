@@ -4,7 +4,21 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use grounding_service::parse::Parser;
-use grounding_service::{Grounder, RuleGrounder};
+use std::sync::OnceLock;
+
+use grounding_service::model::ModelKind;
+use grounding_service::{Grounder, ParseGrounder, Reader};
+
+/// The fleet's grounder: the parser and the shipped ADCG.
+fn grounder() -> &'static ParseGrounder {
+    static GROUNDER: OnceLock<ParseGrounder> = OnceLock::new();
+    GROUNDER.get_or_init(|| {
+        ParseGrounder::new(
+            Parser::shipped().unwrap(),
+            Reader::shipped(ModelKind::Adcg).unwrap(),
+        )
+    })
+}
 use proptest::prelude::*;
 use schemas::common::Pose2;
 use schemas::grounding::{DialogueContext, GroundRequest, Grounding, RobotContext};
@@ -94,13 +108,13 @@ proptest! {
 
     #[test]
     fn any_text_gets_an_answer(text in ".{0,200}") {
-        let g = RuleGrounder::new(Parser::shipped().unwrap());
+        let g = grounder();
         let _ = g.ground(&request(text), &world());
     }
 
     #[test]
     fn sequences_of_known_words_get_an_answer(words in proptest::collection::vec(proptest::sample::select(WORDS), 0..14)) {
-        let g = RuleGrounder::new(Parser::shipped().unwrap());
+        let g = grounder();
         let reply = g.ground(&request(words.join(" ")), &world());
         if let Grounding::NotUnderstood { text, .. } = &reply.grounding {
             prop_assert!(!text.is_empty());
@@ -110,7 +124,7 @@ proptest! {
 
 #[test]
 fn empty_noise_and_huge_inputs_are_answered_clearly() {
-    let g = RuleGrounder::new(Parser::shipped().unwrap());
+    let g = grounder();
     for text in ["", "   ", "?!.,", "\u{0}\u{7f}\u{fffd}"] {
         assert!(
             matches!(

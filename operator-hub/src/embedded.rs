@@ -6,7 +6,8 @@ use std::time::Duration;
 
 use anyhow::Context;
 use fleet_net::{Mode, NetArgs, Shutdown};
-use grounding_service::{GroundingConfig, RuleGrounder};
+use grounding_service::model::ModelKind;
+use grounding_service::{GroundingConfig, ParseGrounder, Reader};
 use robot_agent::AgentConfig;
 use schemas::common::Platform;
 use schemas::keys::Keys;
@@ -79,8 +80,9 @@ impl Services {
     pub async fn start_grounding(&mut self) -> anyhow::Result<()> {
         let config = GroundingConfig {
             keys: self.keys.clone(),
-            grounder: Arc::new(RuleGrounder::new(
+            grounder: Arc::new(ParseGrounder::new(
                 grounding_service::parse::Parser::shipped()?,
+                Reader::shipped(ModelKind::Adcg)?,
             )),
             world_timeout: Duration::from_secs(2),
         };
