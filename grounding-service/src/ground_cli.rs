@@ -11,8 +11,8 @@ use schemas::mission::{Action, Relation};
 use serde_json::{Value, json};
 use sim_fleet::Scenario;
 
-use crate::grounder::{Grounder, ParseGrounder, Reader};
-use crate::parse::{ParseTree, Parser};
+use crate::grounder::{Grounder, ParseGrounder};
+use crate::parse::ParseTree;
 use crate::scenario_world::ScenarioWorld;
 use crate::semantics::interpret::{Interpreter, Meaning};
 use crate::semantics::world::GroundingWorld;
@@ -27,8 +27,7 @@ pub enum GroundCliError {
 
 /// Grounds `utterances` in order; returns one JSON object each.
 pub fn ground_utterances(
-    parser: Parser,
-    reader: Reader,
+    grounder: &ParseGrounder,
     scenario: &Scenario,
     robot: Option<&str>,
     speaker: &str,
@@ -49,9 +48,8 @@ pub fn ground_utterances(
             .cloned()
             .ok_or(GroundCliError::NoRobot)?,
     };
-    let parsing = parser.clone();
-    let model = reader.name();
-    let grounder = ParseGrounder::new(parser, reader);
+    let parsing = grounder.parser();
+    let model = grounder.reader().name();
     let mut context = DialogueContext::default();
     let mut out = Vec::new();
     for utterance in utterances {
@@ -160,6 +158,7 @@ pub fn ground_utterances(
                     "type": class,
                     "candidates": candidates.iter().map(|c| world.id(c.object)).collect::<Vec<_>>(),
                     "phrases": candidates.iter().map(|c| c.phrase.clone()).collect::<Vec<_>>(),
+                    "question": question,
                 });
                 line["text"] = json!(question);
                 let original = context
@@ -251,6 +250,7 @@ fn action_json(world: &ScenarioWorld, speaker: &str, a: &Action) -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::parse::Parser;
 
     fn scenario(name: &str) -> Scenario {
         let path = format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -260,8 +260,10 @@ mod tests {
     fn run(name: &str, utterances: &[&str]) -> Vec<Value> {
         let utterances: Vec<String> = utterances.iter().map(|s| s.to_string()).collect();
         ground_utterances(
-            Parser::shipped().expect("grammar"),
-            Reader::shipped(crate::model::ModelKind::Adcg).expect("model"),
+            &ParseGrounder::new(
+                Parser::shipped().expect("grammar"),
+                crate::grounder::Reader::shipped(crate::model::ModelKind::Adcg).expect("model"),
+            ),
             &scenario(name),
             None,
             "commander",

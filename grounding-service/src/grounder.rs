@@ -14,18 +14,35 @@ use schemas::mission::{Action, Goal, Modifier as WireModifier, Relation as WireR
 use schemas::world::WorldSnapshot;
 use uuid::Uuid;
 
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::num::NonZeroUsize;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
+use crate::generation::book::PhraseBook;
+use crate::generation::describe::Describer;
+use crate::generation::proactive::{Deps, LookupTable, TableStats};
 use crate::model::loglinear::ModelError;
 use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::interpret::{ActionMeaning, FactMeaning, Interpreter, Meaning, Target};
 use crate::semantics::symbols::{ActionKind, Modifier, Relation, Sequencing};
-use crate::semantics::world::GroundingWorld;
+use crate::semantics::world::{GroundingWorld, Thing};
 
 /// Language grounding: the meaning of an utterance in a world, from a robot's perspective.
 pub trait Grounder: Send + Sync {
     fn ground(&self, request: &GroundRequest, world: &WorldSnapshot) -> GroundReply;
+
+    /// Uses idle time to ground ahead what the next request may need, for the robot and
+    /// speaker of `request`, within about `budget`. Returns whether there was work to do.
+    fn idle(&self, _request: &GroundRequest, _world: &WorldSnapshot, _budget: Duration) -> bool {
+        false
+    }
+
+    /// Counters of the proactive lookup tables, if the grounder keeps them.
+    fn table_stats(&self) -> Option<TableStats> {
+        None
+    }
 }
 
 /// How meaning is read from a parse tree.
@@ -60,6 +77,7 @@ impl Reader {
         world: &GroundingWorld,
         tree: &ParseTree,
         context: Option<&[usize]>,
+        table: Option<&mut LookupTable>,
     ) -> Meaning {
         match self {
             Reader::Rules => {
@@ -67,7 +85,7 @@ impl Reader {
                 interp.context = context;
                 interp.meaning(tree)
             }
-            Reader::Learned(model) => reading::meaning(model, world, tree, context),
+            Reader::Learned(model) => reading::meaning(model, world, tree, context, table),
         }
     }
 }
@@ -76,16 +94,88 @@ impl Reader {
 pub struct ParseGrounder {
     parser: Parser,
     reader: Reader,
+    /// With a learned reader: the phrase book and a lookup table per robot and speaker.
+    speaking: Option<Speaking>,
 }
+
+/// Phrase groundings are kept per robot (its viewpoint) and speaker ("me").
+type TableKey = (String, String);
+
+struct Speaking {
+    model: Arc<Model>,
+    book: PhraseBook,
+    tables: Mutex<HashMap<TableKey, Table>>,
+    capacity: NonZeroUsize,
+}
+
+struct Table {
+    table: LookupTable,
+    /// Classes whose identifying phrases were grounded ahead, with the version stamp of
+    /// what they depend on then.
+    done: HashMap<String, u64>,
+}
+
+/// Phrase groundings kept per robot and speaker.
+pub const TABLE_CAPACITY: usize = 20_000;
 
 impl ParseGrounder {
     pub fn new(parser: Parser, reader: Reader) -> Self {
-        Self { parser, reader }
+        let speaking = match &reader {
+            Reader::Learned(model) => Some(Speaking {
+                model: model.clone(),
+                book: PhraseBook::shipped(&parser),
+                tables: Mutex::new(HashMap::new()),
+                capacity: NonZeroUsize::new(TABLE_CAPACITY).unwrap_or(NonZeroUsize::MIN),
+            }),
+            Reader::Rules => None,
+        };
+        Self {
+            parser,
+            reader,
+            speaking,
+        }
+    }
+
+    /// A sentence correcting a declared fact the robot found otherwise ("The leftmost barrel
+    /// is empty, not full."), as the operator's dialogue with `request`'s robot would name
+    /// the thing. `None` without a learned model or when the object is unknown.
+    pub fn correction(
+        &self,
+        request: &GroundRequest,
+        snapshot: &WorldSnapshot,
+        object: Uuid,
+        property: &str,
+        measured: bool,
+    ) -> Option<String> {
+        let speaking = self.speaking.as_ref()?;
+        let world = world_of(request, snapshot);
+        let thing = world
+            .things
+            .iter()
+            .position(|t| uuid_of_thing(t) == object)?;
+        let mut tables = speaking.lock();
+        let entry = speaking.table(&mut tables, &world);
+        speaking.describer(&self.parser).correction(
+            &world,
+            Some(&mut entry.table),
+            thing,
+            property,
+            measured,
+        )
+    }
+
+    /// Phrases the book offers for questions (after the read-back check).
+    pub fn book_size(&self) -> usize {
+        self.speaking.as_ref().map_or(0, |s| s.book.skeletons.len())
     }
 
     /// With the compositional interpreter.
     pub fn rules(parser: Parser) -> Self {
         Self::new(parser, Reader::Rules)
+    }
+
+    pub fn parser(&self) -> &Parser {
+        &self.parser
     }
 
     pub fn reader(&self) -> &Reader {
@@ -96,12 +186,24 @@ impl ParseGrounder {
 /// What went wrong, or the grounding.
 type Outcome = Result<Grounding, Grounding>;
 
+fn world_of(request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundingWorld {
+    let viewpoint = request.robot.as_ref().map(|r| r.pose).unwrap_or_default();
+    let robot = request.robot.as_ref().map_or("robot", |r| r.name.as_str());
+    GroundingWorld::from_snapshot(snapshot, viewpoint, robot, &request.speaker)
+}
+
 impl Grounder for ParseGrounder {
     fn ground(&self, request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundReply {
-        let viewpoint = request.robot.as_ref().map(|r| r.pose).unwrap_or_default();
-        let robot = request.robot.as_ref().map_or("robot", |r| r.name.as_str());
-        let world = GroundingWorld::from_snapshot(snapshot, viewpoint, robot, &request.speaker);
-        let grounding = match self.ground_in(request, &world) {
+        let world = world_of(request, snapshot);
+        let outcome = match &self.speaking {
+            Some(speaking) => {
+                let mut tables = speaking.lock();
+                let entry = speaking.table(&mut tables, &world);
+                self.ground_in(request, &world, Some(&mut entry.table))
+            }
+            None => self.ground_in(request, &world, None),
+        };
+        let grounding = match outcome {
             Ok(g) | Err(g) => g,
         };
         GroundReply {
@@ -110,10 +212,137 @@ impl Grounder for ParseGrounder {
             considered: vec![],
         }
     }
+
+    /// Grounds the identifying phrases of every kind of thing the world has several of, so
+    /// that the question an ambiguous command needs, and the answer to it, are ready.
+    fn idle(&self, request: &GroundRequest, snapshot: &WorldSnapshot, budget: Duration) -> bool {
+        let Some(speaking) = &self.speaking else {
+            return false;
+        };
+        let started = Instant::now();
+        let world = world_of(request, snapshot);
+        let mut tables = speaking.lock();
+        let entry = speaking.table(&mut tables, &world);
+        let mut classes: Vec<&str> = world.things.iter().map(|t| t.class.as_str()).collect();
+        classes.sort_unstable();
+        let mut worked = false;
+        for class in classes
+            .chunk_by(|a, b| a == b)
+            .filter(|c| c.len() > 1)
+            .map(|c| c[0])
+        {
+            if started.elapsed() >= budget {
+                break;
+            }
+            let stamp = entry.table.stamp_of(&Deps {
+                classes: world.things.iter().map(|t| t.class.clone()).collect(),
+                viewpoint: true,
+                everything: speaking.model.kind == ModelKind::Dcg,
+                ..Deps::default()
+            });
+            if entry.done.get(class) == Some(&stamp) {
+                continue;
+            }
+            let alike = world.of_class(class);
+            speaking.describer(&self.parser).identify(
+                &world,
+                Some(&mut entry.table),
+                &world.left_to_right(&alike),
+            );
+            entry.done.insert(class.to_string(), stamp);
+            worked = true;
+        }
+        if worked {
+            entry
+                .table
+                .add_idle(started.elapsed().as_micros().try_into().unwrap_or(u64::MAX));
+        }
+        worked
+    }
+
+    fn table_stats(&self) -> Option<TableStats> {
+        let speaking = self.speaking.as_ref()?;
+        let tables = speaking.lock();
+        Some(tables.values().fold(TableStats::default(), |a, t| {
+            let s = t.table.stats();
+            TableStats {
+                hits: a.hits + s.hits,
+                misses: a.misses + s.misses,
+                invalidations: a.invalidations + s.invalidations,
+                evictions: a.evictions + s.evictions,
+                size: a.size + s.size,
+                capacity: a.capacity + s.capacity,
+                idle_us: a.idle_us + s.idle_us,
+            }
+        }))
+    }
+}
+
+impl Speaking {
+    fn describer<'a>(&'a self, parser: &'a Parser) -> Describer<'a> {
+        Describer {
+            parser,
+            book: &self.book,
+            model: &self.model,
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<TableKey, Table>> {
+        // A panic while grounding cannot leave a table wrong in a way that matters: a stale
+        // entry is recomputed. So a poisoned lock is taken over.
+        self.tables
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The table for the world's robot and speaker, having observed the world.
+    fn table<'t>(
+        &self,
+        tables: &'t mut HashMap<TableKey, Table>,
+        world: &GroundingWorld,
+    ) -> &'t mut Table {
+        let entry = tables
+            .entry((world.robot.clone(), world.speaker.clone()))
+            .or_insert_with(|| Table {
+                table: LookupTable::new(self.capacity),
+                done: HashMap::new(),
+            });
+        entry.table.observe(world);
+        entry
+    }
 }
 
 impl ParseGrounder {
-    fn ground_in(&self, request: &GroundRequest, world: &GroundingWorld) -> Outcome {
+    /// Phrases naming each of `ordered` (left to right) alone: by inverse semantics with the
+    /// learned model, else by position.
+    fn candidates(
+        &self,
+        world: &GroundingWorld,
+        ordered: &[usize],
+        word: &str,
+        table: Option<&mut LookupTable>,
+    ) -> Vec<Candidate> {
+        let mut out = describe(world, ordered, word);
+        if let Some(speaking) = &self.speaking {
+            let found = speaking
+                .describer(&self.parser)
+                .identify(world, table, ordered);
+            // Only if every candidate has its own phrase: a question mixing styles reads badly.
+            if found.phrases.iter().all(Option::is_some) {
+                for (c, p) in out.iter_mut().zip(found.phrases.into_iter().flatten()) {
+                    c.phrase = p.text;
+                }
+            }
+        }
+        out
+    }
+
+    fn ground_in(
+        &self,
+        request: &GroundRequest,
+        world: &GroundingWorld,
+        mut table: Option<&mut LookupTable>,
+    ) -> Outcome {
         let names = world.names();
         let parsed = self.parser.parse(&request.utterance, &names);
         let unknown = parsed.words.unknown.clone();
@@ -155,12 +384,15 @@ impl ParseGrounder {
                 })
                 .collect()
         });
-        let outcome = match self.reader.meaning(world, &tree, pending.as_deref()) {
+        let meaning = self
+            .reader
+            .meaning(world, &tree, pending.as_deref(), table.as_deref_mut());
+        let outcome = match meaning {
             Meaning::Command {
                 actions,
                 sequencing,
-            } => self.command(world, &actions, sequencing),
-            Meaning::Facts(facts) => facts_grounding(world, &facts),
+            } => self.command(world, &actions, sequencing, table.as_deref_mut()),
+            Meaning::Facts(facts) => self.facts_grounding(world, &facts, table.as_deref_mut()),
             Meaning::Answer { referents, .. } => {
                 match (&request.context.pending, pending.as_deref()) {
                     (Some(p), Some(candidates)) => {
@@ -205,9 +437,46 @@ impl ParseGrounder {
                             context: Default::default(),
                             ..request.clone()
                         };
-                        let mut grounding = self.ground_in(&original, &narrowed)?;
-                        name_as_asked(&mut grounding, &p.candidates);
-                        Ok(grounding)
+                        match self.ground_in(&original, &narrowed, None) {
+                            Ok(mut grounding) => {
+                                name_as_asked(&mut grounding, &p.candidates);
+                                Ok(grounding)
+                            }
+                            // Still several: ask again about those left, named as in the
+                            // whole world, where the operator will answer.
+                            Err(Grounding::Ambiguous {
+                                question,
+                                candidates,
+                            }) => {
+                                let left: Vec<usize> = candidates
+                                    .iter()
+                                    .filter_map(|c| {
+                                        world
+                                            .things
+                                            .iter()
+                                            .position(|t| uuid_of_thing(t) == c.object)
+                                    })
+                                    .collect();
+                                let class = left
+                                    .first()
+                                    .map(|&i| world.things[i].class.clone())
+                                    .unwrap_or_default();
+                                let word = self.noun(&class);
+                                let ordered = world.left_to_right(&left);
+                                let candidates = self.candidates(world, &ordered, &word, table);
+                                let phrases: Vec<&str> =
+                                    candidates.iter().map(|c| c.phrase.as_str()).collect();
+                                Err(Grounding::Ambiguous {
+                                    question: if question.starts_with("Did you mean") {
+                                        format!("Did you mean {}?", or_list(&phrases))
+                                    } else {
+                                        question
+                                    },
+                                    candidates,
+                                })
+                            }
+                            Err(other) => Err(other),
+                        }
                     }
                     _ => Err(Grounding::NotUnderstood {
                         unknown_words: doubtful.clone(),
@@ -237,6 +506,7 @@ impl ParseGrounder {
         world: &GroundingWorld,
         actions: &[ActionMeaning],
         sequencing: Option<Sequencing>,
+        mut table: Option<&mut LookupTable>,
     ) -> Outcome {
         let mut out = Vec::new();
         let mut words = Vec::new();
@@ -248,7 +518,7 @@ impl ParseGrounder {
                 let class = a.class.clone().unwrap_or_else(|| "one".into());
                 let word = self.noun(&class);
                 let ordered = world.left_to_right(&a.candidates);
-                let candidates = describe(world, &ordered, &word);
+                let candidates = self.candidates(world, &ordered, &word, table.as_deref_mut());
                 let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
                 return Err(Grounding::Ambiguous {
                     question: format!("Did you mean {}?", or_list(&phrases)),
@@ -375,53 +645,63 @@ fn name_as_asked(grounding: &mut Grounding, candidates: &[Candidate]) {
         .join(", then ");
 }
 
-fn facts_grounding(world: &GroundingWorld, facts: &[FactMeaning]) -> Outcome {
-    if facts.is_empty() {
-        return Err(not_understood("", vec![]));
-    }
-    let mut out = Vec::new();
-    let mut words = Vec::new();
-    for f in facts {
-        if !f.candidates.is_empty() {
-            let class = world.things[f.candidates[0]].class.replace('-', " ");
-            let ordered = world.left_to_right(&f.candidates);
-            let candidates = describe(world, &ordered, &class);
-            let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
-            return Err(Grounding::Ambiguous {
-                question: format!("Which one is {}: {}?", f.property, or_list(&phrases)),
-                candidates,
+impl ParseGrounder {
+    fn facts_grounding(
+        &self,
+        world: &GroundingWorld,
+        facts: &[FactMeaning],
+        mut table: Option<&mut LookupTable>,
+    ) -> Outcome {
+        if facts.is_empty() {
+            return Err(not_understood("", vec![]));
+        }
+        let mut out = Vec::new();
+        let mut words = Vec::new();
+        for f in facts {
+            if !f.candidates.is_empty() {
+                let class = self.noun(&world.things[f.candidates[0]].class);
+                let ordered = world.left_to_right(&f.candidates);
+                let candidates = self.candidates(world, &ordered, &class, table.as_deref_mut());
+                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+                return Err(Grounding::Ambiguous {
+                    question: format!("Which one is {}: {}?", f.property, or_list(&phrases)),
+                    candidates,
+                });
+            }
+            let (subject, who) = match f.subject {
+                Target::Thing(i) => (
+                    FactSubject::Object(uuid_of(world, i)),
+                    format!("the {}", world.things[i].class.replace('-', " ")),
+                ),
+                Target::Robot => (FactSubject::Robot, world.robot.clone()),
+                Target::Speaker => (FactSubject::Speaker, "you".into()),
+            };
+            words.push(match (f.property.as_str(), f.value.as_str()) {
+                ("location", place) => format!("{who} is at {place}"),
+                ("role", role) => format!("{who} are my {role}"),
+                (p, "false") => format!("{who} is not {p}"),
+                (p, _) => format!("{who} is {p}"),
+            });
+            out.push(DeclaredFact {
+                subject,
+                property: f.property.clone(),
+                value: f.value.clone(),
             });
         }
-        let (subject, who) = match f.subject {
-            Target::Thing(i) => (
-                FactSubject::Object(uuid_of(world, i)),
-                format!("the {}", world.things[i].class.replace('-', " ")),
-            ),
-            Target::Robot => (FactSubject::Robot, world.robot.clone()),
-            Target::Speaker => (FactSubject::Speaker, "you".into()),
-        };
-        words.push(match (f.property.as_str(), f.value.as_str()) {
-            ("location", place) => format!("{who} is at {place}"),
-            ("role", role) => format!("{who} are my {role}"),
-            (p, "false") => format!("{who} is not {p}"),
-            (p, _) => format!("{who} is {p}"),
-        });
-        out.push(DeclaredFact {
-            subject,
-            property: f.property.clone(),
-            value: f.value.clone(),
-        });
+        Ok(Grounding::Facts {
+            facts: out,
+            summary: words.join("; "),
+        })
     }
-    Ok(Grounding::Facts {
-        facts: out,
-        summary: words.join("; "),
-    })
 }
 
 fn uuid_of(world: &GroundingWorld, i: usize) -> Uuid {
+    uuid_of_thing(&world.things[i])
+}
+
+fn uuid_of_thing(t: &Thing) -> Uuid {
     // Ids come from the snapshot's uuids; a world built otherwise gets a stable derived id.
-    Uuid::parse_str(&world.things[i].id)
-        .unwrap_or_else(|_| Uuid::new_v5(&Uuid::NAMESPACE_OID, world.things[i].id.as_bytes()))
+    Uuid::parse_str(&t.id).unwrap_or_else(|_| Uuid::new_v5(&Uuid::NAMESPACE_OID, t.id.as_bytes()))
 }
 
 fn goal_of(world: &GroundingWorld, i: usize, phrase: Option<&str>) -> Goal {

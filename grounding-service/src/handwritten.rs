@@ -8,7 +8,7 @@ use serde_json::Value;
 use sim_fleet::Scenario;
 
 use crate::ground_cli::ground_utterances;
-use crate::grounder::Reader;
+use crate::grounder::{ParseGrounder, Reader};
 use crate::parse::Parser;
 
 pub const DEFAULT_SET: &str = include_str!("../data/handwritten.toml");
@@ -71,12 +71,12 @@ pub fn check(
     cases: &[Case],
     scenarios: &Path,
 ) -> Result<Vec<Checked>, CheckError> {
+    let grounder = ParseGrounder::new(parser.clone(), reader.clone());
     let mut out = Vec::new();
     for case in cases {
         let scenario = Scenario::load(&scenarios.join(&case.scenario))?;
         let lines = ground_utterances(
-            parser.clone(),
-            reader.clone(),
+            &grounder,
             &scenario,
             case.robot.as_deref(),
             &case.speaker,

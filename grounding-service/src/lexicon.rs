@@ -30,6 +30,9 @@ pub struct Entry {
 struct File {
     #[serde(default)]
     ignore: Vec<String>,
+    /// Properties that hold exactly when the other does not: `full = "empty"`.
+    #[serde(default)]
+    antonyms: BTreeMap<String, String>,
     #[serde(flatten)]
     tags: BTreeMap<String, BTreeMap<String, Vec<String>>>,
 }
@@ -38,6 +41,8 @@ struct File {
 pub struct Lexicon {
     entries: Vec<Entry>,
     ignore: Vec<String>,
+    /// Both ways round.
+    antonyms: BTreeMap<String, String>,
     /// Longest phrase, in words.
     longest: usize,
 }
@@ -69,9 +74,15 @@ impl Lexicon {
             }
         }
         let longest = entries.iter().map(|e| e.words.len()).max().unwrap_or(1);
+        let mut antonyms = BTreeMap::new();
+        for (a, b) in parsed.antonyms {
+            antonyms.insert(b.clone(), a.clone());
+            antonyms.insert(a, b);
+        }
         Ok(Lexicon {
             entries,
             ignore: parsed.ignore,
+            antonyms,
             longest,
         })
     }
@@ -142,9 +153,23 @@ impl Lexicon {
             .map(|e| e.words.join(" "))
     }
 
+    /// The property that holds when `property` does not, for those that come in pairs.
+    pub fn antonym(&self, property: &str) -> Option<&str> {
+        self.antonyms.get(property).map(String::as_str)
+    }
+
     pub fn entries(&self) -> &[Entry] {
         &self.entries
     }
+}
+
+/// Whether a noun sense names a class of things, not a side, a stand-in or a role ("the
+/// left", "the left one", "your location", "your commander").
+pub fn is_class_noun(sense: &str) -> bool {
+    !matches!(
+        sense,
+        "left" | "right" | "middle" | "one" | "location" | "commander"
+    )
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@
 
 pub mod corpus;
 pub mod eval;
+pub mod generation;
 pub mod ground_cli;
 pub mod grounder;
 pub mod handwritten;

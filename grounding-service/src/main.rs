@@ -196,8 +196,7 @@ async fn main() -> anyhow::Result<()> {
         } => {
             let scenario = sim_fleet::Scenario::load(&scenario)?;
             let lines = grounding_service::ground_cli::ground_utterances(
-                parser_with(lexicon)?,
-                model.reader()?,
+                &ParseGrounder::new(parser_with(lexicon)?, model.reader()?),
                 &scenario,
                 robot.as_deref(),
                 &speaker,

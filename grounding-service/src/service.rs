@@ -2,7 +2,7 @@
 //! world-model snapshot.
 
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
@@ -12,6 +12,13 @@ use schemas::world::{WorldQuery, WorldSnapshot};
 use zenoh::Session;
 
 use crate::grounder::Grounder;
+
+/// How often the service looks for idle time to ground ahead.
+const IDLE_TICK: Duration = Duration::from_secs(1);
+/// Quiet this long counts as idle.
+const IDLE_AFTER: Duration = Duration::from_millis(500);
+/// Work per idle tick, so a request arriving meanwhile waits little.
+const IDLE_BUDGET: Duration = Duration::from_millis(20);
 
 pub struct GroundingConfig {
     pub keys: Keys,
@@ -37,12 +44,18 @@ pub async fn run(
         .await
         .map_err(wire::zenoh_err(&key))?;
     tracing::info!("grounding serving");
+    // The last request: whose viewpoint and words to ground ahead for when idle.
+    let mut last: Option<GroundRequest> = None;
+    let mut last_request_at = Instant::now();
+    let mut idle_tick = tokio::time::interval(IDLE_TICK);
+    idle_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         tokio::select! {
             _ = shutdown.wait() => break,
             query = queries.recv_async() => {
                 let Ok(query) = query else { break };
                 let Some(request) = wire::decode_query::<GroundRequest>(&query, &counters).await else { continue };
+                last_request_at = Instant::now();
                 let world = wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await;
                 match world {
                     Ok(world) => {
@@ -53,6 +66,20 @@ pub async fn run(
                         }
                     }
                     Err(e) => wire::reply_err(&query, format!("the world model is unavailable: {e}")).await,
+                }
+                last = Some(request);
+            }
+            _ = idle_tick.tick() => {
+                let Some(request) = &last else { continue };
+                if last_request_at.elapsed() < IDLE_AFTER {
+                    continue;
+                }
+                // Ground ahead in the world as it is now.
+                let Ok(world) = wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await else { continue };
+                if config.grounder.idle(request, &world, IDLE_BUDGET)
+                    && let Some(stats) = config.grounder.table_stats()
+                {
+                    tracing::debug!(?stats, "grounded ahead");
                 }
             }
         }

@@ -6,6 +6,8 @@
 
 use std::time::Duration;
 
+use anyhow::Context;
+
 use fleet_tests::*;
 use schemas::keys::Keys;
 use schemas::sim::{GroundTruth, TruthQuery};
@@ -134,5 +136,55 @@ async fn a_killed_robot_is_reported_gone_within_five_seconds() -> anyhow::Result
         robots_alive(&fleet, &ep).filter(|s| !s.contains("\"robot\":\"husky\""))
     })?;
     assert!(killed.elapsed() <= Duration::from_secs(5));
+    Ok(())
+}
+
+/// Paper §5.2 through the embedded demo with piped input, as a user runs it: three cones, a
+/// question naming each, an answer, and the robot drives to the one chosen.
+#[test]
+fn the_demo_asks_which_cone_and_drives_to_the_answer() -> anyhow::Result<()> {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let fleet = unique_fleet("demo");
+    let mut child = Command::new(bin("operator-hub")?)
+        .args(net_flags(&fleet, None))
+        .args([
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "demo",
+            "--speed",
+            "3",
+            "--scenario",
+        ])
+        .arg(scenario("three-cones.toml"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()?;
+    child
+        .stdin
+        .take()
+        .context("demo stdin")?
+        .write_all(b"drive to the cone\nthe middle cone\n")?;
+    let deadline = std::time::Instant::now() + Duration::from_secs(150);
+    while child.try_wait()?.is_none() {
+        if std::time::Instant::now() > deadline {
+            child.kill()?;
+            anyhow::bail!("the demo did not finish");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let out = child.wait_with_output()?;
+    let text = stdout(&out);
+    assert!(
+        text.contains("Did you mean the left cone, the middle cone, or the right cone?"),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("I reached the middle cone. [succeeded]"),
+        "{text}"
+    );
+    assert_eq!(out.status.code(), Some(0), "{text}");
     Ok(())
 }

@@ -5,9 +5,11 @@ use std::collections::BTreeSet;
 
 use super::features::{SIGNATURES, base_features, signature, specific_features};
 use super::keys::{FastMap, SymbolKeys, WorldIndex, fingerprint};
+use super::loglinear::preorder;
 use super::loglinear::{Model, ModelKind};
 use super::space;
 use super::view::NodeView;
+use crate::generation::proactive::{Deps, LookupTable, phrase_key};
 use crate::parse::ParseTree;
 use crate::semantics::symbols::Symbol;
 use crate::semantics::world::GroundingWorld;
@@ -35,12 +37,33 @@ struct Hyp {
     children: Vec<usize>,
 }
 
-struct Beam {
+/// A phrase's best groundings and, for each, those of its children: what the lookup table
+/// stores of a phrase.
+#[derive(Clone)]
+pub struct Beam {
     hyps: Vec<Hyp>,
     children: Vec<Beam>,
 }
 
+impl Beam {
+    /// The best grounding of the phrase itself and its log-probability.
+    pub(crate) fn root(&self) -> Option<(&BTreeSet<Symbol>, f64)> {
+        self.hyps.first().map(|h| (&h.grounding, h.score))
+    }
+}
+
 pub fn infer(model: &Model, world: &GroundingWorld, tree: &ParseTree) -> Inference {
+    infer_with(model, world, tree, None)
+}
+
+/// [`infer`], taking the groundings of phrases found in `table` instead of searching them,
+/// and storing those it searched. The table must have observed `world`.
+pub fn infer_with(
+    model: &Model,
+    world: &GroundingWorld,
+    tree: &ParseTree,
+    table: Option<&mut LookupTable>,
+) -> Inference {
     let index = WorldIndex::new(world);
     let prepared = match model.kind {
         ModelKind::Dcg => Some(Prepared::new(&index, space::complete(world))),
@@ -49,7 +72,18 @@ pub fn infer(model: &Model, world: &GroundingWorld, tree: &ParseTree) -> Inferen
     let complete = prepared
         .as_ref()
         .map_or_else(|| space::complete_len(world), |p| p.symbols.len());
+    let lookup = table.map(|table| {
+        let mut nodes = Vec::new();
+        preorder(tree, &mut nodes);
+        let phrases = nodes
+            .iter()
+            .map(|n| (phrase_key(n), Deps::of(model.kind, n)))
+            .collect();
+        Lookup { table, phrases }
+    });
     let mut run = Run {
+        lookup,
+        next: 0,
         model,
         index: &index,
         prepared: prepared.as_ref(),
@@ -127,8 +161,17 @@ impl Prepared {
     }
 }
 
+/// The table and, for every phrase in pre-order, its key and dependencies.
+struct Lookup<'t> {
+    table: &'t mut LookupTable,
+    phrases: Vec<(u64, Deps)>,
+}
+
 /// One inference's state.
 struct Run<'a> {
+    lookup: Option<Lookup<'a>>,
+    /// Pre-order position of the phrase being grounded.
+    next: usize,
     model: &'a Model,
     index: &'a WorldIndex<'a>,
     prepared: Option<&'a Prepared>,
@@ -157,6 +200,27 @@ const MEMO: usize = 256;
 
 impl Run<'_> {
     fn ground(&mut self, node: &ParseTree) -> Beam {
+        let position = self.next;
+        let size = subtree_size(node);
+        if let Some(lookup) = &mut self.lookup
+            && let Some((key, deps)) = lookup.phrases.get(position)
+            && let Some(beam) = lookup.table.get(*key, deps)
+        {
+            self.next += size;
+            self.phrases += size;
+            return beam;
+        }
+        self.next += 1;
+        let beam = self.search(node);
+        if let Some(lookup) = &mut self.lookup
+            && let Some((key, deps)) = lookup.phrases.get(position)
+        {
+            lookup.table.put(*key, deps, beam.clone());
+        }
+        beam
+    }
+
+    fn search(&mut self, node: &ParseTree) -> Beam {
         self.phrases += 1;
         let children: Vec<Beam> = node.children.iter().map(|c| self.ground(c)).collect();
         // Combinations of the children's hypotheses, best first, at most BEAM.
@@ -289,6 +353,10 @@ impl Run<'_> {
         self.searched += symbols.len();
         decision
     }
+}
+
+fn subtree_size(t: &ParseTree) -> usize {
+    1 + t.children.iter().map(subtree_size).sum::<usize>()
 }
 
 impl<'s> Decision<'s> {

@@ -1,7 +1,7 @@
 //! The log-linear factor model: weights over hashed features, trained by maximum conditional
 //! log-likelihood with an L2 penalty, by L-BFGS.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use argmin::core::{CostFunction, Executor, Gradient, State};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
@@ -40,6 +40,9 @@ pub struct Model {
     /// Single precision, as the model file keeps them: half the memory, so that the weights
     /// a phrase reads stay in cache.
     pub weights: Vec<f32>,
+    /// How often each word occurs in the training instructions: a prior over phrases, so
+    /// that generation says what people say.
+    pub words: BTreeMap<String, u32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -47,6 +50,7 @@ struct ModelFile {
     kind: ModelKind,
     /// Non-zero weights: `(feature index, weight)`.
     weights: Vec<(u32, f32)>,
+    words: Vec<(String, u32)>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -66,6 +70,20 @@ impl Model {
             .sum()
     }
 
+    /// Log-probability of a phrase's words under a unigram model of the training
+    /// instructions, add-one smoothed.
+    pub fn word_prior(&self, text: &str) -> f64 {
+        let total: f64 = self.words.values().map(|&n| f64::from(n)).sum();
+        let vocabulary = self.words.len() as f64 + 1.0;
+        crate::tokens::tokenize(text)
+            .iter()
+            .map(|w| {
+                let n = self.words.get(w).copied().map_or(0.0, f64::from);
+                ((n + 1.0) / (total + vocabulary)).ln()
+            })
+            .sum()
+    }
+
     pub fn probability(&self, feats: &[u32]) -> f64 {
         1.0 / (1.0 + (-self.logit(feats)).exp())
     }
@@ -81,6 +99,7 @@ impl Model {
         postcard::to_allocvec(&ModelFile {
             kind: self.kind,
             weights,
+            words: self.words.iter().map(|(w, n)| (w.clone(), *n)).collect(),
         })
         .map_err(|e| ModelError::Format(e.to_string()))
     }
@@ -98,6 +117,7 @@ impl Model {
         Ok(Model {
             kind: file.kind,
             weights,
+            words: file.words.into_iter().collect(),
         })
     }
 }
@@ -255,7 +275,20 @@ pub fn train(
         .cloned()
         .ok_or_else(|| ModelError::Training("no parameters".into()))?;
     let weights = weights.into_iter().map(|w| w as f32).collect();
-    Ok((Model { kind, weights }, stats))
+    let mut words = BTreeMap::new();
+    for ex in examples {
+        for w in crate::tokens::tokenize(&ex.text) {
+            *words.entry(w).or_insert(0) += 1;
+        }
+    }
+    Ok((
+        Model {
+            kind,
+            weights,
+            words,
+        },
+        stats,
+    ))
 }
 
 /// Nodes of `t` in pre-order.

@@ -5,8 +5,9 @@
 
 use std::collections::BTreeSet;
 
-use super::infer::infer;
+use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
+use crate::generation::proactive::LookupTable;
 use crate::parse::ParseTree;
 use crate::semantics::interpret::{
     ActionMeaning, FactMeaning, Interpreter, Meaning, Target, leaf_sense, words_of,
@@ -21,8 +22,9 @@ pub fn meaning(
     world: &GroundingWorld,
     tree: &ParseTree,
     context: Option<&[usize]>,
+    table: Option<&mut LookupTable>,
 ) -> Meaning {
-    let inference = infer(model, world, tree);
+    let inference = infer_with(model, world, tree, table);
     let mut nodes = Vec::new();
     preorder(tree, &mut nodes);
     let reading = Reading {
@@ -182,14 +184,29 @@ impl Reading<'_> {
                 _ => None,
             })
             .collect();
-        if !facts.is_empty() {
+        // Stated of one thing, once per property: the facts. Stated of several things, or both
+        // ways: the subject fits several, and it is a question of which.
+        let things: BTreeSet<usize> = facts
+            .iter()
+            .filter_map(|f| match f.subject {
+                Target::Thing(i) => Some(i),
+                _ => None,
+            })
+            .collect();
+        let claims: BTreeSet<(&str, String)> = facts
+            .iter()
+            .map(|f| (f.property.as_str(), format!("{:?}", f.subject)))
+            .collect();
+        if !facts.is_empty() && things.len() <= 1 && claims.len() == facts.len() {
             return facts;
         }
-        // Nothing stated of one thing: of several, it is a question of which.
         let Some(subject) = decl.children.first() else {
             return vec![];
         };
-        let candidates = self.objects(subject);
+        let mut candidates = self.objects(subject);
+        if candidates.len() < 2 {
+            candidates = things.into_iter().collect();
+        }
         if candidates.len() < 2 {
             return vec![];
         }

@@ -3,6 +3,7 @@
 
 use std::collections::BTreeSet;
 
+use crate::lexicon::is_class_noun;
 use crate::parse::ParseTree;
 use crate::semantics::interpret::Interpreter;
 use crate::semantics::symbols::{ActionKind, Relation, Symbol};
@@ -75,13 +76,6 @@ pub struct ViewKeys {
     pub child_class: Option<u64>,
     pub says_location: bool,
     pub says_commander: bool,
-}
-
-fn is_class_noun(sense: &str) -> bool {
-    !matches!(
-        sense,
-        "left" | "right" | "middle" | "one" | "location" | "commander"
-    )
 }
 
 impl<'a> NodeView<'a> {

@@ -1,0 +1,361 @@
+//! The phrase book: every noun phrase the grammar derives within a depth limit, generated
+//! bottom-up from the parser's own grammar and lexicon (paper §3.2.4), once per grammar.
+//!
+//! Object-class nouns are left as slots: the first is the phrase's head ("the leftmost
+//! `$`"), a second a landmark ("… behind the `$`"), so one book serves every world; a world
+//! fills the slots with the classes it has. Each word sense appears by its first word in the
+//! lexicon. A phrase is kept only if the parser reads its words back as the same tree, so
+//! whatever the robot asks, the operator can answer with those very words.
+
+use std::collections::HashSet;
+
+use crate::lexicon::is_class_noun;
+use crate::parse::{ParseTree, Parser};
+
+/// How far generation goes.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Rules less likely than this (their log-weight) are left out: "leftmost cone" without
+    /// its article reads, but no one needs to be asked it.
+    pub min_rule_weight: f64,
+    /// Height of the grammar derivation (preterminals are 1).
+    pub height: usize,
+    /// Words (lexicon phrases) in a phrase.
+    pub words: usize,
+    /// Class slots in a phrase.
+    pub slots: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            min_rule_weight: -0.25,
+            height: 5,
+            words: 6,
+            slots: 2,
+        }
+    }
+}
+
+/// The sense of a class slot in a skeleton's tree.
+pub const SLOT: &str = "$";
+
+/// One generated phrase, with its class nouns as slots.
+#[derive(Debug, Clone)]
+pub struct Skeleton {
+    /// The simplified tree; slot leaves have the word and sense [`SLOT`].
+    pub tree: ParseTree,
+    pub slots: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct PhraseBook {
+    pub skeletons: Vec<Skeleton>,
+    /// Derivations generated before de-duplication and the read-back check.
+    pub derived: usize,
+}
+
+#[derive(Clone)]
+struct Derivation {
+    tree: ParseTree,
+    words: usize,
+    slots: usize,
+    /// Rules used below and at this node: each rule at most once on any path, so that
+    /// recursion ("the red leftmost …", "… behind the box behind the cone") stays bounded.
+    rules: u128,
+}
+
+impl PhraseBook {
+    /// Generates the noun phrases of `parser`'s grammar within `limits`.
+    pub fn generate(parser: &Parser, limits: Limits) -> PhraseBook {
+        let g = &parser.grammar;
+        let Some(np) = g.symbol("NP") else {
+            return PhraseBook {
+                skeletons: vec![],
+                derived: 0,
+            };
+        };
+        let symbols = g.len();
+        let usable = |w: f64| w >= limits.min_rule_weight;
+        // Only what a noun phrase can be made of.
+        let mut reachable = vec![false; symbols];
+        reachable[np] = true;
+        let mut grew = true;
+        while grew {
+            grew = false;
+            for &(lhs, child, w) in &g.unary {
+                if reachable[lhs] && usable(w) && !reachable[child] {
+                    reachable[child] = true;
+                    grew = true;
+                }
+            }
+            for &(lhs, left, right, w) in &g.binary {
+                if reachable[lhs] && usable(w) {
+                    for c in [left, right] {
+                        if !reachable[c] {
+                            reachable[c] = true;
+                            grew = true;
+                        }
+                    }
+                }
+            }
+        }
+        // Preterminal leaves: the first word of each sense; class nouns become slots;
+        // pronouns and names never tell one object from another.
+        let mut leaves: Vec<Vec<Derivation>> = vec![Vec::new(); symbols];
+        let mut seen = HashSet::new();
+        for e in parser.lexicon.entries() {
+            let Some(tag) = g.symbol(&e.tag) else {
+                continue;
+            };
+            if !reachable[tag] || !refers(&e.tag, &e.sense) || !seen.insert((&e.tag, &e.sense)) {
+                continue;
+            }
+            let class = matches!(e.tag.as_str(), "NN" | "NNS") && is_class_noun(&e.sense);
+            if class && leaves[tag].iter().any(|d| d.slots == 1) {
+                continue;
+            }
+            let (word, sense) = if class {
+                (SLOT.to_string(), SLOT.to_string())
+            } else {
+                (e.words.join(" "), e.sense.clone())
+            };
+            leaves[tag].push(Derivation {
+                tree: ParseTree::leaf(e.tag.clone(), word, sense, (0, 1), 0.0),
+                words: 1,
+                slots: usize::from(class),
+                rules: 0,
+            });
+        }
+        let unary_count = g.unary.len();
+        let rule_bit = |r: usize| if r < 128 { 1u128 << r } else { 0 };
+        // by_height[h][symbol]: derivations of exactly height h + 1.
+        let mut by_height: Vec<Vec<Vec<Derivation>>> = vec![leaves];
+        let mut derived = 0;
+        for h in 1..limits.height {
+            let mut level: Vec<Vec<Derivation>> = vec![Vec::new(); symbols];
+            let fits = |words: usize, slots: usize| words <= limits.words && slots <= limits.slots;
+            for (r, &(lhs, child, w)) in g.unary.iter().enumerate() {
+                if !reachable[lhs] || !usable(w) {
+                    continue;
+                }
+                for d in &by_height[h - 1][child] {
+                    if d.rules & rule_bit(r) != 0 {
+                        continue;
+                    }
+                    level[lhs].push(Derivation {
+                        tree: ParseTree::node(
+                            g.name(lhs).to_string(),
+                            vec![d.tree.clone()],
+                            (0, 1),
+                            0.0,
+                        ),
+                        words: d.words,
+                        slots: d.slots,
+                        rules: d.rules | rule_bit(r),
+                    });
+                }
+            }
+            for (b, &(lhs, left, right, w)) in g.binary.iter().enumerate() {
+                if !reachable[lhs] || !usable(w) {
+                    continue;
+                }
+                let bit = rule_bit(unary_count + b);
+                for hl in 0..h {
+                    for hr in 0..h {
+                        if hl.max(hr) != h - 1 {
+                            continue;
+                        }
+                        for l in &by_height[hl][left] {
+                            for r in &by_height[hr][right] {
+                                if (l.rules | r.rules) & bit != 0
+                                    || !fits(l.words + r.words, l.slots + r.slots)
+                                {
+                                    continue;
+                                }
+                                level[lhs].push(Derivation {
+                                    tree: ParseTree::node(
+                                        g.name(lhs).to_string(),
+                                        vec![l.tree.clone(), r.tree.clone()],
+                                        (0, 1),
+                                        0.0,
+                                    ),
+                                    words: l.words + r.words,
+                                    slots: l.slots + r.slots,
+                                    rules: l.rules | r.rules | bit,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+            derived += level[np].len();
+            by_height.push(level);
+        }
+        let mut texts = HashSet::new();
+        let mut skeletons = Vec::new();
+        for level in &by_height {
+            for d in &level[np] {
+                // A phrase about a thing names its class first: the head slot.
+                let first_noun = d
+                    .tree
+                    .leaves()
+                    .into_iter()
+                    .find(|l| matches!(l.label.as_str(), "NN" | "NNS"))
+                    .and_then(|l| l.word.as_ref())
+                    .is_some_and(|(w, _)| w == SLOT);
+                if !first_noun {
+                    continue;
+                }
+                let tree = d.tree.simplified();
+                let text = words_of(&tree);
+                if !texts.insert(text) {
+                    continue;
+                }
+                let skeleton = Skeleton {
+                    tree,
+                    slots: d.slots,
+                };
+                if reads_back(parser, &skeleton) {
+                    skeletons.push(skeleton);
+                }
+            }
+        }
+        PhraseBook { skeletons, derived }
+    }
+
+    /// The shipped grammar's book, with the default limits.
+    pub fn shipped(parser: &Parser) -> PhraseBook {
+        Self::generate(parser, Limits::default())
+    }
+}
+
+/// Whether a word can help tell one thing from others. Pronouns, names, counts and plurals
+/// refer to someone or to sets; "of", "in" and "to" carry no relation of their own; "one",
+/// "location" and "commander" stand for something said before.
+fn refers(tag: &str, sense: &str) -> bool {
+    !matches!(tag, "PRP" | "PRPS" | "NNP" | "CD" | "TO" | "NNS")
+        && !matches!(
+            (tag, sense),
+            ("IN", "of" | "in") | ("NN", "one" | "location" | "commander")
+        )
+}
+
+/// The words of a tree, space-separated.
+pub fn words_of(tree: &ParseTree) -> String {
+    let words: Vec<&str> = tree
+        .leaves()
+        .iter()
+        .filter_map(|l| l.word.as_ref().map(|(w, _)| w.as_str()))
+        .collect();
+    words.join(" ")
+}
+
+/// A skeleton with its slots filled: the head with `head`, every other with `landmark`.
+/// `None` when the lexicon has no word for a class with a slot's tag ("the two gravestones").
+pub fn instantiate(
+    parser: &Parser,
+    skeleton: &Skeleton,
+    head: &str,
+    landmark: &str,
+) -> Option<ParseTree> {
+    let mut slot = 0;
+    fill(parser, &skeleton.tree, head, landmark, &mut slot)
+}
+
+fn fill(
+    parser: &Parser,
+    t: &ParseTree,
+    head: &str,
+    landmark: &str,
+    slot: &mut usize,
+) -> Option<ParseTree> {
+    let mut out = t.clone();
+    if let Some((word, _)) = &t.word {
+        if word == SLOT {
+            let class = if *slot == 0 { head } else { landmark };
+            *slot += 1;
+            let word = parser.lexicon.word_for(class, &t.label)?;
+            out.word = Some((word, class.to_string()));
+        }
+        return Some(out);
+    }
+    out.children = t
+        .children
+        .iter()
+        .map(|c| fill(parser, c, head, landmark, slot))
+        .collect::<Option<_>>()?;
+    Some(out)
+}
+
+/// Whether the parser reads the skeleton's words, filled with two sample classes, as the
+/// same tree.
+fn reads_back(parser: &Parser, skeleton: &Skeleton) -> bool {
+    let Some(tree) = instantiate(parser, skeleton, "barrel", "box") else {
+        return false;
+    };
+    parser
+        .parse(&words_of(&tree), &[])
+        .trees
+        .first()
+        .is_some_and(|t| t.simplified().bracketed() == tree.bracketed())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_book_holds_the_phrases_a_question_needs_and_they_read_back() {
+        let parser = Parser::shipped().expect("grammar");
+        let book = PhraseBook::shipped(&parser);
+        let texts: HashSet<String> = book
+            .skeletons
+            .iter()
+            .filter_map(|s| instantiate(&parser, s, "cone", "barrel"))
+            .map(|t| words_of(&t))
+            .collect();
+        for want in [
+            "the cone",
+            "the leftmost cone",
+            "the middle cone",
+            "the left cone",
+            "the nearest cone",
+            "the red cone",
+            "the second cone",
+            "the cone behind the barrel",
+            "the cone on the left",
+            "the second cone from the left",
+        ] {
+            assert!(
+                texts.contains(want),
+                "{want:?} missing from {} phrases",
+                texts.len()
+            );
+        }
+        assert!(
+            !texts.contains("the red leftmost cone"),
+            "one modifier of each kind"
+        );
+        eprintln!(
+            "{} skeletons of {} derivations",
+            book.skeletons.len(),
+            book.derived
+        );
+        for s in book.skeletons.iter().step_by(book.skeletons.len() / 30 + 1) {
+            eprintln!("  {}", words_of(&s.tree));
+        }
+        for s in &book.skeletons {
+            let tree = instantiate(&parser, s, "cone", "barrel");
+            if let Some(tree) = tree {
+                let text = words_of(&tree);
+                let parsed = parser.parse(&text, &[]);
+                assert_eq!(
+                    parsed.trees[0].simplified().bracketed(),
+                    tree.bracketed(),
+                    "{text}"
+                );
+            }
+        }
+    }
+}
