@@ -164,6 +164,13 @@ impl ParseGrounder {
         )
     }
 
+    /// Drops every stored phrase grounding (the next requests start cold).
+    pub fn clear_tables(&self) {
+        if let Some(speaking) = &self.speaking {
+            speaking.lock().clear();
+        }
+    }
+
     /// Phrases the book offers for questions (after the read-back check).
     pub fn book_size(&self) -> usize {
         self.speaking.as_ref().map_or(0, |s| s.book.skeletons.len())

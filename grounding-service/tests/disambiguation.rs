@@ -209,3 +209,33 @@ fn a_contradicted_fact_is_corrected_in_a_sentence_naming_the_thing() {
         "The cone is not red."
     );
 }
+
+#[test]
+fn idle_time_grounds_questions_ahead() {
+    let g = ParseGrounder::new(
+        Parser::shipped().unwrap(),
+        Reader::shipped(ModelKind::Adcg).unwrap(),
+    );
+    let objects = vec![
+        object("cone", 6.0, 2.0),
+        object("cone", 6.5, 0.0),
+        object("cone", 6.0, -2.0),
+        object("barrel", 9.0, 0.0),
+    ];
+    let world = WorldSnapshot {
+        revision: 1,
+        objects,
+    };
+    let ask = request("go to the cone", None);
+    assert!(g.idle(&ask, &world, std::time::Duration::from_secs(1)));
+    let ahead = g.table_stats().unwrap();
+    assert!(ahead.size > 0 && ahead.idle_us > 0, "{ahead:?}");
+    // Nothing changed: nothing more to do, and the question comes from the table.
+    assert!(!g.idle(&ask, &world, std::time::Duration::from_secs(1)));
+    assert!(matches!(
+        g.ground(&ask, &world).grounding,
+        Grounding::Ambiguous { .. }
+    ));
+    let after = g.table_stats().unwrap();
+    assert!(after.hits > ahead.hits, "{after:?}");
+}

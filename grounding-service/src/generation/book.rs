@@ -46,6 +46,8 @@ pub struct Skeleton {
     /// The simplified tree; slot leaves have the word and sense [`SLOT`].
     pub tree: ParseTree,
     pub slots: usize,
+    /// Words (lexicon phrases): the book is sorted by them, shortest first.
+    pub words: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -215,12 +217,14 @@ impl PhraseBook {
                 let skeleton = Skeleton {
                     tree,
                     slots: d.slots,
+                    words: d.words,
                 };
                 if reads_back(parser, &skeleton) {
                     skeletons.push(skeleton);
                 }
             }
         }
+        skeletons.sort_by_key(|s| s.words);
         PhraseBook { skeletons, derived }
     }
 

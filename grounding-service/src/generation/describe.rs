@@ -40,27 +40,25 @@ struct Candidate {
 }
 
 /// The book's phrases about things of `head`, with landmarks from `landmarks`, that could
-/// apply to one of `things`, shortest first.
-fn phrases_for(
-    parser: &Parser,
-    book: &PhraseBook,
-    model: &Model,
-    world: &GroundingWorld,
-    head: &str,
-    landmarks: &[&str],
-    things: &[usize],
-) -> Vec<Candidate> {
-    let mut out = Vec::new();
-    for skeleton in &book.skeletons {
+/// apply to one of `things`, shortest first (the book is in that order), filled in as they
+/// are asked for.
+fn phrases_for<'a>(
+    parser: &'a Parser,
+    book: &'a PhraseBook,
+    model: &'a Model,
+    world: &'a GroundingWorld,
+    head: &'a str,
+    landmarks: &'a [&'a str],
+    things: &'a [usize],
+) -> impl Iterator<Item = Candidate> + 'a {
+    book.skeletons.iter().flat_map(move |skeleton| {
         let fills: Vec<&str> = if skeleton.slots < 2 {
             vec![head]
         } else {
             landmarks.to_vec()
         };
-        for landmark in fills {
-            let Some(tree) = instantiate(parser, skeleton, head, landmark) else {
-                continue;
-            };
+        fills.into_iter().filter_map(move |landmark| {
+            let tree = instantiate(parser, skeleton, head, landmark)?;
             // A colour or property no candidate has cannot single one out.
             let possible = tree.leaves().iter().all(|l| match (&l.label[..], &l.word) {
                 ("JJ", Some((_, sense))) if Relation::from_sense(sense).is_none() => {
@@ -72,18 +70,14 @@ fn phrases_for(
                 }
                 _ => true,
             });
-            if possible {
-                out.push(Candidate {
-                    words: tree.leaves().len(),
-                    key: phrase_key(&tree),
-                    deps: Deps::of(model.kind, &tree),
-                    tree,
-                });
-            }
-        }
-    }
-    out.sort_by_key(|c| c.words);
-    out
+            possible.then(|| Candidate {
+                words: skeleton.words,
+                key: phrase_key(&tree),
+                deps: Deps::of(model.kind, &tree),
+                tree,
+            })
+        })
+    })
 }
 
 /// Generation with one grammar, lexicon, phrase book and grounding model.
@@ -184,9 +178,8 @@ fn identify(
                 .map(|(c, _)| c)
                 .collect()
         };
-        let pool = phrases_for(parser, book, model, world, head, &landmarks, &things);
-        let mut tier = pool.first().map_or(0, |c| c.words);
-        for c in &pool {
+        let mut tier = 0;
+        for c in phrases_for(parser, book, model, world, head, &landmarks, &things) {
             if c.words > tier {
                 if mine.iter().all(|&k| !found[k].is_empty()) {
                     break;

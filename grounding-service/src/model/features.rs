@@ -165,25 +165,44 @@ pub fn specific_features(
 
 /// Whether an action fits the phrase's verbs, its target the children's one referent, and
 /// its relation theirs.
-fn action_flags(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> [bool; 3] {
+pub(crate) fn action_flags(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> [bool; 3] {
     let Symbol::Action {
         action, relation, ..
     } = s
     else {
         return [false; 3];
     };
-    let target_ok = match k.referent {
+    [
+        action_fits(v, *action),
+        target_fits(v, k.referent),
+        relation_fits(v, *relation),
+    ]
+}
+
+/// Whether the phrase's verbs ask for `action`.
+pub(crate) fn action_fits(v: &NodeView, action: ActionKind) -> bool {
+    match action {
+        ActionKind::Modify => v.keys.modifying && v.child_objects.is_empty(),
+        a => v.actions.contains(&a),
+    }
+}
+
+/// Whether an action's target is the one thing (or person) the children expressed.
+pub(crate) fn target_fits(v: &NodeView, target: Referent) -> bool {
+    match target {
         Referent::Speaker => v.speaker_in_children,
         Referent::Thing(i) => v.child_objects.len() == 1 && v.child_objects[0] == i,
         Referent::None => v.child_objects.is_empty() && !v.speaker_in_children,
         Referent::Robot | Referent::Unknown => false,
-    };
-    let relation_ok = *relation == v.goal_relation;
-    let action_ok = match action {
-        ActionKind::Modify => v.keys.modifying && v.child_objects.is_empty(),
-        a => v.actions.contains(a),
-    };
-    [action_ok, target_ok, relation_ok]
+    }
+}
+
+/// Whether an action's relation is the one the children expressed.
+pub(crate) fn relation_fits(
+    v: &NodeView,
+    relation: Option<crate::semantics::symbols::Relation>,
+) -> bool {
+    relation == v.goal_relation
 }
 
 /// Whether an ambiguity's action is the phrase's and its class that of several children.
@@ -199,21 +218,33 @@ fn ambiguity_flags(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> [bool; 2] {
 
 /// Whether a fact's subject, property and value are what the phrase states.
 fn fact_flags(v: &NodeView, k: &SymbolKeys) -> [bool; 3] {
-    let subject = match k.referent {
+    [subject_fits(v, k.referent), stated(v, k), value_fits(v, k)]
+}
+
+/// Whether a fact is about what the declarative's subject expressed.
+pub(crate) fn subject_fits(v: &NodeView, subject: Referent) -> bool {
+    match subject {
         Referent::Thing(i) => v.first_child_objects.len() == 1 && v.first_child_objects[0] == i,
         Referent::Robot => v.keys.addressee_in_union,
         Referent::Speaker => v.speaker_in_children,
         Referent::None | Referent::Unknown => false,
-    };
-    let stated = v.keys.predicate.contains(&k.attr)
+    }
+}
+
+/// Whether the predicate states a fact's property.
+pub(crate) fn stated(v: &NodeView, k: &SymbolKeys) -> bool {
+    v.keys.predicate.contains(&k.attr)
         || (k.fact.location && v.keys.says_location)
-        || (k.fact.role && v.keys.says_commander);
-    let value_ok = match k.fact.truth {
+        || (k.fact.role && v.keys.says_commander)
+}
+
+/// Whether a fact's value is what the phrase says (negated or not, or the place named).
+pub(crate) fn value_fits(v: &NodeView, k: &SymbolKeys) -> bool {
+    match k.fact.truth {
         Some(true) => !v.negated,
         Some(false) => v.negated,
         None => v.keys.union_objects.contains(&k.extra) || v.keys.words.contains(&k.extra),
-    };
-    [subject, stated, value_ok]
+    }
 }
 
 /// Bits that, with the symbol's kind, attribute and `in_union`, determine every feature of

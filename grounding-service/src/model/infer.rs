@@ -3,8 +3,9 @@
 
 use std::collections::BTreeSet;
 
-use super::features::{SIGNATURES, base_features, signature, specific_features};
-use super::keys::{FastMap, SymbolKeys, WorldIndex, fingerprint};
+use super::complete::CompleteSpace;
+use super::features::{base_features, specific_features};
+use super::keys::{SymbolKeys, WorldIndex};
 use super::loglinear::preorder;
 use super::loglinear::{Model, ModelKind};
 use super::space;
@@ -64,14 +65,26 @@ pub fn infer_with(
     tree: &ParseTree,
     table: Option<&mut LookupTable>,
 ) -> Inference {
+    run(model, world, tree, table, false)
+}
+
+/// `listed`: the DCG weighs every symbol on its own (to test the products' weighing).
+fn run(
+    model: &Model,
+    world: &GroundingWorld,
+    tree: &ParseTree,
+    table: Option<&mut LookupTable>,
+    listed: bool,
+) -> Inference {
     let index = WorldIndex::new(world);
-    let prepared = match model.kind {
-        ModelKind::Dcg => Some(Prepared::new(&index, space::complete(world))),
+    let mut complete_space = match model.kind {
+        ModelKind::Dcg if listed => Some(CompleteSpace::listed(&index)),
+        ModelKind::Dcg => Some(CompleteSpace::new(&index)),
         ModelKind::Adcg => None,
     };
-    let complete = prepared
+    let complete = complete_space
         .as_ref()
-        .map_or_else(|| space::complete_len(world), |p| p.symbols.len());
+        .map_or_else(|| space::complete_len(world), |p| p.len);
     let lookup = table.map(|table| {
         let mut nodes = Vec::new();
         preorder(tree, &mut nodes);
@@ -86,12 +99,11 @@ pub fn infer_with(
         next: 0,
         model,
         index: &index,
-        prepared: prepared.as_ref(),
+        complete: complete_space.as_mut(),
         searched: 0,
         phrases: 0,
         shared: Vec::new(),
         generation: 0,
-        prints: Vec::new(),
         buffer: Vec::with_capacity(32),
     };
     let beam = run.ground(tree);
@@ -114,53 +126,6 @@ fn collect(beam: &Beam, k: usize, out: &mut Vec<BTreeSet<Symbol>>) {
     }
 }
 
-/// The complete space, keyed once per utterance, with the slot each symbol's base score is
-/// shared in: symbols of one kind and attribute share their base features.
-struct Prepared {
-    symbols: Vec<Symbol>,
-    keys: Vec<SymbolKeys>,
-    slots: Vec<usize>,
-    slot_count: usize,
-}
-
-impl Prepared {
-    fn new(index: &WorldIndex, symbols: Vec<Symbol>) -> Self {
-        let mut keys: Vec<SymbolKeys> = Vec::with_capacity(symbols.len());
-        for (i, s) in symbols.iter().enumerate() {
-            // Actions come in runs that differ only by relation, which keys leave out.
-            let same_as_previous = i > 0
-                && matches!(
-                    (&symbols[i - 1], s),
-                    (
-                        Symbol::Action { action: a, target: t, .. },
-                        Symbol::Action { action: b, target: u, .. },
-                    ) if a == b && t == u
-                );
-            let k = match keys.last() {
-                Some(previous) if same_as_previous => previous.clone(),
-                _ => SymbolKeys::new(index, s),
-            };
-            keys.push(k);
-        }
-        let mut slot_of: FastMap<(u64, u64, u64), usize> = FastMap::default();
-        let slots = keys
-            .iter()
-            .map(|k| {
-                let next = slot_of.len();
-                *slot_of
-                    .entry((k.kind, k.attr, k.attr_plain))
-                    .or_insert(next)
-            })
-            .collect();
-        Self {
-            symbols,
-            keys,
-            slots,
-            slot_count: slot_of.len(),
-        }
-    }
-}
-
 /// The table and, for every phrase in pre-order, its key and dependencies.
 struct Lookup<'t> {
     table: &'t mut LookupTable,
@@ -168,30 +133,30 @@ struct Lookup<'t> {
 }
 
 /// One inference's state.
-struct Run<'a> {
+pub(super) struct Run<'a> {
     lookup: Option<Lookup<'a>>,
     /// Pre-order position of the phrase being grounded.
     next: usize,
     model: &'a Model,
-    index: &'a WorldIndex<'a>,
-    prepared: Option<&'a Prepared>,
-    searched: usize,
+    pub(super) index: &'a WorldIndex<'a>,
+    /// The DCG's complete space; `None` for the ADCG.
+    complete: Option<&'a mut CompleteSpace>,
+    pub(super) searched: usize,
     phrases: usize,
     /// Logits of the current phrase by `(slot, in_union, signature)`, stamped with the
     /// generation (one per phrase) they were computed in.
-    shared: Vec<(u32, f64)>,
-    generation: u32,
-    /// Fingerprints of the complete space's symbols, computed when first needed; 0 until then.
-    prints: Vec<u64>,
+    pub(super) shared: Vec<(u32, f64)>,
+    pub(super) generation: u32,
     buffer: Vec<u32>,
 }
 
 /// A phrase's decisions over its candidate symbols.
-struct Decision<'s> {
-    grounding: BTreeSet<Symbol>,
+pub(super) struct Decision {
+    pub(super) grounding: BTreeSet<Symbol>,
     score: f64,
-    /// The decision closest to a coin toss, for the runner-up hypothesis.
-    doubt: Option<(f64, &'s Symbol, bool)>,
+    /// The decision closest to a coin toss, for the runner-up hypothesis: the first such in
+    /// the space's order, as `(confidence, position, symbol, expressed)`.
+    doubt: Option<(f64, usize, Symbol, bool)>,
     /// `(logit, p, confidence, ln confidence)`, direct-mapped by the logit's bits.
     memo: [(f64, f64, f64, f64); MEMO],
 }
@@ -246,11 +211,14 @@ impl Run<'_> {
                 .map(|(b, &k)| &b.hyps[k].grounding)
                 .collect();
             let view = NodeView::new(self.index.world, node, &sets);
-            let adaptive;
-            let decision = match self.prepared {
-                Some(prepared) => self.weigh_complete(&view, prepared),
+            let decision = match self.complete.take() {
+                Some(complete) => {
+                    let decision = self.weigh_complete(&view, complete);
+                    self.complete = Some(complete);
+                    decision
+                }
                 None => {
-                    adaptive = space::adaptive(self.index.world, &view);
+                    let adaptive = space::adaptive(self.index.world, &view);
                     self.weigh_adaptive(&view, &adaptive)
                 }
             };
@@ -261,12 +229,12 @@ impl Run<'_> {
                 ..
             } = decision;
             let score = score + child_score;
-            if let Some((confidence, s, on)) = doubt {
+            if let Some((confidence, _, s, on)) = doubt {
                 let mut alternative = grounding.clone();
                 if on {
-                    alternative.remove(s);
+                    alternative.remove(&s);
                 } else {
-                    alternative.insert(s.clone());
+                    alternative.insert(s);
                 }
                 let alt_score =
                     score - confidence.max(1e-12).ln() + (1.0 - confidence).max(1e-12).ln();
@@ -287,54 +255,13 @@ impl Run<'_> {
         Beam { hyps, children }
     }
 
-    /// The DCG: every symbol of the complete space. Symbols of one kind and attribute whose
-    /// signatures agree share a logit, computed once per phrase.
-    fn weigh_complete<'s>(&mut self, view: &NodeView, prepared: &'s Prepared) -> Decision<'s> {
-        let size = prepared.slot_count * 2 * SIGNATURES;
-        if self.shared.len() != size {
-            self.shared = vec![(0, 0.0); size];
-        }
-        self.generation += 1;
-        let generation = self.generation;
-        if self.prints.len() != prepared.symbols.len() {
-            self.prints = vec![0; prepared.symbols.len()];
-        }
-        let mut decision = Decision::new();
-        for (i, ((s, k), &slot)) in prepared
-            .symbols
-            .iter()
-            .zip(&prepared.keys)
-            .zip(&prepared.slots)
-            .enumerate()
-        {
-            let prints = &mut self.prints;
-            let in_union = view.contains_with(k, s, || {
-                if prints[i] == 0 {
-                    prints[i] = fingerprint(s);
-                }
-                prints[i]
-            });
-            let logit = match signature(view, k, s) {
-                Some(sig) => {
-                    let at = (slot * 2 + usize::from(in_union)) * SIGNATURES + usize::from(sig);
-                    let (stamp, logit) = self.shared[at];
-                    if stamp == generation {
-                        logit
-                    } else {
-                        let logit = self.logit(view, k, s, in_union);
-                        self.shared[at] = (generation, logit);
-                        logit
-                    }
-                }
-                None => self.logit(view, k, s, in_union),
-            };
-            decision.add(s, logit);
-        }
-        self.searched += prepared.symbols.len();
-        decision
-    }
-
-    fn logit(&mut self, view: &NodeView, k: &SymbolKeys, s: &Symbol, in_union: bool) -> f64 {
+    pub(super) fn logit(
+        &mut self,
+        view: &NodeView,
+        k: &SymbolKeys,
+        s: &Symbol,
+        in_union: bool,
+    ) -> f64 {
         self.buffer.clear();
         base_features(view, k, in_union, &mut self.buffer);
         specific_features(view, k, s, in_union, &mut self.buffer);
@@ -342,13 +269,13 @@ impl Run<'_> {
     }
 
     /// The ADCG: only the symbols built from what the phrase and its children expressed.
-    fn weigh_adaptive<'s>(&mut self, view: &NodeView, symbols: &'s [Symbol]) -> Decision<'s> {
+    fn weigh_adaptive(&mut self, view: &NodeView, symbols: &[Symbol]) -> Decision {
         let mut decision = Decision::new();
-        for s in symbols {
+        for (position, s) in symbols.iter().enumerate() {
             let k = SymbolKeys::new(self.index, s);
             let in_union = view.contains(&k, s);
             let logit = self.logit(view, &k, s, in_union);
-            decision.add(s, logit);
+            decision.add(position, s, logit);
         }
         self.searched += symbols.len();
         decision
@@ -359,8 +286,8 @@ fn subtree_size(t: &ParseTree) -> usize {
     1 + t.children.iter().map(subtree_size).sum::<usize>()
 }
 
-impl<'s> Decision<'s> {
-    fn new() -> Self {
+impl Decision {
+    pub(super) fn new() -> Self {
         Self {
             grounding: BTreeSet::new(),
             score: 0.0,
@@ -384,14 +311,94 @@ impl<'s> Decision<'s> {
         (p > 0.5, confidence, log)
     }
 
-    fn add(&mut self, s: &'s Symbol, logit: f64) {
-        let (on, confidence, log_confidence) = self.confidence(logit);
-        self.score += log_confidence;
+    /// Decides one symbol at `position` in the space's order.
+    pub(super) fn add(&mut self, position: usize, s: &Symbol, logit: f64) {
+        let (on, _, log) = self.confidence(logit);
+        self.score += log;
         if on {
             self.grounding.insert(s.clone());
         }
-        if self.doubt.is_none_or(|(c, _, _)| confidence < c) {
-            self.doubt = Some((confidence, s, on));
+        self.consider(position, logit, || s.clone());
+    }
+
+    /// Decides `count` symbols sharing `logit` (the caller lists them if expressed);
+    /// returns whether they are.
+    pub(super) fn add_many(&mut self, count: usize, logit: f64) -> bool {
+        let (on, _, log) = self.confidence(logit);
+        self.score += log * count as f64;
+        on
+    }
+
+    /// Keeps the symbol at `position` as the runner-up's flip if its decision is the least
+    /// sure so far, the earliest among equals.
+    pub(super) fn consider(
+        &mut self,
+        position: usize,
+        logit: f64,
+        symbol: impl FnOnce() -> Symbol,
+    ) {
+        let (on, confidence, _) = self.confidence(logit);
+        let better = self
+            .doubt
+            .as_ref()
+            .is_none_or(|(c, p, _, _)| confidence < *c || (confidence == *c && position < *p));
+        if better {
+            self.doubt = Some((confidence, position, symbol(), on));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::corpus::format::read_lines;
+    use crate::corpus::{CorpusWorld, Example};
+    use crate::model::SHIPPED_DCG;
+    use crate::parse::Parser;
+
+    #[test]
+    fn weighing_the_products_by_combination_decides_as_one_by_one() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
+        let open = |n: &str| std::io::BufReader::new(std::fs::File::open(dir.join(n)).unwrap());
+        let worlds: Vec<CorpusWorld> = read_lines("worlds.jsonl", open("worlds.jsonl")).unwrap();
+        let examples: Vec<Example> =
+            read_lines("instructions.jsonl", open("instructions.jsonl")).unwrap();
+        let parser = Parser::shipped().unwrap();
+        let model = Model::from_bytes(SHIPPED_DCG).unwrap();
+        let mut declaratives = 0;
+        for ex in examples.iter().step_by(9) {
+            let world = worlds[ex.world].grounding_world();
+            let Some(tree) = parser
+                .parse(&ex.text, &world.names())
+                .trees
+                .first()
+                .map(ParseTree::simplified)
+            else {
+                continue;
+            };
+            declaratives += usize::from(tree.label == "DECL");
+            let fast = run(&model, &world, &tree, None, false);
+            let slow = run(&model, &world, &tree, None, true);
+            assert_eq!(fast.phrases, slow.phrases, "{}", ex.text);
+            let tolerance = 1e-9 * slow.score.abs().max(1.0);
+            assert!((fast.score - slow.score).abs() <= tolerance, "{}", ex.text);
+            assert_eq!(fast.searched, slow.searched);
+        }
+        assert!(declaratives > 3, "facts in the union are exercised");
+    }
+
+    #[test]
+    fn the_complete_space_lists_what_space_complete_lists() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
+        let open = |n: &str| std::io::BufReader::new(std::fs::File::open(dir.join(n)).unwrap());
+        let worlds: Vec<CorpusWorld> = read_lines("worlds.jsonl", open("worlds.jsonl")).unwrap();
+        for cw in worlds.iter().step_by(40) {
+            let world = cw.grounding_world();
+            let index = WorldIndex::new(&world);
+            let expected = space::complete(&world);
+            assert_eq!(CompleteSpace::new(&index).symbols(), expected);
+            assert_eq!(CompleteSpace::new(&index).len, expected.len());
+            assert_eq!(CompleteSpace::listed(&index).symbols(), expected);
         }
     }
 }

@@ -10,9 +10,11 @@
 //! - [`features`]: hashed language × grounding × world features.
 //! - [`space`]: the complete and the adaptive symbol spaces.
 //! - [`loglinear`]: the weights, training by L-BFGS, model files.
-//! - [`infer`]: beam inference and its search-space counts.
+//! - [`infer`]: beam inference and its search-space counts; `complete`: the DCG's complete
+//!   space, its two large products weighed by flag combination.
 //! - [`reading`]: an utterance's meaning from the phrases' groundings.
 
+mod complete;
 pub mod features;
 pub mod infer;
 pub mod keys;

@@ -136,18 +136,81 @@ pub fn complete_len(world: &GroundingWorld) -> usize {
         + facts
 }
 
-/// Every symbol the world allows: the DCG searches all of them for every phrase.
-pub fn complete(world: &GroundingWorld) -> Vec<Symbol> {
-    let mut s = Vec::with_capacity(complete_len(world));
-    s.extend(things(world));
-    s.extend(word_symbols());
+/// The complete space in its parts, in the order [`complete`] lists them: `head` (objects,
+/// classes, word symbols), every action × target × relation, `ambiguous`, then for each
+/// thing its properties true and false (and for a waypoint, the robot's being there), and
+/// last the speaker's role.
+pub struct Layout {
+    pub head: Vec<Symbol>,
+    pub actions: &'static [ActionKind],
+    pub targets: Vec<Option<String>>,
+    pub relations: &'static [Option<Relation>],
+    pub ambiguous: Vec<Symbol>,
+    /// The properties a thing can be declared to have or lack.
+    pub fact_properties: Vec<&'static str>,
+    /// Per thing: "your location is …" if it is a waypoint.
+    pub locations: Vec<Option<Symbol>>,
+    pub role: Symbol,
+}
+
+pub const FACT_VALUES: [&str; 2] = ["true", "false"];
+
+pub fn layout(world: &GroundingWorld) -> Layout {
+    let mut head = things(world);
+    head.extend(word_symbols());
     let targets: Vec<Option<String>> = std::iter::once(None)
         .chain(std::iter::once(Some(world.speaker.clone())))
         .chain(world.things.iter().map(|t| Some(t.id.clone())))
         .collect();
-    for &action in &ACTIONS {
-        for target in &targets {
-            for &relation in &GOAL_RELATIONS {
+    let classes: BTreeSet<&str> = world.things.iter().map(|t| t.class.as_str()).collect();
+    let ambiguous = ACTIONS
+        .iter()
+        .flat_map(|&action| {
+            classes.iter().map(move |c| Symbol::Ambiguous {
+                action,
+                class: c.to_string(),
+            })
+        })
+        .collect();
+    let locations = world
+        .things
+        .iter()
+        .map(|t| {
+            (t.class == "waypoint").then(|| Symbol::Fact {
+                object: world.robot.clone(),
+                property: "location".into(),
+                value: t.label.clone().unwrap_or_else(|| t.id.clone()),
+            })
+        })
+        .collect();
+    Layout {
+        head,
+        actions: &ACTIONS,
+        targets,
+        relations: &GOAL_RELATIONS,
+        ambiguous,
+        fact_properties: PROPERTIES
+            .iter()
+            .copied()
+            .filter(|p| *p != "commander")
+            .collect(),
+        locations,
+        role: Symbol::Fact {
+            object: world.speaker.clone(),
+            property: "role".into(),
+            value: "commander".into(),
+        },
+    }
+}
+
+/// Every symbol the world allows: the DCG searches all of them for every phrase.
+pub fn complete(world: &GroundingWorld) -> Vec<Symbol> {
+    let layout = layout(world);
+    let mut s = Vec::with_capacity(complete_len(world));
+    s.extend(layout.head);
+    for &action in layout.actions {
+        for target in &layout.targets {
+            for &relation in layout.relations {
                 s.push(Symbol::Action {
                     action,
                     target: target.clone(),
@@ -156,16 +219,10 @@ pub fn complete(world: &GroundingWorld) -> Vec<Symbol> {
             }
         }
     }
-    let classes: BTreeSet<&str> = world.things.iter().map(|t| t.class.as_str()).collect();
-    for &action in &ACTIONS {
-        s.extend(classes.iter().map(|c| Symbol::Ambiguous {
-            action,
-            class: c.to_string(),
-        }));
-    }
-    for t in &world.things {
-        for p in PROPERTIES.iter().filter(|p| **p != "commander") {
-            for value in ["true", "false"] {
+    s.extend(layout.ambiguous);
+    for (t, location) in world.things.iter().zip(layout.locations) {
+        for p in &layout.fact_properties {
+            for value in FACT_VALUES {
                 s.push(Symbol::Fact {
                     object: t.id.clone(),
                     property: p.to_string(),
@@ -173,19 +230,9 @@ pub fn complete(world: &GroundingWorld) -> Vec<Symbol> {
                 });
             }
         }
-        if t.class == "waypoint" {
-            s.push(Symbol::Fact {
-                object: world.robot.clone(),
-                property: "location".into(),
-                value: t.label.clone().unwrap_or_else(|| t.id.clone()),
-            });
-        }
+        s.extend(location);
     }
-    s.push(Symbol::Fact {
-        object: world.speaker.clone(),
-        property: "role".into(),
-        value: "commander".into(),
-    });
+    s.push(layout.role);
     s
 }
 
