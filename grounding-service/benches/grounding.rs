@@ -6,13 +6,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::fs::File;
-use std::io::BufReader;
-use std::path::Path;
-
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use grounding_service::corpus::format::read_lines;
-use grounding_service::corpus::{CorpusWorld, Example};
+use grounding_service::corpus::format::{read_dir, shipped_dir};
 use grounding_service::model::{Model, SHIPPED_ADCG, SHIPPED_DCG, infer};
 use grounding_service::parse::{ParseTree, Parser};
 use grounding_service::semantics::world::GroundingWorld;
@@ -27,11 +22,7 @@ struct Case {
 }
 
 fn corpus() -> Vec<Vec<Case>> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
-    let open = |name: &str| BufReader::new(File::open(dir.join(name)).expect("corpus file"));
-    let worlds: Vec<CorpusWorld> = read_lines("worlds.jsonl", open("worlds.jsonl")).unwrap();
-    let examples: Vec<Example> =
-        read_lines("instructions.jsonl", open("instructions.jsonl")).unwrap();
+    let (worlds, examples) = read_dir(&shipped_dir()).unwrap();
     let parser = Parser::shipped().unwrap();
     let mut bins: Vec<Vec<Case>> = (0..10).map(|_| Vec::new()).collect();
     for ex in &examples {
@@ -41,8 +32,7 @@ fn corpus() -> Vec<Vec<Case>> {
             continue;
         }
         let world = cw.grounding_world();
-        let parsed = parser.parse(&ex.text, &world.names());
-        let Some(tree) = parsed.trees.first().map(ParseTree::simplified) else {
+        let Some(tree) = parser.best(&ex.text, &world.names()) else {
             continue;
         };
         bins[bin].push(Case {

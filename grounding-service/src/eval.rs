@@ -141,12 +141,7 @@ pub fn differences(
     let Some(world) = worlds.get(ex.world).map(CorpusWorld::grounding_world) else {
         return vec![];
     };
-    let Some(tree) = parser
-        .parse(&ex.text, &world.names())
-        .trees
-        .first()
-        .map(ParseTree::simplified)
-    else {
+    let Some(tree) = parser.best(&ex.text, &world.names()) else {
         return vec![];
     };
     let inference = infer(model, &world, &tree);

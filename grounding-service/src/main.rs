@@ -145,21 +145,6 @@ fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
     })
 }
 
-/// Reads a corpus directory's worlds and instructions.
-fn read_corpus(
-    dir: &std::path::Path,
-) -> anyhow::Result<(Vec<corpus::CorpusWorld>, Vec<corpus::Example>)> {
-    let open = |name: &str| {
-        let path = dir.join(name);
-        std::fs::File::open(&path)
-            .map(std::io::BufReader::new)
-            .with_context(|| format!("opening {}", path.display()))
-    };
-    let worlds = corpus::format::read_lines("worlds.jsonl", open("worlds.jsonl")?)?;
-    let examples = corpus::format::read_lines("instructions.jsonl", open("instructions.jsonl")?)?;
-    Ok((worlds, examples))
-}
-
 /// The shipped grammar over `lexicon`.
 fn parser_with(lexicon: Lexicon) -> anyhow::Result<grounding_service::parse::Parser> {
     let tags = grounding_service::parse::tags_of(&lexicon);
@@ -214,7 +199,7 @@ async fn main() -> anyhow::Result<()> {
             out,
             show,
         } => {
-            let (worlds, examples) = read_corpus(&dir)?;
+            let (worlds, examples) = corpus::format::read_dir(&dir)?;
             let parser = parser_with(lexicon)?;
             if fractions.iter().any(|f| !(0.0 < *f && *f < 1.0)) {
                 anyhow::bail!("--fractions must lie strictly between 0 and 1");
@@ -285,7 +270,7 @@ async fn main() -> anyhow::Result<()> {
             out,
             seed,
         } => {
-            let (worlds, examples) = read_corpus(&dir)?;
+            let (worlds, examples) = corpus::format::read_dir(&dir)?;
             let parser = parser_with(lexicon)?;
             let all: Vec<&corpus::Example> = examples.iter().collect();
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;

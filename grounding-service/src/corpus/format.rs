@@ -98,6 +98,27 @@ pub enum CorpusError {
     },
 }
 
+/// Reads a corpus directory's `worlds.jsonl` and `instructions.jsonl`.
+pub fn read_dir(dir: &std::path::Path) -> Result<(Vec<CorpusWorld>, Vec<Example>), CorpusError> {
+    let open = |name: &str| {
+        std::fs::File::open(dir.join(name))
+            .map(std::io::BufReader::new)
+            .map_err(|source| CorpusError::Io {
+                file: dir.join(name).display().to_string(),
+                source,
+            })
+    };
+    Ok((
+        read_lines("worlds.jsonl", open("worlds.jsonl")?)?,
+        read_lines("instructions.jsonl", open("instructions.jsonl")?)?,
+    ))
+}
+
+/// The shipped corpus (for tests and benchmarks, which run from the source tree).
+pub fn shipped_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus")
+}
+
 /// Reads JSON lines of `T`, naming the line of any bad record.
 pub fn read_lines<T: for<'de> Deserialize<'de>>(
     file: &str,

@@ -11,6 +11,7 @@ use std::collections::HashSet;
 
 use crate::lexicon::is_class_noun;
 use crate::parse::{ParseTree, Parser};
+pub use crate::semantics::interpret::words_of;
 
 /// How far generation goes.
 #[derive(Debug, Clone, Copy)]
@@ -243,16 +244,6 @@ fn refers(tag: &str, sense: &str) -> bool {
             (tag, sense),
             ("IN", "of" | "in") | ("NN", "one" | "location" | "commander")
         )
-}
-
-/// The words of a tree, space-separated.
-pub fn words_of(tree: &ParseTree) -> String {
-    let words: Vec<&str> = tree
-        .leaves()
-        .iter()
-        .filter_map(|l| l.word.as_ref().map(|(w, _)| w.as_str()))
-        .collect();
-    words.join(" ")
 }
 
 /// A skeleton with its slots filled: the head with `head`, every other with `landmark`.

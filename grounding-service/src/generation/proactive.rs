@@ -307,7 +307,7 @@ impl LookupTable {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::corpus::format::read_lines;
+    use crate::corpus::format::{read_dir, shipped_dir};
     use crate::corpus::{CorpusWorld, Example};
     use crate::model::{Model, SHIPPED_ADCG, SHIPPED_DCG, infer, infer_with};
     use crate::parse::Parser;
@@ -316,12 +316,7 @@ mod tests {
     use schemas::common::Vec2;
 
     fn corpus() -> (Vec<CorpusWorld>, Vec<Example>) {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
-        let open = |n: &str| std::io::BufReader::new(std::fs::File::open(dir.join(n)).unwrap());
-        (
-            read_lines("worlds.jsonl", open("worlds.jsonl")).unwrap(),
-            read_lines("instructions.jsonl", open("instructions.jsonl")).unwrap(),
-        )
+        read_dir(&shipped_dir()).unwrap()
     }
 
     /// Moves, removes, adds or relabels a thing, or moves the robot.
@@ -376,12 +371,7 @@ mod tests {
                     table.observe(&world);
                 }
                 for _ in 0..3 {
-                    let Some(tree) = parser
-                        .parse(&ex.text, &world.names())
-                        .trees
-                        .first()
-                        .map(ParseTree::simplified)
-                    else {
+                    let Some(tree) = parser.best(&ex.text, &world.names()) else {
                         continue;
                     };
                     for _ in 0..2 {

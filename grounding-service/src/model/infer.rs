@@ -351,29 +351,19 @@ impl Decision {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::corpus::format::read_lines;
-    use crate::corpus::{CorpusWorld, Example};
+    use crate::corpus::format::{read_dir, shipped_dir};
     use crate::model::SHIPPED_DCG;
     use crate::parse::Parser;
 
     #[test]
     fn weighing_the_products_by_combination_decides_as_one_by_one() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
-        let open = |n: &str| std::io::BufReader::new(std::fs::File::open(dir.join(n)).unwrap());
-        let worlds: Vec<CorpusWorld> = read_lines("worlds.jsonl", open("worlds.jsonl")).unwrap();
-        let examples: Vec<Example> =
-            read_lines("instructions.jsonl", open("instructions.jsonl")).unwrap();
+        let (worlds, examples) = read_dir(&shipped_dir()).unwrap();
         let parser = Parser::shipped().unwrap();
         let model = Model::from_bytes(SHIPPED_DCG).unwrap();
         let mut declaratives = 0;
         for ex in examples.iter().step_by(9) {
             let world = worlds[ex.world].grounding_world();
-            let Some(tree) = parser
-                .parse(&ex.text, &world.names())
-                .trees
-                .first()
-                .map(ParseTree::simplified)
-            else {
+            let Some(tree) = parser.best(&ex.text, &world.names()) else {
                 continue;
             };
             declaratives += usize::from(tree.label == "DECL");
@@ -389,9 +379,7 @@ mod tests {
 
     #[test]
     fn the_complete_space_lists_what_space_complete_lists() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
-        let open = |n: &str| std::io::BufReader::new(std::fs::File::open(dir.join(n)).unwrap());
-        let worlds: Vec<CorpusWorld> = read_lines("worlds.jsonl", open("worlds.jsonl")).unwrap();
+        let (worlds, _) = read_dir(&shipped_dir()).unwrap();
         for cw in worlds.iter().step_by(40) {
             let world = cw.grounding_world();
             let index = WorldIndex::new(&world);

@@ -92,6 +92,16 @@ impl Parser {
     }
 }
 
+impl Parser {
+    /// The best parse of `text`, simplified, if any.
+    pub fn best(&self, text: &str, names: &[&str]) -> Option<ParseTree> {
+        self.parse(text, names)
+            .trees
+            .first()
+            .map(ParseTree::simplified)
+    }
+}
+
 /// Every tag the lexicon uses, plus `NNP` for names added at run time.
 pub fn tags_of(lexicon: &Lexicon) -> Vec<String> {
     let mut tags: Vec<String> = lexicon.entries().iter().map(|e| e.tag.clone()).collect();
