@@ -62,6 +62,7 @@ pub async fn declare(
                 service: service.clone(),
                 malformed: counters.malformed(),
                 uptime_ms: started.elapsed().as_millis() as u64,
+                counters: counters.named(),
             };
             if let Err(e) = wire::reply(&query, &health).await {
                 tracing::debug!("health reply: {e}");

@@ -44,11 +44,38 @@ pub fn zenoh_err(key: &str) -> impl Fn(zenoh::Error) -> WireError + '_ {
 pub struct Counters {
     /// Payloads that did not decode (bad version, truncated, wrong kind, …).
     pub malformed: AtomicU64,
+    /// What else the service counts, by name, reported in its health.
+    named: std::sync::Mutex<std::collections::BTreeMap<String, u64>>,
 }
 
 impl Counters {
     pub fn malformed(&self) -> u64 {
         self.malformed.load(Ordering::Relaxed)
+    }
+
+    /// Sets the named counter `name`.
+    pub fn set(&self, name: &str, value: u64) {
+        // A counter map poisoned by a panic elsewhere still holds numbers worth reporting.
+        let mut named = self
+            .named
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        named.insert(name.to_string(), value);
+    }
+
+    /// The named counters, by name.
+    pub fn named(&self) -> Vec<schemas::common::Count> {
+        let named = self
+            .named
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        named
+            .iter()
+            .map(|(name, &value)| schemas::common::Count {
+                name: name.clone(),
+                value,
+            })
+            .collect()
     }
 
     fn count_malformed(&self) {

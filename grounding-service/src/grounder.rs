@@ -164,6 +164,15 @@ impl ParseGrounder {
         )
     }
 
+    /// Keeps at most `capacity` phrase groundings per robot and speaker (least recently
+    /// used go first).
+    pub fn with_table_capacity(mut self, capacity: NonZeroUsize) -> Self {
+        if let Some(speaking) = &mut self.speaking {
+            speaking.capacity = capacity;
+        }
+        self
+    }
+
     /// Drops every stored phrase grounding (the next requests start cold).
     pub fn clear_tables(&self) {
         if let Some(speaking) = &self.speaking {

@@ -32,6 +32,9 @@ enum Command {
         /// Grounding model.
         #[arg(long, value_enum, default_value = "adcg")]
         model: Model,
+        /// Phrase groundings kept per robot and speaker in the proactive lookup table.
+        #[arg(long, default_value_t = grounding_service::grounder::TABLE_CAPACITY)]
+        table_capacity: usize,
     },
     /// Ground utterances in turn against a scenario's world (ground-truth poses), sharing
     /// dialogue context; prints one JSON object per utterance.
@@ -161,11 +164,22 @@ async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
     let lexicon = load_lexicon(&cli.lexicon)?;
-    match cli.command.unwrap_or(Command::Serve { model: Model::Adcg }) {
-        Command::Serve { model } => {
+    let serve = Command::Serve {
+        model: Model::Adcg,
+        table_capacity: grounding_service::grounder::TABLE_CAPACITY,
+    };
+    match cli.command.unwrap_or(serve) {
+        Command::Serve {
+            model,
+            table_capacity,
+        } => {
+            let capacity = std::num::NonZeroUsize::new(table_capacity)
+                .context("--table-capacity must be at least 1")?;
+            let grounder = ParseGrounder::new(parser_with(lexicon)?, model.reader()?)
+                .with_table_capacity(capacity);
             let config = GroundingConfig {
                 keys: cli.net.keys(),
-                grounder: Arc::new(ParseGrounder::new(parser_with(lexicon)?, model.reader()?)),
+                grounder: Arc::new(grounder),
                 world_timeout: Duration::from_secs(2),
             };
             tracing::info!(connect = ?cli.net.connect, "joining the fleet");

@@ -27,6 +27,25 @@ pub struct GroundingConfig {
     pub world_timeout: Duration,
 }
 
+/// Puts the lookup table's counters into the service's health.
+fn report(grounder: &dyn Grounder, counters: &Counters) {
+    let Some(stats) = grounder.table_stats() else {
+        return;
+    };
+    tracing::debug!(?stats, "lookup table");
+    for (name, value) in [
+        ("table_hits", stats.hits),
+        ("table_misses", stats.misses),
+        ("table_invalidations", stats.invalidations),
+        ("table_evictions", stats.evictions),
+        ("table_size", stats.size as u64),
+        ("table_capacity", stats.capacity as u64),
+        ("table_idle_us", stats.idle_us),
+    ] {
+        counters.set(name, value);
+    }
+}
+
 /// Serves grounding requests until `shutdown` fires.
 pub async fn run(
     session: Session,
@@ -60,6 +79,7 @@ pub async fn run(
                 match world {
                     Ok(world) => {
                         let reply = config.grounder.ground(&request, &world);
+                        report(config.grounder.as_ref(), &counters);
                         tracing::debug!(utterance = %request.utterance, ?reply.grounding, "grounded");
                         if let Err(e) = wire::reply(&query, &reply).await {
                             tracing::warn!("grounding reply: {e}");
@@ -76,10 +96,8 @@ pub async fn run(
                 }
                 // Ground ahead in the world as it is now.
                 let Ok(world) = wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await else { continue };
-                if config.grounder.idle(request, &world, IDLE_BUDGET)
-                    && let Some(stats) = config.grounder.table_stats()
-                {
-                    tracing::debug!(?stats, "grounded ahead");
+                if config.grounder.idle(request, &world, IDLE_BUDGET) {
+                    report(config.grounder.as_ref(), &counters);
                 }
             }
         }

@@ -7,7 +7,8 @@
 use serde::{Serialize, de::DeserializeOwned};
 
 /// Version of the wire protocol. Bumped on any change that is not an appended enum variant.
-pub const PROTOCOL_VERSION: u16 = 2;
+/// 3: `ServiceHealth` carries named counters.
+pub const PROTOCOL_VERSION: u16 = 3;
 
 const HEADER_LEN: usize = 4;
 

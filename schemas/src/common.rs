@@ -195,4 +195,14 @@ pub struct ServiceHealth {
     /// Payloads that did not decode and were refused or dropped.
     pub malformed: u64,
     pub uptime_ms: u64,
+    /// What else the service counts, by name (the grounding service: its lookup table's
+    /// hits, misses, invalidations, size, idle time).
+    pub counters: Vec<Count>,
+}
+
+/// One named counter of a service.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Count {
+    pub name: String,
+    pub value: u64,
 }

@@ -14,7 +14,7 @@ fn drive_command_bytes() {
         twist: Twist2 { v: 1.0, w: -0.5 },
     })
     .expect("encodes");
-    let mut expected = vec![2, 0, 20, 0];
+    let mut expected = vec![3, 0, 20, 0];
     expected.extend_from_slice(&1.0f64.to_le_bytes());
     expected.extend_from_slice(&(-0.5f64).to_le_bytes());
     assert_eq!(bytes, expected);
@@ -30,7 +30,7 @@ fn odometry_bytes() {
         battery: 1.0,
     })
     .expect("encodes");
-    let mut expected = vec![2, 0, 21, 0, 0xac, 0x02];
+    let mut expected = vec![3, 0, 21, 0, 0xac, 0x02];
     expected.extend_from_slice(&[0; 40]);
     expected.push(1);
     expected.extend_from_slice(&1.0f32.to_le_bytes());
@@ -45,7 +45,7 @@ fn mission_event_and_ack_bytes() {
         outcome: AckOutcome::Duplicate,
     })
     .expect("encodes");
-    let mut expected = vec![2, 0, 41, 0, 16];
+    let mut expected = vec![3, 0, 41, 0, 16];
     expected.extend(1..=16u8);
     expected.push(1);
     assert_eq!(ack, expected);
@@ -58,8 +58,23 @@ fn mission_event_and_ack_bytes() {
         text: "no".into(),
     })
     .expect("encodes");
-    let mut expected = vec![2, 0, 42, 0, 16];
+    let mut expected = vec![3, 0, 42, 0, 16];
     expected.extend(1..=16u8);
     expected.extend_from_slice(&[1, b'h', 1, 2, 2, b'n', b'o']);
     assert_eq!(event, expected);
+}
+
+#[test]
+fn service_health_bytes() {
+    let bytes = encode(&schemas::common::ServiceHealth {
+        service: "g".into(),
+        malformed: 1,
+        uptime_ms: 300,
+        counters: vec![schemas::common::Count {
+            name: "h".into(),
+            value: 3,
+        }],
+    })
+    .expect("encodes");
+    assert_eq!(bytes, [3, 0, 102, 0, 1, b'g', 1, 0xac, 0x02, 1, 1, b'h', 3]);
 }

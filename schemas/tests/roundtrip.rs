@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use schemas::codec::{ALL_KINDS, peek_kind};
 use schemas::common::{
-    Capability, HealthQuery, Platform, Pose2, ServiceError, ServiceHealth, Twist2, Vec2,
+    Capability, Count, HealthQuery, Platform, Pose2, ServiceError, ServiceHealth, Twist2, Vec2,
 };
 use schemas::grounding::*;
 use schemas::mission::*;
@@ -386,6 +386,10 @@ fn grounding_and_operator_messages_roundtrip() {
         service: "world/world-model".into(),
         malformed: 3,
         uptime_ms: 1000,
+        counters: vec![Count {
+            name: "table_hits".into(),
+            value: 7,
+        }],
     });
 }
 

@@ -158,6 +158,17 @@ async fn two_cones_ask_a_question_and_the_answer_drives() {
         text.contains("I reached the left cone. [succeeded]"),
         "{text}"
     );
+    // The question's phrases went into the grounding service's lookup table.
+    let health = f.health("grounding", "grounding").await;
+    let count = |name: &str| {
+        health
+            .counters
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| c.value)
+    };
+    assert!(count("table_size").is_some_and(|n| n > 0), "{health:?}");
+    assert!(count("table_misses").is_some_and(|n| n > 0), "{health:?}");
     f.stop().await;
 }
 
