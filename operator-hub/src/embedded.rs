@@ -1,6 +1,7 @@
 //! Starting fleet services inside this process, each on its own Zenoh client session of the
 //! hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -68,9 +69,15 @@ impl Services {
         Ok(())
     }
 
-    pub async fn start_world_model(&mut self, initial: Vec<WorldObject>) -> anyhow::Result<()> {
+    /// The world model, kept in `db` across restarts if given.
+    pub async fn start_world_model(
+        &mut self,
+        initial: Vec<WorldObject>,
+        db: Option<PathBuf>,
+    ) -> anyhow::Result<()> {
         let mut config = WorldModelConfig::new(self.keys.clone());
         config.initial = initial;
+        config.db = db;
         self.spawn("world model".into(), |s, sd| {
             world_model_service::run(s, config, sd)
         })

@@ -48,6 +48,10 @@ enum Command {
         /// model starts with.
         #[arg(long)]
         map: Option<PathBuf>,
+        /// Database file that keeps the world model across restarts (created if missing);
+        /// without one it lives in memory.
+        #[arg(long)]
+        db: Option<PathBuf>,
     },
     /// Send one utterance to a running fleet and print every reply until the mission ends.
     /// Exit codes: 0 succeeded, 1 failed or refused, 2 not understood, 3 a question was asked.
@@ -140,14 +144,14 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             let scenario = Scenario::load(&scenario)?;
             demo(&cli.net, scenario, speed, seed, &operator).await
         }
-        Command::Serve { map } => {
+        Command::Serve { map, db } => {
             let initial = match &map {
                 Some(path) => Scenario::load(path)?.map_knowledge(),
                 None => Vec::new(),
             };
             let shutdown = Shutdown::on_signals();
             let (router, mut services) = Services::start_router(&cli.net, shutdown.clone()).await?;
-            services.start_world_model(initial).await?;
+            services.start_world_model(initial, db).await?;
             services.start_grounding().await?;
             services.start_hub(router);
             let how = match cli.net.mode {
@@ -217,7 +221,9 @@ async fn demo(
         .iter()
         .map(|r| (r.name.get_ref().clone(), r.platform.into()))
         .collect();
-    services.start_world_model(scenario.map_knowledge()).await?;
+    services
+        .start_world_model(scenario.map_knowledge(), None)
+        .await?;
     services.start_grounding().await?;
     services.start_hub(router);
     services

@@ -188,3 +188,126 @@ fn the_demo_asks_which_cone_and_drives_to_the_answer() -> anyhow::Result<()> {
     assert_eq!(out.status.code(), Some(0), "{text}");
     Ok(())
 }
+
+/// `kill -9` of a durable world model in the middle of a burst of edits: after a restart on
+/// the same database, every acknowledged edit is there and the revision goes on from it.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_world_model_killed_mid_burst_keeps_every_acknowledged_edit() -> anyhow::Result<()> {
+    use schemas::common::Pose2;
+    use schemas::world::{Category, EditReply, Source, WorldEdit, WorldObject};
+
+    let fleet = unique_fleet("durable");
+    let keys = Keys::new(fleet.clone());
+    // This test's own session is the router the world model joins.
+    let router = fleet_net::NetArgs {
+        fleet: fleet.clone(),
+        mode: Some(fleet_net::Mode::Router),
+        listen: vec!["tcp/127.0.0.1:0".into()],
+        no_multicast_scouting: true,
+        ..fleet_net::NetArgs::default()
+    };
+    let session = fleet_net::open(router.to_config(fleet_net::Mode::Router)?).await?;
+    let ep = fleet_net::listening_endpoints(&session)
+        .await
+        .into_iter()
+        .next()
+        .context("the router's endpoint")?;
+    let db = std::env::temp_dir().join(format!("{fleet}.redb"));
+    let db_arg = db.to_str().unwrap_or_default().to_string();
+    let start = || start_service("world-model-service", &fleet, &ep, &["--db", &db_arg]);
+    let ready = |session: zenoh::Session, keys: Keys| async move {
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        loop {
+            let snapshot: Result<WorldSnapshot, _> = fleet_net::wire::get(
+                &session,
+                &keys.world_query(),
+                &WorldQuery::All,
+                Duration::from_secs(1),
+            )
+            .await;
+            if let Ok(s) = snapshot {
+                return Ok::<WorldSnapshot, anyhow::Error>(s);
+            }
+            anyhow::ensure!(tokio::time::Instant::now() < deadline, "no world model");
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    };
+    let mut world = start()?;
+    ready(session.clone(), keys.clone()).await?;
+
+    // Eight writers at once; the model is killed once 120 edits are acknowledged.
+    let (acked_tx, mut acked_rx) = tokio::sync::mpsc::unbounded_channel::<(uuid::Uuid, u64)>();
+    let mut writers = tokio::task::JoinSet::new();
+    for w in 0..8 {
+        let (session, keys, acked) = (session.clone(), keys.clone(), acked_tx.clone());
+        writers.spawn(async move {
+            for i in 0..200 {
+                let object = WorldObject::new(
+                    uuid::Uuid::new_v4(),
+                    Category::Object,
+                    "barrel",
+                    Pose2::new(f64::from(w), f64::from(i), 0.0),
+                    Source::Map,
+                );
+                let id = object.id;
+                let reply: Result<EditReply, _> = fleet_net::wire::get(
+                    &session,
+                    &keys.world_edit(),
+                    &WorldEdit::Insert(object),
+                    Duration::from_millis(500),
+                )
+                .await;
+                match reply {
+                    Ok(r) => {
+                        let _ = acked.send((id, r.revision));
+                    }
+                    Err(_) => return,
+                }
+            }
+        });
+    }
+    drop(acked_tx);
+    let mut acked = Vec::new();
+    while let Ok(Some(a)) = tokio::time::timeout(Duration::from_secs(10), acked_rx.recv()).await {
+        acked.push(a);
+        if acked.len() == 120 {
+            world.kill();
+        }
+    }
+    while writers.join_next().await.is_some() {}
+    anyhow::ensure!(
+        acked.len() >= 120,
+        "only {} edits acknowledged",
+        acked.len()
+    );
+
+    let _restarted = start()?;
+    let snapshot = ready(session.clone(), keys.clone()).await?;
+    let present: std::collections::HashSet<uuid::Uuid> =
+        snapshot.objects.iter().map(|o| o.id).collect();
+    let lost: Vec<_> = acked
+        .iter()
+        .filter(|(id, _)| !present.contains(id))
+        .collect();
+    assert!(
+        lost.is_empty(),
+        "{} acknowledged edits lost: {lost:?}",
+        lost.len()
+    );
+    let last = acked.iter().map(|(_, r)| *r).max().unwrap_or(0);
+    assert!(
+        snapshot.revision >= last,
+        "revision {} < {last}",
+        snapshot.revision
+    );
+    let next: EditReply = fleet_net::wire::get(
+        &session,
+        &keys.world_edit(),
+        &WorldEdit::Delete(acked[0].0),
+        Duration::from_secs(2),
+    )
+    .await?;
+    assert!(next.revision > snapshot.revision);
+    let _ = std::fs::remove_file(&db);
+    Ok(())
+}

@@ -34,7 +34,7 @@ async fn fleet(tag: &str, scenario: &str) -> Fleet {
     let scenario = Scenario::load(&fleet_tests::scenario(scenario)).unwrap();
     let (router, mut services) = Services::start_router(&net, Shutdown::new()).await.unwrap();
     services
-        .start_world_model(scenario.map_knowledge())
+        .start_world_model(scenario.map_knowledge(), None)
         .await
         .unwrap();
     services.start_grounding().await.unwrap();

@@ -4,6 +4,8 @@
 //! # Layout
 //! - [`store`]: [`store::Store`], objects by id with one growing revision; insert, modify,
 //!   delete; queries by id, type/sub-type, label, polygon or region (parry2d).
+//! - [`journal`]: the store on disk (redb): changes committed before they are acknowledged
+//!   or published; the revision continues across restarts.
 //! - [`ingest`]: fusing robots' detections into objects (nearest neighbour within a gate).
 //! - [`service`]: [`service::run`], the store over Zenoh: `world/query` and `world/edit`
 //!   queryables, the `world/changes` feed, and the detections subscriber.
@@ -12,6 +14,7 @@
 //! revision > R from the feed.
 
 pub mod ingest;
+pub mod journal;
 pub mod service;
 pub mod store;
 

@@ -14,6 +14,10 @@ struct Cli {
     /// the model starts with.
     #[arg(long)]
     map: Option<PathBuf>,
+    /// Database file that keeps the model across restarts (created if missing); without
+    /// one the model lives in memory.
+    #[arg(long)]
+    db: Option<PathBuf>,
     #[command(flatten)]
     net: NetArgs,
 }
@@ -23,6 +27,7 @@ async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
     let mut config = WorldModelConfig::new(cli.net.keys());
+    config.db = cli.db.clone();
     if let Some(path) = &cli.map {
         config.initial = sim_fleet::Scenario::load(path)?.map_knowledge();
     }

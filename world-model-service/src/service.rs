@@ -3,6 +3,7 @@
 //! One task owns the store and handles queries, edits and detections in arrival order, so
 //! the change feed is published in revision order with no gaps.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use fleet_net::wire::{self, Counters};
@@ -13,11 +14,13 @@ use schemas::world::{EditReply, WorldChange, WorldEdit, WorldObject, WorldQuery,
 use zenoh::Session;
 
 use crate::ingest::{self, Gates};
-use crate::store::Store;
+use crate::store::{Store, StoreError};
 
 #[derive(Debug, Clone)]
 pub struct WorldModelConfig {
     pub keys: Keys,
+    /// The database file that keeps the model across restarts; `None`: memory only.
+    pub db: Option<PathBuf>,
     /// Map knowledge present from the start (regions, waypoints, known objects).
     pub initial: Vec<WorldObject>,
     pub gates: Gates,
@@ -27,10 +30,19 @@ impl WorldModelConfig {
     pub fn new(keys: Keys) -> Self {
         Self {
             keys,
+            db: None,
             initial: Vec::new(),
             gates: Gates::default(),
         }
     }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum WorldModelError {
+    #[error(transparent)]
+    Wire(#[from] WireError),
+    #[error(transparent)]
+    Store(#[from] StoreError),
 }
 
 /// Serves the world model until `shutdown` fires.
@@ -38,15 +50,22 @@ pub async fn run(
     session: Session,
     config: WorldModelConfig,
     shutdown: Shutdown,
-) -> Result<(), WireError> {
+) -> Result<(), WorldModelError> {
     let keys = config.keys;
     let counters = Arc::new(Counters::default());
-    let mut store = Store::new();
+    let mut store = match &config.db {
+        Some(path) => Store::open(path)?,
+        None => Store::new(),
+    };
+    // Map knowledge a durable store already holds (from an earlier run) stays as it is.
     for object in config.initial {
-        if let Err(e) = store.insert(object) {
+        if store.get(object.id).is_none()
+            && let Err(e) = store.insert(object)
+        {
             tracing::warn!("map knowledge: {e}");
         }
     }
+    store.commit()?;
 
     let _presence =
         fleet_net::presence::declare(&session, &keys, "world", "world-model", counters.clone())
@@ -108,7 +127,7 @@ pub async fn run(
             query = edits.recv_async() => {
                 let Ok(query) = query else { break };
                 let Some(edit) = wire::decode_query::<WorldEdit>(&query, &counters).await else { continue };
-                match store.apply(edit) {
+                match store.apply(edit).and_then(|change| store.commit().map(|()| change)) {
                     Ok(change) => {
                         let revision = change.revision;
                         publish(vec![change]).await;
@@ -123,7 +142,10 @@ pub async fn run(
                 let Ok(sample) = sample else { break };
                 let Some(frame) = wire::decode_sample::<Detections>(&sample, &counters) else { continue };
                 let changes = ingest::ingest(&mut store, &frame, config.gates, fleet_net::unix_ms());
-                publish(changes).await;
+                match store.commit() {
+                    Ok(()) => publish(changes).await,
+                    Err(e) => tracing::error!("detections of {} not kept: {e}", frame.robot),
+                }
             }
         }
     }

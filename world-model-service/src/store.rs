@@ -1,7 +1,10 @@
 //! The object store: objects by id, one revision counter, and the query interface
-//! (paper §3.1.3). Every change returns the [`WorldChange`] to publish.
+//! (paper §3.1.3). Every change returns the [`WorldChange`] to publish. With a [`Journal`],
+//! changes are pending until [`Store::commit`] has written them to disk; the caller
+//! acknowledges and publishes only what was committed.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use parry2d::math::Vector;
 use schemas::common::Vec2;
@@ -9,6 +12,8 @@ use schemas::world::{
     Category, ChangeKind, Geometry, WorldChange, WorldEdit, WorldObject, WorldQuery,
 };
 use uuid::Uuid;
+
+use crate::journal::Journal;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StoreError {
@@ -20,17 +25,81 @@ pub enum StoreError {
     NotARegion(Uuid),
     #[error("a query polygon needs at least 3 points")]
     BadPolygon,
+    #[error("{0}")]
+    Storage(String),
 }
 
-#[derive(Debug, Default, Clone)]
+#[derive(Default)]
 pub struct Store {
     objects: BTreeMap<Uuid, WorldObject>,
     revision: u64,
+    journal: Option<Journal>,
+    /// Changes applied in memory and not yet committed to the journal.
+    pending: Vec<WorldChange>,
+}
+
+impl std::fmt::Debug for Store {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Store")
+            .field("objects", &self.objects.len())
+            .field("revision", &self.revision)
+            .field("durable", &self.journal.is_some())
+            .finish()
+    }
 }
 
 impl Store {
+    /// A store in memory only.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A store kept in the database at `path`, with what it already holds.
+    pub fn open(path: &Path) -> Result<Self, StoreError> {
+        let (journal, objects, revision) =
+            Journal::open(path).map_err(|e| StoreError::Storage(e.to_string()))?;
+        Ok(Self {
+            objects,
+            revision,
+            journal: Some(journal),
+            pending: Vec::new(),
+        })
+    }
+
+    /// Writes the pending changes to disk. On failure the store goes back to what the disk
+    /// holds, and none of them may be acknowledged or published.
+    pub fn commit(&mut self) -> Result<(), StoreError> {
+        let Some(journal) = &self.journal else {
+            self.pending.clear();
+            return Ok(());
+        };
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let result = journal.commit(&self.pending, self.revision);
+        self.pending.clear();
+        if let Err(e) = result {
+            tracing::error!("{e}; reloading the world model from disk");
+            self.reload()?;
+            return Err(StoreError::Storage(e.to_string()));
+        }
+        Ok(())
+    }
+
+    fn reload(&mut self) -> Result<(), StoreError> {
+        let Some(journal) = self.journal.take() else {
+            return Ok(());
+        };
+        let path = journal.path().to_path_buf();
+        drop(journal);
+        *self = Store::open(&path)?;
+        Ok(())
+    }
+
+    fn record(&mut self, change: &WorldChange) {
+        if self.journal.is_some() {
+            self.pending.push(change.clone());
+        }
     }
 
     pub fn revision(&self) -> u64 {
@@ -73,10 +142,12 @@ impl Store {
         let revision = self.next_revision();
         object.revision = revision;
         self.objects.insert(object.id, object.clone());
-        Ok(WorldChange {
+        let change = WorldChange {
             revision,
             change: ChangeKind::Inserted(object),
-        })
+        };
+        self.record(&change);
+        Ok(change)
     }
 
     pub fn modify(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
@@ -86,10 +157,12 @@ impl Store {
         let revision = self.next_revision();
         object.revision = revision;
         self.objects.insert(object.id, object.clone());
-        Ok(WorldChange {
+        let change = WorldChange {
             revision,
             change: ChangeKind::Modified(object),
-        })
+        };
+        self.record(&change);
+        Ok(change)
     }
 
     pub fn delete(&mut self, id: Uuid) -> Result<WorldChange, StoreError> {
@@ -97,10 +170,12 @@ impl Store {
             return Err(StoreError::Unknown(id));
         }
         let revision = self.next_revision();
-        Ok(WorldChange {
+        let change = WorldChange {
             revision,
             change: ChangeKind::Deleted(id),
-        })
+        };
+        self.record(&change);
+        Ok(change)
     }
 
     pub fn query(&self, query: &WorldQuery) -> Result<Vec<WorldObject>, StoreError> {
@@ -239,5 +314,50 @@ pub(crate) mod tests {
             s.query(&WorldQuery::InPolygon(vec![])),
             Err(StoreError::BadPolygon)
         );
+    }
+
+    fn temp_db() -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("world-{}.redb", Uuid::new_v4()))
+    }
+
+    #[test]
+    fn a_durable_store_keeps_what_was_committed_and_continues_its_revision() {
+        let path = temp_db();
+        let cone = object("cone", 1.0, 0.0);
+        let barrel = object("barrel", 2.0, 0.0);
+        {
+            let mut s = Store::open(&path).expect("opens");
+            s.insert(cone.clone()).expect("new");
+            s.insert(barrel.clone()).expect("new");
+            let mut moved = cone.clone();
+            moved.pose.x = 4.0;
+            s.modify(moved).expect("known");
+            s.commit().expect("commits");
+            // Applied but never committed: as if the process died here.
+            s.delete(barrel.id).expect("known");
+        }
+        let mut s = Store::open(&path).expect("reopens");
+        assert_eq!(s.revision(), 3);
+        assert_eq!(s.len(), 2);
+        assert_eq!(s.get(cone.id).map(|o| o.pose.x), Some(4.0));
+        assert!(
+            s.get(barrel.id).is_some(),
+            "the uncommitted delete is not there"
+        );
+        assert_eq!(s.delete(barrel.id).expect("known").revision, 4);
+        s.commit().expect("commits");
+        drop(s);
+        let s = Store::open(&path).expect("reopens");
+        assert_eq!((s.revision(), s.len()), (4, 1));
+        drop(s);
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn a_file_that_is_not_a_world_model_is_refused() {
+        let path = temp_db();
+        std::fs::write(&path, b"not a database").expect("writes");
+        assert!(matches!(Store::open(&path), Err(StoreError::Storage(_))));
+        let _ = std::fs::remove_file(&path);
     }
 }
