@@ -63,6 +63,15 @@ impl Counters {
         named.insert(name.to_string(), value);
     }
 
+    /// Adds `n` to the named counter `name`.
+    pub fn add(&self, name: &str, n: u64) {
+        let mut named = self
+            .named
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        *named.entry(name.to_string()).or_insert(0) += n;
+    }
+
     /// The named counters, by name.
     pub fn named(&self) -> Vec<schemas::common::Count> {
         let named = self

@@ -140,6 +140,14 @@ pub enum WorldQuery {
     InRegion(Uuid),
     /// Objects with this label (case-insensitive), e.g. waypoint "alpha".
     ByLabel(String),
+    /// The `k` objects nearest to `point`, nearest first.
+    Nearest {
+        point: Vec2,
+        k: u32,
+    },
+    /// Objects changed (inserted or modified) after revision `R`; deletions come from the
+    /// change feed.
+    ChangedSince(u64),
 }
 
 /// A consistent answer to a [`WorldQuery`]: the objects as of `revision`.

@@ -121,6 +121,11 @@ fn world_messages_roundtrip() {
     ]));
     roundtrip(WorldQuery::InRegion(id(3)));
     roundtrip(WorldQuery::ByLabel("alpha".into()));
+    roundtrip(WorldQuery::Nearest {
+        point: Vec2::new(1.0, -2.0),
+        k: 5,
+    });
+    roundtrip(WorldQuery::ChangedSince(42));
     roundtrip(WorldSnapshot {
         revision: 4,
         objects: vec![object()],

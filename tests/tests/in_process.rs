@@ -248,6 +248,48 @@ async fn malformed_payloads_get_an_error_reply_and_are_counted() {
     })
     .await
     .expect("the bad detection frame was counted");
+
+    // A well-formed edit with a position that is not a number: an error reply, a count,
+    // and the model as it was.
+    let before = f.health("world", "world-model").await;
+    let revision = |s: &WorldSnapshot| s.revision;
+    let all: WorldSnapshot = wire::get(&f.session, &f.keys.world_query(), &WorldQuery::All, T)
+        .await
+        .unwrap();
+    let mut bad = schemas::world::WorldObject::new(
+        Uuid::new_v4(),
+        schemas::world::Category::Object,
+        "cone",
+        schemas::common::Pose2::new(f64::NAN, 0.0, 0.0),
+        schemas::world::Source::Operator("tester".into()),
+    );
+    bad.label = Some("nan".into());
+    let refused: Result<schemas::world::EditReply, _> = wire::get(
+        &f.session,
+        &f.keys.world_edit(),
+        &schemas::world::WorldEdit::Insert(bad),
+        T,
+    )
+    .await;
+    let message = refused.expect_err("refused").to_string();
+    assert!(message.contains("not a finite number"), "{message}");
+    let after = f.health("world", "world-model").await;
+    let refused_edits = |h: &ServiceHealth| {
+        h.counters
+            .iter()
+            .find(|c| c.name == "refused_edits")
+            .map_or(0, |c| c.value)
+    };
+    assert_eq!(refused_edits(&after), refused_edits(&before) + 1);
+    let now: WorldSnapshot = wire::get(&f.session, &f.keys.world_query(), &WorldQuery::All, T)
+        .await
+        .unwrap();
+    assert!(revision(&now) >= revision(&all));
+    assert!(
+        now.objects
+            .iter()
+            .all(|o| o.label.as_deref() != Some("nan"))
+    );
     f.stop().await;
 }
 

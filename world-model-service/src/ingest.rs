@@ -32,7 +32,30 @@ impl Default for Gates {
     }
 }
 
-/// Fuses one frame of detections into the store; returns the changes made.
+fn pose_finite(frame: &Detections) -> bool {
+    let p = frame.robot_pose;
+    [p.x, p.y, p.yaw].iter().all(|v| v.is_finite())
+}
+
+fn position_finite(d: &Detection) -> bool {
+    d.position.x.is_finite() && d.position.y.is_finite()
+}
+
+/// How many of a frame's detections [`ingest`] refuses for numbers that are not finite.
+pub fn refused(frame: &Detections) -> usize {
+    if pose_finite(frame) {
+        frame
+            .detections
+            .iter()
+            .filter(|d| !position_finite(d))
+            .count()
+    } else {
+        frame.detections.len()
+    }
+}
+
+/// Fuses one frame of detections into the store; returns the changes made. Detections
+/// whose numbers are not finite (or of a robot whose pose is not) are refused.
 pub fn ingest(
     store: &mut Store,
     frame: &Detections,
@@ -41,7 +64,21 @@ pub fn ingest(
 ) -> Vec<WorldChange> {
     let mut changes = Vec::new();
     let mut used = HashSet::new();
+    if !pose_finite(frame) {
+        tracing::warn!(
+            "detections of {} refused: its pose is not finite",
+            frame.robot
+        );
+        return changes;
+    }
     for d in &frame.detections {
+        if !position_finite(d) {
+            tracing::warn!(
+                "a detection of {} refused: its position is not finite",
+                frame.robot
+            );
+            continue;
+        }
         let gate = if d.is_person {
             gates.person
         } else {
@@ -200,5 +237,18 @@ mod tests {
             1,
         );
         assert_eq!(s.len(), 4);
+    }
+
+    #[test]
+    fn detections_that_are_not_finite_change_nothing() {
+        let mut s = Store::new();
+        let bad = frame("a", vec![det("cone", f64::NAN, 1.0), det("cone", 6.0, 1.0)]);
+        assert_eq!(refused(&bad), 1);
+        assert_eq!(ingest(&mut s, &bad, Gates::default(), 0).len(), 1);
+        let mut lost = frame("a", vec![det("cone", 2.0, 1.0)]);
+        lost.robot_pose.x = f64::INFINITY;
+        assert_eq!(refused(&lost), 1);
+        assert!(ingest(&mut s, &lost, Gates::default(), 1).is_empty());
+        assert_eq!(s.len(), 1);
     }
 }

@@ -121,7 +121,10 @@ pub async fn run(
                             tracing::warn!("query reply: {e}");
                         }
                     }
-                    Err(e) => wire::reply_err(&query, e.to_string()).await,
+                    Err(e) => {
+                        counters.add("refused_queries", 1);
+                        wire::reply_err(&query, e.to_string()).await
+                    }
                 }
             }
             query = edits.recv_async() => {
@@ -135,12 +138,19 @@ pub async fn run(
                             tracing::warn!("edit reply: {e}");
                         }
                     }
-                    Err(e) => wire::reply_err(&query, e.to_string()).await,
+                    Err(e) => {
+                        counters.add("refused_edits", 1);
+                        wire::reply_err(&query, e.to_string()).await
+                    }
                 }
             }
             sample = detections.recv_async() => {
                 let Ok(sample) = sample else { break };
                 let Some(frame) = wire::decode_sample::<Detections>(&sample, &counters) else { continue };
+                let refused = ingest::refused(&frame);
+                if refused > 0 {
+                    counters.add("refused_detections", refused as u64);
+                }
                 let changes = ingest::ingest(&mut store, &frame, config.gates, fleet_net::unix_ms());
                 match store.commit() {
                     Ok(()) => publish(changes).await,

@@ -27,6 +27,21 @@ pub enum StoreError {
     BadPolygon,
     #[error("{0}")]
     Storage(String),
+    #[error("object {0} has a position, velocity or shape that is not a finite number")]
+    NotFinite(Uuid),
+    #[error("query: {0} is not a finite point")]
+    BadPoint(String),
+}
+
+/// Whether every number that places an object is finite.
+fn finite(o: &WorldObject) -> bool {
+    let pose = [o.pose.x, o.pose.y, o.pose.yaw, o.velocity.x, o.velocity.y];
+    let shape_ok = match &o.geometry {
+        Geometry::Point => true,
+        Geometry::Box { length, width } => length.is_finite() && width.is_finite(),
+        Geometry::Polygon(points) => points.iter().all(|p| p.x.is_finite() && p.y.is_finite()),
+    };
+    pose.iter().all(|v| v.is_finite()) && shape_ok
 }
 
 #[derive(Default)]
@@ -136,6 +151,9 @@ impl Store {
     }
 
     pub fn insert(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
+        if !finite(&object) {
+            return Err(StoreError::NotFinite(object.id));
+        }
         if self.objects.contains_key(&object.id) {
             return Err(StoreError::Exists(object.id));
         }
@@ -151,6 +169,9 @@ impl Store {
     }
 
     pub fn modify(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
+        if !finite(&object) {
+            return Err(StoreError::NotFinite(object.id));
+        }
         if !self.objects.contains_key(&object.id) {
             return Err(StoreError::Unknown(object.id));
         }
@@ -218,6 +239,24 @@ impl Store {
                 })
                 .cloned()
                 .collect(),
+            WorldQuery::Nearest { point, k } => {
+                if !(point.x.is_finite() && point.y.is_finite()) {
+                    return Err(StoreError::BadPoint(format!("({}, {})", point.x, point.y)));
+                }
+                let mut by_distance: Vec<(f64, &WorldObject)> = all
+                    .map(|o| (o.pose.position().distance(*point), o))
+                    .collect();
+                let k = (*k as usize).min(by_distance.len());
+                if k < by_distance.len() {
+                    by_distance.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0));
+                    by_distance.truncate(k);
+                }
+                by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
+                by_distance.into_iter().map(|(_, o)| o.clone()).collect()
+            }
+            WorldQuery::ChangedSince(revision) => {
+                all.filter(|o| o.revision > *revision).cloned().collect()
+            }
         })
     }
 
@@ -359,5 +398,66 @@ pub(crate) mod tests {
         std::fs::write(&path, b"not a database").expect("writes");
         assert!(matches!(Store::open(&path), Err(StoreError::Storage(_))));
         let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn nearest_and_changed_since() {
+        let mut s = Store::new();
+        let near = object("cone", 1.0, 0.0);
+        let mid = object("cone", 3.0, 0.0);
+        let far = object("barrel", 9.0, 0.0);
+        for o in [&far, &near, &mid] {
+            s.insert(o.clone()).expect("new");
+        }
+        let ids = |v: Vec<WorldObject>| v.into_iter().map(|o| o.id).collect::<Vec<_>>();
+        let nearest = |k| WorldQuery::Nearest {
+            point: Vec2::new(0.0, 0.0),
+            k,
+        };
+        assert_eq!(ids(s.query(&nearest(2)).expect("ok")), [near.id, mid.id]);
+        assert_eq!(s.query(&nearest(10)).expect("ok").len(), 3);
+        assert!(s.query(&nearest(0)).expect("ok").is_empty());
+        let mut moved = far.clone();
+        moved.pose.x = 8.0;
+        s.modify(moved).expect("known");
+        assert_eq!(
+            ids(s.query(&WorldQuery::ChangedSince(3)).expect("ok")),
+            [far.id]
+        );
+        assert!(matches!(
+            s.query(&WorldQuery::Nearest {
+                point: Vec2::new(f64::NAN, 0.0),
+                k: 1
+            }),
+            Err(StoreError::BadPoint(_))
+        ));
+    }
+
+    #[test]
+    fn numbers_that_are_not_finite_are_refused_and_change_nothing() {
+        let mut s = Store::new();
+        let mut bad = object("cone", f64::NAN, 0.0);
+        assert_eq!(s.insert(bad.clone()), Err(StoreError::NotFinite(bad.id)));
+        bad.pose.x = 1.0;
+        bad.geometry = Geometry::Box {
+            length: f64::INFINITY,
+            width: 1.0,
+        };
+        assert_eq!(s.insert(bad.clone()), Err(StoreError::NotFinite(bad.id)));
+        let good = object("cone", 1.0, 0.0);
+        s.insert(good.clone()).expect("new");
+        let mut moved = good.clone();
+        moved.velocity.x = f64::NEG_INFINITY;
+        assert_eq!(s.modify(moved), Err(StoreError::NotFinite(good.id)));
+        assert_eq!(
+            (s.revision(), s.get(good.id)),
+            (
+                1,
+                Some(&WorldObject {
+                    revision: 1,
+                    ..good
+                })
+            )
+        );
     }
 }
