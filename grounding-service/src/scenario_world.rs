@@ -33,15 +33,9 @@ impl ScenarioWorld {
                 properties.insert(
                     k.clone(),
                     if *v {
-                        Belief {
-                            alpha: 9.0,
-                            beta: 1.0,
-                        }
+                        Belief::new(9.0, 1.0)
                     } else {
-                        Belief {
-                            alpha: 1.0,
-                            beta: 9.0,
-                        }
+                        Belief::new(1.0, 9.0)
                     },
                 );
             }

@@ -16,7 +16,7 @@ use schemas::mission::{
     AckOutcome, Action, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState,
 };
 use schemas::operator::{OperatorEvent, Roster, RosterEntry, RosterQuery, SayReply, Utterance};
-use schemas::world::{Belief, EditReply, Source, WorldEdit, WorldQuery, WorldSnapshot};
+use schemas::world::{EditReply, Evidence, Observation, Source, WorldEdit};
 use uuid::Uuid;
 use zenoh::Session;
 use zenoh::sample::SampleKind;
@@ -393,11 +393,9 @@ async fn handle_utterance(
     }
 }
 
-/// How much one declaration moves a property belief (Beta pseudo-counts).
-const DECLARATION_WEIGHT: f64 = 4.0;
-
-/// Takes a declared fact into the world model: a boolean property of an object updates its
-/// belief; facts about the robot or the speaker are logged for the planners that use them.
+/// Takes a declared fact into the world model: a boolean property of an object is evidence
+/// for its belief (the world model weighs it by its trust in operators); facts about the
+/// robot or the speaker are logged for the planners that use them.
 async fn record_fact(
     session: &Session,
     config: &HubConfig,
@@ -408,36 +406,25 @@ async fn record_fact(
         tracing::info!(%operator, ?fact, "declared");
         return Ok(());
     };
-    let keys = &config.keys;
-    let snapshot: WorldSnapshot = wire::get(
-        session,
-        &keys.world_query(),
-        &WorldQuery::ById(id),
-        config.grounding_timeout,
-    )
-    .await?;
-    let Some(mut object) = snapshot.objects.into_iter().next() else {
-        return Err(WireError::Remote {
-            key: keys.world_query(),
-            message: format!("object {id} is no longer in the world model"),
-        });
+    let value = match fact.value.as_str() {
+        "true" => true,
+        "false" => false,
+        // A named value ("your location is alpha") is not a boolean property.
+        _ => {
+            tracing::info!(%operator, ?fact, "declared");
+            return Ok(());
+        }
     };
-    let belief = object
-        .properties
-        .entry(fact.property.clone())
-        .or_insert(Belief {
-            alpha: 1.0,
-            beta: 1.0,
-        });
-    match fact.value.as_str() {
-        "false" => belief.beta += DECLARATION_WEIGHT,
-        _ => belief.alpha += DECLARATION_WEIGHT,
-    }
-    object.source = Source::Operator(operator.to_string());
     let _: EditReply = wire::get(
         session,
-        &keys.world_edit(),
-        &WorldEdit::Modify(object),
+        &config.keys.world_edit(),
+        &WorldEdit::Evidence(Evidence {
+            object: id,
+            property: fact.property.clone(),
+            source: Source::Operator(operator.to_string()),
+            observation: Observation::Declared(value),
+            unix_ms: fleet_net::unix_ms(),
+        }),
         config.grounding_timeout,
     )
     .await?;

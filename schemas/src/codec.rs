@@ -7,7 +7,7 @@
 use serde::{Serialize, de::DeserializeOwned};
 
 /// Version of the wire protocol. Bumped on any change that is not an appended enum variant.
-/// 3: `ServiceHealth` carries named counters.
+/// 3: `ServiceHealth` carries named counters; a `Belief` its last declaration.
 pub const PROTOCOL_VERSION: u16 = 3;
 
 const HEADER_LEN: usize = 4;
@@ -139,6 +139,7 @@ messages! {
     world::WorldChange = 4,
     world::WorldEdit = 5,
     world::EditReply = 6,
+    world::Inconsistency = 7,
     sim::DriveCommand = 20,
     sim::Odometry = 21,
     sim::Detections = 22,

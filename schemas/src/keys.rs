@@ -105,6 +105,11 @@ impl Keys {
         format!("fleet/{}/world/changes", self.fleet)
     }
 
+    /// Measurements contradicting declared facts (`Inconsistency`).
+    pub fn world_inconsistencies(&self) -> String {
+        format!("fleet/{}/world/inconsistencies", self.fleet)
+    }
+
     // Grounding.
 
     /// Grounding requests (`GroundRequest` → `GroundReply`).
@@ -172,6 +177,7 @@ mod tests {
         assert_eq!(k.robot_cmd("husky"), "fleet/f1/robot/husky/cmd");
         assert_eq!(k.sim_cmd_vel("husky"), "fleet/f1/robot/husky/sim/cmd_vel");
         assert_eq!(k.world_changes(), "fleet/f1/world/changes");
+        assert_eq!(k.world_inconsistencies(), "fleet/f1/world/inconsistencies");
         assert_eq!(k.alive("robot", "husky"), "fleet/f1/alive/robot/husky");
         assert_eq!(k.all(), "fleet/f1/**");
         assert_eq!(

@@ -32,18 +32,75 @@ pub enum Geometry {
     Polygon(Vec<Vec2>),
 }
 
-/// Belief over a boolean semantic property as a Beta(alpha, beta) distribution.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Belief over a boolean semantic property as a Beta(alpha, beta) distribution, and the
+/// last declaration about it (to tell when a measurement contradicts what someone said).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Belief {
     pub alpha: f64,
     pub beta: f64,
+    pub declared: Option<Declaration>,
 }
 
 impl Belief {
-    /// Probability that the property holds.
-    pub fn p_true(self) -> f64 {
+    /// Beta(alpha, beta), with nothing declared.
+    pub fn new(alpha: f64, beta: f64) -> Self {
+        Self {
+            alpha,
+            beta,
+            declared: None,
+        }
+    }
+
+    /// Probability that the property holds: the distribution's mean.
+    pub fn p_true(&self) -> f64 {
         self.alpha / (self.alpha + self.beta)
     }
+
+    /// The distribution's variance: how unsure the mean is.
+    pub fn variance(&self) -> f64 {
+        let n = self.alpha + self.beta;
+        self.alpha * self.beta / (n * n * (n + 1.0))
+    }
+}
+
+/// Someone's statement about a property.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Declaration {
+    pub by: Source,
+    pub value: bool,
+    pub unix_ms: u64,
+}
+
+/// Evidence about one boolean property of one object: a Bayes update of its belief, weighted
+/// by how much the world model trusts the source.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evidence {
+    pub object: Uuid,
+    pub property: String,
+    pub source: Source,
+    pub observation: Observation,
+    pub unix_ms: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Observation {
+    /// The source says the property holds (`true`) or not.
+    Declared(bool),
+    /// A measurement: the probability that the property holds, from its likelihood ratio.
+    Measured { p_true: f64 },
+}
+
+/// A measurement contradicting a declared fact, published for the hub to tell the operator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Inconsistency {
+    pub object: Uuid,
+    pub property: String,
+    pub declared: Declaration,
+    pub measured_by: Source,
+    /// What the measurement gave for the property holding.
+    pub p_true: f64,
+    /// The revision that holds the measurement.
+    pub revision: u64,
 }
 
 /// Who put information about an object into the model.
@@ -180,6 +237,8 @@ pub enum WorldEdit {
     /// Replace an existing object; refused if the id is unknown.
     Modify(WorldObject),
     Delete(Uuid),
+    /// Update a property belief of an existing object.
+    Evidence(Evidence),
 }
 
 /// Answer to an accepted [`WorldEdit`]: the revision that holds it.

@@ -27,6 +27,11 @@ fn object() -> WorldObject {
         Belief {
             alpha: 2.0,
             beta: 1.0,
+            declared: Some(Declaration {
+                by: Source::Operator("op".into()),
+                value: true,
+                unix_ms: 5,
+            }),
         },
     );
     WorldObject {
@@ -145,6 +150,25 @@ fn world_messages_roundtrip() {
     roundtrip(WorldEdit::Insert(object()));
     roundtrip(WorldEdit::Modify(object()));
     roundtrip(WorldEdit::Delete(id(7)));
+    roundtrip(WorldEdit::Evidence(Evidence {
+        object: id(7),
+        property: "full".into(),
+        source: Source::Robot("ur5".into()),
+        observation: Observation::Measured { p_true: 0.2 },
+        unix_ms: 9,
+    }));
+    roundtrip(Inconsistency {
+        object: id(7),
+        property: "full".into(),
+        declared: Declaration {
+            by: Source::Operator("op".into()),
+            value: true,
+            unix_ms: 5,
+        },
+        measured_by: Source::Robot("ur5".into()),
+        p_true: 0.1,
+        revision: 12,
+    });
     roundtrip(EditReply { revision: 9 });
 }
 

@@ -437,3 +437,59 @@ async fn edits_by_id_feed_the_change_stream_in_revision_order() {
     assert!(gone.objects.is_empty());
     f.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_measurement_contradicting_a_declared_fact_is_published() {
+    use schemas::world::{EditReply, Evidence, Inconsistency, Observation, Source, WorldEdit};
+    let f = fleet("beliefs", "one-cone.toml").await;
+    f.wait_for("cone", 1).await;
+    let (_, text) = f.say("the cone is dangerous", false).await;
+    assert!(text.contains("Noted"), "{text}");
+    let cones: WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &WorldQuery::ByType {
+            object_type: Some("cone".into()),
+            subtype: None,
+        },
+        T,
+    )
+    .await
+    .unwrap();
+    let cone = &cones.objects[0];
+    let belief = &cone.properties["dangerous"];
+    assert!(belief.p_true() > 0.8, "{belief:?}");
+    let declared = belief.declared.clone().expect("who said it");
+    assert!(declared.value && matches!(declared.by, Source::Operator(_)));
+
+    let heard = f
+        .session
+        .declare_subscriber(f.keys.world_inconsistencies())
+        .await
+        .unwrap();
+    let measure = |p_true| Evidence {
+        object: cone.id,
+        property: "dangerous".into(),
+        source: Source::Robot("husky".into()),
+        observation: Observation::Measured { p_true },
+        unix_ms: 1,
+    };
+    let _: EditReply = wire::get(
+        &f.session,
+        &f.keys.world_edit(),
+        &WorldEdit::Evidence(measure(0.05)),
+        T,
+    )
+    .await
+    .unwrap();
+    let sample = tokio::time::timeout(T, heard.recv_async())
+        .await
+        .expect("an inconsistency")
+        .unwrap();
+    let found: Inconsistency = schemas::decode(&sample.payload().to_bytes()).unwrap();
+    assert_eq!(found.object, cone.id);
+    assert_eq!(found.property, "dangerous");
+    assert!(found.declared.value);
+    assert_eq!(found.p_true, 0.05);
+    f.stop().await;
+}

@@ -4,7 +4,9 @@
 //! # Layout
 //! - [`store`]: [`store::Store`], objects by id with one growing revision; insert, modify,
 //!   delete; queries by id, type/sub-type, label, polygon or region (parry2d), the k
-//!   nearest to a point, changed since a revision; numbers that are not finite refused.
+//!   nearest to a point, changed since a revision; numbers that are not finite refused;
+//!   property beliefs (Beta) updated by declared and measured evidence, weighed by trust in
+//!   the source, with measurements contradicting a declaration noted as inconsistencies.
 //! - [`journal`]: the store on disk (redb): changes committed before they are acknowledged
 //!   or published; the revision continues across restarts.
 //! - [`ingest`]: fusing robots' detections into objects (nearest neighbour within a gate).

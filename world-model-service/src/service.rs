@@ -14,7 +14,7 @@ use schemas::world::{EditReply, WorldChange, WorldEdit, WorldObject, WorldQuery,
 use zenoh::Session;
 
 use crate::ingest::{self, Gates};
-use crate::store::{Store, StoreError};
+use crate::store::{Store, StoreError, Trust};
 
 #[derive(Debug, Clone)]
 pub struct WorldModelConfig {
@@ -24,6 +24,8 @@ pub struct WorldModelConfig {
     /// Map knowledge present from the start (regions, waypoints, known objects).
     pub initial: Vec<WorldObject>,
     pub gates: Gates,
+    /// How much evidence from operators, robots and the map counts.
+    pub trust: Trust,
 }
 
 impl WorldModelConfig {
@@ -33,6 +35,7 @@ impl WorldModelConfig {
             db: None,
             initial: Vec::new(),
             gates: Gates::default(),
+            trust: Trust::default(),
         }
     }
 }
@@ -57,6 +60,7 @@ pub async fn run(
         Some(path) => Store::open(path)?,
         None => Store::new(),
     };
+    store.set_trust(config.trust);
     // Map knowledge a durable store already holds (from an earlier run) stays as it is.
     for object in config.initial {
         if store.get(object.id).is_none()
@@ -90,6 +94,11 @@ pub async fn run(
         .declare_publisher(changes_key.clone())
         .await
         .map_err(wire::zenoh_err(&changes_key))?;
+    let inconsistencies_key = keys.world_inconsistencies();
+    let inconsistencies = session
+        .declare_publisher(inconsistencies_key.clone())
+        .await
+        .map_err(wire::zenoh_err(&inconsistencies_key))?;
     tracing::info!(objects = store.len(), "world model serving");
 
     let publish = |changes: Vec<WorldChange>| {
@@ -134,6 +143,17 @@ pub async fn run(
                     Ok(change) => {
                         let revision = change.revision;
                         publish(vec![change]).await;
+                        for found in store.take_inconsistencies() {
+                            tracing::info!(object = %found.object, property = %found.property, "a measurement contradicts a declared fact");
+                            match schemas::encode(&found) {
+                                Ok(bytes) => {
+                                    if let Err(e) = inconsistencies.put(bytes).await {
+                                        tracing::warn!("inconsistency: {e}");
+                                    }
+                                }
+                                Err(e) => tracing::error!("inconsistency not published: {e}"),
+                            }
+                        }
                         if let Err(e) = wire::reply(&query, &EditReply { revision }).await {
                             tracing::warn!("edit reply: {e}");
                         }

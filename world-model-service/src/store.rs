@@ -9,7 +9,8 @@ use std::path::Path;
 use parry2d::math::Vector;
 use schemas::common::Vec2;
 use schemas::world::{
-    Category, ChangeKind, Geometry, WorldChange, WorldEdit, WorldObject, WorldQuery,
+    Belief, Category, ChangeKind, Declaration, Evidence, Geometry, Inconsistency, Observation,
+    Source, WorldChange, WorldEdit, WorldObject, WorldQuery,
 };
 use uuid::Uuid;
 
@@ -31,6 +32,37 @@ pub enum StoreError {
     NotFinite(Uuid),
     #[error("query: {0} is not a finite point")]
     BadPoint(String),
+    #[error("a measurement's probability must lie in [0, 1], got {0}")]
+    BadProbability(f64),
+}
+
+/// How many Beta pseudo-counts one piece of evidence is worth, by source.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trust {
+    pub operator: f64,
+    pub robot: f64,
+    pub map: f64,
+}
+
+impl Default for Trust {
+    fn default() -> Self {
+        // An operator's word counts for four observations; a robot's measurement for two.
+        Self {
+            operator: 4.0,
+            robot: 2.0,
+            map: 8.0,
+        }
+    }
+}
+
+impl Trust {
+    fn of(&self, source: &Source) -> f64 {
+        match source {
+            Source::Operator(_) => self.operator,
+            Source::Robot(_) => self.robot,
+            Source::Map => self.map,
+        }
+    }
 }
 
 /// Whether every number that places an object is finite.
@@ -51,6 +83,8 @@ pub struct Store {
     journal: Option<Journal>,
     /// Changes applied in memory and not yet committed to the journal.
     pending: Vec<WorldChange>,
+    inconsistencies: Vec<Inconsistency>,
+    trust: Trust,
 }
 
 impl std::fmt::Debug for Store {
@@ -77,7 +111,7 @@ impl Store {
             objects,
             revision,
             journal: Some(journal),
-            pending: Vec::new(),
+            ..Self::default()
         })
     }
 
@@ -106,8 +140,10 @@ impl Store {
             return Ok(());
         };
         let path = journal.path().to_path_buf();
+        let trust = self.trust;
         drop(journal);
         *self = Store::open(&path)?;
+        self.trust = trust;
         Ok(())
     }
 
@@ -147,7 +183,78 @@ impl Store {
             WorldEdit::Insert(o) => self.insert(o),
             WorldEdit::Modify(o) => self.modify(o),
             WorldEdit::Delete(id) => self.delete(id),
+            WorldEdit::Evidence(e) => self.observe(e),
         }
+    }
+
+    /// A Bayes update of one property belief (paper Equation 5): the evidence adds pseudo-
+    /// counts to the Beta distribution, as many as the source is trusted. A declaration adds
+    /// them all to one side; a measurement splits them by its probability. A measurement
+    /// that contradicts the last declaration is noted for [`Store::take_inconsistencies`].
+    pub fn observe(&mut self, evidence: Evidence) -> Result<WorldChange, StoreError> {
+        let mut object = self
+            .objects
+            .get(&evidence.object)
+            .cloned()
+            .ok_or(StoreError::Unknown(evidence.object))?;
+        let weight = self.trust.of(&evidence.source);
+        let belief = object
+            .properties
+            .entry(evidence.property.clone())
+            .or_insert_with(|| Belief::new(1.0, 1.0));
+        let mut contradiction = None;
+        match evidence.observation {
+            Observation::Declared(value) => {
+                if value {
+                    belief.alpha += weight;
+                } else {
+                    belief.beta += weight;
+                }
+                belief.declared = Some(Declaration {
+                    by: evidence.source.clone(),
+                    value,
+                    unix_ms: evidence.unix_ms,
+                });
+            }
+            Observation::Measured { p_true } => {
+                if !(0.0..=1.0).contains(&p_true) {
+                    return Err(StoreError::BadProbability(p_true));
+                }
+                belief.alpha += weight * p_true;
+                belief.beta += weight * (1.0 - p_true);
+                if let Some(declared) = &belief.declared
+                    && (p_true > 0.5) != declared.value
+                    && p_true != 0.5
+                {
+                    contradiction = Some(declared.clone());
+                }
+            }
+        }
+        object.updated_unix_ms = evidence.unix_ms;
+        let change = self.modify(object)?;
+        if let Some(declared) = contradiction {
+            self.inconsistencies.push(Inconsistency {
+                object: evidence.object,
+                property: evidence.property,
+                declared,
+                measured_by: evidence.source,
+                p_true: match evidence.observation {
+                    Observation::Measured { p_true } => p_true,
+                    Observation::Declared(_) => 0.5,
+                },
+                revision: change.revision,
+            });
+        }
+        Ok(change)
+    }
+
+    /// Measurements that contradicted a declaration since the last call.
+    pub fn take_inconsistencies(&mut self) -> Vec<Inconsistency> {
+        std::mem::take(&mut self.inconsistencies)
+    }
+
+    pub fn set_trust(&mut self, trust: Trust) {
+        self.trust = trust;
     }
 
     pub fn insert(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
@@ -459,5 +566,69 @@ pub(crate) mod tests {
                 })
             )
         );
+    }
+
+    #[test]
+    fn evidence_updates_beliefs_as_computed_by_hand_and_contradictions_are_noted() {
+        let mut s = Store::new();
+        let barrel = object("barrel", 5.0, 0.0);
+        s.insert(barrel.clone()).expect("new");
+        let evidence = |source: Source, observation| Evidence {
+            object: barrel.id,
+            property: "full".into(),
+            source,
+            observation,
+            unix_ms: 10,
+        };
+        let operator = Source::Operator("alice".into());
+        let robot = Source::Robot("ur5".into());
+        s.observe(evidence(operator.clone(), Observation::Declared(true)))
+            .expect("known");
+        let belief = |s: &Store| s.get(barrel.id).expect("there").properties["full"].clone();
+        // Beta(1, 1) + 4 (operator trust) on "full": Beta(5, 1).
+        assert_eq!((belief(&s).alpha, belief(&s).beta), (5.0, 1.0));
+        assert!((belief(&s).p_true() - 5.0 / 6.0).abs() < 1e-12);
+        assert!(s.take_inconsistencies().is_empty());
+        // A measurement agreeing with it: + 2 x (0.9, 0.1).
+        s.observe(evidence(
+            robot.clone(),
+            Observation::Measured { p_true: 0.9 },
+        ))
+        .expect("known");
+        assert!((belief(&s).alpha - 6.8).abs() < 1e-12);
+        assert!((belief(&s).beta - 1.2).abs() < 1e-12);
+        assert!(s.take_inconsistencies().is_empty());
+        // One contradicting it: + 2 x (0.1, 0.9), and noted.
+        let change = s
+            .observe(evidence(
+                robot.clone(),
+                Observation::Measured { p_true: 0.1 },
+            ))
+            .expect("known");
+        assert!((belief(&s).alpha - 7.0).abs() < 1e-12);
+        assert!((belief(&s).beta - 3.0).abs() < 1e-12);
+        assert!((belief(&s).variance() - 7.0 * 3.0 / (100.0 * 11.0)).abs() < 1e-12);
+        let noted = s.take_inconsistencies();
+        assert_eq!(noted.len(), 1);
+        assert_eq!(noted[0].declared.by, operator);
+        assert!(noted[0].declared.value);
+        assert_eq!(
+            (noted[0].measured_by.clone(), noted[0].p_true),
+            (robot.clone(), 0.1)
+        );
+        assert_eq!(noted[0].revision, change.revision);
+        // Bad evidence changes nothing.
+        let before = s.revision();
+        assert_eq!(
+            s.observe(evidence(
+                robot.clone(),
+                Observation::Measured { p_true: 1.5 }
+            )),
+            Err(StoreError::BadProbability(1.5))
+        );
+        let mut stranger = evidence(robot, Observation::Declared(false));
+        stranger.object = Uuid::new_v4();
+        assert!(matches!(s.observe(stranger), Err(StoreError::Unknown(_))));
+        assert_eq!(s.revision(), before);
     }
 }
