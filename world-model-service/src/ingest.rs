@@ -1,8 +1,9 @@
-//! Turning detections into objects: nearest-neighbour association within a gate, a running
-//! mean of position, new objects for what matches nothing. (Tracking with Kalman filters and
-//! optimal assignment replaces this in the world-model issue.)
+//! Turning detections into objects: each frame's detections of a class are assigned to that
+//! class's tracks by optimal matching within a gate, each matched track's Kalman filter
+//! takes the detection, unmatched detections start tracks, and people unseen for a while
+//! are dropped (see [`crate::track`]).
 
-use std::collections::HashSet;
+use std::collections::BTreeMap;
 
 use schemas::common::{Pose2, Vec2};
 use schemas::sim::{Detection, Detections};
@@ -10,16 +11,18 @@ use schemas::world::{Category, Geometry, Source, WorldChange, WorldObject};
 use uuid::Uuid;
 
 use crate::store::Store;
+use crate::track::{Filter, Noise, Tracks, assign};
 
-/// Association gates, metres: a detection farther than this from every object of its class
-/// starts a new object.
+/// Association gates and track lifetimes.
 #[derive(Debug, Clone, Copy)]
 pub struct Gates {
+    /// Metres: a detection farther than this from every free track of its class starts a
+    /// new one.
     pub object: f64,
     pub person: f64,
-    /// Observations after which the running mean stops shrinking its step (so a moved object
-    /// is followed instead of averaged away).
-    pub max_weight: u32,
+    /// A person's track unseen this long is dropped (ms); objects stay.
+    pub person_lost_ms: u64,
+    pub noise: Noise,
 }
 
 impl Default for Gates {
@@ -27,7 +30,8 @@ impl Default for Gates {
         Self {
             object: 1.0,
             person: 1.5,
-            max_weight: 20,
+            person_lost_ms: 10_000,
+            noise: Noise::default(),
         }
     }
 }
@@ -58,12 +62,12 @@ pub fn refused(frame: &Detections) -> usize {
 /// whose numbers are not finite (or of a robot whose pose is not) are refused.
 pub fn ingest(
     store: &mut Store,
+    tracks: &mut Tracks,
     frame: &Detections,
     gates: Gates,
     now_unix_ms: u64,
 ) -> Vec<WorldChange> {
     let mut changes = Vec::new();
-    let mut used = HashSet::new();
     if !pose_finite(frame) {
         tracing::warn!(
             "detections of {} refused: its pose is not finite",
@@ -71,70 +75,116 @@ pub fn ingest(
         );
         return changes;
     }
+    let mut by_class: BTreeMap<(bool, &str), Vec<&Detection>> = BTreeMap::new();
     for d in &frame.detections {
-        if !position_finite(d) {
+        if position_finite(d) {
+            by_class
+                .entry((d.is_person, d.object_type.as_str()))
+                .or_default()
+                .push(d);
+        } else {
             tracing::warn!(
                 "a detection of {} refused: its position is not finite",
                 frame.robot
             );
-            continue;
         }
-        let gate = if d.is_person {
-            gates.person
+    }
+    let noise = gates.noise;
+    for ((is_person, class), detections) in by_class {
+        let (category, gate, q) = if is_person {
+            (Category::Person, gates.person, noise.person_accel)
         } else {
-            gates.object
+            (Category::Object, gates.object, noise.object_accel)
         };
-        let category = if d.is_person {
-            Category::Person
-        } else {
-            Category::Object
-        };
-        let best = store
+        let candidates: Vec<WorldObject> = store
             .objects()
-            .filter(|o| {
-                o.category == category && o.object_type == d.object_type && !used.contains(&o.id)
+            .filter(|o| o.category == category && o.object_type == class)
+            .cloned()
+            .collect();
+        let predicted: Vec<Filter> = candidates
+            .iter()
+            .map(|o| {
+                let filter = tracks.filters.get(&o.id).cloned().unwrap_or_else(|| {
+                    let mut f = Filter::new(o.pose.x, o.pose.y, o.updated_unix_ms, noise);
+                    f.state[2] = o.velocity.x;
+                    f.state[3] = o.velocity.y;
+                    f
+                });
+                filter.predicted(now_unix_ms, q)
             })
-            .map(|o| (o.pose.position().distance(d.position), o.id))
-            .filter(|(dist, _)| *dist <= gate)
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        let result = match best.and_then(|(_, id)| store.get(id).cloned()) {
-            Some(mut o) => {
-                used.insert(o.id);
-                let n = o.observations.min(gates.max_weight) as f64;
-                let old = o.pose.position();
-                let new = Vec2::new(
-                    (old.x * n + d.position.x) / (n + 1.0),
-                    (old.y * n + d.position.y) / (n + 1.0),
-                );
-                if d.is_person {
-                    // People move: follow the detection, and estimate velocity from the jump.
-                    let dt =
-                        (now_unix_ms.saturating_sub(o.updated_unix_ms) as f64 / 1000.0).max(0.05);
-                    o.velocity =
-                        Vec2::new((d.position.x - old.x) / dt, (d.position.y - old.y) / dt);
-                    o.pose =
-                        Pose2::new(d.position.x, d.position.y, o.velocity.y.atan2(o.velocity.x));
-                } else {
-                    o.pose = Pose2::new(new.x, new.y, o.pose.yaw);
+            .collect();
+        let distance: Vec<Vec<f64>> = detections
+            .iter()
+            .map(|d| {
+                predicted
+                    .iter()
+                    .map(|f| {
+                        let (x, y) = f.position();
+                        d.position.distance(Vec2::new(x, y))
+                    })
+                    .collect()
+            })
+            .collect();
+        for (d, matched) in detections.iter().zip(assign(&distance, gate)) {
+            let result = match matched {
+                Some(t) => {
+                    let mut o = candidates[t].clone();
+                    let filter = predicted[t].updated(d.position.x, d.position.y, noise);
+                    let (x, y) = filter.position();
+                    let (vx, vy) = filter.velocity();
+                    let n = f64::from(o.observations.min(20));
+                    if is_person {
+                        o.velocity = Vec2::new(vx, vy);
+                        let yaw = if vx.hypot(vy) > 0.2 {
+                            vy.atan2(vx)
+                        } else {
+                            o.pose.yaw
+                        };
+                        o.pose = Pose2::new(x, y, yaw);
+                    } else {
+                        o.pose = Pose2::new(x, y, o.pose.yaw);
+                    }
+                    if let (Some(size), Geometry::Box { length, width }) = (d.size, &mut o.geometry)
+                    {
+                        *length = (*length * n + size.x) / (n + 1.0);
+                        *width = (*width * n + size.y) / (n + 1.0);
+                    }
+                    o.observations = o.observations.saturating_add(1);
+                    o.updated_unix_ms = now_unix_ms;
+                    o.source = Source::Robot(frame.robot.clone());
+                    tracks.filters.insert(o.id, filter);
+                    store.modify(o)
                 }
-                if let (Some(size), Geometry::Box { length, width }) = (d.size, &mut o.geometry) {
-                    *length = (*length * n + size.x) / (n + 1.0);
-                    *width = (*width * n + size.y) / (n + 1.0);
+                None => {
+                    let o = new_object(d, category, &frame.robot, now_unix_ms);
+                    tracks.filters.insert(
+                        o.id,
+                        Filter::new(d.position.x, d.position.y, now_unix_ms, noise),
+                    );
+                    store.insert(o)
                 }
-                o.observations = o.observations.saturating_add(1);
-                o.updated_unix_ms = now_unix_ms;
-                o.source = Source::Robot(frame.robot.clone());
-                store.modify(o)
+            };
+            match result {
+                Ok(change) => changes.push(change),
+                Err(e) => tracing::error!("detection lost: {e}"),
             }
-            None => {
-                let o = new_object(d, category, &frame.robot, now_unix_ms);
-                used.insert(o.id);
-                store.insert(o)
-            }
-        };
-        match result {
+        }
+    }
+    // People move on: a person's track unseen for a while is gone.
+    let lost: Vec<Uuid> = store
+        .objects()
+        .filter(|o| {
+            o.category == Category::Person
+                && matches!(o.source, Source::Robot(_))
+                && now_unix_ms.saturating_sub(o.updated_unix_ms) > gates.person_lost_ms
+        })
+        .map(|o| o.id)
+        .collect();
+    for id in lost {
+        tracks.filters.remove(&id);
+        match store.delete(id) {
             Ok(change) => changes.push(change),
-            Err(e) => tracing::error!("detection lost: {e}"),
+            Err(e) => tracing::error!("lost track {id}: {e}"),
         }
     }
     changes
@@ -190,10 +240,12 @@ mod tests {
     #[test]
     fn repeated_detections_of_one_cone_make_one_object() {
         let mut s = Store::new();
+        let mut t = Tracks::default();
         for i in 0..10 {
             let jitter = if i % 2 == 0 { 0.05 } else { -0.05 };
             ingest(
                 &mut s,
+                &mut t,
                 &frame("a", vec![det("cone", 6.0 + jitter, 1.5)]),
                 Gates::default(),
                 i,
@@ -201,6 +253,7 @@ mod tests {
         }
         ingest(
             &mut s,
+            &mut t,
             &frame("b", vec![det("cone", 6.1, 1.4)]),
             Gates::default(),
             11,
@@ -214,8 +267,10 @@ mod tests {
     #[test]
     fn distinct_or_far_objects_stay_apart() {
         let mut s = Store::new();
+        let mut t = Tracks::default();
         let changes = ingest(
             &mut s,
+            &mut t,
             &frame(
                 "a",
                 vec![
@@ -232,6 +287,7 @@ mod tests {
         // Two cones close together in one frame are not merged into one.
         ingest(
             &mut s,
+            &mut t,
             &frame("a", vec![det("cone", 6.0, 1.5), det("cone", 6.2, 1.5)]),
             Gates::default(),
             1,
@@ -242,13 +298,83 @@ mod tests {
     #[test]
     fn detections_that_are_not_finite_change_nothing() {
         let mut s = Store::new();
+        let mut t = Tracks::default();
         let bad = frame("a", vec![det("cone", f64::NAN, 1.0), det("cone", 6.0, 1.0)]);
         assert_eq!(refused(&bad), 1);
-        assert_eq!(ingest(&mut s, &bad, Gates::default(), 0).len(), 1);
+        assert_eq!(ingest(&mut s, &mut t, &bad, Gates::default(), 0).len(), 1);
         let mut lost = frame("a", vec![det("cone", 2.0, 1.0)]);
         lost.robot_pose.x = f64::INFINITY;
         assert_eq!(refused(&lost), 1);
-        assert!(ingest(&mut s, &lost, Gates::default(), 1).is_empty());
+        assert!(ingest(&mut s, &mut t, &lost, Gates::default(), 1).is_empty());
         assert_eq!(s.len(), 1);
+    }
+
+    fn person(x: f64, y: f64) -> Detection {
+        Detection {
+            is_person: true,
+            ..det("person", x, y)
+        }
+    }
+
+    #[test]
+    fn a_walking_person_keeps_one_id_and_a_velocity_and_is_dropped_when_long_unseen() {
+        let mut s = Store::new();
+        let mut t = Tracks::default();
+        let g = Gates::default();
+        for k in 0..30u64 {
+            // 1.2 m/s along x, seen by two robots in turn.
+            let robot = if k % 2 == 0 { "a" } else { "b" };
+            let x = 1.2 * k as f64 / 10.0;
+            ingest(
+                &mut s,
+                &mut t,
+                &frame(robot, vec![person(x, 2.0)]),
+                g,
+                k * 100,
+            );
+        }
+        assert_eq!(s.len(), 1, "one person, one track");
+        let p = s.objects().next().expect("tracked").clone();
+        assert!((p.velocity.x - 1.2).abs() < 0.15, "{:?}", p.velocity);
+        // Out of sight for a while, then seen again where the track predicts: same id.
+        ingest(&mut s, &mut t, &frame("a", vec![]), g, 3900);
+        ingest(&mut s, &mut t, &frame("a", vec![person(4.6, 2.0)]), g, 4000);
+        assert_eq!(s.objects().map(|o| o.id).collect::<Vec<_>>(), [p.id]);
+        // Unseen past the limit: gone.
+        let changes = ingest(
+            &mut s,
+            &mut t,
+            &frame("a", vec![]),
+            g,
+            4000 + g.person_lost_ms + 1,
+        );
+        assert_eq!(changes.len(), 1);
+        assert!(s.is_empty());
+    }
+
+    #[test]
+    fn close_objects_are_assigned_optimally_not_nearest_first() {
+        let mut s = Store::new();
+        let mut t = Tracks::default();
+        let g = Gates::default();
+        ingest(
+            &mut s,
+            &mut t,
+            &frame("a", vec![det("cone", 0.0, 0.0), det("cone", 1.0, 0.0)]),
+            g,
+            0,
+        );
+        let ids: Vec<Uuid> = s.objects().map(|o| o.id).collect();
+        // The first detection is nearer the second cone, but giving it that one would leave
+        // the other detection beyond the gate of the first: both go to their own.
+        ingest(
+            &mut s,
+            &mut t,
+            &frame("b", vec![det("cone", 0.55, 0.0), det("cone", 1.6, 0.0)]),
+            g,
+            100,
+        );
+        assert_eq!(s.len(), 2);
+        assert_eq!(s.objects().map(|o| o.id).collect::<Vec<_>>(), ids);
     }
 }

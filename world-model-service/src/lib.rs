@@ -9,7 +9,9 @@
 //!   the source, with measurements contradicting a declaration noted as inconsistencies.
 //! - [`journal`]: the store on disk (redb): changes committed before they are acknowledged
 //!   or published; the revision continues across restarts.
-//! - [`ingest`]: fusing robots' detections into objects (nearest neighbour within a gate).
+//! - [`track`]: Kalman filters on position and velocity, optimal assignment (Kuhn–Munkres).
+//! - [`ingest`]: fusing all robots' detections into tracked objects; people's tracks dropped
+//!   when unseen.
 //! - [`service`]: [`service::run`], the store over Zenoh: `world/query` and `world/edit`
 //!   queryables, the `world/changes` feed, and the detections subscriber.
 //!
@@ -20,5 +22,6 @@ pub mod ingest;
 pub mod journal;
 pub mod service;
 pub mod store;
+pub mod track;
 
 pub use service::{WorldModelConfig, run};

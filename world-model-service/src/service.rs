@@ -15,6 +15,7 @@ use zenoh::Session;
 
 use crate::ingest::{self, Gates};
 use crate::store::{Store, StoreError, Trust};
+use crate::track::Tracks;
 
 #[derive(Debug, Clone)]
 pub struct WorldModelConfig {
@@ -61,6 +62,7 @@ pub async fn run(
         None => Store::new(),
     };
     store.set_trust(config.trust);
+    let mut tracks = Tracks::default();
     // Map knowledge a durable store already holds (from an earlier run) stays as it is.
     for object in config.initial {
         if store.get(object.id).is_none()
@@ -171,7 +173,7 @@ pub async fn run(
                 if refused > 0 {
                     counters.add("refused_detections", refused as u64);
                 }
-                let changes = ingest::ingest(&mut store, &frame, config.gates, fleet_net::unix_ms());
+                let changes = ingest::ingest(&mut store, &mut tracks, &frame, config.gates, fleet_net::unix_ms());
                 match store.commit() {
                     Ok(()) => publish(changes).await,
                     Err(e) => tracing::error!("detections of {} not kept: {e}", frame.robot),
