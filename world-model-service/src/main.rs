@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::Parser;
 use fleet_net::{Mode, NetArgs, Shutdown};
 use world_model_service::WorldModelConfig;
@@ -27,6 +28,11 @@ async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
     let mut config = WorldModelConfig::new(cli.net.keys());
+    if let Some(db) = &cli.db {
+        // Refuse a bad database now, before waiting for the network.
+        world_model_service::store::Store::open(db)
+            .with_context(|| format!("opening {}", db.display()))?;
+    }
     config.db = cli.db.clone();
     if let Some(path) = &cli.map {
         config.initial = sim_fleet::Scenario::load(path)?.map_knowledge();

@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use parry2d::math::Vector;
+use rstar::{AABB, PointDistance, RTree, RTreeObject};
 use schemas::common::Vec2;
 use schemas::world::{
     Belief, Category, ChangeKind, Declaration, Evidence, Geometry, Inconsistency, Observation,
@@ -76,9 +77,42 @@ fn finite(o: &WorldObject) -> bool {
     pose.iter().all(|v| v.is_finite()) && shape_ok
 }
 
+/// An object's place in the spatial index.
+#[derive(Debug, Clone, PartialEq)]
+struct Placed {
+    id: Uuid,
+    at: [f64; 2],
+}
+
+impl Placed {
+    fn of(o: &WorldObject) -> Self {
+        Self {
+            id: o.id,
+            at: [o.pose.x, o.pose.y],
+        }
+    }
+}
+
+impl RTreeObject for Placed {
+    type Envelope = AABB<[f64; 2]>;
+
+    fn envelope(&self) -> Self::Envelope {
+        AABB::from_point(self.at)
+    }
+}
+
+impl PointDistance for Placed {
+    fn distance_2(&self, point: &[f64; 2]) -> f64 {
+        let (dx, dy) = (self.at[0] - point[0], self.at[1] - point[1]);
+        dx * dx + dy * dy
+    }
+}
+
 #[derive(Default)]
 pub struct Store {
     objects: BTreeMap<Uuid, WorldObject>,
+    /// Every object's position, for region and nearest queries.
+    index: RTree<Placed>,
     revision: u64,
     journal: Option<Journal>,
     /// Changes applied in memory and not yet committed to the journal.
@@ -108,6 +142,7 @@ impl Store {
         let (journal, objects, revision) =
             Journal::open(path).map_err(|e| StoreError::Storage(e.to_string()))?;
         Ok(Self {
+            index: RTree::bulk_load(objects.values().map(Placed::of).collect()),
             objects,
             revision,
             journal: Some(journal),
@@ -266,6 +301,7 @@ impl Store {
         }
         let revision = self.next_revision();
         object.revision = revision;
+        self.index.insert(Placed::of(&object));
         self.objects.insert(object.id, object.clone());
         let change = WorldChange {
             revision,
@@ -284,7 +320,10 @@ impl Store {
         }
         let revision = self.next_revision();
         object.revision = revision;
-        self.objects.insert(object.id, object.clone());
+        self.index.insert(Placed::of(&object));
+        if let Some(old) = self.objects.insert(object.id, object.clone()) {
+            self.index.remove(&Placed::of(&old));
+        }
         let change = WorldChange {
             revision,
             change: ChangeKind::Modified(object),
@@ -294,9 +333,10 @@ impl Store {
     }
 
     pub fn delete(&mut self, id: Uuid) -> Result<WorldChange, StoreError> {
-        if self.objects.remove(&id).is_none() {
+        let Some(old) = self.objects.remove(&id) else {
             return Err(StoreError::Unknown(id));
-        }
+        };
+        self.index.remove(&Placed::of(&old));
         let revision = self.next_revision();
         let change = WorldChange {
             revision,
@@ -350,16 +390,11 @@ impl Store {
                 if !(point.x.is_finite() && point.y.is_finite()) {
                     return Err(StoreError::BadPoint(format!("({}, {})", point.x, point.y)));
                 }
-                let mut by_distance: Vec<(f64, &WorldObject)> = all
-                    .map(|o| (o.pose.position().distance(*point), o))
-                    .collect();
-                let k = (*k as usize).min(by_distance.len());
-                if k < by_distance.len() {
-                    by_distance.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0));
-                    by_distance.truncate(k);
-                }
-                by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
-                by_distance.into_iter().map(|(_, o)| o.clone()).collect()
+                self.index
+                    .nearest_neighbor_iter(&[point.x, point.y])
+                    .take(*k as usize)
+                    .filter_map(|p| self.objects.get(&p.id).cloned())
+                    .collect()
             }
             WorldQuery::ChangedSince(revision) => {
                 all.filter(|o| o.revision > *revision).cloned().collect()
@@ -372,9 +407,21 @@ impl Store {
             .iter()
             .map(|p| Vector::new(p.x as f32, p.y as f32))
             .collect();
-        self.objects
-            .values()
-            .filter(|o| Some(o.id) != except)
+        // The polygon's bounding box from the index, then the exact test.
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in polygon {
+            lo = [lo[0].min(p.x), lo[1].min(p.y)];
+            hi = [hi[0].max(p.x), hi[1].max(p.y)];
+        }
+        let mut ids: Vec<Uuid> = self
+            .index
+            .locate_in_envelope(&AABB::from_corners(lo, hi))
+            .map(|p| p.id)
+            .filter(|id| Some(*id) != except)
+            .collect();
+        ids.sort_unstable();
+        ids.into_iter()
+            .filter_map(|id| self.objects.get(&id))
             .filter(|o| {
                 parry2d::utils::point_in_poly2d(
                     Vector::new(o.pose.x as f32, o.pose.y as f32),
@@ -630,5 +677,73 @@ pub(crate) mod tests {
         stranger.object = Uuid::new_v4();
         assert!(matches!(s.observe(stranger), Err(StoreError::Unknown(_))));
         assert_eq!(s.revision(), before);
+    }
+
+    #[test]
+    fn the_spatial_index_answers_as_a_scan_would_after_many_changes() {
+        let mut s = Store::new();
+        // A small linear congruential generator: reproducible without a dependency.
+        let mut seed: u64 = 7;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut ids = Vec::new();
+        for _ in 0..600 {
+            let r = next();
+            if r < 0.5 || ids.is_empty() {
+                let o = object("cone", next() * 100.0 - 50.0, next() * 100.0 - 50.0);
+                ids.push(o.id);
+                s.insert(o).expect("new");
+            } else if r < 0.8 {
+                let id = ids[(next() * ids.len() as f64) as usize];
+                let mut o = s.get(id).expect("known").clone();
+                o.pose.x = next() * 100.0 - 50.0;
+                s.modify(o).expect("known");
+            } else {
+                let id = ids.swap_remove((next() * ids.len() as f64) as usize);
+                s.delete(id).expect("known");
+            }
+        }
+        let square = vec![
+            Vec2::new(-20.0, -20.0),
+            Vec2::new(15.0, -20.0),
+            Vec2::new(15.0, 10.0),
+            Vec2::new(-20.0, 10.0),
+        ];
+        let mut scanned: Vec<Uuid> = s
+            .objects()
+            .filter(|o| (-20.0..=15.0).contains(&o.pose.x) && (-20.0..=10.0).contains(&o.pose.y))
+            .map(|o| o.id)
+            .collect();
+        scanned.sort();
+        let found: Vec<Uuid> = s
+            .query(&WorldQuery::InPolygon(square))
+            .expect("ok")
+            .into_iter()
+            .map(|o| o.id)
+            .collect();
+        assert_eq!(found, scanned);
+        let point = Vec2::new(3.0, -4.0);
+        let mut by_distance: Vec<(f64, Uuid)> = s
+            .objects()
+            .map(|o| (o.pose.position().distance(point), o.id))
+            .collect();
+        by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let nearest: Vec<Uuid> = s
+            .query(&WorldQuery::Nearest { point, k: 5 })
+            .expect("ok")
+            .into_iter()
+            .map(|o| o.id)
+            .collect();
+        assert_eq!(
+            nearest,
+            by_distance[..5]
+                .iter()
+                .map(|(_, id)| *id)
+                .collect::<Vec<_>>()
+        );
     }
 }
