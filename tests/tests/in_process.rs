@@ -493,3 +493,93 @@ async fn a_measurement_contradicting_a_declared_fact_is_published() {
     assert_eq!(found.p_true, 0.05);
     f.stop().await;
 }
+
+/// A late joiner's view: a snapshot at revision R, then the feed's changes after R, in order
+/// and with no gap, gives the model as it is.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_snapshot_and_the_change_feed_give_the_model_with_no_gap_and_no_duplicate() {
+    use schemas::world::{
+        Category, ChangeKind, EditReply, Source, WorldChange, WorldEdit, WorldObject,
+    };
+    let f = fleet("feed", "one-cone.toml").await;
+    let feed = f
+        .session
+        .declare_subscriber(f.keys.world_changes())
+        .await
+        .unwrap();
+    let edit = |e: WorldEdit| {
+        let (session, keys) = (&f.session, &f.keys);
+        async move {
+            let _: EditReply = wire::get(session, &keys.world_edit(), &e, T).await.unwrap();
+        }
+    };
+    let object = |x: f64| {
+        WorldObject::new(
+            Uuid::new_v4(),
+            Category::Object,
+            "crate",
+            schemas::common::Pose2::new(x, 1.0, 0.0),
+            Source::Operator("tester".into()),
+        )
+    };
+    let first = object(1.0);
+    edit(WorldEdit::Insert(first.clone())).await;
+    let snapshot: WorldSnapshot = wire::get(&f.session, &f.keys.world_query(), &WorldQuery::All, T)
+        .await
+        .unwrap();
+    let mut view: std::collections::BTreeMap<Uuid, WorldObject> =
+        snapshot.objects.into_iter().map(|o| (o.id, o)).collect();
+    let mut made = vec![first.clone()];
+    for k in 0..20 {
+        let o = object(f64::from(k));
+        edit(WorldEdit::Insert(o.clone())).await;
+        made.push(o);
+        if k % 3 == 0 {
+            let mut moved = made[k as usize / 2].clone();
+            moved.pose.y = -3.0;
+            edit(WorldEdit::Modify(moved)).await;
+        }
+        if k % 5 == 4 {
+            edit(WorldEdit::Delete(made.remove(0).id)).await;
+        }
+    }
+    let now: WorldSnapshot = wire::get(&f.session, &f.keys.world_query(), &WorldQuery::All, T)
+        .await
+        .unwrap();
+    let mut revision = snapshot.revision;
+    while revision < now.revision {
+        let sample = tokio::time::timeout(T, feed.recv_async())
+            .await
+            .expect("the feed goes on")
+            .unwrap();
+        let change: WorldChange = schemas::decode(&sample.payload().to_bytes()).unwrap();
+        if change.revision <= snapshot.revision {
+            continue; // already in the snapshot
+        }
+        assert_eq!(change.revision, revision + 1, "no gap, no duplicate");
+        revision = change.revision;
+        match change.change {
+            ChangeKind::Inserted(o) | ChangeKind::Modified(o) => {
+                view.insert(o.id, o);
+            }
+            ChangeKind::Deleted(id) => {
+                view.remove(&id);
+            }
+        }
+    }
+    let expected: std::collections::BTreeMap<Uuid, WorldObject> =
+        now.objects.into_iter().map(|o| (o.id, o)).collect();
+    // The cone the robot keeps seeing changes too; compare the edited ones exactly.
+    let crates = |m: &std::collections::BTreeMap<Uuid, WorldObject>| {
+        m.values()
+            .filter(|o| o.object_type == "crate")
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(crates(&view), crates(&expected));
+    assert_eq!(
+        view.keys().collect::<Vec<_>>(),
+        expected.keys().collect::<Vec<_>>()
+    );
+    f.stop().await;
+}

@@ -20,8 +20,11 @@ pub struct Gates {
     /// new one.
     pub object: f64,
     pub person: f64,
-    /// A person's track unseen this long is dropped (ms); objects stay.
+    /// A person's track unseen this long is dropped (ms).
     pub person_lost_ms: u64,
+    /// A perceived object unseen this long is aged out (ms), unless someone named it or
+    /// declared something of it: the world model is also the map, so this is long.
+    pub object_stale_ms: u64,
     pub noise: Noise,
 }
 
@@ -31,6 +34,7 @@ impl Default for Gates {
             object: 1.0,
             person: 1.5,
             person_lost_ms: 10_000,
+            object_stale_ms: 30 * 60_000,
             noise: Noise::default(),
         }
     }
@@ -170,13 +174,19 @@ pub fn ingest(
             }
         }
     }
-    // People move on: a person's track unseen for a while is gone.
+    // People move on: a person's track unseen for a while is gone. A perceived object unseen
+    // for much longer is aged out, unless it carries what someone said of it.
     let lost: Vec<Uuid> = store
         .objects()
         .filter(|o| {
-            o.category == Category::Person
-                && matches!(o.source, Source::Robot(_))
-                && now_unix_ms.saturating_sub(o.updated_unix_ms) > gates.person_lost_ms
+            let unseen = now_unix_ms.saturating_sub(o.updated_unix_ms);
+            let said = o.label.is_some() || o.properties.values().any(|b| b.declared.is_some());
+            matches!(o.source, Source::Robot(_))
+                && match o.category {
+                    Category::Person => unseen > gates.person_lost_ms,
+                    Category::Object => unseen > gates.object_stale_ms && !said,
+                    _ => false,
+                }
         })
         .map(|o| o.id)
         .collect();
@@ -376,5 +386,38 @@ mod tests {
         );
         assert_eq!(s.len(), 2);
         assert_eq!(s.objects().map(|o| o.id).collect::<Vec<_>>(), ids);
+    }
+
+    #[test]
+    fn stale_perceived_objects_age_out_unless_something_was_said_of_them() {
+        let mut s = Store::new();
+        let mut t = Tracks::default();
+        let g = Gates::default();
+        ingest(
+            &mut s,
+            &mut t,
+            &frame("a", vec![det("cone", 1.0, 0.0), det("barrel", 5.0, 0.0)]),
+            g,
+            0,
+        );
+        let barrel = s.objects().find(|o| o.object_type == "barrel").unwrap().id;
+        s.observe(schemas::world::Evidence {
+            object: barrel,
+            property: "full".into(),
+            source: Source::Operator("op".into()),
+            observation: schemas::world::Observation::Declared(true),
+            unix_ms: 0,
+        })
+        .unwrap();
+        ingest(&mut s, &mut t, &frame("a", vec![]), g, g.object_stale_ms);
+        assert_eq!(s.len(), 2, "not yet stale");
+        ingest(
+            &mut s,
+            &mut t,
+            &frame("a", vec![]),
+            g,
+            g.object_stale_ms + 1,
+        );
+        assert_eq!(s.objects().map(|o| o.id).collect::<Vec<_>>(), [barrel]);
     }
 }
