@@ -141,6 +141,31 @@ pub struct WorldObject {
     pub updated_unix_ms: u64,
     /// Model revision of the last change to this object.
     pub revision: u64,
+    /// Who said or saw what of it, and when, oldest first (the world model keeps the last
+    /// few; repeated sightings by one robot count as one, kept current).
+    pub provenance: Vec<Provenance>,
+}
+
+/// One contribution to what the model knows of an object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    pub source: Source,
+    pub act: Act,
+    pub unix_ms: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Act {
+    /// Put in by the map, an edit or a first sighting.
+    Created,
+    /// Seen again by a robot's camera.
+    Seen,
+    /// Replaced whole by an edit.
+    Edited,
+    /// A property declared.
+    Declared { property: String, value: bool },
+    /// A property measured: the probability it holds.
+    Measured { property: String, p_true: f64 },
 }
 
 impl WorldObject {
@@ -168,6 +193,7 @@ impl WorldObject {
             observations: 0,
             updated_unix_ms: 0,
             revision: 0,
+            provenance: Vec::new(),
         }
     }
 

@@ -52,6 +52,29 @@ fn object() -> WorldObject {
         observations: 3,
         updated_unix_ms: 1_700_000_000_000,
         revision: 12,
+        provenance: vec![
+            Provenance {
+                source: Source::Robot("husky".into()),
+                act: Act::Created,
+                unix_ms: 1,
+            },
+            Provenance {
+                source: Source::Operator("op".into()),
+                act: Act::Declared {
+                    property: "full".into(),
+                    value: true,
+                },
+                unix_ms: 2,
+            },
+            Provenance {
+                source: Source::Robot("ur5".into()),
+                act: Act::Measured {
+                    property: "full".into(),
+                    p_true: 0.2,
+                },
+                unix_ms: 3,
+            },
+        ],
     }
 }
 

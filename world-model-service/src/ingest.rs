@@ -157,7 +157,7 @@ pub fn ingest(
                     o.updated_unix_ms = now_unix_ms;
                     o.source = Source::Robot(frame.robot.clone());
                     tracks.filters.insert(o.id, filter);
-                    store.modify(o)
+                    store.modify_seen(o)
                 }
                 None => {
                     let o = new_object(d, category, &frame.robot, now_unix_ms);

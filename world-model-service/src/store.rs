@@ -10,8 +10,8 @@ use parry2d::math::Vector;
 use rstar::{AABB, PointDistance, RTree, RTreeObject};
 use schemas::common::Vec2;
 use schemas::world::{
-    Belief, Category, ChangeKind, Declaration, Evidence, Geometry, Inconsistency, Observation,
-    Source, WorldChange, WorldEdit, WorldObject, WorldQuery,
+    Act, Belief, Category, ChangeKind, Declaration, Evidence, Geometry, Inconsistency, Observation,
+    Provenance, Source, WorldChange, WorldEdit, WorldObject, WorldQuery,
 };
 use uuid::Uuid;
 
@@ -65,6 +65,9 @@ impl Trust {
         }
     }
 }
+
+/// Provenance entries kept per object: the most recent.
+pub const PROVENANCE_KEPT: usize = 16;
 
 /// Whether every number that places an object is finite.
 fn finite(o: &WorldObject) -> bool {
@@ -266,7 +269,18 @@ impl Store {
             }
         }
         object.updated_unix_ms = evidence.unix_ms;
-        let change = self.modify(object)?;
+        object.source = evidence.source.clone();
+        let act = match evidence.observation {
+            Observation::Declared(value) => Act::Declared {
+                property: evidence.property.clone(),
+                value,
+            },
+            Observation::Measured { p_true } => Act::Measured {
+                property: evidence.property.clone(),
+                p_true,
+            },
+        };
+        let change = self.modify_by(object, act)?;
         if let Some(declared) = contradiction {
             self.inconsistencies.push(Inconsistency {
                 object: evidence.object,
@@ -293,6 +307,11 @@ impl Store {
     }
 
     pub fn insert(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
+        object.provenance = vec![Provenance {
+            source: object.source.clone(),
+            act: Act::Created,
+            unix_ms: object.updated_unix_ms,
+        }];
         if !finite(&object) {
             return Err(StoreError::NotFinite(object.id));
         }
@@ -311,7 +330,41 @@ impl Store {
         Ok(change)
     }
 
-    pub fn modify(&mut self, mut object: WorldObject) -> Result<WorldChange, StoreError> {
+    /// Replaces an object whole, as an edit does.
+    pub fn modify(&mut self, object: WorldObject) -> Result<WorldChange, StoreError> {
+        self.modify_by(object, Act::Edited)
+    }
+
+    /// Replaces an object with what a robot has seen of it.
+    pub fn modify_seen(&mut self, object: WorldObject) -> Result<WorldChange, StoreError> {
+        self.modify_by(object, Act::Seen)
+    }
+
+    /// Replaces an object, noting `act` by its source in its provenance (which is the
+    /// store's own, whatever the new object carries).
+    fn modify_by(&mut self, mut object: WorldObject, act: Act) -> Result<WorldChange, StoreError> {
+        if let Some(old) = self.objects.get(&object.id) {
+            let mut provenance = old.provenance.clone();
+            let entry = Provenance {
+                source: object.source.clone(),
+                act,
+                unix_ms: object.updated_unix_ms,
+            };
+            // Sightings by one robot in a row are one entry, kept current.
+            match provenance.last_mut() {
+                Some(last)
+                    if last.act == Act::Seen
+                        && entry.act == Act::Seen
+                        && last.source == entry.source =>
+                {
+                    last.unix_ms = entry.unix_ms;
+                }
+                _ => provenance.push(entry),
+            }
+            let excess = provenance.len().saturating_sub(PROVENANCE_KEPT);
+            provenance.drain(..excess);
+            object.provenance = provenance;
+        }
         if !finite(&object) {
             return Err(StoreError::NotFinite(object.id));
         }
@@ -603,16 +656,8 @@ pub(crate) mod tests {
         let mut moved = good.clone();
         moved.velocity.x = f64::NEG_INFINITY;
         assert_eq!(s.modify(moved), Err(StoreError::NotFinite(good.id)));
-        assert_eq!(
-            (s.revision(), s.get(good.id)),
-            (
-                1,
-                Some(&WorldObject {
-                    revision: 1,
-                    ..good
-                })
-            )
-        );
+        let kept = s.get(good.id).expect("there");
+        assert_eq!((s.revision(), kept.revision, kept.velocity.x), (1, 1, 0.0));
     }
 
     #[test]
@@ -744,6 +789,62 @@ pub(crate) mod tests {
                 .iter()
                 .map(|(_, id)| *id)
                 .collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn provenance_says_who_saw_and_said_what_and_when() {
+        let mut s = Store::new();
+        let mut barrel = object("barrel", 1.0, 0.0);
+        barrel.source = Source::Robot("husky".into());
+        barrel.updated_unix_ms = 10;
+        s.insert(barrel.clone()).expect("new");
+        for t in [20, 30, 40] {
+            let mut seen = s.get(barrel.id).expect("there").clone();
+            seen.updated_unix_ms = t;
+            s.modify_seen(seen).expect("known");
+        }
+        s.observe(Evidence {
+            object: barrel.id,
+            property: "full".into(),
+            source: Source::Operator("alice".into()),
+            observation: Observation::Declared(true),
+            unix_ms: 50,
+        })
+        .expect("known");
+        let mut tampered = s.get(barrel.id).expect("there").clone();
+        tampered.provenance.clear();
+        tampered.source = Source::Operator("bob".into());
+        tampered.updated_unix_ms = 60;
+        s.modify(tampered).expect("known");
+        let p = &s.get(barrel.id).expect("there").provenance;
+        let husky = Source::Robot("husky".into());
+        assert_eq!(
+            p.iter()
+                .map(|e| (&e.source, &e.act, e.unix_ms))
+                .collect::<Vec<_>>(),
+            [
+                (&husky, &Act::Created, 10),
+                (&husky, &Act::Seen, 40),
+                (
+                    &Source::Operator("alice".into()),
+                    &Act::Declared {
+                        property: "full".into(),
+                        value: true
+                    },
+                    50
+                ),
+                (&Source::Operator("bob".into()), &Act::Edited, 60),
+            ]
+        );
+        for t in 0..40 {
+            let mut o = s.get(barrel.id).expect("there").clone();
+            o.updated_unix_ms = 100 + t;
+            s.modify(o).expect("known");
+        }
+        assert_eq!(
+            s.get(barrel.id).expect("there").provenance.len(),
+            PROVENANCE_KEPT
         );
     }
 }
