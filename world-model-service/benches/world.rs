@@ -1,7 +1,8 @@
 //! World-model speed on this machine:
 //!
 //! - `ingest/frame`: one camera frame of 50 detections into a world of 500 tracked objects
-//!   (the fleet's load is 10 robots × 10 Hz = 100 such frames a second);
+//!   (the fleet's load is 10 robots × 10 Hz = 100 such frames a second); `ingest/
+//!   frame_durable`: the same with the store on disk, one durable commit per frame;
 //! - `query/region`, `query/nearest`: a 10 m square region and the 5 nearest, among 10,000
 //!   objects, in process;
 //! - then the region query's round trip over Zenoh on loopback, p50 and p99.
@@ -108,6 +109,38 @@ fn bench(c: &mut Criterion) {
         })
     });
     eprintln!("ingest: {} tracked objects after the run", store.len());
+
+    // The same, kept on disk: each frame's changes are one durable commit.
+    let path = std::env::temp_dir().join(format!("bench-world-{}.redb", std::process::id()));
+    let mut store = Store::open(&path).unwrap();
+    let mut tracks = Tracks::default();
+    for k in 0..10 {
+        ingest(
+            &mut store,
+            &mut tracks,
+            &frame_of(k),
+            Gates::default(),
+            k as u64 * 10,
+        );
+        store.commit().unwrap();
+    }
+    let mut k = 10;
+    c.bench_function("ingest/frame_durable", |b| {
+        b.iter(|| {
+            k += 1;
+            let changes = ingest(
+                &mut store,
+                &mut tracks,
+                &frame_of(k),
+                Gates::default(),
+                k as u64 * 10,
+            );
+            store.commit().unwrap();
+            changes
+        })
+    });
+    drop(store);
+    let _ = std::fs::remove_file(&path);
 
     let mut store = Store::new();
     for o in objects(10_000, 200.0) {

@@ -100,11 +100,12 @@ pub fn ingest(
         } else {
             (Category::Object, gates.object, noise.object_accel)
         };
-        let candidates: Vec<WorldObject> = store
+        // Only what prediction needs; an object is copied when a detection updates it.
+        let candidates: Vec<&WorldObject> = store
             .objects()
             .filter(|o| o.category == category && o.object_type == class)
-            .cloned()
             .collect();
+        let ids: Vec<Uuid> = candidates.iter().map(|o| o.id).collect();
         let predicted: Vec<Filter> = candidates
             .iter()
             .map(|o| {
@@ -132,7 +133,9 @@ pub fn ingest(
         for (d, matched) in detections.iter().zip(assign(&distance, gate)) {
             let result = match matched {
                 Some(t) => {
-                    let mut o = candidates[t].clone();
+                    let Some(mut o) = store.get(ids[t]).cloned() else {
+                        continue;
+                    };
                     let filter = predicted[t].updated(d.position.x, d.position.y, noise);
                     let (x, y) = filter.position();
                     let (vx, vy) = filter.velocity();
