@@ -5,12 +5,15 @@
 //! with a [`Reader`]: the learned ADCG or DCG model (paper §3.2.2), or the compositional
 //! interpreter the corpus is annotated with. Everything after the meaning (questions,
 //! answers against the pending question, replies in words) is shared.
+//!
+//! - `speaking`: the phrase book and the lookup tables a learned reader keeps.
+//! - `words`: from meanings to wire goals, and the sentences of the replies.
 
 use schemas::grounding::{
     Candidate, DeclaredFact, FactSubject, GroundReply, GroundRequest, Grounding,
     Sequencing as WireSequencing,
 };
-use schemas::mission::{Action, Goal, Modifier as WireModifier, Relation as WireRelation};
+use schemas::mission::{Action, Goal, Modifier as WireModifier};
 use schemas::world::WorldSnapshot;
 use uuid::Uuid;
 
@@ -20,16 +23,22 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::generation::book::PhraseBook;
-use crate::generation::describe::Describer;
 use crate::generation::proactive::{Deps, LookupTable, TableStats};
 use crate::model::loglinear::ModelError;
 use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::interpret::{ActionMeaning, FactMeaning, Interpreter, Meaning, Target};
-use crate::semantics::symbols::{ActionKind, Modifier, Relation, Sequencing};
-use crate::semantics::world::{GroundingWorld, Thing};
+use crate::semantics::symbols::{ActionKind, Sequencing};
+use crate::semantics::world::GroundingWorld;
 
 /// Language grounding: the meaning of an utterance in a world, from a robot's perspective.
+mod speaking;
+mod words;
+
+use speaking::Speaking;
+pub use speaking::TABLE_CAPACITY;
+use words::*;
+
 pub trait Grounder: Send + Sync {
     fn ground(&self, request: &GroundRequest, world: &WorldSnapshot) -> GroundReply;
 
@@ -97,26 +106,6 @@ pub struct ParseGrounder {
     /// With a learned reader: the phrase book and a lookup table per robot and speaker.
     speaking: Option<Speaking>,
 }
-
-/// Phrase groundings are kept per robot (its viewpoint) and speaker ("me").
-type TableKey = (String, String);
-
-struct Speaking {
-    model: Arc<Model>,
-    book: PhraseBook,
-    tables: Mutex<HashMap<TableKey, Table>>,
-    capacity: NonZeroUsize,
-}
-
-struct Table {
-    table: LookupTable,
-    /// Classes whose identifying phrases were grounded ahead, with the version stamp of
-    /// what they depend on then.
-    done: HashMap<String, u64>,
-}
-
-/// Phrase groundings kept per robot and speaker.
-pub const TABLE_CAPACITY: usize = 20_000;
 
 impl ParseGrounder {
     pub fn new(parser: Parser, reader: Reader) -> Self {
@@ -291,40 +280,6 @@ impl Grounder for ParseGrounder {
                 idle_us: a.idle_us + s.idle_us,
             }
         }))
-    }
-}
-
-impl Speaking {
-    fn describer<'a>(&'a self, parser: &'a Parser) -> Describer<'a> {
-        Describer {
-            parser,
-            book: &self.book,
-            model: &self.model,
-        }
-    }
-
-    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<TableKey, Table>> {
-        // A panic while grounding cannot leave a table wrong in a way that matters: a stale
-        // entry is recomputed. So a poisoned lock is taken over.
-        self.tables
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-    }
-
-    /// The table for the world's robot and speaker, having observed the world.
-    fn table<'t>(
-        &self,
-        tables: &'t mut HashMap<TableKey, Table>,
-        world: &GroundingWorld,
-    ) -> &'t mut Table {
-        let entry = tables
-            .entry((world.robot.clone(), world.speaker.clone()))
-            .or_insert_with(|| Table {
-                table: LookupTable::new(self.capacity),
-                done: HashMap::new(),
-            });
-        entry.table.observe(world);
-        entry
     }
 }
 
@@ -633,34 +588,6 @@ impl ParseGrounder {
     }
 }
 
-/// Names each goal as the question did: the operator chose "the left cone".
-fn name_as_asked(grounding: &mut Grounding, candidates: &[Candidate]) {
-    let Grounding::Actions {
-        actions, summary, ..
-    } = grounding
-    else {
-        return;
-    };
-    for a in actions.iter_mut() {
-        if let Action::Navigate { goal, .. }
-        | Action::Follow { goal }
-        | Action::Push { goal }
-        | Action::Clear { goal }
-        | Action::PickUp { goal }
-        | Action::Place { goal }
-        | Action::Inspect { goal } = a
-            && let Some(c) = candidates.iter().find(|c| c.object == goal.object)
-        {
-            goal.phrase = c.phrase.clone();
-        }
-    }
-    *summary = actions
-        .iter()
-        .map(Action::summary)
-        .collect::<Vec<_>>()
-        .join(", then ");
-}
-
 impl ParseGrounder {
     fn facts_grounding(
         &self,
@@ -711,148 +638,12 @@ impl ParseGrounder {
     }
 }
 
-fn uuid_of(world: &GroundingWorld, i: usize) -> Uuid {
-    uuid_of_thing(&world.things[i])
-}
-
-fn uuid_of_thing(t: &Thing) -> Uuid {
-    // Ids come from the snapshot's uuids; a world built otherwise gets a stable derived id.
-    Uuid::parse_str(&t.id).unwrap_or_else(|_| Uuid::new_v5(&Uuid::NAMESPACE_OID, t.id.as_bytes()))
-}
-
-fn goal_of(world: &GroundingWorld, i: usize, phrase: Option<&str>) -> Goal {
-    let t = &world.things[i];
-    let phrase = match (&t.label, phrase) {
-        (Some(l), _) if t.class == "waypoint" => format!("waypoint {l}"),
-        (_, Some(p)) if !p.is_empty() => p.to_string(),
-        _ => format!("the {}", t.class.replace('-', " ")),
-    };
-    Goal {
-        object: uuid_of(world, i),
-        phrase,
-        object_type: t.class.clone(),
-        position: t.position,
-    }
-}
-
-fn wire_relation(r: Option<Relation>) -> WireRelation {
-    match r {
-        Some(Relation::Behind) => WireRelation::Behind,
-        Some(Relation::InFrontOf) => WireRelation::InFrontOf,
-        Some(Relation::LeftOf) => WireRelation::LeftOf,
-        Some(Relation::RightOf) => WireRelation::RightOf,
-        Some(Relation::Near | Relation::NextTo) => WireRelation::Near,
-        _ => WireRelation::At,
-    }
-}
-
-fn wire_modifier(m: Modifier) -> WireModifier {
-    match m {
-        Modifier::Quickly => WireModifier::Quickly,
-        Modifier::Slowly => WireModifier::Slowly,
-        Modifier::Covertly => WireModifier::Covertly,
-        Modifier::Carefully => WireModifier::Carefully,
-    }
-}
-
-fn verb_word(kind: ActionKind) -> &'static str {
-    match kind {
-        ActionKind::Navigate => "go to",
-        ActionKind::Follow => "follow",
-        ActionKind::Push => "push",
-        ActionKind::Clear => "clear",
-        ActionKind::PickUp => "pick up",
-        ActionKind::Place => "place",
-        ActionKind::Inspect => "inspect",
-        _ => "do",
-    }
-}
-
-fn not_understood(utterance: &str, unknown: Vec<String>) -> Grounding {
-    let text = if unknown.is_empty() {
-        if utterance.trim().is_empty() {
-            "I did not understand that: try \"drive to the cone\" or \"report\".".to_string()
-        } else {
-            format!(
-                "I did not understand \"{}\": try \"drive to the cone\" or \"report\".",
-                utterance.trim()
-            )
-        }
-    } else {
-        format!(
-            "I don't know the word{} {}.",
-            if unknown.len() > 1 { "s" } else { "" },
-            quoted(&unknown)
-        )
-    };
-    Grounding::NotUnderstood {
-        unknown_words: unknown,
-        text,
-    }
-}
-
-fn quoted(words: &[String]) -> String {
-    let q: Vec<String> = words.iter().map(|w| format!("\"{w}\"")).collect();
-    q.join(", ")
-}
-
-/// A phrase for each candidate (ordered left to right) that tells it from the others.
-fn describe(world: &GroundingWorld, ordered: &[usize], word: &str) -> Vec<Candidate> {
-    let n = ordered.len();
-    let uuid = |i: usize| uuid_of(world, i);
-    ordered
-        .iter()
-        .enumerate()
-        .map(|(k, &i)| {
-            let phrase = match (n, k) {
-                (2, 0) => format!("the left {word}"),
-                (2, _) => format!("the right {word}"),
-                (3, 1) => format!("the middle {word}"),
-                (_, 0) => format!("the leftmost {word}"),
-                (_, k) if k == n - 1 => format!("the rightmost {word}"),
-                (_, k) => format!("the {} {word} from the left", ordinal_word(k + 1)),
-            };
-            Candidate {
-                object: uuid(i),
-                phrase,
-            }
-        })
-        .collect()
-}
-
-fn ordinal_word(n: usize) -> String {
-    match n {
-        1 => "first".into(),
-        2 => "second".into(),
-        3 => "third".into(),
-        4 => "fourth".into(),
-        5 => "fifth".into(),
-        n => format!("{n}th"),
-    }
-}
-
-fn or_list(items: &[&str]) -> String {
-    match items {
-        [] => String::new(),
-        [one] => (*one).to_string(),
-        [a, b] => format!("{a} or {b}"),
-        [rest @ .., last] => format!("{}, or {last}", rest.join(", ")),
-    }
-}
-
-fn article(word: &str) -> &'static str {
-    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
-        "an"
-    } else {
-        "a"
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use schemas::common::Pose2;
     use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
+    use schemas::mission::Relation as WireRelation;
     use schemas::world::{Category, Source, WorldObject};
 
     fn obj(t: &str, cat: Category, label: Option<&str>, x: f64, y: f64) -> WorldObject {
