@@ -146,6 +146,7 @@ messages! {
     sim::Detections = 22,
     sim::GroundTruth = 23,
     sim::TruthQuery = 24,
+    sim::LidarFrame = 25,
     mission::RobotCommand = 40,
     mission::CommandAck = 41,
     mission::MissionEvent = 42,

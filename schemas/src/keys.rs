@@ -82,6 +82,15 @@ impl Keys {
         self.detections("*")
     }
 
+    /// Lidar sweeps of one robot (`LidarFrame`).
+    pub fn lidar(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/lidar", self.fleet)
+    }
+
+    pub fn lidar_all(&self) -> String {
+        self.lidar("*")
+    }
+
     /// The simulator's ground truth, queryable, for tests and evaluation only
     /// (`TruthQuery` → `GroundTruth`).
     pub fn sim_truth(&self) -> String {
@@ -178,6 +187,7 @@ mod tests {
         assert_eq!(k.sim_cmd_vel("husky"), "fleet/f1/robot/husky/sim/cmd_vel");
         assert_eq!(k.world_changes(), "fleet/f1/world/changes");
         assert_eq!(k.world_inconsistencies(), "fleet/f1/world/inconsistencies");
+        assert_eq!(k.lidar("husky"), "fleet/f1/robot/husky/lidar");
         assert_eq!(k.alive("robot", "husky"), "fleet/f1/alive/robot/husky");
         assert_eq!(k.all(), "fleet/f1/**");
         assert_eq!(

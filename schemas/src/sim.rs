@@ -40,6 +40,18 @@ pub struct Detection {
     pub is_person: bool,
 }
 
+/// One sweep of a robot's 360° lidar, as its cluster tracker reports it: the positions (map
+/// frame) of the moving clusters it sees, with no class (paper §3.1.2: it cannot tell people
+/// from other things, but it sees all around).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LidarFrame {
+    pub robot: String,
+    pub sim_time_ms: u64,
+    /// Pose of the robot at the sweep, as the robot estimates it.
+    pub robot_pose: Pose2,
+    pub points: Vec<Vec2>,
+}
+
 /// Everything one camera frame of one robot saw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Detections {

@@ -173,6 +173,12 @@ fn world_messages_roundtrip() {
     roundtrip(WorldEdit::Insert(object()));
     roundtrip(WorldEdit::Modify(object()));
     roundtrip(WorldEdit::Delete(id(7)));
+    roundtrip(schemas::sim::LidarFrame {
+        robot: "husky".into(),
+        sim_time_ms: 100,
+        robot_pose: Pose2::new(1.0, 2.0, 0.5),
+        points: vec![Vec2::new(3.0, 4.0)],
+    });
     roundtrip(WorldEdit::Evidence(Evidence {
         object: id(7),
         property: "full".into(),

@@ -1,11 +1,11 @@
-//! The simulated sensors: wheel odometry and a camera with a limited field of view, range
-//! noise and occasional misses. Noise comes from one seeded stream so a run is reproducible.
+//! The simulated sensors: wheel odometry, a camera with a limited field of view, range
+//! noise and occasional misses, and a 360° lidar cluster tracker for people. Noise comes from one seeded stream so a run is reproducible.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use schemas::common::{Pose2, Vec2};
-use schemas::sim::{Detection, Detections, Odometry};
+use schemas::sim::{Detection, Detections, LidarFrame, Odometry};
 
 use crate::world::{SimRobot, SimWorld};
 
@@ -36,19 +36,77 @@ impl Default for CameraModel {
     }
 }
 
+/// The 360° lidar's cluster tracker: moving clusters (people) all around, no class.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LidarModel {
+    pub max_range: f64,
+    /// Position noise of a cluster's centre (standard deviation, m).
+    pub position_sigma: f64,
+    pub miss_probability: f64,
+}
+
+impl Default for LidarModel {
+    fn default() -> Self {
+        Self {
+            max_range: 20.0,
+            position_sigma: 0.08,
+            miss_probability: 0.02,
+        }
+    }
+}
+
 /// Odometry noise: small and unbiased here; drift arrives with the navigation stack.
 const ODOM_SIGMA: f64 = 0.005;
 
 pub struct Sensors {
     rng: ChaCha8Rng,
+    /// The lidar's own stream, so adding it left the camera's noise as it was.
+    lidar_rng: ChaCha8Rng,
     pub camera: CameraModel,
+    pub lidar: LidarModel,
 }
 
 impl Sensors {
     pub fn new(seed: u64, camera: CameraModel) -> Self {
         Self {
             rng: ChaCha8Rng::seed_from_u64(seed),
+            lidar_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6c69_6461_7200),
             camera,
+            lidar: LidarModel::default(),
+        }
+    }
+
+    /// One lidar sweep of robot `index`: every person within range, all around, by position.
+    pub fn lidar_frame(&mut self, world: &SimWorld, index: usize, believed: Pose2) -> LidarFrame {
+        let robot = &world.robots[index];
+        let mut points = Vec::new();
+        for p in &world.people {
+            let local = robot.pose.to_local(p.pose.position());
+            if local.x.hypot(local.y) > self.lidar.max_range
+                || self.lidar_rng.random_bool(self.lidar.miss_probability)
+            {
+                continue;
+            }
+            let sigma = self.lidar.position_sigma;
+            let noise = |rng: &mut ChaCha8Rng| match Normal::new(0.0, sigma) {
+                Ok(n) => n.sample(rng),
+                Err(_) => 0.0,
+            };
+            let noisy = Vec2::new(
+                local.x + noise(&mut self.lidar_rng),
+                local.y + noise(&mut self.lidar_rng),
+            );
+            let (s, c) = believed.yaw.sin_cos();
+            points.push(Vec2::new(
+                believed.x + c * noisy.x - s * noisy.y,
+                believed.y + s * noisy.x + c * noisy.y,
+            ));
+        }
+        LidarFrame {
+            robot: robot.name.clone(),
+            sim_time_ms: world.time_ms,
+            robot_pose: believed,
+            points,
         }
     }
 

@@ -117,7 +117,7 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                     w.step(config.step_ms);
                     let odometry: Vec<_> = w.robots.iter().map(|r| (r.name.clone(), sensors.odometry(r, w.time_ms))).collect();
                     let frames: Vec<_> = if step.is_multiple_of(config.camera_every) {
-                        (0..w.robots.len()).map(|i| sensors.camera_frame(&w, i, odometry[i].1.pose)).collect()
+                        (0..w.robots.len()).map(|i| (sensors.camera_frame(&w, i, odometry[i].1.pose), sensors.lidar_frame(&w, i, odometry[i].1.pose))).collect()
                     } else {
                         Vec::new()
                     };
@@ -128,9 +128,15 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                         tracing::warn!("odometry: {e}");
                     }
                 }
-                for frame in &frames {
+                for (frame, sweep) in &frames {
                     if let Err(e) = wire::put(&session, &keys.detections(&frame.robot), frame).await {
                         tracing::warn!("detections: {e}");
+                    }
+                    // People only ever show up here when the scenario has some.
+                    if !sweep.points.is_empty()
+                        && let Err(e) = wire::put(&session, &keys.lidar(&sweep.robot), sweep).await
+                    {
+                        tracing::warn!("lidar: {e}");
                     }
                 }
             }

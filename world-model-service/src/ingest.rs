@@ -6,12 +6,12 @@
 use std::collections::BTreeMap;
 
 use schemas::common::{Pose2, Vec2};
-use schemas::sim::{Detection, Detections};
+use schemas::sim::{Detection, Detections, LidarFrame};
 use schemas::world::{Category, Geometry, Source, WorldChange, WorldObject};
 use uuid::Uuid;
 
 use crate::store::Store;
-use crate::track::{Filter, Noise, Tracks, assign};
+use crate::track::{Filter, LidarTrack, Noise, Tracks, assign};
 
 /// Association gates and track lifetimes.
 #[derive(Debug, Clone, Copy)]
@@ -160,10 +160,16 @@ pub fn ingest(
                     o.updated_unix_ms = now_unix_ms;
                     o.source = Source::Robot(frame.robot.clone());
                     tracks.filters.insert(o.id, filter);
+                    if is_person {
+                        link(tracks, o.id, (x, y), gate);
+                    }
                     store.modify_seen(o)
                 }
                 None => {
                     let o = new_object(d, category, &frame.robot, now_unix_ms);
+                    if is_person {
+                        link(tracks, o.id, (d.position.x, d.position.y), gate);
+                    }
                     tracks.filters.insert(
                         o.id,
                         Filter::new(d.position.x, d.position.y, now_unix_ms, noise),
@@ -203,6 +209,136 @@ pub fn ingest(
     changes
 }
 
+/// Hands a person the camera sees to the lidar track where it is, so that the lidar keeps
+/// following them out of the camera's view.
+fn link(tracks: &mut Tracks, person: Uuid, (x, y): (f64, f64), gate: f64) {
+    let nearest = tracks
+        .lidar
+        .iter()
+        .map(|t| {
+            let (tx, ty) = t.filter.position();
+            ((tx - x).hypot(ty - y), t.id)
+        })
+        .filter(|(d, _)| *d <= gate)
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((_, id)) = nearest {
+        // One person per lidar track.
+        tracks.links.retain(|_, l| *l != id);
+        tracks.links.insert(person, id);
+    }
+}
+
+/// How long the lidar tracker keeps a track it no longer sees (ms).
+const LIDAR_LOST_MS: u64 = 2_000;
+/// A person the camera has not seen for this long is followed by their lidar track (ms).
+const CAMERA_GAP_MS: u64 = 300;
+
+/// One lidar sweep: its clusters assigned to the lidar's tracks; a person the camera lost
+/// sight of moves with the lidar track linked to them, so they keep their id until the
+/// camera sees them again. Returns the changes made.
+pub fn ingest_lidar(
+    store: &mut Store,
+    tracks: &mut Tracks,
+    frame: &LidarFrame,
+    gates: Gates,
+    now_unix_ms: u64,
+) -> Vec<WorldChange> {
+    let p = frame.robot_pose;
+    if ![p.x, p.y, p.yaw].iter().all(|v| v.is_finite()) {
+        tracing::warn!("lidar of {} refused: its pose is not finite", frame.robot);
+        return vec![];
+    }
+    let noise = gates.noise;
+    let points: Vec<Vec2> = frame
+        .points
+        .iter()
+        .copied()
+        .filter(|v| v.x.is_finite() && v.y.is_finite())
+        .collect();
+    let predicted: Vec<Filter> = tracks
+        .lidar
+        .iter()
+        .map(|t| t.filter.predicted(now_unix_ms, noise.person_accel))
+        .collect();
+    let distance: Vec<Vec<f64>> = points
+        .iter()
+        .map(|v| {
+            predicted
+                .iter()
+                .map(|f| {
+                    let (x, y) = f.position();
+                    v.distance(Vec2::new(x, y))
+                })
+                .collect()
+        })
+        .collect();
+    let mut updated = Vec::new();
+    for (v, matched) in points.iter().zip(assign(&distance, gates.person)) {
+        match matched {
+            Some(t) => {
+                tracks.lidar[t].filter = predicted[t].updated(v.x, v.y, noise);
+                tracks.lidar[t].seen_ms = now_unix_ms;
+                updated.push(tracks.lidar[t].id);
+            }
+            None => {
+                let id = tracks.new_lidar_id();
+                tracks.lidar.push(LidarTrack {
+                    id,
+                    filter: Filter::new(v.x, v.y, now_unix_ms, noise),
+                    seen_ms: now_unix_ms,
+                });
+                updated.push(id);
+            }
+        }
+    }
+    tracks
+        .lidar
+        .retain(|t| now_unix_ms.saturating_sub(t.seen_ms) <= LIDAR_LOST_MS);
+    let alive: Vec<u64> = tracks.lidar.iter().map(|t| t.id).collect();
+    tracks.links.retain(|_, l| alive.contains(l));
+    let mut changes = Vec::new();
+    let followed: Vec<(Uuid, u64)> = tracks.links.iter().map(|(p, l)| (*p, *l)).collect();
+    for (person, lidar) in followed {
+        let Some(track) = tracks
+            .lidar
+            .iter()
+            .find(|t| t.id == lidar && updated.contains(&t.id))
+        else {
+            continue;
+        };
+        let Some(mut o) = store.get(person).cloned() else {
+            tracks.links.remove(&person);
+            continue;
+        };
+        if now_unix_ms.saturating_sub(o.updated_unix_ms) < CAMERA_GAP_MS {
+            continue;
+        }
+        let (x, y) = track.filter.position();
+        let (vx, vy) = track.filter.velocity();
+        o.pose = Pose2::new(
+            x,
+            y,
+            if vx.hypot(vy) > 0.2 {
+                vy.atan2(vx)
+            } else {
+                o.pose.yaw
+            },
+        );
+        o.velocity = Vec2::new(vx, vy);
+        o.updated_unix_ms = now_unix_ms;
+        o.source = Source::Robot(frame.robot.clone());
+        // The camera's filter follows the hand-off, so its next sighting fits.
+        let mut filter = track.filter.clone();
+        filter.at_ms = now_unix_ms;
+        tracks.filters.insert(person, filter);
+        match store.modify_seen(o) {
+            Ok(change) => changes.push(change),
+            Err(e) => tracing::error!("lidar hand-off lost: {e}"),
+        }
+    }
+    changes
+}
+
 fn new_object(d: &Detection, category: Category, robot: &str, now_unix_ms: u64) -> WorldObject {
     let pose = Pose2::new(d.position.x, d.position.y, 0.0);
     let mut o = WorldObject::new(
@@ -228,6 +364,7 @@ fn new_object(d: &Detection, category: Category, robot: &str, now_unix_ms: u64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use schemas::world::WorldObject;
 
     fn det(t: &str, x: f64, y: f64) -> Detection {
         Detection {
@@ -422,5 +559,49 @@ mod tests {
             g.object_stale_ms + 1,
         );
         assert_eq!(s.objects().map(|o| o.id).collect::<Vec<_>>(), [barrel]);
+    }
+
+    #[test]
+    fn a_person_out_of_the_camera_s_view_is_followed_by_the_lidar_and_keeps_their_id() {
+        let mut s = Store::new();
+        let mut t = Tracks::default();
+        let g = Gates::default();
+        let sweep = |x: f64| LidarFrame {
+            robot: "a".into(),
+            sim_time_ms: 0,
+            robot_pose: Pose2::default(),
+            // The person, and another mover far off.
+            points: vec![Vec2::new(x, 2.0), Vec2::new(-8.0, -8.0)],
+        };
+        let mut id = None;
+        // 1 m/s along x for 20 s: the camera sees the first 3 s and the last 2 s, the lidar
+        // all of it. The gap (15 s) is longer than a person's track lives without sightings.
+        for k in 0..=200u64 {
+            let (now, x) = (k * 100, k as f64 / 10.0);
+            ingest_lidar(&mut s, &mut t, &sweep(x), g, now);
+            let camera = if k <= 30 || k >= 180 {
+                vec![person(x, 2.0)]
+            } else {
+                vec![]
+            };
+            ingest(&mut s, &mut t, &frame("a", camera), g, now);
+            let people: Vec<&WorldObject> = s
+                .objects()
+                .filter(|o| o.category == Category::Person)
+                .collect();
+            assert_eq!(people.len(), 1, "one person at step {k}");
+            assert_eq!(
+                *id.get_or_insert(people[0].id),
+                people[0].id,
+                "same id at step {k}"
+            );
+            if k == 120 {
+                assert!(
+                    (people[0].pose.x - 12.0).abs() < 0.3,
+                    "followed: {:?}",
+                    people[0].pose
+                );
+            }
+        }
     }
 }

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
 use schemas::keys::Keys;
-use schemas::sim::Detections;
+use schemas::sim::{Detections, LidarFrame};
 use schemas::world::{EditReply, WorldChange, WorldEdit, WorldObject, WorldQuery, WorldSnapshot};
 use zenoh::Session;
 
@@ -91,6 +91,11 @@ pub async fn run(
         .declare_subscriber(&det_key)
         .await
         .map_err(wire::zenoh_err(&det_key))?;
+    let lidar_key = keys.lidar_all();
+    let sweeps = session
+        .declare_subscriber(&lidar_key)
+        .await
+        .map_err(wire::zenoh_err(&lidar_key))?;
     let changes_key = keys.world_changes();
     let publisher = session
         .declare_publisher(changes_key.clone())
@@ -164,6 +169,15 @@ pub async fn run(
                         counters.add("refused_edits", 1);
                         wire::reply_err(&query, e.to_string()).await
                     }
+                }
+            }
+            sample = sweeps.recv_async() => {
+                let Ok(sample) = sample else { break };
+                let Some(sweep) = wire::decode_sample::<LidarFrame>(&sample, &counters) else { continue };
+                let changes = ingest::ingest_lidar(&mut store, &mut tracks, &sweep, config.gates, fleet_net::unix_ms());
+                match store.commit() {
+                    Ok(()) => publish(changes).await,
+                    Err(e) => tracing::error!("lidar sweep of {} not kept: {e}", sweep.robot),
                 }
             }
             sample = detections.recv_async() => {

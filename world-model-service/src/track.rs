@@ -136,11 +136,32 @@ pub fn assign(distance: &[Vec<f64>], gate: f64) -> Vec<Option<usize>> {
         .collect()
 }
 
-/// The filters of the tracks, by object id. Kept beside the store: a restart begins each
-/// track again from its stored position.
+/// The filters of the tracks, by object id, and the lidar's own tracks. Kept beside the
+/// store: a restart begins each track again from its stored position.
 #[derive(Debug, Default)]
 pub struct Tracks {
     pub filters: HashMap<Uuid, Filter>,
+    /// The lidar tracker's tracks: classless, all around (paper §3.1.2).
+    pub lidar: Vec<LidarTrack>,
+    /// Which lidar track follows which person the camera named.
+    pub links: HashMap<Uuid, u64>,
+    next_lidar_id: u64,
+}
+
+/// A track of the lidar tracker: it cannot tell a person from anything else that moves.
+#[derive(Debug, Clone)]
+pub struct LidarTrack {
+    pub id: u64,
+    pub filter: Filter,
+    /// Last sweep that saw it, ms since the Unix epoch.
+    pub seen_ms: u64,
+}
+
+impl Tracks {
+    pub(crate) fn new_lidar_id(&mut self) -> u64 {
+        self.next_lidar_id += 1;
+        self.next_lidar_id
+    }
 }
 
 #[cfg(test)]
