@@ -61,6 +61,39 @@ fn region() -> WorldQuery {
     ])
 }
 
+/// Times frames into `store` after ten to settle its tracks, committing each (a no-op for a
+/// store in memory); returns the store.
+fn steady_ingest(
+    c: &mut Criterion,
+    name: &str,
+    mut store: Store,
+    frame_of: &dyn Fn(usize) -> Detections,
+) -> Store {
+    let mut tracks = Tracks::default();
+    let mut frame = |store: &mut Store, k: usize| {
+        let changes = ingest(
+            store,
+            &mut tracks,
+            &frame_of(k),
+            Gates::default(),
+            k as u64 * 10,
+        );
+        store.commit().unwrap();
+        changes
+    };
+    for k in 0..10 {
+        frame(&mut store, k);
+    }
+    let mut k = 10;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            k += 1;
+            frame(&mut store, k)
+        })
+    });
+    store
+}
+
 fn bench(c: &mut Criterion) {
     // Ingest: 500 objects of 5 classes; each frame sees 50 of them again, with noise.
     let classes = ["barrel", "cone", "crate", "box", "gas-can"];
@@ -84,62 +117,12 @@ fn bench(c: &mut Criterion) {
             })
             .collect(),
     };
-    let mut store = Store::new();
-    let mut tracks = Tracks::default();
-    for k in 0..10 {
-        ingest(
-            &mut store,
-            &mut tracks,
-            &frame_of(k),
-            Gates::default(),
-            k as u64 * 10,
-        );
-    }
-    let mut k = 10;
-    c.bench_function("ingest/frame", |b| {
-        b.iter(|| {
-            k += 1;
-            ingest(
-                &mut store,
-                &mut tracks,
-                &frame_of(k),
-                Gates::default(),
-                k as u64 * 10,
-            )
-        })
-    });
+    let store = steady_ingest(c, "ingest/frame", Store::new(), &frame_of);
     eprintln!("ingest: {} tracked objects after the run", store.len());
-
     // The same, kept on disk: each frame's changes are one durable commit.
     let path = std::env::temp_dir().join(format!("bench-world-{}.redb", std::process::id()));
-    let mut store = Store::open(&path).unwrap();
-    let mut tracks = Tracks::default();
-    for k in 0..10 {
-        ingest(
-            &mut store,
-            &mut tracks,
-            &frame_of(k),
-            Gates::default(),
-            k as u64 * 10,
-        );
-        store.commit().unwrap();
-    }
-    let mut k = 10;
-    c.bench_function("ingest/frame_durable", |b| {
-        b.iter(|| {
-            k += 1;
-            let changes = ingest(
-                &mut store,
-                &mut tracks,
-                &frame_of(k),
-                Gates::default(),
-                k as u64 * 10,
-            );
-            store.commit().unwrap();
-            changes
-        })
-    });
-    drop(store);
+    let durable = Store::open(&path).unwrap();
+    drop(steady_ingest(c, "ingest/frame_durable", durable, &frame_of));
     let _ = std::fs::remove_file(&path);
 
     let mut store = Store::new();
