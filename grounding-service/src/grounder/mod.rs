@@ -169,11 +169,6 @@ impl ParseGrounder {
         }
     }
 
-    /// Phrases the book offers for questions (after the read-back check).
-    pub fn book_size(&self) -> usize {
-        self.speaking.as_ref().map_or(0, |s| s.book.skeletons.len())
-    }
-
     /// With the compositional interpreter.
     pub fn rules(parser: Parser) -> Self {
         Self::new(parser, Reader::Rules)

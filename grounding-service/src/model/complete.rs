@@ -163,12 +163,6 @@ impl CompleteSpace {
             .or_insert(next)
     }
 
-    /// Slots in use (grows while weighing, as product symbols get theirs).
-    pub(super) fn slots(&self) -> usize {
-        // Every action kind and fact property adds at most one.
-        self.slot_of.len() + self.actions.kinds.len() + self.facts.properties.len()
-    }
-
     fn action(&self, a: usize, t: usize, r: usize) -> Symbol {
         Symbol::Action {
             action: self.actions.kinds[a],
@@ -228,10 +222,7 @@ impl Run<'_> {
         view: &NodeView,
         space: &mut CompleteSpace,
     ) -> Decision {
-        let size = space.slots() * 2 * SIGNATURES;
-        if self.shared.len() < size {
-            self.shared.resize(size, (0, 0.0));
-        }
+        // `shared` grows as slots appear (see `shared_logit`); a new generation empties it.
         self.generation += 1;
         let mut decision = Decision::new();
         for l in &space.listed {

@@ -84,10 +84,6 @@ impl Model {
             .sum()
     }
 
-    pub fn probability(&self, feats: &[u32]) -> f64 {
-        1.0 / (1.0 + (-self.logit(feats)).exp())
-    }
-
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
         let weights = self
             .weights
