@@ -66,6 +66,9 @@ pub async fn run(
     // The last request: whose viewpoint and words to ground ahead for when idle.
     let mut last: Option<GroundRequest> = None;
     let mut last_request_at = Instant::now();
+    // The world revision idle work last grounded ahead in, and whether a request came since.
+    let mut grounded_ahead: Option<u64> = None;
+    let mut asked_since_idle = false;
     let mut idle_tick = tokio::time::interval(IDLE_TICK);
     idle_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
@@ -88,14 +91,25 @@ pub async fn run(
                     Err(e) => wire::reply_err(&query, format!("the world model is unavailable: {e}")).await,
                 }
                 last = Some(request);
+                asked_since_idle = true;
             }
             _ = idle_tick.tick() => {
                 let Some(request) = &last else { continue };
                 if last_request_at.elapsed() < IDLE_AFTER {
                     continue;
                 }
-                // Ground ahead in the world as it is now.
+                // Ground ahead in the world as it is now; the whole world is fetched only when
+                // its revision moved or a new request came since the last time.
+                let seen = grounded_ahead.filter(|_| !asked_since_idle);
+                if let Some(revision) = seen {
+                    let Ok(probe) = wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::ChangedSince(revision), config.world_timeout).await else { continue };
+                    if probe.revision == revision {
+                        continue;
+                    }
+                }
                 let Ok(world) = wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await else { continue };
+                grounded_ahead = Some(world.revision);
+                asked_since_idle = false;
                 if config.grounder.idle(request, &world, IDLE_BUDGET) {
                     report(config.grounder.as_ref(), &counters);
                 }
