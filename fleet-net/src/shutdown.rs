@@ -13,6 +13,14 @@ impl Shutdown {
         Self::default()
     }
 
+    /// A signal that fires with this one, and can also be fired alone (for the parts of a
+    /// service that stop before it).
+    pub fn child(&self) -> Self {
+        Self {
+            token: self.token.child_token(),
+        }
+    }
+
     /// Fires the signal for every clone.
     pub fn trigger(&self) {
         self.token.cancel();

@@ -115,7 +115,7 @@ impl Services {
     }
 
     pub async fn start_agent(&mut self, name: &str, platform: Platform) -> anyhow::Result<()> {
-        let config = AgentConfig::new(name, platform, self.keys.clone());
+        let config = AgentConfig::new(name, platform, self.keys.clone())?;
         self.spawn(format!("agent {name}"), |s, sd| {
             robot_agent::run(s, config, sd)
         })

@@ -1,27 +1,31 @@
-//! The robot agent as a Zenoh service: takes commands, runs missions, drives the base,
-//! publishes state and mission events.
+//! The robot agent as a Zenoh service: takes commands, plans and executes missions through
+//! its behavior servers, publishes state, mission events and the mission's tree.
 
 use std::collections::{HashSet, VecDeque};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
+use schemas::behavior::{ActionFeedback, ActionResult, CancelGoal, GoalAck, MissionTree, TreeNode};
 use schemas::common::{Platform, Twist2};
 use schemas::keys::Keys;
 use schemas::mission::{
-    AckOutcome, CommandAck, CommandBody, Mission, MissionEvent, MissionStatus, RobotCommand,
-    RobotState,
+    AckOutcome, CommandAck, CommandBody, MissionEvent, RobotCommand, RobotState,
 };
-use schemas::sim::{Detections, DriveCommand, Odometry};
-use schemas::world::{WorldChange, WorldQuery, WorldSnapshot};
+use schemas::sim::Odometry;
+use schemas::world::WorldChange;
+use tokio::sync::mpsc;
 use uuid::Uuid;
 use zenoh::Session;
 
-use crate::bt::{Node, Status};
-use crate::control::Tracker;
-use crate::mirror::Applied;
-use crate::mission::{self, MissionCtx, action_words};
+use crate::behaviors::description;
+use crate::behaviors::navigation::{self, NavConfig, SharedPath, send_drive};
+use crate::board::{Board, GoalState, Request};
+use crate::conditions::{ConditionError, Conditions};
+use crate::domain::{AgentDomain, DomainError, Library};
+use crate::executor::Executor;
+use crate::feed;
 
 #[derive(Debug, Clone)]
 pub struct AgentConfig {
@@ -32,17 +36,25 @@ pub struct AgentConfig {
     pub tick: Duration,
     /// State publication period.
     pub state_every: Duration,
+    /// The planning domain: conditions and action templates.
+    pub domain: Library,
 }
 
 impl AgentConfig {
-    pub fn new(name: impl Into<String>, platform: Platform, keys: Keys) -> Self {
-        Self {
+    /// A configuration with the shipped planning domain.
+    pub fn new(
+        name: impl Into<String>,
+        platform: Platform,
+        keys: Keys,
+    ) -> Result<Self, DomainError> {
+        Ok(Self {
             name: name.into(),
             platform,
             keys,
             tick: Duration::from_millis(100),
             state_every: Duration::from_millis(200),
-        }
+            domain: Library::shipped()?,
+        })
     }
 }
 
@@ -52,16 +64,8 @@ pub enum AgentError {
     Wire(#[from] WireError),
     #[error("robot name {0:?} cannot be part of a key expression")]
     BadName(String),
-}
-
-/// The mission being executed.
-struct Running {
-    command_id: Uuid,
-    actions: Vec<schemas::mission::Action>,
-    tree: Node<MissionCtx>,
-    /// Steps of the root sequence finished so far.
-    finished: usize,
-    seq: u32,
+    #[error(transparent)]
+    Conditions(#[from] ConditionError),
 }
 
 /// Remembers executed command ids so a retried command runs once.
@@ -95,7 +99,49 @@ impl SeenCommands {
     }
 }
 
-/// Runs the agent of robot `config.name` until `shutdown` fires.
+/// How long a behavior server may take to acknowledge a request.
+const SERVER_TIMEOUT: Duration = Duration::from_secs(1);
+
+/// Sends the blackboard's requests to the behavior servers in order (a cancel never
+/// overtakes its goal), reporting each goal's acknowledgement.
+async fn send_requests(
+    session: Session,
+    keys: Keys,
+    robot: String,
+    mut requests: mpsc::UnboundedReceiver<Request>,
+    acks: mpsc::UnboundedSender<(Uuid, Result<GoalAck, String>)>,
+) {
+    while let Some(request) = requests.recv().await {
+        match request {
+            Request::Send(goal) => {
+                let server = goal.goal.server();
+                let key = keys.behavior_goal(&robot, server);
+                let answer = wire::get::<_, GoalAck>(&session, &key, &goal, SERVER_TIMEOUT)
+                    .await
+                    .map_err(|e| match e {
+                        WireError::NoReply { .. } => {
+                            format!("my {} behavior is not running on this robot", server.name())
+                        }
+                        other => other.to_string(),
+                    });
+                if acks.send((goal.goal_id, answer)).is_err() {
+                    return;
+                }
+            }
+            Request::Cancel { server, goal_id } => {
+                let key = keys.behavior_cancel(&robot, server);
+                if let Err(e) =
+                    wire::get::<_, GoalAck>(&session, &key, &CancelGoal { goal_id }, SERVER_TIMEOUT)
+                        .await
+                {
+                    tracing::warn!(%goal_id, "cancel: {e}");
+                }
+            }
+        }
+    }
+}
+
+/// Runs the agent of robot `config.name`, with its behavior servers, until `shutdown` fires.
 pub async fn run(
     session: Session,
     config: AgentConfig,
@@ -109,6 +155,42 @@ pub async fn run(
     let capabilities = config.platform.capabilities().to_vec();
     let limits = config.platform.limits();
     let counters = Arc::new(Counters::default());
+    let domain = AgentDomain::new(config.domain.clone(), config.platform);
+    let mut board = Board::new(limits.radius, Conditions::new(&config.domain.conditions)?);
+    let mut executor = Executor::new(name.clone());
+
+    // The behavior servers run beside the executor and stop with it.
+    let servers = shutdown.child();
+    let path: SharedPath = Arc::new(Mutex::new(Vec::new()));
+    let mut behaviors = tokio::task::JoinSet::new();
+    behaviors.spawn(navigation::run(
+        session.clone(),
+        NavConfig {
+            robot: name.clone(),
+            keys: keys.clone(),
+            limits,
+            tick: config.tick,
+        },
+        path.clone(),
+        counters.clone(),
+        servers.clone(),
+    ));
+    behaviors.spawn(description::run(
+        session.clone(),
+        keys.clone(),
+        name.clone(),
+        counters.clone(),
+        servers.clone(),
+    ));
+    let (request_tx, request_rx) = mpsc::unbounded_channel();
+    let (ack_tx, mut ack_rx) = mpsc::unbounded_channel();
+    let requests = tokio::spawn(send_requests(
+        session.clone(),
+        keys.clone(),
+        name.clone(),
+        request_rx,
+        ack_tx,
+    ));
 
     let _presence =
         fleet_net::presence::declare(&session, &keys, "robot", &name, counters.clone()).await?;
@@ -122,35 +204,35 @@ pub async fn run(
         .declare_subscriber(&odom_key)
         .await
         .map_err(wire::zenoh_err(&odom_key))?;
-    let det_key = keys.detections(&name);
-    let detections = session
-        .declare_subscriber(&det_key)
-        .await
-        .map_err(wire::zenoh_err(&det_key))?;
     let changes_key = keys.world_changes();
     let changes = session
         .declare_subscriber(&changes_key)
         .await
         .map_err(wire::zenoh_err(&changes_key))?;
+    let result_key = keys.behavior_result_all(&name);
+    let results = session
+        .declare_subscriber(&result_key)
+        .await
+        .map_err(wire::zenoh_err(&result_key))?;
+    let feedback_key = keys.behavior_feedback_all(&name);
+    let feedback = session
+        .declare_subscriber(&feedback_key)
+        .await
+        .map_err(wire::zenoh_err(&feedback_key))?;
 
-    let mut ctx = MissionCtx::new(
-        limits.radius,
-        Tracker {
-            lookahead: 0.8,
-            max_speed: limits.max_speed,
-            max_turn_rate: limits.max_turn_rate,
-        },
-    );
     let mut twist = Twist2::default();
-    let mut battery = 1.0f32;
-    let mut running: Option<Running> = None;
-    // Missions to run after the current one ("after that …"), with their next event number.
-    let mut queued: VecDeque<(Uuid, Mission, u32)> = VecDeque::new();
-    let mut last: Option<(Uuid, MissionStatus)> = None;
     let mut seen = SeenCommands::new();
+    let mut published_tree: Option<TreeNode> = None;
     let mut tick = tokio::time::interval(config.tick);
     let mut state_tick = tokio::time::interval(config.state_every);
     let mut resync = tokio::time::interval(Duration::from_secs(2));
+    let flush = |board: &mut Board| {
+        for r in board.outbox.drain(..) {
+            if request_tx.send(r).is_err() {
+                tracing::error!("the request sender stopped");
+            }
+        }
+    };
     tracing::info!(robot = %name, platform = %config.platform, "agent running");
 
     loop {
@@ -159,135 +241,90 @@ pub async fn run(
             query = commands.recv_async() => {
                 let Ok(query) = query else { break };
                 let Some(cmd) = wire::decode_query::<RobotCommand>(&query, &counters).await else { continue };
-                let outcome = if !seen.insert(cmd.command_id) {
-                    AckOutcome::Duplicate
+                let (outcome, events) = if !seen.insert(cmd.command_id) {
+                    (AckOutcome::Duplicate, vec![])
                 } else {
-                    match cmd.body {
-                        CommandBody::Stop => {
-                            queued.clear();
-                            if let Some(mut r) = running.take() {
-                                r.tree.halt(&mut ctx);
-                                emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Canceled, "Stopped.".into()).await;
-                                last = Some((r.command_id, MissionStatus::Canceled));
-                            }
-                            send_drive(&session, &keys, &name, Twist2::default()).await;
-                            AckOutcome::Accepted
-                        }
-                        CommandBody::Execute(m) => match mission::build(&m.actions, &capabilities, &ctx) {
-                            Ok(_) => {
-                                queued.clear();
-                                if let Some(mut r) = running.take() {
-                                    r.tree.halt(&mut ctx);
-                                    emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Canceled, "Dropping my previous mission for a new one.".into()).await;
-                                }
-                                running = begin(&session, &keys, &name, &capabilities, &mut ctx, cmd.command_id, m).await;
-                                last = running.as_ref().map(|r| (r.command_id, MissionStatus::Running));
-                                tracing::info!(robot = %name, command = %cmd.command_id, utterance = %cmd.utterance, "mission accepted");
-                                AckOutcome::Accepted
-                            }
-                            Err(e) => AckOutcome::Rejected { reason: e.to_string() },
-                        },
-                        CommandBody::Append(m) => match mission::build(&m.actions, &capabilities, &ctx) {
-                            Ok(_) if running.is_some() => {
-                                let words: Vec<String> = m.actions.iter().map(action_words).collect();
-                                let mut seq = 0;
-                                emit(&session, &keys, &name, cmd.command_id, &mut seq, MissionStatus::Running, format!("Queued: after my current mission I will {}.", words.join(", then "))).await;
-                                queued.push_back((cmd.command_id, m, seq));
-                                AckOutcome::Accepted
-                            }
-                            Ok(_) => {
-                                running = begin(&session, &keys, &name, &capabilities, &mut ctx, cmd.command_id, m).await;
-                                last = running.as_ref().map(|r| (r.command_id, MissionStatus::Running));
-                                AckOutcome::Accepted
-                            }
-                            Err(e) => AckOutcome::Rejected { reason: e.to_string() },
-                        },
+                    board.now = Instant::now();
+                    let stop = matches!(cmd.body, CommandBody::Stop);
+                    let result = executor.command(&mut board, &domain, cmd.command_id, cmd.body);
+                    flush(&mut board);
+                    if stop {
+                        // Halted now, not at the next tick: the base stops even if the
+                        // navigation server is slow to take the cancel.
+                        send_drive(&session, &keys, &name, Twist2::default()).await;
                     }
+                    tracing::info!(robot = %name, command = %cmd.command_id, utterance = %cmd.utterance, outcome = ?result.0, "command");
+                    result
                 };
                 if let Err(e) = wire::reply(&query, &CommandAck { command_id: cmd.command_id, outcome }).await {
                     tracing::warn!("command ack: {e}");
                 }
+                emit(&session, &keys, &name, events).await;
+                publish_tree(&session, &keys, &name, &mut executor, &board, &mut published_tree).await;
             }
             sample = odometry.recv_async() => {
                 let Ok(sample) = sample else { break };
                 if let Some(odom) = wire::decode_sample::<Odometry>(&sample, &counters) {
-                    ctx.pose = Some(odom.pose);
-                    ctx.blocked = odom.blocked;
+                    board.pose = Some(odom.pose);
+                    board.speed = odom.twist.v.abs();
+                    board.battery = odom.battery;
                     twist = odom.twist;
-                    battery = odom.battery;
-                }
-            }
-            sample = detections.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(frame) = wire::decode_sample::<Detections>(&sample, &counters) {
-                    ctx.frames.push_back(frame);
-                    while ctx.frames.len() > 3 {
-                        ctx.frames.pop_front();
-                    }
                 }
             }
             sample = changes.recv_async() => {
                 let Ok(sample) = sample else { break };
-                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters)
-                    && let Applied::Gap { have, got } = ctx.world.apply(change) {
-                        tracing::debug!("world feed gap ({have} → {got}); resynchronising");
-                        fetch_world(&session, &keys, &mut ctx).await;
+                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
+                    feed::apply(&session, &keys, &mut board.world, change).await;
+                }
+            }
+            sample = results.recv_async() => {
+                let Ok(sample) = sample else { break };
+                if let Some(r) = wire::decode_sample::<ActionResult>(&sample, &counters)
+                    && let Some(state) = board.goals.get_mut(&r.goal_id) {
+                        *state = GoalState::Done { outcome: r.outcome, text: r.text };
+                    }
+            }
+            sample = feedback.recv_async() => {
+                let Ok(sample) = sample else { break };
+                if let Some(f) = wire::decode_sample::<ActionFeedback>(&sample, &counters)
+                    && let Some(state) = board.goals.get_mut(&f.goal_id)
+                    && matches!(state, GoalState::Sent { .. } | GoalState::Accepted { .. }) {
+                        *state = GoalState::Accepted { feedback: Some(f.text) };
+                    }
+            }
+            ack = ack_rx.recv() => {
+                let Some((id, answer)) = ack else { break };
+                if let Some(state) = board.goals.get_mut(&id)
+                    && matches!(state, GoalState::Sent { .. }) {
+                        *state = match answer {
+                            Ok(GoalAck { rejected: None, .. }) => GoalState::Accepted { feedback: None },
+                            Ok(GoalAck { rejected: Some(why), .. }) | Err(why) => GoalState::Rejected(why),
+                        };
                     }
             }
             _ = resync.tick() => {
-                if !ctx.world.is_ready() {
-                    fetch_world(&session, &keys, &mut ctx).await;
+                if !board.world.is_ready() {
+                    feed::fetch(&session, &keys, &mut board.world).await;
                 }
             }
             _ = tick.tick() => {
-                let Some(r) = running.as_mut() else { continue };
-                ctx.now = Instant::now();
-                ctx.drive = None;
-                let status = r.tree.tick(&mut ctx);
-                if let Some(drive) = ctx.drive {
-                    send_drive(&session, &keys, &name, drive).await;
-                }
-                // Steps that finished this tick speak first: anything said this tick came from
-                // a later step.
-                let finished = if status == Status::Success { r.actions.len() } else { r.tree.finished_children().unwrap_or(0) };
-                let mut said: Vec<String> = r.actions.iter().take(finished).skip(r.finished).filter_map(mission::completion_words).collect();
-                said.append(&mut ctx.said);
-                r.finished = r.finished.max(finished);
-                let final_status = match status {
-                    Status::Running => None,
-                    Status::Success => Some(MissionStatus::Succeeded),
-                    Status::Failure => Some(MissionStatus::Failed),
-                };
-                let final_text = final_status.map(|_| said.pop().unwrap_or_else(|| "Done.".into()));
-                for text in said {
-                    emit(&session, &keys, &name, r.command_id, &mut r.seq, MissionStatus::Running, text).await;
-                }
-                if let (Some(status), Some(text)) = (final_status, final_text) {
-                    emit(&session, &keys, &name, r.command_id, &mut r.seq, status, text).await;
-                    send_drive(&session, &keys, &name, Twist2::default()).await;
-                    last = Some((r.command_id, status));
-                    tracing::info!(robot = %name, command = %r.command_id, ?status, "mission ended");
-                    running = None;
-                    ctx.path.clear();
-                    if let Some((id, m, seq)) = queued.pop_front() {
-                        running = begin(&session, &keys, &name, &capabilities, &mut ctx, id, m).await;
-                        if let Some(r) = running.as_mut() {
-                            r.seq = r.seq.max(seq + 1);
-                        }
-                        last = running.as_ref().map(|r| (r.command_id, MissionStatus::Running)).or(last);
-                    }
-                }
+                if !executor.is_running() { continue }
+                board.begin_tick(Instant::now());
+                let events = executor.tick(&mut board, &domain);
+                flush(&mut board);
+                emit(&session, &keys, &name, events).await;
+                publish_tree(&session, &keys, &name, &mut executor, &board, &mut published_tree).await;
             }
             _ = state_tick.tick() => {
                 let state = RobotState {
                     robot: name.clone(),
                     platform: config.platform,
                     capabilities: capabilities.clone(),
-                    pose: ctx.pose.unwrap_or_default(),
+                    pose: board.pose.unwrap_or_default(),
                     twist,
-                    battery,
-                    mission: last,
-                    path: ctx.path.clone(),
+                    battery: board.battery,
+                    mission: executor.last,
+                    path: path.lock().map(|p| p.clone()).unwrap_or_default(),
                     unix_ms: fleet_net::unix_ms(),
                 };
                 if let Err(e) = wire::put(&session, &keys.robot_state(&name), &state).await {
@@ -296,99 +333,60 @@ pub async fn run(
             }
         }
     }
+    let events = executor.halt(&mut board, "The robot agent is shutting down.");
+    flush(&mut board);
+    emit(&session, &keys, &name, events).await;
+    drop(request_tx);
+    // Let queued cancels reach the servers before they stop.
+    let _ = tokio::time::timeout(Duration::from_secs(1), requests).await;
+    servers.trigger();
+    while let Some(done) = behaviors.join_next().await {
+        if let Ok(Err(e)) = done {
+            tracing::warn!("a behavior server stopped with an error: {e}");
+        }
+    }
     send_drive(&session, &keys, &name, Twist2::default()).await;
     Ok(())
 }
 
-/// Builds and starts a mission, announcing it; a mission that cannot be built is reported
-/// failed.
-async fn begin(
-    session: &Session,
-    keys: &Keys,
-    robot: &str,
-    capabilities: &[schemas::common::Capability],
-    ctx: &mut MissionCtx,
-    command_id: Uuid,
-    mission: Mission,
-) -> Option<Running> {
-    ctx.reported.clear();
-    ctx.said.clear();
-    let mut seq = 0;
-    match mission::build(&mission.actions, capabilities, ctx) {
-        Ok(tree) => {
-            let words: Vec<String> = mission.actions.iter().map(action_words).collect();
-            emit(
-                session,
-                keys,
-                robot,
-                command_id,
-                &mut seq,
-                MissionStatus::Running,
-                format!("On it: I will {}.", words.join(", then ")),
-            )
-            .await;
-            Some(Running {
-                command_id,
-                actions: mission.actions,
-                tree,
-                finished: 0,
-                seq,
-            })
-        }
-        Err(e) => {
-            emit(
-                session,
-                keys,
-                robot,
-                command_id,
-                &mut seq,
-                MissionStatus::Failed,
-                format!("{e}."),
-            )
-            .await;
-            None
+async fn emit(session: &Session, keys: &Keys, robot: &str, events: Vec<MissionEvent>) {
+    for event in events {
+        if let Err(e) = wire::put(session, &keys.robot_mission(robot), &event).await {
+            tracing::error!("mission event lost: {e}");
         }
     }
 }
 
-async fn fetch_world(session: &Session, keys: &Keys, ctx: &mut MissionCtx) {
-    match wire::get::<WorldQuery, WorldSnapshot>(
-        session,
-        &keys.world_query(),
-        &WorldQuery::All,
-        Duration::from_secs(1),
-    )
-    .await
-    {
-        Ok(snapshot) => ctx.world.apply_snapshot(snapshot),
-        Err(e) => tracing::debug!("world snapshot: {e}"),
-    }
-}
-
-async fn send_drive(session: &Session, keys: &Keys, robot: &str, twist: Twist2) {
-    if let Err(e) = wire::put(session, &keys.sim_cmd_vel(robot), &DriveCommand { twist }).await {
-        tracing::warn!("drive command: {e}");
-    }
-}
-
-async fn emit(
+/// Publishes the mission's tree when a node's status changed, and once more when it ends.
+async fn publish_tree(
     session: &Session,
     keys: &Keys,
     robot: &str,
-    command_id: Uuid,
-    seq: &mut u32,
-    status: MissionStatus,
-    text: String,
+    executor: &mut Executor,
+    board: &Board,
+    published: &mut Option<TreeNode>,
 ) {
-    let event = MissionEvent {
-        command_id,
-        robot: robot.to_string(),
-        seq: *seq,
-        status,
-        text,
-    };
-    *seq += 1;
-    if let Err(e) = wire::put(session, &keys.robot_mission(robot), &event).await {
-        tracing::error!("mission event lost: {e}");
+    let mut views: Vec<MissionTree> = executor.take_ended().into_iter().collect();
+    if let Some(view) = executor.view(board)
+        && published.as_ref() != Some(&view.tree)
+    {
+        views.push(view);
+    }
+    for mut view in views {
+        view.unix_ms = fleet_net::unix_ms();
+        *published = Some(view.tree.clone());
+        match schemas::codec::encode_json(&view) {
+            Ok(bytes) => {
+                let key = keys.robot_tree(robot);
+                if let Err(e) = session
+                    .put(&key, bytes)
+                    .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+                    .await
+                {
+                    tracing::debug!("tree: {e}");
+                }
+            }
+            Err(e) => tracing::error!("cannot encode the mission tree: {e}"),
+        }
     }
 }

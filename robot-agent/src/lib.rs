@@ -1,9 +1,18 @@
-//! One robot's agent: mission execution, navigation and reports, over Zenoh.
+//! One robot's agent: mission planning and execution, navigation and reports, over Zenoh.
 //!
 //! # Layout
-//! - [`bt`]: a behavior-tree engine (sequence with memory, reactive fallback, halting).
-//! - [`mission`]: action symbols → tree; the leaves `GoTo` and `Report`; capability checks.
-//! - [`mirror`]: the agent's copy of the world model (snapshot + change feed, gap detection).
+//! - [`bt`]: the behavior-tree engine (sequence with memory, reactive sequence and fallback,
+//!   BehaviorTree.CPP halting) and the tree surgery the planner needs.
+//! - [`pabt`]: the PA-BT planner (paper §3.3.1), generic over blackboard and domain.
+//! - [`domain`]: facts, `data/domain.toml` (conditions and action templates per
+//!   capability), the platform's planning domain.
+//! - [`conditions`]: conditions as Lua expressions over the robot and world primitives.
+//! - [`board`]: the mission blackboard the tree reads and writes.
+//! - [`dispatch`]: the action leaf, an actionlib-style client of a behavior server.
+//! - [`mission`]: action symbols → goal conditions, and the robot's sentences about them.
+//! - [`executor`]: commands ("instead", "after that", "stop", "go covertly") and ticks.
+//! - [`behaviors`]: the behavior servers (navigation, description) over Zenoh.
+//! - [`mirror`], [`feed`]: the agent's copy of the world model and its change feed.
 //! - [`grid`], [`planner`], [`control`]: occupancy grid from world-model obstacles, A* with
 //!   shortcutting, pure-pursuit tracking.
 //! - [`describe`]: scene description for `report`.
@@ -13,12 +22,20 @@
 //! own odometry, their camera and the world model.
 
 pub mod agent;
+pub mod behaviors;
+pub mod board;
 pub mod bt;
+pub mod conditions;
 pub mod control;
 pub mod describe;
+pub mod dispatch;
+pub mod domain;
+pub mod executor;
+pub mod feed;
 pub mod grid;
 pub mod mirror;
 pub mod mission;
+pub mod pabt;
 pub mod planner;
 
 pub use agent::{AgentConfig, AgentError, run};

@@ -15,6 +15,9 @@ struct Cli {
     /// Platform: husky, husky-ur5 or roman.
     #[arg(long, value_parser = parse_platform)]
     platform: Platform,
+    /// Planning domain file (conditions and action templates); the shipped one by default.
+    #[arg(long)]
+    domain: Option<std::path::PathBuf>,
     #[command(flatten)]
     net: NetArgs,
 }
@@ -34,7 +37,10 @@ async fn main() -> anyhow::Result<()> {
             cli.name
         );
     }
-    let config = AgentConfig::new(cli.name, cli.platform, cli.net.keys());
+    let mut config = AgentConfig::new(cli.name, cli.platform, cli.net.keys())?;
+    if let Some(path) = &cli.domain {
+        config.domain = robot_agent::domain::Library::load(path)?;
+    }
     tracing::info!(connect = ?cli.net.connect, "joining the fleet");
     let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;
     robot_agent::run(session, config, Shutdown::on_signals()).await?;

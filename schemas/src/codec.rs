@@ -108,6 +108,22 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
     }
 }
 
+/// Views published as JSON for people and tools outside the protocol (a mission's tree).
+/// They carry no envelope: a JSON consumer needs no version header to read them.
+pub trait JsonView: Serialize + DeserializeOwned {}
+
+impl JsonView for crate::behavior::MissionTree {}
+
+/// Encodes a JSON view.
+pub fn encode_json<V: JsonView>(view: &V) -> Result<Vec<u8>, serde_json::Error> {
+    serde_json::to_vec(view)
+}
+
+/// Decodes a JSON view.
+pub fn decode_json<V: JsonView>(bytes: &[u8]) -> Result<V, serde_json::Error> {
+    serde_json::from_slice(bytes)
+}
+
 /// Reads the message kind of an envelope without decoding it (for recorders and routers).
 pub fn peek_kind(bytes: &[u8]) -> Option<(u16, u16)> {
     if bytes.len() < HEADER_LEN {
@@ -131,7 +147,7 @@ macro_rules! messages {
     };
 }
 
-use crate::{common, grounding, mission, operator, sim, world};
+use crate::{behavior, common, grounding, mission, operator, sim, world};
 
 messages! {
     world::WorldObject = 1,
@@ -151,6 +167,11 @@ messages! {
     mission::CommandAck = 41,
     mission::MissionEvent = 42,
     mission::RobotState = 43,
+    behavior::ActionGoal = 44,
+    behavior::GoalAck = 45,
+    behavior::CancelGoal = 46,
+    behavior::ActionFeedback = 47,
+    behavior::ActionResult = 48,
     grounding::GroundRequest = 60,
     grounding::GroundReply = 61,
     operator::Utterance = 80,

@@ -4,6 +4,8 @@
 //! All keys live under `fleet/<fleet>/` so several fleets can share a router. Names given by
 //! users (fleet, robot, operator) must be single key chunks: see [`valid_name`].
 
+use crate::behavior::Server;
+
 /// Whether `name` can be used as one key-expression chunk: non-empty, and none of
 /// `/ * $ ? # @` or whitespace.
 pub fn valid_name(name: &str) -> bool {
@@ -59,6 +61,49 @@ impl Keys {
 
     pub fn robot_mission_all(&self) -> String {
         self.robot_mission("*")
+    }
+
+    /// The mission's behavior tree, as JSON (`MissionTree`).
+    pub fn robot_tree(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/tree", self.fleet)
+    }
+
+    /// A behavior server's goal queryable (`ActionGoal` → `GoalAck`).
+    pub fn behavior_goal(&self, robot: &str, server: Server) -> String {
+        self.behavior(robot, server, "goal")
+    }
+
+    /// A behavior server's cancel queryable (`CancelGoal` → `GoalAck`).
+    pub fn behavior_cancel(&self, robot: &str, server: Server) -> String {
+        self.behavior(robot, server, "cancel")
+    }
+
+    /// A behavior server's feedback publications (`ActionFeedback`).
+    pub fn behavior_feedback(&self, robot: &str, server: Server) -> String {
+        self.behavior(robot, server, "feedback")
+    }
+
+    /// A behavior server's results (`ActionResult`).
+    pub fn behavior_result(&self, robot: &str, server: Server) -> String {
+        self.behavior(robot, server, "result")
+    }
+
+    /// Results of every behavior server of `robot`.
+    pub fn behavior_result_all(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/behavior/*/result", self.fleet)
+    }
+
+    /// Feedback of every behavior server of `robot`.
+    pub fn behavior_feedback_all(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/behavior/*/feedback", self.fleet)
+    }
+
+    fn behavior(&self, robot: &str, server: Server, what: &str) -> String {
+        format!(
+            "fleet/{}/robot/{robot}/behavior/{}/{what}",
+            self.fleet,
+            server.name()
+        )
     }
 
     // Simulated platform.

@@ -16,6 +16,7 @@
 //! or a variant changes the bytes. Append new variants at the end and bump
 //! [`PROTOCOL_VERSION`] for anything else; `tests/golden.rs` pins the bytes of sample messages.
 
+pub mod behavior;
 pub mod codec;
 pub mod common;
 pub mod grounding;

@@ -78,3 +78,36 @@ fn service_health_bytes() {
     .expect("encodes");
     assert_eq!(bytes, [3, 0, 102, 0, 1, b'g', 1, 0xac, 0x02, 1, 1, b'h', 3]);
 }
+
+#[test]
+fn behavior_goal_ack_and_result_bytes() {
+    use schemas::behavior::{ActionOutcome, ActionResult, CancelGoal, GoalAck};
+    let id = Uuid::from_u128(0x0102_0304_0506_0708_090a_0b0c_0d0e_0f10);
+    let mut expected = vec![3, 0, 45, 0, 16];
+    expected.extend(1..=16u8);
+    expected.extend_from_slice(&[1, 1, b'x']);
+    let ack = encode(&GoalAck {
+        goal_id: id,
+        rejected: Some("x".into()),
+    })
+    .expect("encodes");
+    assert_eq!(ack, expected);
+
+    let mut expected = vec![3, 0, 46, 0, 16];
+    expected.extend(1..=16u8);
+    assert_eq!(
+        encode(&CancelGoal { goal_id: id }).expect("encodes"),
+        expected
+    );
+
+    let mut expected = vec![3, 0, 48, 0, 16];
+    expected.extend(1..=16u8);
+    expected.extend_from_slice(&[2, 2, b'o', b'k']);
+    let result = encode(&ActionResult {
+        goal_id: id,
+        outcome: ActionOutcome::Canceled,
+        text: "ok".into(),
+    })
+    .expect("encodes");
+    assert_eq!(result, expected);
+}

@@ -472,3 +472,84 @@ fn a_message_of_another_kind_is_refused() {
         }
     );
 }
+
+#[test]
+fn behavior_messages_roundtrip() {
+    use schemas::behavior::*;
+    for goal in [
+        BehaviorGoal::Approach {
+            goal: goal(),
+            clearance: 0.3,
+            mode: NavMode::Covert,
+        },
+        BehaviorGoal::DriveTo {
+            goal: goal(),
+            point: Vec2::new(1.0, 2.0),
+            mode: NavMode::Normal,
+        },
+        BehaviorGoal::Follow {
+            goal: goal(),
+            distance: 2.0,
+        },
+        BehaviorGoal::Hold,
+        BehaviorGoal::Describe,
+        BehaviorGoal::Manipulate {
+            verb: "push".into(),
+            goal: Some(goal()),
+        },
+    ] {
+        roundtrip(ActionGoal {
+            goal_id: id(3),
+            goal,
+        });
+    }
+    roundtrip(GoalAck {
+        goal_id: id(3),
+        rejected: Some("busy".into()),
+    });
+    roundtrip(CancelGoal { goal_id: id(3) });
+    roundtrip(ActionFeedback {
+        goal_id: id(3),
+        remaining: Some(2.5),
+        text: "driving".into(),
+    });
+    roundtrip(ActionResult {
+        goal_id: id(3),
+        outcome: ActionOutcome::Aborted,
+        text: "I am stuck.".into(),
+    });
+}
+
+#[test]
+fn a_mission_tree_roundtrips_as_json() {
+    use schemas::behavior::*;
+    let tree = MissionTree {
+        robot: "husky".into(),
+        commands: vec![id(1)],
+        status: MissionStatus::Running,
+        mode: NavMode::Normal,
+        tree: TreeNode {
+            kind: "sequence*".into(),
+            name: "mission".into(),
+            status: "running".into(),
+            message: None,
+            children: vec![TreeNode {
+                kind: "condition".into(),
+                name: "near(the cone)".into(),
+                status: "failure".into(),
+                message: Some("attempt to compare nil with number".into()),
+                children: vec![],
+            }],
+        },
+        expansions: vec!["near(the cone) failed: expanded with goto".into()],
+        ticks: 3,
+        unix_ms: 9,
+    };
+    let bytes = schemas::codec::encode_json(&tree).expect("encodes");
+    let text = String::from_utf8(bytes.clone()).expect("utf-8");
+    assert!(text.contains("\"kind\":\"condition\""), "{text}");
+    assert_eq!(
+        schemas::codec::decode_json::<MissionTree>(&bytes).expect("decodes"),
+        tree
+    );
+}

@@ -1,0 +1,9 @@
+//! The robot's behaviors as servers of the behavior protocol (goal, feedback, result,
+//! cancel over Zenoh, in the manner of ROS actionlib): [`navigation`] drives the base with
+//! [`drive`], [`description`] describes the scene. Each runs as its own task on its own
+//! subscriptions, so it could as well run in another process.
+
+pub mod description;
+pub mod drive;
+pub mod navigation;
+pub mod server;

@@ -1,0 +1,160 @@
+//! The navigation behavior server: approach, drive to a point, follow, hold. It keeps its
+//! own odometry and world mirror, and is the only publisher of the base's velocity while a
+//! goal runs.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use fleet_net::wire::{self, Counters};
+use fleet_net::{Shutdown, WireError};
+use schemas::behavior::{ActionOutcome, Server};
+use schemas::common::{PlatformLimits, Twist2, Vec2};
+use schemas::keys::Keys;
+use schemas::sim::{DriveCommand, Odometry};
+use schemas::world::WorldChange;
+use uuid::Uuid;
+use zenoh::Session;
+
+use super::drive::{Drive, NavInput, Step};
+use super::server::{Incoming, ServerIo};
+use crate::control::Tracker;
+use crate::feed;
+use crate::mirror::WorldMirror;
+
+/// The path being followed, shared with the agent for the robot's state.
+pub type SharedPath = Arc<Mutex<Vec<Vec2>>>;
+
+#[derive(Debug, Clone)]
+pub struct NavConfig {
+    pub robot: String,
+    pub keys: Keys,
+    pub limits: PlatformLimits,
+    pub tick: Duration,
+}
+
+const FEEDBACK_EVERY: Duration = Duration::from_secs(1);
+
+pub async fn run(
+    session: Session,
+    config: NavConfig,
+    path: SharedPath,
+    counters: Arc<Counters>,
+    shutdown: Shutdown,
+) -> Result<(), WireError> {
+    let keys = &config.keys;
+    let robot = config.robot.as_str();
+    let io = ServerIo::declare(&session, keys, robot, Server::Navigation, counters.clone()).await?;
+    let odom_key = keys.sim_odom(robot);
+    let odometry = session
+        .declare_subscriber(&odom_key)
+        .await
+        .map_err(wire::zenoh_err(&odom_key))?;
+    let changes_key = keys.world_changes();
+    let changes = session
+        .declare_subscriber(&changes_key)
+        .await
+        .map_err(wire::zenoh_err(&changes_key))?;
+    let tracker = Tracker {
+        lookahead: 0.8,
+        max_speed: config.limits.max_speed,
+        max_turn_rate: config.limits.max_turn_rate,
+    };
+    let mut world = WorldMirror::default();
+    let (mut pose, mut speed) = (None, 0.0);
+    let mut active: Option<(Uuid, Drive)> = None;
+    let mut last_feedback = Instant::now();
+    let mut tick = tokio::time::interval(config.tick);
+    let mut resync = tokio::time::interval(Duration::from_secs(2));
+    let set_path = |p: &[Vec2]| {
+        if let Ok(mut shared) = path.lock() {
+            shared.clear();
+            shared.extend_from_slice(p);
+        }
+    };
+    loop {
+        tokio::select! {
+            _ = shutdown.wait() => break,
+            incoming = io.next() => {
+                let Some((incoming, query)) = incoming else { break };
+                match incoming {
+                    Incoming::Goal(goal) => match Drive::new(&goal.goal) {
+                        None => io.ack(&query, goal.goal_id, Some(format!("{:?} is not a navigation goal", goal.goal))).await,
+                        Some(drive) => {
+                            if let Some((old, _)) = active.take() {
+                                io.result(old, ActionOutcome::Canceled, "Preempted by a new goal.".into()).await;
+                            }
+                            io.ack(&query, goal.goal_id, None).await;
+                            tracing::debug!(robot, goal = ?goal.goal, "navigation goal");
+                            active = Some((goal.goal_id, drive));
+                            last_feedback = Instant::now();
+                        }
+                    },
+                    Incoming::Cancel(id) => {
+                        if active.as_ref().is_some_and(|(a, _)| *a == id) {
+                            active = None;
+                            set_path(&[]);
+                            send_drive(&session, keys, robot, Twist2::default()).await;
+                            io.result(id, ActionOutcome::Canceled, "Canceled.".into()).await;
+                        }
+                        io.ack(&query, id, None).await;
+                    }
+                }
+            }
+            sample = odometry.recv_async() => {
+                let Ok(sample) = sample else { break };
+                if let Some(odom) = wire::decode_sample::<Odometry>(&sample, &counters) {
+                    pose = Some(odom.pose);
+                    speed = odom.twist.v.abs();
+                }
+            }
+            sample = changes.recv_async() => {
+                let Ok(sample) = sample else { break };
+                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
+                    feed::apply(&session, keys, &mut world, change).await;
+                }
+            }
+            _ = resync.tick() => {
+                if !world.is_ready() {
+                    feed::fetch(&session, keys, &mut world).await;
+                }
+            }
+            _ = tick.tick() => {
+                let Some((id, drive)) = active.as_mut() else { continue };
+                let input = NavInput { now: Instant::now(), pose, speed, world: &world, radius: config.limits.radius, tracker };
+                let step = drive.step(&input);
+                set_path(drive.path());
+                let id = *id;
+                match step {
+                    Step::Drive { twist, remaining } => {
+                        send_drive(&session, keys, robot, twist).await;
+                        if last_feedback.elapsed() >= FEEDBACK_EVERY {
+                            last_feedback = Instant::now();
+                            let text = remaining.map_or_else(String::new, |r| format!("{r:.1} m to go"));
+                            io.feedback(id, remaining, text).await;
+                        }
+                    }
+                    Step::Succeeded(text) => {
+                        active = None;
+                        set_path(&[]);
+                        send_drive(&session, keys, robot, Twist2::default()).await;
+                        io.result(id, ActionOutcome::Succeeded, text).await;
+                    }
+                    Step::Aborted(text) => {
+                        active = None;
+                        set_path(&[]);
+                        send_drive(&session, keys, robot, Twist2::default()).await;
+                        io.result(id, ActionOutcome::Aborted, text).await;
+                    }
+                }
+            }
+        }
+    }
+    send_drive(&session, keys, robot, Twist2::default()).await;
+    Ok(())
+}
+
+pub async fn send_drive(session: &Session, keys: &Keys, robot: &str, twist: Twist2) {
+    if let Err(e) = wire::put(session, &keys.sim_cmd_vel(robot), &DriveCommand { twist }).await {
+        tracing::warn!("drive command: {e}");
+    }
+}

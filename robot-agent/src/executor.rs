@@ -1,0 +1,725 @@
+//! The mission executor (paper §3.3.2): takes commands, ticks the planner's tree, and says
+//! what happened as mission events, one numbered stream per command.
+//!
+//! "instead …" (`Execute`) halts the running mission and starts the new one; "after that …"
+//! (`Append`) adds its goals to the running tree; "stop" halts now; "go covertly" (an
+//! `Execute` of only `Modify` actions) changes the navigation mode and keeps the goals. The
+//! executor does no I/O: the agent sends the events and the blackboard's requests.
+
+use std::collections::HashMap;
+
+use schemas::behavior::{MissionTree, NavMode};
+use schemas::mission::{
+    AckOutcome, Action, CommandBody, Mission as MissionMsg, MissionEvent, MissionStatus,
+};
+use uuid::Uuid;
+
+use crate::board::Board;
+use crate::domain::AgentDomain;
+use crate::mission::{MissionError, MissionGoal, action_words, goals_for, mode_of};
+use crate::pabt::{Outcome, Planner};
+
+struct GoalEntry {
+    command: Uuid,
+    done_words: Option<String>,
+}
+
+struct Running {
+    planner: Planner<crate::board::Board>,
+    goals: Vec<GoalEntry>,
+    /// Commands served, oldest first.
+    commands: Vec<Uuid>,
+    /// Goals whose completion has been told.
+    told: usize,
+}
+
+impl Running {
+    fn last_goal_of(&self, command: Uuid) -> Option<usize> {
+        self.goals.iter().rposition(|g| g.command == command)
+    }
+}
+
+/// Runs one mission at a time.
+pub struct Executor {
+    robot: String,
+    running: Option<Running>,
+    seqs: HashMap<Uuid, u32>,
+    next_step: u32,
+    /// The mission being executed or last finished, for the robot's state.
+    pub last: Option<(Uuid, MissionStatus)>,
+    /// The tree of the mission that just ended, until the agent publishes it.
+    ended: Option<MissionTree>,
+}
+
+impl Executor {
+    pub fn new(robot: impl Into<String>) -> Self {
+        Self {
+            robot: robot.into(),
+            running: None,
+            seqs: HashMap::new(),
+            next_step: 0,
+            last: None,
+            ended: None,
+        }
+    }
+
+    pub fn is_running(&self) -> bool {
+        self.running.is_some()
+    }
+
+    fn event(&mut self, command: Uuid, status: MissionStatus, text: String) -> MissionEvent {
+        let seq = self.seqs.entry(command).or_insert(0);
+        let event = MissionEvent {
+            command_id: command,
+            robot: self.robot.clone(),
+            seq: *seq,
+            status,
+            text,
+        };
+        *seq += 1;
+        if status.is_final() {
+            self.seqs.remove(&command);
+        }
+        if status.is_final() || self.last.is_none_or(|(id, _)| id != command) {
+            self.last = Some((command, status));
+        }
+        event
+    }
+
+    /// Takes a command; returns the acknowledgement and the events it causes.
+    pub fn command(
+        &mut self,
+        board: &mut Board,
+        domain: &AgentDomain,
+        command_id: Uuid,
+        body: CommandBody,
+    ) -> (AckOutcome, Vec<MissionEvent>) {
+        match body {
+            CommandBody::Stop => {
+                let mut events = self.halt(board, "Stopped.");
+                events.push(self.event(command_id, MissionStatus::Succeeded, "Stopped.".into()));
+                (AckOutcome::Accepted, events)
+            }
+            CommandBody::Execute(m) if only_modifies(&m) => {
+                let mode = mode_of(&m.actions).unwrap_or(NavMode::Normal);
+                board.mode = mode;
+                let text = if self.running.is_some() {
+                    format!("I will carry on {}, to the same goal.", mode.word())
+                } else {
+                    format!("I will move {} from now on.", mode.word())
+                };
+                let event = self.event(command_id, MissionStatus::Succeeded, text);
+                (AckOutcome::Accepted, vec![event])
+            }
+            CommandBody::Execute(m) => match self.goals(&m, domain, board) {
+                Err(e) => (
+                    AckOutcome::Rejected {
+                        reason: e.to_string(),
+                    },
+                    vec![],
+                ),
+                Ok(goals) => {
+                    let mut events =
+                        self.halt(board, "Dropping my previous mission for a new one.");
+                    board.reset_mission();
+                    board.mode = mode_of(&m.actions).unwrap_or(NavMode::Normal);
+                    events.extend(self.start(command_id, &m, goals));
+                    (AckOutcome::Accepted, events)
+                }
+            },
+            CommandBody::Append(m) => match self.goals(&m, domain, board) {
+                Err(e) => (
+                    AckOutcome::Rejected {
+                        reason: e.to_string(),
+                    },
+                    vec![],
+                ),
+                Ok(goals) => {
+                    let Some(running) = self.running.as_mut() else {
+                        board.reset_mission();
+                        let events = self.start(command_id, &m, goals);
+                        return (AckOutcome::Accepted, events);
+                    };
+                    if let Some(mode) = mode_of(&m.actions) {
+                        board.mode = mode;
+                    }
+                    for g in goals {
+                        running.planner.append_goal(g.fact);
+                        running.goals.push(GoalEntry {
+                            command: command_id,
+                            done_words: g.done_words,
+                        });
+                    }
+                    running.commands.push(command_id);
+                    let text = format!("After that, I will {}.", words(&m));
+                    let event = self.event(command_id, MissionStatus::Running, text);
+                    (AckOutcome::Accepted, vec![event])
+                }
+            },
+        }
+    }
+
+    fn goals(
+        &mut self,
+        m: &MissionMsg,
+        domain: &AgentDomain,
+        board: &Board,
+    ) -> Result<Vec<MissionGoal>, MissionError> {
+        goals_for(&m.actions, domain, board, &mut self.next_step)
+    }
+
+    fn start(
+        &mut self,
+        command_id: Uuid,
+        m: &MissionMsg,
+        goals: Vec<MissionGoal>,
+    ) -> Vec<MissionEvent> {
+        let planner = Planner::new(goals.iter().map(|g| g.fact.clone()).collect());
+        self.running = Some(Running {
+            planner,
+            goals: goals
+                .into_iter()
+                .map(|g| GoalEntry {
+                    command: command_id,
+                    done_words: g.done_words,
+                })
+                .collect(),
+            commands: vec![command_id],
+            told: 0,
+        });
+        vec![self.event(
+            command_id,
+            MissionStatus::Running,
+            format!("On it: I will {}.", words(m)),
+        )]
+    }
+
+    /// Halts the running mission; every command it still served ends `Canceled`.
+    pub fn halt(&mut self, board: &mut Board, why: &str) -> Vec<MissionEvent> {
+        let Some(mut running) = self.running.take() else {
+            return vec![];
+        };
+        running.planner.halt(board);
+        self.ended = Some(tree_view(
+            &self.robot,
+            &running,
+            board,
+            MissionStatus::Canceled,
+        ));
+        let open: Vec<Uuid> = running
+            .commands
+            .iter()
+            .copied()
+            .filter(|c| {
+                running
+                    .last_goal_of(*c)
+                    .is_some_and(|last| last >= running.told)
+            })
+            .collect();
+        open.into_iter()
+            .map(|c| self.event(c, MissionStatus::Canceled, why.to_string()))
+            .collect()
+    }
+
+    /// One tick of the running mission.
+    pub fn tick(&mut self, board: &mut Board, domain: &AgentDomain) -> Vec<MissionEvent> {
+        let Some(running) = self.running.as_mut() else {
+            return vec![];
+        };
+        let outcome = running.planner.tick(board, domain);
+        let done = match outcome {
+            Outcome::Succeeded => running.goals.len(),
+            _ => running.planner.goals_done(),
+        };
+        let mut said = std::mem::take(&mut board.said);
+        // Each finished goal speaks: what was said during the tick belongs to the first of
+        // them, then its completion words.
+        let mut lines: Vec<(Uuid, MissionStatus, String)> = Vec::new();
+        let mut finished_commands: Vec<(Uuid, bool)> = Vec::new();
+        for i in running.told..done {
+            let entry = &running.goals[i];
+            let mut texts: Vec<String> = if i == running.told {
+                std::mem::take(&mut said)
+            } else {
+                vec![]
+            };
+            texts.extend(entry.done_words.clone());
+            let last_of_command = running.last_goal_of(entry.command) == Some(i);
+            let n = texts.len();
+            for (k, text) in texts.into_iter().enumerate() {
+                let status = if last_of_command && k + 1 == n {
+                    MissionStatus::Succeeded
+                } else {
+                    MissionStatus::Running
+                };
+                lines.push((entry.command, status, text));
+            }
+            if last_of_command {
+                finished_commands.push((entry.command, n > 0));
+            }
+        }
+        let current = running.goals.get(done).map(|g| g.command);
+        running.told = done;
+        let mut events = Vec::new();
+        for (command, status, text) in lines {
+            events.push(self.event(command, status, text));
+        }
+        for (command, spoke) in finished_commands {
+            if !spoke {
+                events.push(self.event(command, MissionStatus::Succeeded, "Done.".into()));
+            }
+        }
+        match outcome {
+            Outcome::Running => {
+                if let Some(command) = current {
+                    for text in said {
+                        events.push(self.event(command, MissionStatus::Running, text));
+                    }
+                }
+            }
+            Outcome::Succeeded => {
+                if let Some(running) = self.running.take() {
+                    self.ended = Some(tree_view(
+                        &self.robot,
+                        &running,
+                        board,
+                        MissionStatus::Succeeded,
+                    ));
+                }
+            }
+            Outcome::Failed(why) => {
+                let Some(running) = self.running.take() else {
+                    return events;
+                };
+                tracing::info!(robot = %self.robot, %why, tree = %running.planner.tree.render(), "mission failed");
+                self.ended = Some(tree_view(
+                    &self.robot,
+                    &running,
+                    board,
+                    MissionStatus::Failed,
+                ));
+                if let Some(command) = current {
+                    let last = said.pop();
+                    for text in said {
+                        events.push(self.event(command, MissionStatus::Running, text));
+                    }
+                    let text = last.unwrap_or_else(|| format!("I could not finish: {why}."));
+                    events.push(self.event(command, MissionStatus::Failed, text));
+                    let later: Vec<Uuid> = running
+                        .commands
+                        .iter()
+                        .copied()
+                        .filter(|c| *c != command && running.last_goal_of(*c) > Some(done))
+                        .collect();
+                    for c in later {
+                        events.push(self.event(
+                            c,
+                            MissionStatus::Canceled,
+                            "I did not start this: the mission before it failed.".into(),
+                        ));
+                    }
+                }
+            }
+        }
+        events
+    }
+
+    /// The running mission's tree for the operator.
+    pub fn view(&self, board: &Board) -> Option<MissionTree> {
+        let running = self.running.as_ref()?;
+        Some(tree_view(
+            &self.robot,
+            running,
+            board,
+            MissionStatus::Running,
+        ))
+    }
+
+    /// The tree of the mission that ended since the last call, with its final status.
+    pub fn take_ended(&mut self) -> Option<MissionTree> {
+        self.ended.take()
+    }
+}
+
+fn tree_view(robot: &str, running: &Running, board: &Board, status: MissionStatus) -> MissionTree {
+    MissionTree {
+        robot: robot.to_string(),
+        commands: running.commands.clone(),
+        status,
+        mode: board.mode,
+        tree: running.planner.tree.root.view(),
+        expansions: running
+            .planner
+            .expansions
+            .iter()
+            .map(|e| e.to_string())
+            .collect(),
+        ticks: running.planner.tree.ticks(),
+        unix_ms: 0,
+    }
+}
+
+fn only_modifies(m: &MissionMsg) -> bool {
+    !m.actions.is_empty() && m.actions.iter().all(|a| matches!(a, Action::Modify { .. }))
+}
+
+fn words(m: &MissionMsg) -> String {
+    m.actions
+        .iter()
+        .filter(|a| !matches!(a, Action::Modify { .. }))
+        .map(action_words)
+        .collect::<Vec<_>>()
+        .join(", then ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::board::{GoalState, Request};
+    use crate::conditions::Conditions;
+    use crate::domain::Library;
+    use schemas::behavior::{ActionOutcome, BehaviorGoal};
+    use schemas::common::{Platform, Pose2, Vec2};
+    use schemas::mission::{Goal, Modifier, Relation};
+    use std::time::Instant;
+
+    fn goal(phrase: &str, x: f64) -> Goal {
+        Goal {
+            object: Uuid::new_v4(),
+            phrase: phrase.into(),
+            object_type: "cone".into(),
+            position: Vec2::new(x, 0.0),
+        }
+    }
+
+    fn navigate(g: &Goal) -> Action {
+        Action::Navigate {
+            goal: g.clone(),
+            relation: Relation::At,
+            modifiers: vec![],
+        }
+    }
+
+    fn setup(platform: Platform) -> (Executor, Board, AgentDomain) {
+        let lib = Library::shipped().expect("loads");
+        let mut board = Board::new(0.45, Conditions::new(&lib.conditions).expect("compiles"));
+        board.pose = Some(Pose2::default());
+        board.world.apply_snapshot(schemas::world::WorldSnapshot {
+            revision: 0,
+            objects: vec![],
+        });
+        (
+            Executor::new("husky"),
+            board,
+            AgentDomain::new(lib, platform),
+        )
+    }
+
+    fn execute(actions: Vec<Action>) -> CommandBody {
+        CommandBody::Execute(MissionMsg { actions })
+    }
+
+    fn tick(ex: &mut Executor, board: &mut Board, domain: &AgentDomain) -> Vec<MissionEvent> {
+        board.begin_tick(Instant::now());
+        ex.tick(board, domain)
+    }
+
+    /// The goals sent so far, emptying the outbox; cancels are returned apart.
+    fn sent(board: &mut Board) -> (Vec<(Uuid, BehaviorGoal)>, Vec<Uuid>) {
+        let (mut goals, mut cancels) = (vec![], vec![]);
+        for r in board.outbox.drain(..) {
+            match r {
+                Request::Send(g) => goals.push((g.goal_id, g.goal)),
+                Request::Cancel { goal_id, .. } => cancels.push(goal_id),
+            }
+        }
+        (goals, cancels)
+    }
+
+    fn finish(board: &mut Board, id: Uuid, text: &str) {
+        board.goals.insert(
+            id,
+            GoalState::Done {
+                outcome: ActionOutcome::Succeeded,
+                text: text.into(),
+            },
+        );
+    }
+
+    #[test]
+    fn a_navigation_is_expanded_dispatched_and_told() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let cone = goal("the cone", 5.0);
+        let a = Uuid::new_v4();
+        let (ack, events) = ex.command(&mut board, &domain, a, execute(vec![navigate(&cone)]));
+        assert_eq!(ack, AckOutcome::Accepted);
+        assert_eq!(events[0].text, "On it: I will navigate to the cone.");
+        assert!(tick(&mut ex, &mut board, &domain).is_empty());
+        let (goals, _) = sent(&mut board);
+        let [(id, BehaviorGoal::Approach { goal: g, .. })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert_eq!(g.object, cone.object);
+        let view = ex.view(&board).expect("running");
+        assert_eq!(
+            view.expansions,
+            ["near(the cone) failed: expanded with approach"]
+        );
+        assert_eq!(view.tree.children[0].children[1].status, "running");
+        // The navigation reports success and the robot is there.
+        finish(&mut board, *id, "");
+        board.pose = Some(Pose2::new(4.8, 0.0, 0.0));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(events.len(), 1, "{events:?}");
+        assert_eq!(events[0].status, MissionStatus::Succeeded);
+        assert_eq!(events[0].text, "I reached the cone.");
+        assert!(!ex.is_running());
+        assert_eq!(
+            ex.take_ended().map(|t| t.status),
+            Some(MissionStatus::Succeeded)
+        );
+    }
+
+    #[test]
+    fn instead_halts_the_running_action_and_starts_the_new_mission() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let (a, b) = (Uuid::new_v4(), Uuid::new_v4());
+        ex.command(
+            &mut board,
+            &domain,
+            a,
+            execute(vec![navigate(&goal("the cone", 5.0))]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (first, _) = sent(&mut board);
+        let (ack, events) = ex.command(
+            &mut board,
+            &domain,
+            b,
+            execute(vec![navigate(&goal("waypoint bravo", -5.0))]),
+        );
+        assert_eq!(ack, AckOutcome::Accepted);
+        let (_, cancels) = sent(&mut board);
+        assert_eq!(cancels, [first[0].0], "the running goal was canceled");
+        assert_eq!(
+            events
+                .iter()
+                .map(|e| (e.command_id, e.status))
+                .collect::<Vec<_>>(),
+            [(a, MissionStatus::Canceled), (b, MissionStatus::Running)]
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        assert!(
+            matches!(&goals[0].1, BehaviorGoal::Approach { goal, .. } if goal.phrase == "waypoint bravo")
+        );
+    }
+
+    #[test]
+    fn after_that_appends_to_the_running_tree() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let (a, b) = (Uuid::new_v4(), Uuid::new_v4());
+        let cone = goal("the cone", 5.0);
+        ex.command(&mut board, &domain, a, execute(vec![navigate(&cone)]));
+        tick(&mut ex, &mut board, &domain);
+        let (first, _) = sent(&mut board);
+        let barrel = goal("the barrel", 10.0);
+        let (_, events) = ex.command(
+            &mut board,
+            &domain,
+            b,
+            CommandBody::Append(MissionMsg {
+                actions: vec![navigate(&barrel)],
+            }),
+        );
+        assert_eq!(events[0].text, "After that, I will navigate to the barrel.");
+        assert!(board.outbox.is_empty(), "the running action goes on");
+        assert_eq!(ex.view(&board).expect("running").tree.children.len(), 2);
+        finish(&mut board, first[0].0, "");
+        board.pose = Some(Pose2::new(4.8, 0.0, 0.0));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(
+            events
+                .iter()
+                .map(|e| (e.command_id, e.status, e.text.as_str()))
+                .collect::<Vec<_>>(),
+            [(a, MissionStatus::Succeeded, "I reached the cone.")]
+        );
+        let (goals, _) = sent(&mut board);
+        assert!(
+            matches!(&goals[0].1, BehaviorGoal::Approach { goal, .. } if goal.object == barrel.object)
+        );
+        assert_eq!(ex.view(&board).expect("running").commands, [a, b]);
+    }
+
+    #[test]
+    fn stop_halts_at_once() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let (a, s) = (Uuid::new_v4(), Uuid::new_v4());
+        ex.command(
+            &mut board,
+            &domain,
+            a,
+            execute(vec![navigate(&goal("the cone", 5.0))]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (first, _) = sent(&mut board);
+        let (_, events) = ex.command(&mut board, &domain, s, CommandBody::Stop);
+        let (_, cancels) = sent(&mut board);
+        assert_eq!(
+            cancels,
+            [first[0].0],
+            "canceled in the command, not at the next tick"
+        );
+        assert_eq!(
+            events
+                .iter()
+                .map(|e| (e.command_id, e.status))
+                .collect::<Vec<_>>(),
+            [(a, MissionStatus::Canceled), (s, MissionStatus::Succeeded)]
+        );
+        assert!(!ex.is_running());
+    }
+
+    #[test]
+    fn go_covertly_changes_the_mode_and_keeps_the_goal() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let alpha = goal("waypoint alpha", 20.0);
+        ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![navigate(&alpha)]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (first, _) = sent(&mut board);
+        board
+            .goals
+            .insert(first[0].0, GoalState::Accepted { feedback: None });
+        let m = Uuid::new_v4();
+        let (_, events) = ex.command(
+            &mut board,
+            &domain,
+            m,
+            execute(vec![Action::Modify {
+                modifiers: vec![Modifier::Covertly],
+            }]),
+        );
+        assert_eq!(
+            events[0].text,
+            "I will carry on covertly, to the same goal."
+        );
+        assert!(ex.is_running());
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        let [(_, BehaviorGoal::Approach { goal, mode, .. })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert_eq!((goal.object, *mode), (alpha.object, NavMode::Covert));
+    }
+
+    #[test]
+    fn a_platform_without_the_capability_answers_that_it_cannot() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let (ack, events) = ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Clear {
+                goal: goal("the debris", 3.0),
+            }]),
+        );
+        let AckOutcome::Rejected { reason } = ack else {
+            panic!("{ack:?}")
+        };
+        assert_eq!(
+            reason,
+            "I can't clear the debris: that needs an arm that can lift and carry, and a husky has none"
+        );
+        assert!(events.is_empty() && !ex.is_running());
+        let (ack, _) = ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Push {
+                goal: goal("the barrel", 3.0),
+            }]),
+        );
+        assert!(
+            matches!(ack, AckOutcome::Rejected { reason } if reason.contains("an arm to push with"))
+        );
+    }
+
+    #[test]
+    fn a_report_speaks_the_description_and_a_failed_action_fails_the_mission_in_words() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let a = Uuid::new_v4();
+        ex.command(&mut board, &domain, a, execute(vec![Action::Report]));
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        assert_eq!(goals[0].1, BehaviorGoal::Describe);
+        finish(&mut board, goals[0].0, "I see a cone ahead.");
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(events.len(), 1);
+        assert_eq!(
+            (events[0].status, events[0].text.as_str()),
+            (MissionStatus::Succeeded, "I see a cone ahead.")
+        );
+
+        let b = Uuid::new_v4();
+        ex.command(
+            &mut board,
+            &domain,
+            b,
+            execute(vec![navigate(&goal("the cone", 5.0))]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        board.goals.insert(
+            goals[0].0,
+            GoalState::Done {
+                outcome: ActionOutcome::Aborted,
+                text: "I could not reach the cone: I am stuck.".into(),
+            },
+        );
+        let events = tick(&mut ex, &mut board, &domain);
+        let last = events.last().expect("an event");
+        assert_eq!(
+            (last.status, last.text.as_str()),
+            (
+                MissionStatus::Failed,
+                "I could not reach the cone: I am stuck."
+            )
+        );
+        assert!(!ex.is_running());
+    }
+
+    #[test]
+    fn a_behavior_that_does_not_answer_fails_its_action() {
+        let (mut ex, mut board, domain) = setup(Platform::HuskyUr5);
+        let a = Uuid::new_v4();
+        let barrel = goal("the barrel", 0.6);
+        let (ack, _) = ex.command(
+            &mut board,
+            &domain,
+            a,
+            execute(vec![Action::Push { goal: barrel }]),
+        );
+        assert_eq!(ack, AckOutcome::Accepted);
+        // In reach already: the push goes to the manipulation server, which is not running.
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        assert!(matches!(&goals[0].1, BehaviorGoal::Manipulate { verb, .. } if verb == "push"));
+        board.goals.insert(
+            goals[0].0,
+            GoalState::Rejected("my manipulation behavior is not running on this robot".into()),
+        );
+        let events = tick(&mut ex, &mut board, &domain);
+        let last = events.last().expect("an event");
+        assert_eq!(last.status, MissionStatus::Failed);
+        assert_eq!(
+            last.text,
+            "I could not push the barrel: my manipulation behavior is not running on this robot."
+        );
+    }
+}
