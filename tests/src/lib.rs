@@ -4,6 +4,8 @@
 //! Every process gets a fleet name of its own and multicast scouting off, so tests running in
 //! parallel never see each other; every wait has a deadline.
 
+pub mod in_process;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};

@@ -1,0 +1,216 @@
+//! Mission planning and execution in the simulator (issue 6): the running plan changes with
+//! "instead" and "after that", "stop" halts at once, and a platform without the capability
+//! says it cannot. Every robot runs its agent, the hub grounds, the simulator holds the truth.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::time::{Duration, Instant};
+
+use fleet_net::wire;
+use fleet_tests::in_process::{Fleet, T, fleet, say};
+use operator_hub::console::Outcome;
+use schemas::behavior::{MissionTree, TreeNode};
+use schemas::common::{Pose2, Vec2};
+use schemas::sim::{DriveCommand, GroundTruth, TruthQuery};
+
+async fn pose(f: &Fleet, robot: &str) -> Pose2 {
+    let truth: GroundTruth = wire::get(&f.session, &f.keys.sim_truth(), &TruthQuery, T)
+        .await
+        .unwrap();
+    truth
+        .robots
+        .iter()
+        .find(|r| r.name == robot)
+        .map(|r| r.pose)
+        .expect("the robot is in the truth")
+}
+
+/// Waits until the robot has driven `metres` from where it was.
+async fn wait_until_moved(f: &Fleet, robot: &str, metres: f64) {
+    let start = pose(f, robot).await.position();
+    tokio::time::timeout(Duration::from_secs(30), async {
+        while pose(f, robot).await.position().distance(start) < metres {
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await
+    .expect("the robot started driving");
+}
+
+fn names(node: &TreeNode, out: &mut Vec<String>) {
+    out.push(node.name.clone());
+    for c in &node.children {
+        names(c, out);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn instead_replaces_the_running_plan() {
+    let f = fleet("instead", "field.toml").await;
+    let trees = f
+        .session
+        .declare_subscriber(f.keys.robot_tree("husky"))
+        .await
+        .unwrap();
+    let (first, second) = tokio::join!(
+        say(&f.session, &f.keys, "husky, drive to waypoint bravo", false),
+        async {
+            wait_until_moved(&f, "husky", 1.0).await;
+            f.say("husky, instead navigate to waypoint alpha", false)
+                .await
+        }
+    );
+    let (outcome, text) = second;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(
+        text.contains("I reached waypoint alpha. [succeeded]"),
+        "{text}"
+    );
+    let (outcome, text) = first;
+    assert_eq!(outcome, Outcome::Failed, "{text}");
+    assert!(text.contains("[canceled]"), "{text}");
+
+    // The truth: at alpha (10, -3), nowhere near bravo (25, 0).
+    let at = pose(&f, "husky").await.position();
+    assert!(at.distance(Vec2::new(10.0, -3.0)) < 0.8, "husky at {at:?}");
+
+    // The published trees: bravo's mission canceled, alpha's planned by expansion.
+    let mut seen = Vec::new();
+    while let Ok(Some(sample)) = trees.try_recv() {
+        seen.push(
+            schemas::codec::decode_json::<MissionTree>(&sample.payload().to_bytes()).unwrap(),
+        );
+    }
+    let mut all = Vec::new();
+    for t in &seen {
+        names(&t.tree, &mut all);
+    }
+    assert!(all.iter().any(|n| n == "near(waypoint bravo)?"), "{all:?}");
+    assert!(
+        all.iter().any(|n| n == "approach(waypoint alpha)"),
+        "{all:?}"
+    );
+    assert!(
+        seen.iter()
+            .any(|t| t.status == schemas::mission::MissionStatus::Canceled),
+        "the replaced mission's tree was published as canceled"
+    );
+    assert!(seen.iter().any(|t| {
+        t.expansions
+            .iter()
+            .any(|e| e == "near(waypoint alpha) failed: expanded with approach")
+    }));
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn after_that_appends_to_the_running_plan() {
+    let f = fleet("after", "field.toml").await;
+    f.wait_for("cone", 1).await;
+    let trees = f
+        .session
+        .declare_subscriber(f.keys.robot_tree("husky"))
+        .await
+        .unwrap();
+    let (first, second) = tokio::join!(
+        say(&f.session, &f.keys, "husky, drive to the cone", false),
+        async {
+            wait_until_moved(&f, "husky", 0.5).await;
+            f.say("husky, after that navigate to waypoint alpha", false)
+                .await
+        }
+    );
+    let (outcome, text) = second;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(
+        text.contains("I reached waypoint alpha. [succeeded]"),
+        "{text}"
+    );
+    let (outcome, text) = first;
+    assert_eq!(
+        outcome,
+        Outcome::Succeeded,
+        "the first mission ran to its end: {text}"
+    );
+    assert!(text.contains("I reached the cone."), "{text}");
+    let at = pose(&f, "husky").await.position();
+    assert!(at.distance(Vec2::new(10.0, -3.0)) < 0.8, "husky at {at:?}");
+
+    // One tree served both commands, the appended goal after the first.
+    let mut both = None;
+    while let Ok(Some(sample)) = trees.try_recv() {
+        let t: MissionTree = schemas::codec::decode_json(&sample.payload().to_bytes()).unwrap();
+        if t.commands.len() == 2 {
+            both = Some(t);
+        }
+    }
+    let tree = both.expect("a tree with both commands was published");
+    assert_eq!(tree.tree.children.len(), 2, "{tree:?}");
+    let mut second = Vec::new();
+    names(&tree.tree.children[1], &mut second);
+    assert!(
+        second.iter().any(|n| n == "near(waypoint alpha)?"),
+        "{second:?}"
+    );
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn stop_halts_within_one_tick() {
+    let f = fleet("stop", "field.toml").await;
+    let drives = f
+        .session
+        .declare_subscriber(f.keys.sim_cmd_vel("husky"))
+        .await
+        .unwrap();
+    let (first, (second, stopped_at)) = tokio::join!(
+        say(&f.session, &f.keys, "husky, drive to waypoint bravo", false),
+        async {
+            wait_until_moved(&f, "husky", 1.5).await;
+            while drives.try_recv().ok().flatten().is_some() {}
+            let reply = f.say("husky, stop", false).await;
+            (reply, Instant::now())
+        }
+    );
+    let (outcome, text) = second;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    let (outcome, text) = first;
+    assert_eq!(outcome, Outcome::Failed, "{text}");
+    assert!(text.contains("Stopped. [canceled]"), "{text}");
+
+    // Every velocity command from the stop on is zero: nothing drove after it, and a zero
+    // command went out before the stop was even confirmed.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let mut commands = Vec::new();
+    while let Ok(Some(sample)) = drives.try_recv() {
+        commands.push(wire::decode_bytes::<DriveCommand>("cmd_vel", sample.payload()).unwrap());
+    }
+    assert!(!commands.is_empty(), "a stop command was sent");
+    let last_moving = commands
+        .iter()
+        .rposition(|c| c.twist.v != 0.0 || c.twist.w != 0.0);
+    if let Some(i) = last_moving {
+        // A drive command that crossed the stop in flight is allowed, once, first.
+        assert_eq!(i, 0, "the base was driven after the stop: {commands:?}");
+    }
+    // In the truth the base has braked and stays put.
+    let a = pose(&f, "husky").await.position();
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    let b = pose(&f, "husky").await.position();
+    assert!(a.distance(b) < 0.05, "still moving: {a:?} → {b:?}");
+    assert!(stopped_at.elapsed() < Duration::from_secs(5));
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_platform_without_the_capability_says_it_cannot() {
+    let f = fleet("cannot", "field.toml").await;
+    f.wait_for("debris", 1).await;
+    let (outcome, text) = f.say("husky, clear the debris", false).await;
+    assert_eq!(outcome, Outcome::Failed, "{text}");
+    assert!(
+        text.contains("I can't clear the debris: that needs an arm that can lift and carry, and a husky has none"),
+        "{text}"
+    );
+    f.stop().await;
+}
