@@ -203,6 +203,20 @@ impl Grid {
         grid
     }
 
+    /// Width and height in cells.
+    pub fn size(&self) -> (i32, i32) {
+        (self.width, self.height)
+    }
+
+    /// The corner of cell (0, 0).
+    pub fn origin(&self) -> Vec2 {
+        self.origin
+    }
+
+    pub fn resolution(&self) -> f64 {
+        RESOLUTION
+    }
+
     pub fn cell(&self, p: Vec2) -> Cell {
         (
             ((p.x - self.origin.x) / RESOLUTION).floor() as i32,

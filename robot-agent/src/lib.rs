@@ -22,6 +22,7 @@
 //! own odometry, their camera and the world model.
 
 pub mod agent;
+pub mod arastar;
 pub mod behaviors;
 pub mod board;
 pub mod bt;
@@ -33,8 +34,10 @@ pub mod domain;
 pub mod executor;
 pub mod feed;
 pub mod grid;
+pub mod lattice;
 pub mod mirror;
 pub mod mission;
+pub mod mpc;
 pub mod pabt;
 pub mod planner;
 

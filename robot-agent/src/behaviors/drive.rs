@@ -6,25 +6,56 @@
 use std::time::{Duration, Instant};
 
 use schemas::behavior::{BehaviorGoal, NavMode};
-use schemas::common::{Pose2, Twist2, Vec2};
+use schemas::common::{PlatformLimits, Pose2, Twist2, Vec2};
 use schemas::mission::Goal;
 use schemas::world::Geometry;
 
+use std::sync::Arc;
+
+use crate::arastar::{AraStar, Costmap};
 use crate::control::Tracker;
 use crate::grid::{Grid, approach_point, distance_to_object};
+use crate::lattice::Lattice;
 use crate::mirror::WorldMirror;
 use crate::mission::{ARRIVE_AT_POINT, PLANNING_MARGIN};
+use crate::mpc::{DistanceField, Mpc, MpcConfig};
 use crate::planner::plan;
 
 /// What the behavior knows this tick.
 pub struct NavInput<'a> {
     pub now: Instant,
     pub pose: Option<Pose2>,
-    pub speed: f64,
+    /// The base's measured velocity.
+    pub twist: Twist2,
     pub world: &'a WorldMirror,
-    pub radius: f64,
-    pub tracker: Tracker,
+    pub limits: PlatformLimits,
+    pub lattice: &'a Arc<Lattice>,
 }
+
+impl NavInput<'_> {
+    fn speed(&self) -> f64 {
+        self.twist.v.abs()
+    }
+
+    fn radius(&self) -> f64 {
+        self.limits.radius
+    }
+
+    fn tracker(&self) -> Tracker {
+        Tracker {
+            lookahead: 0.8,
+            max_speed: self.limits.max_speed,
+            max_turn_rate: self.limits.max_turn_rate,
+        }
+    }
+}
+
+/// Time the lattice search may take to improve its first solution, per plan.
+const SEARCH_BUDGET: Duration = Duration::from_millis(40);
+/// Off the path by more than this, the robot takes a new path from where it is.
+const OFF_PATH: f64 = 1.0;
+/// How often a changed world is checked against the path.
+const CHECK_EVERY: Duration = Duration::from_millis(500);
 
 /// What one tick decided.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,6 +118,20 @@ pub struct Drive {
     /// For following: where the person was and since when they have been there.
     still: Option<(Vec2, Instant)>,
     last_seen: Option<Instant>,
+    /// The lattice search of the current plan, kept for reuse, with what it was planned for.
+    search: Option<(AraStar, PlanSpec)>,
+    field: Option<DistanceField>,
+    mpc: Option<Mpc>,
+    /// The world revision the path was last checked against, and when.
+    checked: Option<(Option<u64>, Instant)>,
+}
+
+/// What a plan was made for: rebuilding the grid the same way shows whether it changed.
+#[derive(Debug, Clone)]
+struct PlanSpec {
+    goal: Vec2,
+    ignore: Option<uuid::Uuid>,
+    stop_short: f64,
 }
 
 impl Drive {
@@ -130,6 +175,10 @@ impl Drive {
             replans: 0,
             still: None,
             last_seen: None,
+            search: None,
+            field: None,
+            mpc: None,
+            checked: None,
         })
     }
 
@@ -160,7 +209,7 @@ impl Drive {
     pub fn step(&mut self, input: &NavInput<'_>) -> Step {
         let started = *self.started.get_or_insert(input.now);
         if let Target::Hold = self.target {
-            return if input.speed <= 0.05 {
+            return if input.speed() <= 0.05 {
                 Step::Succeeded("I am holding here.".into())
             } else {
                 Step::Drive {
@@ -198,6 +247,7 @@ impl Drive {
             self.path = None;
             self.progress = Some((distance, input.now));
         }
+        self.check_path(input, pose);
         if self.path.is_none()
             && let Err(why) = self.plan(input, pose)
         {
@@ -206,13 +256,68 @@ impl Drive {
         self.track(input, pose, Some(distance))
     }
 
-    fn track(&self, input: &NavInput<'_>, pose: Pose2, remaining: Option<f64>) -> Step {
-        let mut tracker = input.tracker;
-        tracker.max_speed *= speed_factor(self.mode);
-        Step::Drive {
-            twist: tracker.command(pose, self.path()),
-            remaining,
+    /// Drops the path when the robot left it (taking a new one from the search if it already
+    /// reached where the robot is) or when a new obstacle in the world model blocks it.
+    fn check_path(&mut self, input: &NavInput<'_>, pose: Pose2) {
+        let Some(path) = &self.path else { return };
+        let off = path
+            .windows(2)
+            .map(|w| {
+                crate::grid::closest_on_segment(pose.position(), w[0], w[1])
+                    .distance(pose.position())
+            })
+            .fold(f64::INFINITY, f64::min);
+        if off > OFF_PATH {
+            let reused = self.search.as_ref().and_then(|(search, spec)| {
+                search.path_from(pose).map(|p| {
+                    let mut path: Vec<Vec2> = p.iter().map(|q| q.position()).collect();
+                    trim_end(&mut path, spec.stop_short);
+                    path
+                })
+            });
+            tracing::debug!(goal = %self.phrase(), off, reused = reused.is_some(), "off the path");
+            self.path = reused;
+            return;
         }
+        let revision = input.world.revision();
+        let due = self
+            .checked
+            .is_none_or(|(rev, at)| rev != revision && input.now.duration_since(at) >= CHECK_EVERY);
+        if !due {
+            return;
+        }
+        self.checked = Some((revision, input.now));
+        let Some((_, spec)) = &self.search else {
+            return;
+        };
+        let grid = Grid::build(
+            &input.world.objects(),
+            spec.ignore,
+            input.radius() + PLANNING_MARGIN,
+            &[pose.position(), spec.goal],
+        );
+        let blocked = path
+            .iter()
+            .any(|p| !grid.is_free(grid.cell(*p)) && p.distance(pose.position()) > input.radius());
+        if blocked {
+            tracing::info!(goal = %self.phrase(), "a new obstacle blocks my path; replanning");
+            self.path = None;
+        }
+    }
+
+    fn track(&mut self, input: &NavInput<'_>, pose: Pose2, remaining: Option<f64>) -> Step {
+        let speed = input.limits.max_speed * speed_factor(self.mode);
+        let twist = match (&mut self.mpc, &self.field, &self.path) {
+            (Some(mpc), Some(field), Some(path)) => {
+                mpc.solve(pose, input.twist, path, field, speed).twist
+            }
+            _ => {
+                let mut tracker = input.tracker();
+                tracker.max_speed = speed;
+                tracker.command(pose, self.path())
+            }
+        };
+        Step::Drive { twist, remaining }
     }
 
     /// Distance still to go, and whether the goal is reached.
@@ -230,7 +335,7 @@ impl Drive {
                 };
                 let threshold = match object.map(|o| &o.geometry) {
                     Some(Geometry::Box { .. }) | Some(Geometry::Polygon(_)) => {
-                        input.radius + clearance
+                        input.radius() + clearance
                     }
                     _ => ARRIVE_AT_POINT,
                 };
@@ -255,7 +360,7 @@ impl Drive {
                     _ => 0.0,
                 };
                 let threshold = match object.map(|o| &o.geometry) {
-                    Some(Geometry::Box { .. }) => input.radius + clearance,
+                    Some(Geometry::Box { .. }) => input.radius() + clearance,
                     _ => ARRIVE_AT_POINT,
                 };
                 let short = if is_region {
@@ -270,12 +375,32 @@ impl Drive {
         let grid = Grid::build(
             &objects,
             ignore,
-            input.radius + PLANNING_MARGIN,
+            input.radius() + PLANNING_MARGIN,
             &[pose.position(), goal_point],
         );
-        let mut path = plan(&grid, pose.position(), goal_point).map_err(|e| e.to_string())?;
+        let costmap = Costmap::from_grid(&grid);
+        let mut search = AraStar::new(Arc::clone(input.lattice), costmap, goal_point)
+            .map_err(|e| e.to_string())?;
+        let solutions = search
+            .search(pose, SEARCH_BUDGET)
+            .map_err(|e| e.to_string())?;
+        let best = solutions.last().ok_or("the search found no path")?;
+        let mut path: Vec<Vec2> = best.path.iter().map(|p| p.position()).collect();
         trim_end(&mut path, stop_short);
-        tracing::debug!(goal = %self.phrase(), ?pose, ?path, "planned");
+        tracing::debug!(goal = %self.phrase(), ?pose, epsilon = best.epsilon, cost = best.cost, expansions = best.expansions, "planned");
+        self.field = Some(DistanceField::new(search.map()));
+        self.mpc
+            .get_or_insert_with(|| Mpc::new(MpcConfig::new(input.limits)))
+            .reset();
+        self.search = Some((
+            search,
+            PlanSpec {
+                goal: goal_point,
+                ignore,
+                stop_short,
+            },
+        ));
+        self.checked = Some((input.world.revision(), input.now));
         self.path = Some(path);
         Ok(())
     }
@@ -319,7 +444,7 @@ impl Drive {
         let grid = Grid::build(
             &input.world.objects(),
             Some(goal.object),
-            input.radius + PLANNING_MARGIN,
+            input.radius() + PLANNING_MARGIN,
             &[p, target],
         );
         match plan(&grid, p, target) {
@@ -377,19 +502,24 @@ mod tests {
         w
     }
 
-    fn input<'a>(world: &'a WorldMirror, pose: Option<Pose2>, now: Instant) -> NavInput<'a> {
+    fn input<'a>(
+        world: &'a WorldMirror,
+        lattice: &'a Arc<Lattice>,
+        pose: Option<Pose2>,
+        now: Instant,
+    ) -> NavInput<'a> {
         NavInput {
             now,
             pose,
-            speed: 0.0,
+            twist: Twist2::default(),
             world,
-            radius: 0.45,
-            tracker: Tracker {
-                lookahead: 0.8,
-                max_speed: 1.0,
-                max_turn_rate: 1.5,
-            },
+            limits: schemas::common::Platform::Husky.limits(),
+            lattice,
         }
+    }
+
+    fn lattice() -> Arc<Lattice> {
+        Arc::new(Lattice::new(0.2, 0.4))
     }
 
     #[test]
@@ -406,6 +536,7 @@ mod tests {
     #[test]
     fn a_drive_moves_towards_the_goal_and_succeeds_there() {
         let w = world();
+        let l = lattice();
         let mut drive = Drive::new(&BehaviorGoal::Approach {
             goal: goal(5.0, 0.0),
             clearance: 0.3,
@@ -413,18 +544,20 @@ mod tests {
         })
         .expect("navigation goal");
         let now = Instant::now();
-        let Step::Drive { twist, .. } = drive.step(&input(&w, Some(Pose2::default()), now)) else {
+        let Step::Drive { twist, .. } = drive.step(&input(&w, &l, Some(Pose2::default()), now))
+        else {
             panic!("drives")
         };
         assert!(twist.v > 0.0);
         assert!(!drive.path().is_empty());
-        let at = drive.step(&input(&w, Some(Pose2::new(4.8, 0.0, 0.0)), now));
+        let at = drive.step(&input(&w, &l, Some(Pose2::new(4.8, 0.0, 0.0)), now));
         assert_eq!(at, Step::Succeeded(String::new()));
     }
 
     #[test]
     fn covert_mode_drives_slower() {
         let w = world();
+        let l = lattice();
         let now = Instant::now();
         let speed = |mode| {
             let mut d = Drive::new(&BehaviorGoal::Approach {
@@ -433,10 +566,17 @@ mod tests {
                 mode,
             })
             .expect("navigation goal");
-            match d.step(&input(&w, Some(Pose2::default()), now)) {
-                Step::Drive { twist, .. } => twist.v,
-                other => panic!("{other:?}"),
+            // Two seconds of driving from rest, accelerating as the base allows.
+            let mut twist = Twist2::default();
+            for _ in 0..20 {
+                let mut i = input(&w, &l, Some(Pose2::default()), now);
+                i.twist = twist;
+                match d.step(&i) {
+                    Step::Drive { twist: t, .. } => twist = t,
+                    other => panic!("{other:?}"),
+                }
             }
+            twist.v
         };
         assert!(speed(NavMode::Covert) < speed(NavMode::Normal));
     }
@@ -444,6 +584,7 @@ mod tests {
     #[test]
     fn without_odometry_the_drive_aborts_in_words() {
         let w = world();
+        let l = lattice();
         let mut drive = Drive::new(&BehaviorGoal::Approach {
             goal: goal(5.0, 0.0),
             clearance: 0.3,
@@ -452,10 +593,11 @@ mod tests {
         .expect("navigation goal");
         let now = Instant::now();
         assert!(matches!(
-            drive.step(&input(&w, None, now)),
+            drive.step(&input(&w, &l, None, now)),
             Step::Drive { .. }
         ));
-        let Step::Aborted(why) = drive.step(&input(&w, None, now + Duration::from_secs(6))) else {
+        let Step::Aborted(why) = drive.step(&input(&w, &l, None, now + Duration::from_secs(6)))
+        else {
             panic!("aborts")
         };
         assert!(why.contains("no odometry"), "{why}");

@@ -17,8 +17,9 @@ use zenoh::Session;
 
 use super::drive::{Drive, NavInput, Step};
 use super::server::{Incoming, ServerIo};
-use crate::control::Tracker;
 use crate::feed;
+use crate::grid::RESOLUTION;
+use crate::lattice::Lattice;
 use crate::mirror::WorldMirror;
 
 /// The path being followed, shared with the agent for the robot's state.
@@ -33,6 +34,8 @@ pub struct NavConfig {
 }
 
 const FEEDBACK_EVERY: Duration = Duration::from_secs(1);
+/// The tightest turn the global planner plans, 1/m (paper §3.3.3).
+pub const MAX_CURVATURE: f64 = 0.4;
 
 pub async fn run(
     session: Session,
@@ -54,13 +57,10 @@ pub async fn run(
         .declare_subscriber(&changes_key)
         .await
         .map_err(wire::zenoh_err(&changes_key))?;
-    let tracker = Tracker {
-        lookahead: 0.8,
-        max_speed: config.limits.max_speed,
-        max_turn_rate: config.limits.max_turn_rate,
-    };
+    // Built once: the motion primitives for 0.2 m cells and curvature at most 0.4 1/m.
+    let lattice = Arc::new(Lattice::new(RESOLUTION, MAX_CURVATURE));
     let mut world = WorldMirror::default();
-    let (mut pose, mut speed) = (None, 0.0);
+    let (mut pose, mut twist) = (None, Twist2::default());
     let mut active: Option<(Uuid, Drive)> = None;
     let mut last_feedback = Instant::now();
     let mut tick = tokio::time::interval(config.tick);
@@ -104,7 +104,7 @@ pub async fn run(
                 let Ok(sample) = sample else { break };
                 if let Some(odom) = wire::decode_sample::<Odometry>(&sample, &counters) {
                     pose = Some(odom.pose);
-                    speed = odom.twist.v.abs();
+                    twist = odom.twist;
                 }
             }
             sample = changes.recv_async() => {
@@ -120,7 +120,7 @@ pub async fn run(
             }
             _ = tick.tick() => {
                 let Some((id, drive)) = active.as_mut() else { continue };
-                let input = NavInput { now: Instant::now(), pose, speed, world: &world, radius: config.limits.radius, tracker };
+                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice };
                 let step = drive.step(&input);
                 set_path(drive.path());
                 let id = *id;
