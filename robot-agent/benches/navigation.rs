@@ -11,8 +11,9 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use robot_agent::arastar::{AraStar, Costmap};
+use robot_agent::field::DistanceField;
 use robot_agent::lattice::Lattice;
-use robot_agent::mpc::{DistanceField, Mpc, MpcConfig};
+use robot_agent::mpc::{Mpc, MpcConfig};
 use schemas::common::{Platform, Pose2, Twist2, Vec2};
 
 /// 100 m × 100 m at 0.2 m: two long walls with gaps and 300 scattered 1 m boxes, inflated by

@@ -26,6 +26,8 @@ use crate::conditions::{ConditionError, Conditions};
 use crate::domain::{AgentDomain, DomainError, Library};
 use crate::executor::Executor;
 use crate::feed;
+use crate::localise::Localiser;
+use crate::perception::{self, SharedLocaliser};
 
 #[derive(Debug, Clone)]
 pub struct AgentConfig {
@@ -162,7 +164,16 @@ pub async fn run(
     // The behavior servers run beside the executor and stop with it.
     let servers = shutdown.child();
     let path: SharedPath = Arc::new(Mutex::new(Vec::new()));
+    let localiser: SharedLocaliser = Arc::new(Mutex::new(Localiser::new()));
     let mut behaviors = tokio::task::JoinSet::new();
+    behaviors.spawn(perception::run(
+        session.clone(),
+        keys.clone(),
+        name.clone(),
+        localiser.clone(),
+        counters.clone(),
+        servers.clone(),
+    ));
     behaviors.spawn(navigation::run(
         session.clone(),
         NavConfig {
@@ -172,6 +183,7 @@ pub async fn run(
             tick: config.tick,
         },
         path.clone(),
+        localiser.clone(),
         counters.clone(),
         servers.clone(),
     ));
@@ -199,7 +211,7 @@ pub async fn run(
         .declare_queryable(&cmd_key)
         .await
         .map_err(wire::zenoh_err(&cmd_key))?;
-    let odom_key = keys.sim_odom(&name);
+    let odom_key = keys.robot_pose(&name);
     let odometry = session
         .declare_subscriber(&odom_key)
         .await

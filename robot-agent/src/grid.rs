@@ -203,6 +203,31 @@ impl Grid {
         grid
     }
 
+    /// Blocks the cells within `inflation` of any of `points` (obstacles the robot's own
+    /// scans found), except within `keep_clear` of `clear_around` (the goal's own body).
+    pub fn block_points(
+        &mut self,
+        points: &[Vec2],
+        inflation: f64,
+        clear_around: Option<(Vec2, f64)>,
+    ) {
+        let reach = (inflation / RESOLUTION).ceil() as i32;
+        for p in points {
+            if clear_around.is_some_and(|(c, r)| p.distance(c) <= r) {
+                continue;
+            }
+            let c = self.cell(*p);
+            for dy in -reach..=reach {
+                for dx in -reach..=reach {
+                    let n = (c.0 + dx, c.1 + dy);
+                    if self.in_bounds(n) && self.centre(n).distance(*p) <= inflation {
+                        self.blocked[(n.1 * self.width + n.0) as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+
     /// Width and height in cells.
     pub fn size(&self) -> (i32, i32) {
         (self.width, self.height)

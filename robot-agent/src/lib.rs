@@ -12,6 +12,10 @@
 //! - [`mission`]: action symbols → goal conditions, and the robot's sentences about them.
 //! - [`executor`]: commands ("instead", "after that", "stop", "go covertly") and ticks.
 //! - [`behaviors`]: the behavior servers (navigation, description) over Zenoh.
+//! - [`localise`], [`perception`]: localisation from odometry and range scans against the
+//!   world model and the robot's own occupancy grid; sensor data republished in the map frame.
+//! - [`lattice`], [`arastar`], [`mpc`], [`field`]: the state lattice, anytime ARA* from the
+//!   goal back to the robot, model-predictive tracking, distance fields.
 //! - [`mirror`], [`feed`]: the agent's copy of the world model and its change feed.
 //! - [`grid`], [`planner`], [`control`]: occupancy grid from world-model obstacles, A* with
 //!   shortcutting, pure-pursuit tracking.
@@ -33,12 +37,15 @@ pub mod dispatch;
 pub mod domain;
 pub mod executor;
 pub mod feed;
+pub mod field;
 pub mod grid;
 pub mod lattice;
+pub mod localise;
 pub mod mirror;
 pub mod mission;
 pub mod mpc;
 pub mod pabt;
+pub mod perception;
 pub mod planner;
 
 pub use agent::{AgentConfig, AgentError, run};

@@ -12,7 +12,7 @@
 
 use schemas::common::{Pose2, Twist2, Vec2};
 
-use crate::arastar::Costmap;
+use crate::field::DistanceField;
 use crate::grid::closest_on_segment;
 
 /// Knots of the control parameterisation.
@@ -46,73 +46,6 @@ impl MpcConfig {
             clearance: 0.4,
             iterations: 12,
         }
-    }
-}
-
-/// Distance from each cell to the nearest blocked cell of a costmap, m.
-#[derive(Debug, Clone)]
-pub struct DistanceField {
-    origin: Vec2,
-    width: i32,
-    height: i32,
-    resolution: f64,
-    distance: Vec<f32>,
-}
-
-impl DistanceField {
-    /// Two-pass chamfer distance transform of the costmap's blocked cells.
-    pub fn new(map: &Costmap) -> Self {
-        let (w, h) = (map.width, map.height);
-        let far = 1e6f32;
-        let mut d: Vec<f32> = map
-            .cost
-            .iter()
-            .map(|c| if c.is_finite() { far } else { 0.0 })
-            .collect();
-        let idx = |x: i32, y: i32| (y * w + x) as usize;
-        let (a, b) = (1.0f32, std::f32::consts::SQRT_2);
-        for y in 0..h {
-            for x in 0..w {
-                let mut v = d[idx(x, y)];
-                for (dx, dy, c) in [(-1, 0, a), (0, -1, a), (-1, -1, b), (1, -1, b)] {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx >= 0 && ny >= 0 && nx < w {
-                        v = v.min(d[idx(nx, ny)] + c);
-                    }
-                }
-                d[idx(x, y)] = v;
-            }
-        }
-        for y in (0..h).rev() {
-            for x in (0..w).rev() {
-                let mut v = d[idx(x, y)];
-                for (dx, dy, c) in [(1, 0, a), (0, 1, a), (1, 1, b), (-1, 1, b)] {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx >= 0 && nx < w && ny < h {
-                        v = v.min(d[idx(nx, ny)] + c);
-                    }
-                }
-                d[idx(x, y)] = v;
-            }
-        }
-        let res = map.resolution as f32;
-        Self {
-            origin: map.origin,
-            width: w,
-            height: h,
-            resolution: map.resolution,
-            distance: d.into_iter().map(|v| v * res).collect(),
-        }
-    }
-
-    /// Distance to the nearest obstacle at `p`; 0 outside the map.
-    pub fn at(&self, p: Vec2) -> f64 {
-        let x = ((p.x - self.origin.x) / self.resolution).floor() as i32;
-        let y = ((p.y - self.origin.y) / self.resolution).floor() as i32;
-        if x < 0 || y < 0 || x >= self.width || y >= self.height {
-            return 0.0;
-        }
-        f64::from(self.distance[(y * self.width + x) as usize])
     }
 }
 
@@ -449,6 +382,7 @@ fn limit(from: f64, to: f64, by: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arastar::Costmap;
     use schemas::common::Platform;
 
     fn open_field() -> (Costmap, DistanceField) {

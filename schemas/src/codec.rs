@@ -163,6 +163,7 @@ messages! {
     sim::GroundTruth = 23,
     sim::TruthQuery = 24,
     sim::LidarFrame = 25,
+    sim::LaserScan = 26,
     mission::RobotCommand = 40,
     mission::CommandAck = 41,
     mission::MissionEvent = 42,

@@ -119,6 +119,27 @@ impl Keys {
     }
 
     /// Camera detections of one robot (`Detections`).
+    /// The simulator's raw camera frames, in the robot's odometry frame.
+    pub fn sim_camera(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/sim/camera", self.fleet)
+    }
+
+    /// The simulator's raw lidar people clusters, in the robot's odometry frame.
+    pub fn sim_people(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/sim/people", self.fleet)
+    }
+
+    /// The simulator's 360° range scans (`LaserScan`).
+    pub fn sim_scan(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/sim/scan", self.fleet)
+    }
+
+    /// The robot's localised pose (`Odometry` in the map frame), from its agent.
+    pub fn robot_pose(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/pose", self.fleet)
+    }
+
+    /// Camera frames in the map frame, as the robot's agent localised them.
     pub fn detections(&self, robot: &str) -> String {
         format!("fleet/{}/robot/{robot}/detections", self.fleet)
     }

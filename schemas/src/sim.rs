@@ -52,6 +52,22 @@ pub struct LidarFrame {
     pub points: Vec<Vec2>,
 }
 
+/// One sweep of a robot's 360° planar range scanner (paper §3.1.2), as the simulator's
+/// driver publishes it: ranges counter-clockwise from `angle_min` in the robot's frame, and
+/// the wheel-odometry pose at the sweep. A beam with no return within `max_range` reads
+/// `f32::INFINITY`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaserScan {
+    pub robot: String,
+    pub sim_time_ms: u64,
+    /// Wheel-odometry pose at the sweep (odometry frame).
+    pub odom_pose: Pose2,
+    pub angle_min: f32,
+    pub angle_increment: f32,
+    pub max_range: f32,
+    pub ranges: Vec<f32>,
+}
+
 /// Everything one camera frame of one robot saw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Detections {

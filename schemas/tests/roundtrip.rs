@@ -228,6 +228,15 @@ fn sim_messages_roundtrip() {
         }],
     });
     roundtrip(TruthQuery);
+    roundtrip(LaserScan {
+        robot: "husky".into(),
+        sim_time_ms: 7,
+        odom_pose: Pose2::new(1.0, 2.0, 0.5),
+        angle_min: -3.1,
+        angle_increment: 0.0175,
+        max_range: 20.0,
+        ranges: vec![1.5, f32::INFINITY, 19.9],
+    });
     roundtrip(GroundTruth {
         scenario: "one-cone".into(),
         sim_time_ms: 10,

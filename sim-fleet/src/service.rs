@@ -115,9 +115,9 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                 let (odometry, frames) = {
                     let mut w = lock(&world);
                     w.step(config.step_ms);
-                    let odometry: Vec<_> = w.robots.iter().map(|r| (r.name.clone(), sensors.odometry(r, w.time_ms))).collect();
+                    let odometry: Vec<_> = w.robots.iter().enumerate().map(|(i, r)| (r.name.clone(), sensors.odometry(i, r, w.time_ms))).collect();
                     let frames: Vec<_> = if step.is_multiple_of(config.camera_every) {
-                        (0..w.robots.len()).map(|i| (sensors.camera_frame(&w, i, odometry[i].1.pose), sensors.lidar_frame(&w, i, odometry[i].1.pose))).collect()
+                        (0..w.robots.len()).map(|i| (sensors.camera_frame(&w, i, odometry[i].1.pose), sensors.lidar_frame(&w, i, odometry[i].1.pose), sensors.laser_scan(&w, i, odometry[i].1.pose))).collect()
                     } else {
                         Vec::new()
                     };
@@ -128,13 +128,17 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                         tracing::warn!("odometry: {e}");
                     }
                 }
-                for (frame, sweep) in &frames {
-                    if let Err(e) = wire::put(&session, &keys.detections(&frame.robot), frame).await {
-                        tracing::warn!("detections: {e}");
+                // Raw sensor data in each robot's odometry frame: its agent localises them.
+                for (frame, sweep, scan) in &frames {
+                    if let Err(e) = wire::put(&session, &keys.sim_camera(&frame.robot), frame).await {
+                        tracing::warn!("camera: {e}");
+                    }
+                    if let Err(e) = wire::put(&session, &keys.sim_scan(&scan.robot), scan).await {
+                        tracing::warn!("scan: {e}");
                     }
                     // People only ever show up here when the scenario has some.
                     if !sweep.points.is_empty()
-                        && let Err(e) = wire::put(&session, &keys.lidar(&sweep.robot), sweep).await
+                        && let Err(e) = wire::put(&session, &keys.sim_people(&sweep.robot), sweep).await
                     {
                         tracing::warn!("lidar: {e}");
                     }

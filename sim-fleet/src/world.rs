@@ -4,6 +4,7 @@
 //! stream, which makes a run reproducible from its seed and its command log.
 
 use parry2d::math::{Pose, Vector};
+use parry2d::query::RayCast;
 use parry2d::shape::{Ball, Cuboid, Polyline};
 use schemas::common::{Platform, PlatformLimits, Pose2, Twist2, Vec2};
 use schemas::sim::{GroundTruth, TrueObject, TrueRobot};
@@ -78,6 +79,38 @@ impl Obstacles {
             }
         }
         None
+    }
+}
+
+impl Obstacles {
+    /// Distance along the ray from `origin` at `angle` to the first obstacle surface, within
+    /// `max` metres.
+    pub fn cast_ray(&self, origin: Vec2, angle: f64, max: f64) -> Option<f64> {
+        let ray = parry2d::query::Ray::new(
+            vector(origin),
+            Vector::new(angle.cos() as f32, angle.sin() as f32),
+        );
+        let mut best: Option<f32> = None;
+        let reach = max as f32;
+        for (_, pose, cuboid) in &self.boxes {
+            // Boxes beyond the range cannot be hit; skip the exact test.
+            let centre = pose.translation;
+            let extent = cuboid.half_extents.length();
+            if (centre - vector(origin)).length() - extent > reach {
+                continue;
+            }
+            if let Some(t) = cuboid.cast_ray(pose, &ray, best.unwrap_or(reach), true) {
+                best = Some(t);
+            }
+        }
+        for (_, _, polyline) in &self.buildings {
+            if let Some(t) =
+                polyline.cast_ray(&Pose::identity(), &ray, best.unwrap_or(reach), false)
+            {
+                best = Some(t);
+            }
+        }
+        best.map(f64::from)
     }
 }
 

@@ -38,7 +38,7 @@ pub async fn run(
         .declare_subscriber(&det_key)
         .await
         .map_err(wire::zenoh_err(&det_key))?;
-    let odom_key = keys.sim_odom(&robot);
+    let odom_key = keys.robot_pose(&robot);
     let odometry = session
         .declare_subscriber(&odom_key)
         .await

@@ -14,11 +14,12 @@ use std::sync::Arc;
 
 use crate::arastar::{AraStar, Costmap};
 use crate::control::Tracker;
+use crate::field::DistanceField;
 use crate::grid::{Grid, approach_point, distance_to_object};
 use crate::lattice::Lattice;
 use crate::mirror::WorldMirror;
 use crate::mission::{ARRIVE_AT_POINT, PLANNING_MARGIN};
-use crate::mpc::{DistanceField, Mpc, MpcConfig};
+use crate::mpc::{Mpc, MpcConfig};
 use crate::planner::plan;
 
 /// What the behavior knows this tick.
@@ -30,6 +31,8 @@ pub struct NavInput<'a> {
     pub world: &'a WorldMirror,
     pub limits: PlatformLimits,
     pub lattice: &'a Arc<Lattice>,
+    /// Obstacles the robot's own scans found near it (centres of occupied cells).
+    pub occupied: &'a [Vec2],
 }
 
 impl NavInput<'_> {
@@ -233,6 +236,13 @@ impl Drive {
         let (distance, arrived) = self.distance(input, pose);
         if arrived {
             self.path = None;
+            // At an object, face it: the camera and the arm look ahead.
+            if let Some(turn) = self.facing_turn(input, pose) {
+                return Step::Drive {
+                    twist: Twist2 { v: 0.0, w: turn },
+                    remaining: Some(0.0),
+                };
+            }
             return Step::Succeeded(String::new());
         }
         let (best, since) = *self.progress.get_or_insert((distance, input.now));
@@ -290,11 +300,13 @@ impl Drive {
         let Some((_, spec)) = &self.search else {
             return;
         };
-        let grid = Grid::build(
+        let grid = planning_grid(
+            input,
             &input.world.objects(),
             spec.ignore,
-            input.radius() + PLANNING_MARGIN,
-            &[pose.position(), spec.goal],
+            pose.position(),
+            spec.goal,
+            spec.stop_short,
         );
         let blocked = path
             .iter()
@@ -318,6 +330,22 @@ impl Drive {
             }
         };
         Step::Drive { twist, remaining }
+    }
+
+    /// The turn rate that brings an object goal in front of the robot, while it is more than
+    /// 20° off to one side; `None` when it is ahead (or the goal has no body to face).
+    fn facing_turn(&self, input: &NavInput<'_>, pose: Pose2) -> Option<f64> {
+        let Target::Object { goal, .. } = &self.target else {
+            return None;
+        };
+        let object = input.world.get(goal.object);
+        if !matches!(object.map(|o| &o.geometry), Some(Geometry::Box { .. })) {
+            return None;
+        }
+        let centre = object.map_or(goal.position, |o| o.pose.position());
+        let local = pose.to_local(centre);
+        let bearing = local.y.atan2(local.x);
+        (bearing.abs() > 0.35).then(|| (0.6 * input.limits.max_turn_rate).copysign(bearing))
     }
 
     /// Distance still to go, and whether the goal is reached.
@@ -372,11 +400,13 @@ impl Drive {
             }
             Target::Follow { .. } | Target::Hold => return Ok(()),
         };
-        let grid = Grid::build(
+        let grid = planning_grid(
+            input,
             &objects,
             ignore,
-            input.radius() + PLANNING_MARGIN,
-            &[pose.position(), goal_point],
+            pose.position(),
+            goal_point,
+            stop_short,
         );
         let costmap = Costmap::from_grid(&grid);
         let mut search = AraStar::new(Arc::clone(input.lattice), costmap, goal_point)
@@ -455,6 +485,24 @@ impl Drive {
     }
 }
 
+/// The occupancy grid a plan is made on: the world model's obstacles and the robot's own
+/// scans, inflated by the robot's radius and margin. The goal's body is no obstacle when
+/// driving up to it, in the world model (`ignore`) nor in the scans (cells around the goal).
+fn planning_grid(
+    input: &NavInput<'_>,
+    objects: &[schemas::world::WorldObject],
+    ignore: Option<uuid::Uuid>,
+    from: Vec2,
+    goal: Vec2,
+    stop_short: f64,
+) -> Grid {
+    let inflation = input.radius() + PLANNING_MARGIN;
+    let mut grid = Grid::build(objects, ignore, inflation, &[from, goal]);
+    let keep_clear = ignore.map(|_| (goal, stop_short + 0.3));
+    grid.block_points(input.occupied, inflation, keep_clear);
+    grid
+}
+
 fn idle() -> Step {
     Step::Drive {
         twist: Twist2::default(),
@@ -515,6 +563,7 @@ mod tests {
             world,
             limits: schemas::common::Platform::Husky.limits(),
             lattice,
+            occupied: &[],
         }
     }
 

@@ -21,6 +21,7 @@ use crate::feed;
 use crate::grid::RESOLUTION;
 use crate::lattice::Lattice;
 use crate::mirror::WorldMirror;
+use crate::perception::{self, SharedLocaliser};
 
 /// The path being followed, shared with the agent for the robot's state.
 pub type SharedPath = Arc<Mutex<Vec<Vec2>>>;
@@ -34,6 +35,9 @@ pub struct NavConfig {
 }
 
 const FEEDBACK_EVERY: Duration = Duration::from_secs(1);
+/// How far around the robot its own scans count as obstacles for planning, m.
+const OWN_MAP_RADIUS: f64 = 25.0;
+
 /// The tightest turn the global planner plans, 1/m (paper §3.3.3).
 pub const MAX_CURVATURE: f64 = 0.4;
 
@@ -41,13 +45,14 @@ pub async fn run(
     session: Session,
     config: NavConfig,
     path: SharedPath,
+    localiser: SharedLocaliser,
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
     let keys = &config.keys;
     let robot = config.robot.as_str();
     let io = ServerIo::declare(&session, keys, robot, Server::Navigation, counters.clone()).await?;
-    let odom_key = keys.sim_odom(robot);
+    let odom_key = keys.robot_pose(robot);
     let odometry = session
         .declare_subscriber(&odom_key)
         .await
@@ -120,7 +125,8 @@ pub async fn run(
             }
             _ = tick.tick() => {
                 let Some((id, drive)) = active.as_mut() else { continue };
-                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice };
+                let occupied = pose.map(|p: schemas::common::Pose2| perception::lock(&localiser).map.occupied_near(p.position(), OWN_MAP_RADIUS)).unwrap_or_default();
+                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice, occupied: &occupied };
                 let step = drive.step(&input);
                 set_path(drive.path());
                 let id = *id;
