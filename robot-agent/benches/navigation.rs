@@ -115,5 +115,56 @@ fn benches(c: &mut Criterion) {
     });
 }
 
-criterion_group!(navigation, benches);
+/// Mapping and localisation of one scan in the field scenario: match against the world
+/// model's map and the robot's own grid, then add the scan to the grid.
+fn localisation(c: &mut Criterion) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/field.toml");
+    let scenario = sim_fleet::Scenario::load(std::path::Path::new(path)).expect("shipped scenario");
+    let world = sim_fleet::world::SimWorld::new(&scenario);
+    let mut sensors = sim_fleet::sensors::Sensors::new(1, Default::default());
+    let truth = world.robots[0].pose;
+    let drifted = Pose2::new(truth.x + 0.3, truth.y - 0.2, truth.yaw + 0.04);
+    let scan = sensors.laser_scan(&world, 0, drifted);
+    // The map knowledge plus every object, as the world model holds them after a while.
+    let known = scenario.map_knowledge();
+    let mut localiser = robot_agent::localise::Localiser::new();
+    for _ in 0..20 {
+        localiser.on_scan(&scan, &known);
+    }
+    c.bench_function("localise_and_map_one_scan", |b| {
+        b.iter(|| black_box(localiser.clone().on_scan(&scan, &known).accepted))
+    });
+}
+
+/// Maximum-entropy IRL of the covert planner on the shipped demonstrations.
+fn covert_training(c: &mut Criterion) {
+    #[derive(serde::Deserialize)]
+    struct File {
+        scenario: String,
+        objects: Vec<schemas::world::WorldObject>,
+        demos: Vec<Demo>,
+    }
+    #[derive(serde::Deserialize)]
+    struct Demo {
+        path: Vec<Vec2>,
+    }
+    let file: File =
+        serde_json::from_str(include_str!("../data/covert-demos.json")).expect("demos");
+    let paths: Vec<Vec<Vec2>> = file.demos.into_iter().map(|d| d.path).collect();
+    let mut group = c.benchmark_group("covert_irl");
+    group.sample_size(10);
+    group.bench_function("train_8_demonstrations_150_iterations", |b| {
+        b.iter(|| {
+            black_box(
+                robot_agent::covert::train(&file.objects, &paths, &file.scenario, 150)
+                    .expect("trains")
+                    .weights
+                    .log_likelihood,
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(navigation, benches, localisation, covert_training);
 criterion_main!(navigation);

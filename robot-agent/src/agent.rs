@@ -23,6 +23,7 @@ use crate::behaviors::description;
 use crate::behaviors::navigation::{self, NavConfig, SharedPath, send_drive};
 use crate::board::{Board, GoalState, Request};
 use crate::conditions::{ConditionError, Conditions};
+use crate::covert::{CovertError, CovertWeights};
 use crate::domain::{AgentDomain, DomainError, Library};
 use crate::executor::Executor;
 use crate::feed;
@@ -40,6 +41,8 @@ pub struct AgentConfig {
     pub state_every: Duration,
     /// The planning domain: conditions and action templates.
     pub domain: Library,
+    /// The covert planner's learned weights.
+    pub covert: CovertWeights,
 }
 
 impl AgentConfig {
@@ -48,7 +51,7 @@ impl AgentConfig {
         name: impl Into<String>,
         platform: Platform,
         keys: Keys,
-    ) -> Result<Self, DomainError> {
+    ) -> Result<Self, ConfigError> {
         Ok(Self {
             name: name.into(),
             platform,
@@ -56,8 +59,18 @@ impl AgentConfig {
             tick: Duration::from_millis(100),
             state_every: Duration::from_millis(200),
             domain: Library::shipped()?,
+            covert: CovertWeights::shipped()?,
         })
     }
+}
+
+/// A shipped data file of the agent that does not load.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+    #[error(transparent)]
+    Covert(#[from] CovertError),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -181,6 +194,7 @@ pub async fn run(
             keys: keys.clone(),
             limits,
             tick: config.tick,
+            covert: config.covert.clone(),
         },
         path.clone(),
         localiser.clone(),

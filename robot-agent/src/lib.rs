@@ -32,6 +32,7 @@ pub mod board;
 pub mod bt;
 pub mod conditions;
 pub mod control;
+pub mod covert;
 pub mod describe;
 pub mod dispatch;
 pub mod domain;
@@ -48,4 +49,4 @@ pub mod pabt;
 pub mod perception;
 pub mod planner;
 
-pub use agent::{AgentConfig, AgentError, run};
+pub use agent::{AgentConfig, AgentError, ConfigError, run};

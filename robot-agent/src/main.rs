@@ -1,5 +1,8 @@
 //! `robot-agent`: one robot's agent as its own process.
 
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
 use clap::Parser;
 use fleet_net::{Mode, NetArgs, Shutdown};
 use robot_agent::AgentConfig;
@@ -7,17 +10,23 @@ use schemas::common::Platform;
 
 /// Runs one robot: takes grounded commands, plans and executes missions, reports back.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
-    /// The robot's name, as operators address it (and as the scenario names it).
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// The robot's name, as operators address it (and as the scenario names it). Required
+    /// to run the agent.
     #[arg(long)]
-    name: String,
-    /// Platform: husky, husky-ur5 or roman.
+    name: Option<String>,
+    /// Platform: husky, husky-ur5 or roman. Required to run the agent.
     #[arg(long, value_parser = parse_platform)]
-    platform: Platform,
+    platform: Option<Platform>,
     /// Planning domain file (conditions and action templates); the shipped one by default.
     #[arg(long)]
     domain: Option<std::path::PathBuf>,
+    /// Covert planner weights (from `train-covert`); the shipped ones by default.
+    #[arg(long)]
+    covert: Option<std::path::PathBuf>,
     #[command(flatten)]
     net: NetArgs,
 }
@@ -27,19 +36,97 @@ fn parse_platform(s: &str) -> Result<Platform, String> {
         .ok_or_else(|| format!("unknown platform {s:?}: expected husky, husky-ur5 or roman"))
 }
 
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Learns the covert planner's weights from recorded demonstrations (maximum-entropy
+    /// inverse optimal control) and writes them where the agent loads them from.
+    TrainCovert {
+        /// Demonstrations, as `sim-fleet demonstrate` records them.
+        #[arg(long, default_value = "robot-agent/data/covert-demos.json")]
+        demos: PathBuf,
+        #[arg(long, default_value = "robot-agent/data/covert.toml")]
+        output: PathBuf,
+        /// Gradient steps.
+        #[arg(long, default_value_t = 150)]
+        iterations: usize,
+    },
+}
+
+/// The demonstrations file of `sim-fleet demonstrate`.
+#[derive(Debug, serde::Deserialize)]
+struct Demonstrations {
+    scenario: String,
+    objects: Vec<schemas::world::WorldObject>,
+    demos: Vec<Demo>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Demo {
+    path: Vec<schemas::common::Vec2>,
+}
+
+fn train_covert(demos: &Path, output: &Path, iterations: usize) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(demos).with_context(|| format!("reading {}", demos.display()))?;
+    let file: Demonstrations = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a demonstrations file", demos.display()))?;
+    let paths: Vec<Vec<schemas::common::Vec2>> = file.demos.into_iter().map(|d| d.path).collect();
+    let report = robot_agent::covert::train(&file.objects, &paths, &file.scenario, iterations)?;
+    let text = toml::to_string(&report.weights)?;
+    std::fs::write(
+        output,
+        format!(
+            "# Covert planner weights, learned by `robot-agent train-covert` from {}.\n{text}",
+            demos.display()
+        ),
+    )
+    .with_context(|| format!("writing {}", output.display()))?;
+    println!(
+        "trained on {} demonstrations in {:.2} s ({} iterations, log-likelihood per step {:.3}); weights written to {}",
+        report.weights.demonstrations,
+        report.elapsed.as_secs_f64(),
+        report.weights.iterations,
+        report.weights.log_likelihood,
+        output.display()
+    );
+    for (name, w) in report.weights.features.iter().zip(&report.weights.weights) {
+        println!("  {name:>14} {w:+.3}");
+    }
+    Ok(())
+}
+
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
-    if !schemas::keys::valid_name(&cli.name) {
+    if let Some(Command::TrainCovert {
+        demos,
+        output,
+        iterations,
+    }) = &cli.command
+    {
+        return train_covert(demos, output, *iterations);
+    }
+    let (Some(name), Some(platform)) = (cli.name.clone(), cli.platform) else {
+        use clap::CommandFactory;
+        Cli::command()
+            .error(
+                clap::error::ErrorKind::MissingRequiredArgument,
+                "running the agent needs --name NAME and --platform husky|husky-ur5|roman",
+            )
+            .exit();
+    };
+    if !schemas::keys::valid_name(&name) {
         anyhow::bail!(
-            "robot name {:?} cannot be part of a key expression (no spaces, '/', '*', '$', '?', '#', '@')",
-            cli.name
+            "robot name {name:?} cannot be part of a key expression (no spaces, '/', '*', '$', '?', '#', '@')"
         );
     }
-    let mut config = AgentConfig::new(cli.name, cli.platform, cli.net.keys())?;
+    let mut config = AgentConfig::new(name, platform, cli.net.keys())?;
     if let Some(path) = &cli.domain {
         config.domain = robot_agent::domain::Library::load(path)?;
+    }
+    if let Some(path) = &cli.covert {
+        config.covert = robot_agent::covert::CovertWeights::load(path)?;
     }
     tracing::info!(connect = ?cli.net.connect, "joining the fleet");
     let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;

@@ -11,6 +11,7 @@
 //! The simulator is the only holder of ground truth. It shares it only through the
 //! `sim/truth` queryable, which tests and evaluations read and the fleet never does.
 
+pub mod demonstrator;
 pub mod scenario;
 pub mod sensors;
 pub mod service;

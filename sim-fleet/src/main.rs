@@ -9,8 +9,10 @@ use sim_fleet::{Scenario, SimConfig};
 
 /// Simulates a fleet's platforms, sensors and world from a scenario file.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// Scenario file (TOML, see docs/scenario.md).
     #[arg(long, default_value = "scenarios/field.toml")]
     scenario: PathBuf,
@@ -24,10 +26,52 @@ struct Cli {
     net: NetArgs,
 }
 
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Records covert-driving demonstrations (a scripted driver keeping to the road's edge)
+    /// from the first robot's start to every waypoint and back, for `robot-agent
+    /// train-covert`.
+    Demonstrate {
+        #[arg(long, default_value = "scenarios/covert.toml")]
+        scenario: PathBuf,
+        #[arg(long, default_value = "robot-agent/data/covert-demos.json")]
+        output: PathBuf,
+    },
+}
+
+fn demonstrate(scenario: &std::path::Path, output: &std::path::Path) -> anyhow::Result<()> {
+    let scenario = Scenario::load(scenario)?;
+    let start = scenario
+        .robots
+        .first()
+        .map(|r| schemas::common::Vec2::new(r.pose.get_ref().x, r.pose.get_ref().y))
+        .context("the scenario has no robot")?;
+    let mut places = Vec::new();
+    for w in &scenario.waypoints {
+        let p = schemas::common::Vec2::new(w.pose.x, w.pose.y);
+        places.push((start, p));
+        places.push((p, start));
+    }
+    let demos = sim_fleet::demonstrator::demonstrate(&scenario, &places)?;
+    let text = serde_json::to_string_pretty(&demos)?;
+    std::fs::write(output, text + "\n").with_context(|| format!("writing {}", output.display()))?;
+    let points: usize = demos.demos.iter().map(|d| d.path.len()).sum();
+    println!(
+        "{} demonstrations ({points} recorded positions) in {} written to {}",
+        demos.demos.len(),
+        demos.scenario,
+        output.display()
+    );
+    Ok(())
+}
+
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
+    if let Some(Command::Demonstrate { scenario, output }) = &cli.command {
+        return demonstrate(scenario, output);
+    }
     let scenario = Scenario::load(&cli.scenario)?;
     let mut config = SimConfig::new(scenario, cli.net.keys());
     config.speed = cli.speed;

@@ -195,3 +195,85 @@ async fn behind_the_barrel_is_its_far_side() {
     );
     f.stop().await;
 }
+
+/// Distance from `p` to the nearest road edge of the scenario.
+fn road_edge_distance(roads: &[Vec<Vec2>], p: Vec2) -> f64 {
+    roads
+        .iter()
+        .flat_map(|poly| {
+            (0..poly.len()).map(move |i| {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                p.distance(robot_agent::grid::closest_on_segment(p, a, b))
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn going_covertly_mid_mission_keeps_the_goal_and_the_road_edge() {
+    let f = fleet("covert", "covert.toml").await;
+    let scenario = sim_fleet::Scenario::load(&fleet_tests::scenario("covert.toml")).unwrap();
+    let roads: Vec<Vec<Vec2>> = scenario
+        .map_knowledge()
+        .into_iter()
+        .filter(|o| o.object_type == "road")
+        .filter_map(|o| match o.geometry {
+            Geometry::Polygon(p) => Some(p),
+            _ => None,
+        })
+        .collect();
+    let charlie = Vec2::new(30.0, 25.0);
+    let (drive, trail) = tokio::join!(f.say("husky, drive to waypoint charlie", false), async {
+        tokio::time::timeout(Duration::from_secs(30), async {
+            while pose(&f, "husky")
+                .await
+                .position()
+                .distance(Vec2::new(0.0, 0.0))
+                < 2.0
+            {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        })
+        .await
+        .expect("the robot set off");
+        let (outcome, text) = f.say("husky, go covertly", false).await;
+        assert_eq!(outcome, Outcome::Succeeded, "{text}");
+        assert!(
+            text.contains("I will carry on covertly, to the same goal."),
+            "{text}"
+        );
+        // Give the new plan a moment to bring the robot back to the edge, then follow it.
+        tokio::time::sleep(Duration::from_millis(1500)).await;
+        let mut trail = Vec::new();
+        tokio::time::timeout(Duration::from_secs(90), async {
+            loop {
+                let p = pose(&f, "husky").await.position();
+                trail.push(p);
+                if p.distance(charlie) < 1.5 {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        })
+        .await
+        .expect("the robot reached charlie");
+        trail
+    });
+    let (outcome, text) = drive;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(
+        text.contains("I reached waypoint charlie. [succeeded]"),
+        "{text}"
+    );
+    let far: Vec<(Vec2, f64)> = trail
+        .iter()
+        .filter(|p| p.distance(charlie) > 3.0)
+        .map(|p| (*p, road_edge_distance(&roads, *p)))
+        .filter(|(_, d)| *d > 2.0)
+        .collect();
+    assert!(
+        far.is_empty(),
+        "driving covertly, the robot left the road edge: {far:?}"
+    );
+    f.stop().await;
+}

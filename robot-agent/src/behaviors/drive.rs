@@ -14,6 +14,7 @@ use std::sync::Arc;
 
 use crate::arastar::{AraStar, Costmap};
 use crate::control::Tracker;
+use crate::covert::{CovertWeights, covert_costmap};
 use crate::field::DistanceField;
 use crate::grid::{Grid, approach_point, distance_to_object};
 use crate::lattice::Lattice;
@@ -33,6 +34,8 @@ pub struct NavInput<'a> {
     pub lattice: &'a Arc<Lattice>,
     /// Obstacles the robot's own scans found near it (centres of occupied cells).
     pub occupied: &'a [Vec2],
+    /// The learned covert planner's weights, for `NavMode::Covert`.
+    pub covert: &'a CovertWeights,
 }
 
 impl NavInput<'_> {
@@ -408,7 +411,11 @@ impl Drive {
             goal_point,
             stop_short,
         );
-        let costmap = Costmap::from_grid(&grid);
+        let mut costmap = Costmap::from_grid(&grid);
+        if self.mode == NavMode::Covert {
+            // Covertly: the same goal, through the terrain the learned cost prefers.
+            costmap = covert_costmap(&costmap, &objects, input.covert);
+        }
         let mut search = AraStar::new(Arc::clone(input.lattice), costmap, goal_point)
             .map_err(|e| e.to_string())?;
         let solutions = search
@@ -556,6 +563,7 @@ mod tests {
         pose: Option<Pose2>,
         now: Instant,
     ) -> NavInput<'a> {
+        let covert: &'static CovertWeights = &COVERT;
         NavInput {
             now,
             pose,
@@ -564,8 +572,12 @@ mod tests {
             limits: schemas::common::Platform::Husky.limits(),
             lattice,
             occupied: &[],
+            covert,
         }
     }
+
+    static COVERT: std::sync::LazyLock<CovertWeights> =
+        std::sync::LazyLock::new(|| CovertWeights::shipped().expect("shipped weights"));
 
     fn lattice() -> Arc<Lattice> {
         Arc::new(Lattice::new(0.2, 0.4))

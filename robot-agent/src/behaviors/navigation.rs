@@ -17,6 +17,7 @@ use zenoh::Session;
 
 use super::drive::{Drive, NavInput, Step};
 use super::server::{Incoming, ServerIo};
+use crate::covert::CovertWeights;
 use crate::feed;
 use crate::grid::RESOLUTION;
 use crate::lattice::Lattice;
@@ -32,6 +33,8 @@ pub struct NavConfig {
     pub keys: Keys,
     pub limits: PlatformLimits,
     pub tick: Duration,
+    /// The covert planner's learned weights.
+    pub covert: CovertWeights,
 }
 
 const FEEDBACK_EVERY: Duration = Duration::from_secs(1);
@@ -64,6 +67,7 @@ pub async fn run(
         .map_err(wire::zenoh_err(&changes_key))?;
     // Built once: the motion primitives for 0.2 m cells and curvature at most 0.4 1/m.
     let lattice = Arc::new(Lattice::new(RESOLUTION, MAX_CURVATURE));
+    let covert = config.covert.clone();
     let mut world = WorldMirror::default();
     let (mut pose, mut twist) = (None, Twist2::default());
     let mut active: Option<(Uuid, Drive)> = None;
@@ -126,7 +130,7 @@ pub async fn run(
             _ = tick.tick() => {
                 let Some((id, drive)) = active.as_mut() else { continue };
                 let occupied = pose.map(|p: schemas::common::Pose2| perception::lock(&localiser).map.occupied_near(p.position(), OWN_MAP_RADIUS)).unwrap_or_default();
-                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice, occupied: &occupied };
+                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice, occupied: &occupied, covert: &covert };
                 let step = drive.step(&input);
                 set_path(drive.path());
                 let id = *id;
