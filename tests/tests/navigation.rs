@@ -277,3 +277,49 @@ async fn going_covertly_mid_mission_keeps_the_goal_and_the_road_edge() {
     );
     f.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn follow_me_keeps_its_distance_and_stops_when_the_person_stops() {
+    let f = fleet("follow", "follow.toml").await;
+    f.wait_for("person", 1).await;
+    let (follow, gaps) = tokio::join!(f.say("husky, follow me", false), async {
+        // While following, sample the gap between the robot and the person in the truth.
+        let mut gaps = Vec::new();
+        tokio::time::timeout(Duration::from_secs(80), async {
+            loop {
+                let t = truth(&f).await;
+                let robot = t.robots[0].pose.position();
+                let person = t.people[0].pose.position();
+                gaps.push((robot, person, robot.distance(person)));
+                if person.x > 33.0 && gaps.len() > 10 {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(100)).await;
+            }
+        })
+        .await
+        .expect("the person reached the end of their walk");
+        gaps
+    });
+    let (outcome, text) = follow;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(
+        text.contains("I stopped following you. [succeeded]"),
+        "{text}"
+    );
+    // Never closer than a safe distance; kept up while they walked.
+    let closest = gaps.iter().map(|g| g.2).fold(f64::INFINITY, f64::min);
+    assert!(
+        closest > 1.0,
+        "came within {closest:.2} m of the person: {gaps:?}"
+    );
+    let end = pose(&f, "husky").await.position();
+    let person = truth(&f).await.people[0].pose.position();
+    let gap = end.distance(person);
+    assert!(
+        (1.0..=3.5).contains(&gap),
+        "stopped {gap:.2} m from the person"
+    );
+    assert!(end.x > 25.0, "the robot followed down the road: {end:?}");
+    f.stop().await;
+}

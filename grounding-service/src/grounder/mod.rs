@@ -506,20 +506,12 @@ impl ParseGrounder {
             }
             let goal = match &a.target {
                 Some(Target::Thing(i)) => Some(goal_of(world, *i, a.phrase.as_deref())),
-                Some(Target::Speaker) => match world
-                    .things
-                    .iter()
-                    .position(|t| t.label.as_deref() == Some(world.speaker.as_str()))
-                {
-                    Some(i) => Some(Goal {
+                Some(Target::Speaker) => match speaker_thing(world) {
+                    Ok(i) => Some(Goal {
                         phrase: "you".into(),
                         ..goal_of(world, i, None)
                     }),
-                    None => {
-                        return Err(Grounding::NoReferent {
-                            text: "I can't see you: I don't know where you are.".into(),
-                        });
-                    }
+                    Err(text) => return Err(Grounding::NoReferent { text }),
                 },
                 Some(Target::Robot) => {
                     return Err(Grounding::NoReferent {
@@ -630,6 +622,33 @@ impl ParseGrounder {
             facts: out,
             summary: words.join("; "),
         })
+    }
+}
+
+/// The thing that is the speaker: the one named after them, or else the only person in the
+/// world model (an operator in the field who says "follow me" is the person the robot sees).
+fn speaker_thing(world: &GroundingWorld) -> Result<usize, String> {
+    if let Some(i) = world
+        .things
+        .iter()
+        .position(|t| t.label.as_deref() == Some(world.speaker.as_str()))
+    {
+        return Ok(i);
+    }
+    let people: Vec<usize> = world
+        .things
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.category == schemas::world::Category::Person)
+        .map(|(i, _)| i)
+        .collect();
+    match people.as_slice() {
+        [one] => Ok(*one),
+        [] => Err("I can't see you: I don't know where you are.".into()),
+        many => Err(format!(
+            "I see {} people and don't know which of them you are.",
+            many.len()
+        )),
     }
 }
 
