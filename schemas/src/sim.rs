@@ -25,13 +25,14 @@ pub struct Odometry {
     pub battery: f32,
 }
 
-/// One object seen by a robot's camera, already in the map frame.
+/// One object seen by a robot's camera: in the robot's odometry frame on `sim/camera`, in the
+/// map frame (as the robot localised itself) on `detections`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
     pub object_type: String,
     pub subtype: Option<String>,
     pub color: Option<String>,
-    /// Estimated position, map frame.
+    /// Estimated position (odometry or map frame, as the key says).
     pub position: Vec2,
     /// Estimated footprint (length, width), if the object has one.
     pub size: Option<Vec2>,

@@ -5,7 +5,10 @@
 //!   the map knowledge (regions, waypoints, known objects) a scenario hands the world model.
 //! - [`world`]: [`world::SimWorld`], the true state, stepped by differential-drive kinematics
 //!   with acceleration limits, a command watchdog and collisions (parry2d).
-//! - [`sensors`]: odometry and a 60°, 10 m camera with noise and misses, from one seeded stream.
+//! - [`sensors`]: drifting wheel odometry, a 60°, 10 m camera with noise and misses, a 360°
+//!   range scanner and the lidar's people clusters, each from its own seeded stream, reported
+//!   in the robot's odometry frame (the robot's agent localises them).
+//! - [`demonstrator`]: scripted covert-driving demonstrations for the covert planner.
 //! - [`service`]: [`service::run`], the world on a clock over Zenoh.
 //!
 //! The simulator is the only holder of ground truth. It shares it only through the
