@@ -111,8 +111,11 @@ async fn drive_to_the_cone_across_processes() -> anyhow::Result<()> {
         .iter()
         .find(|o| o.id == "cone-1")
         .expect("cone in the truth");
+    // Arrival is judged on the robot's own estimate and the world model's estimate of the
+    // cone: within 0.75 m of its surface (0.95 m of its centre), plus what localisation and
+    // the camera get wrong.
     let distance = robot.pose.position().distance(cone.pose.position());
-    assert!(distance <= 1.0, "husky ended {distance:.2} m from the cone");
+    assert!(distance <= 1.3, "husky ended {distance:.2} m from the cone");
     Ok(())
 }
 
