@@ -16,6 +16,8 @@
 //!   world model and the robot's own occupancy grid; sensor data republished in the map frame.
 //! - [`lattice`], [`arastar`], [`mpc`], [`field`]: the state lattice, anytime ARA* from the
 //!   goal back to the robot, model-predictive tracking, distance fields.
+//! - [`estimation`]: deliberate interactive estimation, HMMs over a push's force/torque.
+//! - [`covert`]: the learned covert planner's features, weights and IRL training.
 //! - [`mirror`], [`feed`]: the agent's copy of the world model and its change feed.
 //! - [`grid`], [`planner`], [`control`]: occupancy grid from world-model obstacles, A* with
 //!   shortcutting, pure-pursuit tracking.
@@ -36,6 +38,7 @@ pub mod covert;
 pub mod describe;
 pub mod dispatch;
 pub mod domain;
+pub mod estimation;
 pub mod executor;
 pub mod feed;
 pub mod field;

@@ -28,6 +28,16 @@ struct Cli {
 
 #[derive(Debug, clap::Subcommand)]
 enum Command {
+    /// Generates labelled wrist force/torque recordings of pushes against barrels, full half
+    /// of the time, for `robot-agent train-push` and `eval-push`.
+    PushData {
+        #[arg(long, default_value_t = 200)]
+        count: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        output: PathBuf,
+    },
     /// Records covert-driving demonstrations (a scripted driver keeping to the road's edge)
     /// from the first robot's start to every waypoint and back, for `robot-agent
     /// train-covert`.
@@ -69,8 +79,25 @@ fn demonstrate(scenario: &std::path::Path, output: &std::path::Path) -> anyhow::
 async fn main() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
-    if let Some(Command::Demonstrate { scenario, output }) = &cli.command {
-        return demonstrate(scenario, output);
+    match &cli.command {
+        Some(Command::Demonstrate { scenario, output }) => return demonstrate(scenario, output),
+        Some(Command::PushData {
+            count,
+            seed,
+            output,
+        }) => {
+            let pushes = sim_fleet::forcetorque::PushModel::new(*seed).dataset(*count);
+            std::fs::write(output, serde_json::to_string(&pushes)? + "\n")
+                .with_context(|| format!("writing {}", output.display()))?;
+            let full = pushes.iter().filter(|p| p.full).count();
+            println!(
+                "{count} pushes ({full} full, {} empty), seed {seed}, written to {}",
+                count - full,
+                output.display()
+            );
+            return Ok(());
+        }
+        None => {}
     }
     let scenario = Scenario::load(&cli.scenario)?;
     let mut config = SimConfig::new(scenario, cli.net.keys());

@@ -1,0 +1,139 @@
+//! The wrist force/torque sensor during a push (paper §3.3.5): what the arm feels when it
+//! pushes an object depends on what is inside it, which only the simulator knows.
+//!
+//! A push lasts 2 s at 50 Hz. The gripper closes in (no contact), touches (the force ramps
+//! with the contact's stiffness), then either the object slides (a light, empty barrel: the
+//! force peaks at static friction and falls to kinetic friction) or it does not (a full,
+//! heavy one: the force climbs to the arm's push limit and holds). An empty drum's wall gives
+//! under the gripper, so its force also ramps more softly, but an empty drum on a grippy floor
+//! can hold like a full one. Mass, friction, stiffness, the moment of contact and the contact
+//! height vary from barrel to barrel; the sensor adds noise and the odd spike.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+/// Samples per second.
+pub const RATE_HZ: f64 = 50.0;
+/// Samples in one push.
+pub const SAMPLES: usize = 100;
+/// The most the arm pushes with, N.
+const PUSH_LIMIT: f64 = 140.0;
+const G: f64 = 9.81;
+
+/// One push as the wrist sensor measured it: force (N) and torque about the wrist (N·m) per
+/// sample, with what was really inside (for training and evaluation only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PushRecord {
+    pub full: bool,
+    pub heavy: bool,
+    pub samples: Vec<[f32; 2]>,
+}
+
+/// Generates pushes; seeded so a data set is reproducible.
+pub struct PushModel {
+    rng: ChaCha8Rng,
+}
+
+fn normal(rng: &mut ChaCha8Rng, mean: f64, sd: f64) -> f64 {
+    Normal::new(mean, sd).map_or(mean, |n| n.sample(rng))
+}
+
+impl PushModel {
+    pub fn new(seed: u64) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x7075_7368),
+        }
+    }
+
+    /// One push of a barrel that is `full` (and so `heavy`) or not.
+    pub fn push(&mut self, full: bool, heavy: bool) -> PushRecord {
+        let rng = &mut self.rng;
+        // A 200 l drum: ~15 kg empty, ~150–220 kg full of water or sand.
+        let mass = if full {
+            normal(rng, 185.0, 25.0).max(90.0)
+        } else {
+            normal(rng, 16.0, 4.0).max(6.0)
+        } + if heavy && !full { 40.0 } else { 0.0 };
+        let mu_static = rng.random_range(0.45..0.75);
+        let mu_kinetic = mu_static * rng.random_range(0.55..0.8);
+        // An empty drum's wall gives under the gripper; a full one is rigid. N per second.
+        let stiffness = if full {
+            rng.random_range(420.0..700.0)
+        } else {
+            rng.random_range(220.0..480.0)
+        };
+        let contact_at = rng.random_range(0.25..0.6);
+        let lever = rng.random_range(0.18..0.32); // contact height above the wrist, m
+        let static_limit = (mu_static * mass * G).min(PUSH_LIMIT * 1.5);
+        let kinetic = mu_kinetic * mass * G;
+        let mut samples = Vec::with_capacity(SAMPLES);
+        let mut sliding = false;
+        let mut force = 0.0f64;
+        for i in 0..SAMPLES {
+            let t = i as f64 / RATE_HZ;
+            let target = if t < contact_at {
+                0.0
+            } else if sliding {
+                kinetic.min(PUSH_LIMIT)
+            } else {
+                (stiffness * (t - contact_at)).min(PUSH_LIMIT)
+            };
+            if !sliding && t >= contact_at && force >= static_limit {
+                sliding = true;
+            }
+            // The arm's compliance smooths the force.
+            force += 0.35 * (target - force);
+            let mut f = force + normal(rng, 0.0, 2.5);
+            if rng.random_bool(0.01) {
+                f += normal(rng, 0.0, 25.0);
+            }
+            let tau = force * lever + normal(rng, 0.0, 0.6);
+            samples.push([f as f32, tau as f32]);
+        }
+        PushRecord {
+            full,
+            heavy,
+            samples,
+        }
+    }
+
+    /// `count` pushes of barrels that are full (and heavy) half of the time.
+    pub fn dataset(&mut self, count: usize) -> Vec<PushRecord> {
+        (0..count)
+            .map(|_| {
+                let full = self.rng.random_bool(0.5);
+                self.push(full, full)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_barrel_resists_and_an_empty_one_slides() {
+        let mut model = PushModel::new(1);
+        let late_mean =
+            |r: &PushRecord| r.samples[80..].iter().map(|s| f64::from(s[0])).sum::<f64>() / 20.0;
+        // Usually: a light drum with a grippy floor can hold like a full one.
+        let (mut full_held, mut empty_slid) = (0, 0);
+        for _ in 0..50 {
+            full_held += usize::from(late_mean(&model.push(true, true)) > 110.0);
+            empty_slid += usize::from(late_mean(&model.push(false, false)) < 100.0);
+        }
+        assert!(full_held >= 48, "{full_held} of 50 full barrels held");
+        assert!(
+            (40..50).contains(&empty_slid),
+            "{empty_slid} of 50 empty barrels slid"
+        );
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_pushes() {
+        assert_eq!(PushModel::new(3).dataset(5), PushModel::new(3).dataset(5));
+    }
+}
