@@ -83,6 +83,9 @@ fn the_demo_runs_a_piped_script() {
         text.contains("husky: I reached the cone. [succeeded]"),
         "{text}"
     );
-    assert!(text.contains("husky: I see a cone"), "{text}");
+    assert!(
+        text.contains("husky: I see") && text.contains("cone"),
+        "{text}"
+    );
     assert!(!text.contains("comment"), "{text}");
 }

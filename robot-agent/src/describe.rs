@@ -1,46 +1,191 @@
-//! Scene description: what the robot sees now, in a sentence (a first cut of paper §3.3.6).
+//! Scene description (paper §3.3.6): what the robot sees now, in one sentence, from its
+//! recent camera frames: counts, colours, sizes that stand out, directions and closeness.
 
-use std::collections::BTreeMap;
-
-use schemas::common::Pose2;
+use schemas::common::{Pose2, Vec2};
 use schemas::sim::Detections;
 
-/// Describes the union of recent camera frames: for each class the largest count seen in any
-/// one frame (so a missed detection in one frame does not drop an object), with a direction
-/// for classes seen once.
-pub fn describe(frames: &[Detections], pose: Pose2) -> String {
-    let mut counts: BTreeMap<String, (usize, f64)> = BTreeMap::new();
+/// Within this distance two detections of one class in the recent frames are one object, m.
+const SAME_OBJECT: f64 = 0.8;
+/// Two objects this close are "next to" each other, m.
+const NEXT_TO: f64 = 1.5;
+
+/// One object in view, merged over the recent frames.
+#[derive(Debug, Clone)]
+struct Seen {
+    class: String,
+    color: Option<String>,
+    position: Vec2,
+    bearing: f64,
+    area: Option<f64>,
+}
+
+/// The objects of the recent frames, each once: detections of one class within
+/// [`SAME_OBJECT`] of each other are one object, so an object missed in one frame is kept and
+/// none is counted twice.
+fn objects_in_view(frames: &[Detections], pose: Pose2) -> Vec<Seen> {
+    let mut seen: Vec<(Seen, usize)> = Vec::new();
     for frame in frames {
-        let mut in_frame: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
         for d in &frame.detections {
-            let local = pose.to_local(d.position);
-            in_frame
-                .entry(d.object_type.as_str())
-                .or_default()
-                .push(local.y.atan2(local.x));
-        }
-        for (class, bearings) in in_frame {
-            let entry = counts.entry(class.to_string()).or_insert((0, 0.0));
-            if bearings.len() >= entry.0 {
-                *entry = (bearings.len(), bearings[0]);
+            let class = if d.is_person {
+                "person".to_string()
+            } else {
+                d.object_type.clone()
+            };
+            if let Some((s, n)) = seen
+                .iter_mut()
+                .find(|(s, _)| s.class == class && s.position.distance(d.position) <= SAME_OBJECT)
+            {
+                // Average positions: the newest frames refine the estimate.
+                let k = *n as f64;
+                s.position = Vec2::new(
+                    (s.position.x * k + d.position.x) / (k + 1.0),
+                    (s.position.y * k + d.position.y) / (k + 1.0),
+                );
+                *n += 1;
+                continue;
             }
+            let local = pose.to_local(d.position);
+            seen.push((
+                Seen {
+                    class,
+                    color: d.color.clone(),
+                    position: d.position,
+                    bearing: local.y.atan2(local.x),
+                    area: d.size.map(|s| s.x * s.y),
+                },
+                1,
+            ));
         }
     }
-    if counts.is_empty() {
+    seen.into_iter()
+        .map(|(mut s, _)| {
+            let local = pose.to_local(s.position);
+            s.bearing = local.y.atan2(local.x);
+            s
+        })
+        .collect()
+}
+
+/// Describes what the camera saw in the recent frames: per class the count, a shared colour,
+/// where they are ("on my left", "ahead"), a size when it stands out, and for a lone object
+/// the lone object of another class right next to it. Every noun names objects in view.
+pub fn describe(frames: &[Detections], pose: Pose2) -> String {
+    let objects = objects_in_view(frames, pose);
+    if objects.is_empty() {
         return "I don't see anything I recognise.".into();
     }
-    let parts: Vec<String> = counts
-        .iter()
-        .map(|(class, (n, bearing))| {
-            let word = class.replace('-', " ");
-            if *n == 1 {
-                format!("{} {word} {}", article(&word), direction(*bearing))
-            } else {
-                format!("{} {}", number(*n), plural(&word))
+    // Classes in order of their nearest member's bearing, left to right.
+    let mut classes: Vec<String> = Vec::new();
+    let mut sorted = objects.clone();
+    sorted.sort_by(|a, b| b.bearing.total_cmp(&a.bearing));
+    for o in &sorted {
+        if !classes.contains(&o.class) {
+            classes.push(o.class.clone());
+        }
+    }
+    // Each part with its direction, so a direction all parts share is said once.
+    let mut parts: Vec<(String, Option<&str>)> = Vec::new();
+    let mut mentioned_next_to: Vec<String> = Vec::new();
+    for class in &classes {
+        if mentioned_next_to.contains(class) {
+            continue;
+        }
+        let group: Vec<&Seen> = objects.iter().filter(|o| &o.class == class).collect();
+        let word = class.replace('-', " ");
+        let color = group[0]
+            .color
+            .clone()
+            .filter(|c| group.iter().all(|o| o.color.as_deref() == Some(c.as_str())));
+        let size = size_word(class, &group);
+        let adjectives: String = [size, color.as_deref()]
+            .iter()
+            .flatten()
+            .map(|a| format!("{a} "))
+            .collect();
+        let directions: Vec<&str> = group.iter().map(|o| direction(o.bearing)).collect();
+        let same_direction = directions.iter().all(|d| *d == directions[0]);
+        if group.len() == 1 {
+            let o = group[0];
+            let noun = format!("{adjectives}{word}");
+            let mut text = format!("{} {noun}", article(&noun));
+            // A lone object of another class right beside it.
+            if let Some(other) = objects.iter().find(|p| {
+                p.class != o.class
+                    && !mentioned_next_to.contains(&p.class)
+                    && objects.iter().filter(|q| q.class == p.class).count() == 1
+                    && p.position.distance(o.position) <= NEXT_TO
+                    && !parts
+                        .iter()
+                        .any(|(t, _)| t.contains(&p.class.replace('-', " ")))
+            }) {
+                let other_word = other.class.replace('-', " ");
+                text = format!(
+                    "{} {noun} next to {} {other_word}",
+                    article(&noun),
+                    article(&other_word)
+                );
+                mentioned_next_to.push(other.class.clone());
             }
-        })
-        .collect();
-    format!("I see {}.", and_list(&parts))
+            parts.push((text, Some(directions[0])));
+        } else if same_direction {
+            parts.push((
+                format!("{} {adjectives}{}", number(group.len()), plural(&word)),
+                Some(directions[0]),
+            ));
+        } else {
+            let mut where_: Vec<String> = Vec::new();
+            for d in ["on my left", "ahead", "on my right"] {
+                let n = directions.iter().filter(|x| **x == d).count();
+                if n > 0 {
+                    where_.push(format!("{} {d}", number(n)));
+                }
+            }
+            parts.push((
+                format!(
+                    "{} {adjectives}{} ({})",
+                    number(group.len()),
+                    plural(&word),
+                    and_list(&where_)
+                ),
+                None,
+            ));
+        }
+    }
+    let shared = parts[0]
+        .1
+        .filter(|d| parts.iter().all(|(_, e)| *e == Some(*d)));
+    let texts: Vec<String> = match shared {
+        Some(_) => parts.iter().map(|(t, _)| t.clone()).collect(),
+        None => parts
+            .iter()
+            .map(|(t, d)| match d {
+                Some(d) => format!("{t} {d}"),
+                None => t.clone(),
+            })
+            .collect(),
+    };
+    match shared {
+        Some(d) => format!("I see {} {d}.", and_list(&texts)),
+        None => format!("I see {}.", and_list(&texts)),
+    }
+}
+
+/// "large" or "small" when every object of a group stands out by its footprint.
+fn size_word(class: &str, group: &[&Seen]) -> Option<&'static str> {
+    if class == "person" {
+        return None;
+    }
+    let areas: Vec<f64> = group.iter().filter_map(|o| o.area).collect();
+    if areas.len() != group.len() || areas.is_empty() {
+        return None;
+    }
+    if areas.iter().all(|a| *a >= 1.5) {
+        Some("large")
+    } else if areas.iter().all(|a| *a <= 0.05) {
+        Some("small")
+    } else {
+        None
+    }
 }
 
 fn direction(bearing: f64) -> &'static str {
@@ -116,6 +261,29 @@ mod tests {
     }
 
     #[test]
+    fn each_object_is_counted_once_with_colour_and_what_is_next_to_it() {
+        let blue = |x: f64, y: f64| Detection {
+            color: Some("blue".into()),
+            ..det("barrel", x, y)
+        };
+        // The same two barrels in three frames, one missed once, seen a little apart.
+        let frames = [
+            frame(vec![blue(5.0, 2.0), blue(5.2, 3.0)]),
+            frame(vec![blue(5.05, 2.05)]),
+            frame(vec![
+                blue(4.95, 1.95),
+                blue(5.15, 3.05),
+                det("gas-can", 8.0, -0.3),
+                det("pelican-case", 8.8, 0.2),
+            ]),
+        ];
+        assert_eq!(
+            describe(&frames, Pose2::default()),
+            "I see two blue barrels on my left and a pelican case next to a gas can ahead."
+        );
+    }
+
+    #[test]
     fn counts_classes_and_places_single_objects() {
         let frames = [
             frame(vec![
@@ -128,6 +296,14 @@ mod tests {
         assert_eq!(
             describe(&frames, Pose2::default()),
             "I see two barrels and a cone ahead."
+        );
+        let frames = [frame(vec![
+            det("barrel", 4.0, 3.0),
+            det("barrel", 4.0, -3.0),
+        ])];
+        assert_eq!(
+            describe(&frames, Pose2::default()),
+            "I see two barrels (one on my left and one on my right)."
         );
         let frames = [frame(vec![det("gas-can", 2.0, 2.0)])];
         assert_eq!(

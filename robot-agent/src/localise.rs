@@ -145,9 +145,10 @@ pub struct MatchReport {
 
 /// Points farther than this from any obstacle are outliers, m.
 const INLIER_DISTANCE: f64 = 0.6;
-/// A match moving the estimate more than this is not believed.
-const MAX_SHIFT: f64 = 2.0;
-const MAX_TURN: f64 = 0.35;
+/// A match moving the estimate more than this is not believed: between two scans (0.2 s)
+/// odometry drifts by centimetres, so a bigger jump is a wrong match (a corridor, a lookalike).
+const MAX_SHIFT: f64 = 0.5;
+const MAX_TURN: f64 = 0.15;
 
 /// The robot's localisation: odometry correction and its own map.
 #[derive(Debug, Clone, Default)]
@@ -259,7 +260,7 @@ impl ScanJob {
         report.shift = matched.position().distance(predicted.position());
         report.turn = angle_diff(matched.yaw, predicted.yaw).abs();
         report.accepted = inliers >= 30
-            && inliers * 3 >= points.len()
+            && inliers * 2 >= points.len()
             && report.shift <= MAX_SHIFT
             && report.turn <= MAX_TURN;
         ScanOutcome {

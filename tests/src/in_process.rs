@@ -18,16 +18,26 @@ use sim_fleet::Scenario;
 /// Deadline of one request.
 pub const T: Duration = Duration::from_secs(5);
 
+/// Fleets running at once in one test binary. Each runs a simulator at 3× real time and an
+/// agent per robot; on a 2-core machine more at once starve each other, and robots that
+/// cannot keep up report being stuck.
+static RUNNING: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(2);
+
 /// A whole fleet in this process, and a client session on it.
 pub struct Fleet {
     pub services: Services,
     pub session: zenoh::Session,
     pub keys: Keys,
+    _turn: tokio::sync::SemaphorePermit<'static>,
 }
 
 /// Starts hub, world model, grounding, simulator (3× real time) and one agent per robot of
 /// `scenario`, and waits until every robot is on the roster.
 pub async fn fleet(tag: &str, scenario: &str) -> Fleet {
+    let turn = tokio::time::timeout(Duration::from_secs(600), RUNNING.acquire())
+        .await
+        .expect("a turn to run a fleet")
+        .expect("the semaphore is never closed");
     let net = NetArgs {
         fleet: crate::unique_fleet(tag),
         listen: vec!["tcp/127.0.0.1:0".into()],
@@ -74,6 +84,7 @@ pub async fn fleet(tag: &str, scenario: &str) -> Fleet {
         services,
         session,
         keys,
+        _turn: turn,
     }
 }
 

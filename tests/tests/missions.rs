@@ -219,3 +219,70 @@ async fn a_platform_without_the_capability_says_it_cannot() {
     );
     f.stop().await;
 }
+
+/// "two" for 2, as the description says it.
+fn number_word(n: usize) -> &'static str {
+    ["no", "a", "two", "three", "four", "five", "six"]
+        .get(n)
+        .copied()
+        .unwrap_or("many")
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_report_names_exactly_the_objects_in_view_with_counts() {
+    let f = fleet("report", "field.toml").await;
+    f.wait_for("barrel", 2).await;
+    let (outcome, text) = f.say("husky, report", false).await;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    let report = text
+        .lines()
+        .find(|l| l.starts_with("husky: I see") || l.starts_with("husky: I don't see"))
+        .expect("a description")
+        .to_string();
+    eprintln!("{report}");
+    let truth: GroundTruth = wire::get(&f.session, &f.keys.sim_truth(), &TruthQuery, T)
+        .await
+        .unwrap();
+    let robot = truth
+        .robots
+        .iter()
+        .find(|r| r.name == "husky")
+        .unwrap()
+        .pose;
+    // Per class: objects well inside the camera's view (9.5 m, ±28°), and any near its edge.
+    let mut inside: std::collections::BTreeMap<String, (usize, bool)> = Default::default();
+    for o in truth.objects.iter().chain(truth.people.iter()) {
+        let local = robot.to_local(o.pose.position());
+        let (range, bearing) = (
+            local.x.hypot(local.y),
+            local.y.atan2(local.x).abs().to_degrees(),
+        );
+        let word = o.object_type.replace('-', " ");
+        let entry = inside.entry(word).or_default();
+        if range <= 9.5 && bearing <= 28.0 {
+            entry.0 += 1;
+        } else if range <= 10.5 && bearing <= 32.0 {
+            entry.1 = true;
+        }
+    }
+    for (word, (n, edge)) in &inside {
+        let named = report.contains(word.as_str());
+        if *edge {
+            continue;
+        }
+        if *n == 0 {
+            assert!(!named, "{word:?} is out of view but named: {report}");
+            continue;
+        }
+        assert!(named, "{word:?} ({n} in view) is not named: {report}");
+        // The count comes within the three words before the noun.
+        let at = report.find(word.as_str()).unwrap();
+        let before: Vec<&str> = report[..at].split_whitespace().rev().take(3).collect();
+        let count = number_word(*n);
+        assert!(
+            before.contains(&count) || (*n == 1 && before.contains(&"an")),
+            "{word:?}: {n} in view, counted as {before:?}: {report}"
+        );
+    }
+    f.stop().await;
+}
