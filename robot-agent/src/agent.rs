@@ -19,12 +19,13 @@ use tokio::sync::mpsc;
 use uuid::Uuid;
 use zenoh::Session;
 
-use crate::behaviors::description;
 use crate::behaviors::navigation::{self, NavConfig, SharedPath, send_drive};
+use crate::behaviors::{description, manipulation};
 use crate::board::{Board, GoalState, Request};
 use crate::conditions::{ConditionError, Conditions};
 use crate::covert::{CovertError, CovertWeights};
 use crate::domain::{AgentDomain, DomainError, Library};
+use crate::estimation::{EstimationError, PushEstimator};
 use crate::executor::Executor;
 use crate::feed;
 use crate::localise::Localiser;
@@ -43,6 +44,8 @@ pub struct AgentConfig {
     pub domain: Library,
     /// The covert planner's learned weights.
     pub covert: CovertWeights,
+    /// The push estimator's models.
+    pub estimator: PushEstimator,
 }
 
 impl AgentConfig {
@@ -60,6 +63,7 @@ impl AgentConfig {
             state_every: Duration::from_millis(200),
             domain: Library::shipped()?,
             covert: CovertWeights::shipped()?,
+            estimator: PushEstimator::shipped()?,
         })
     }
 }
@@ -71,6 +75,8 @@ pub enum ConfigError {
     Domain(#[from] DomainError),
     #[error(transparent)]
     Covert(#[from] CovertError),
+    #[error(transparent)]
+    Estimator(#[from] EstimationError),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -201,6 +207,16 @@ pub async fn run(
         counters.clone(),
         servers.clone(),
     ));
+    if capabilities.contains(&schemas::common::Capability::Push) {
+        behaviors.spawn(manipulation::run(
+            session.clone(),
+            keys.clone(),
+            name.clone(),
+            config.estimator.clone(),
+            counters.clone(),
+            servers.clone(),
+        ));
+    }
     behaviors.spawn(description::run(
         session.clone(),
         keys.clone(),

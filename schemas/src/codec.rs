@@ -164,6 +164,8 @@ messages! {
     sim::TruthQuery = 24,
     sim::LidarFrame = 25,
     sim::LaserScan = 26,
+    sim::ArmCommand = 27,
+    sim::ArmReply = 28,
     mission::RobotCommand = 40,
     mission::CommandAck = 41,
     mission::MissionEvent = 42,

@@ -129,6 +129,15 @@ impl Keys {
         format!("fleet/{}/robot/{robot}/sim/people", self.fleet)
     }
 
+    /// A robot's arm driver, in the simulator (`ArmCommand` → `ArmReply`).
+    pub fn sim_arm(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/sim/arm", self.fleet)
+    }
+
+    pub fn sim_arm_all(&self) -> String {
+        self.sim_arm("*")
+    }
+
     /// The simulator's 360° range scans (`LaserScan`).
     pub fn sim_scan(&self, robot: &str) -> String {
         format!("fleet/{}/robot/{robot}/sim/scan", self.fleet)

@@ -69,6 +69,33 @@ pub struct LaserScan {
     pub ranges: Vec<f32>,
 }
 
+/// A command to a robot's arm driver (`robot/<r>/sim/arm`). Targets are in the robot's own
+/// frame (metres ahead, metres to the left), as an arm controller takes them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ArmCommand {
+    /// Push the object at `target` and record the wrist force/torque.
+    Push { target: Vec2 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ArmOutcome {
+    Done,
+    /// The target is beyond the arm's reach.
+    OutOfReach,
+    /// Nothing the arm could act on is at the target.
+    NothingThere,
+    /// This platform has no arm for the command.
+    NoArm,
+}
+
+/// The arm driver's answer: the outcome and, for a push, the wrist force (N) and torque
+/// (N·m) at 50 Hz.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmReply {
+    pub outcome: ArmOutcome,
+    pub force_torque: Vec<[f32; 2]>,
+}
+
 /// Everything one camera frame of one robot saw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Detections {

@@ -228,6 +228,13 @@ fn sim_messages_roundtrip() {
         }],
     });
     roundtrip(TruthQuery);
+    roundtrip(ArmCommand::Push {
+        target: Vec2::new(0.8, 0.1),
+    });
+    roundtrip(ArmReply {
+        outcome: ArmOutcome::Done,
+        force_torque: vec![[1.0, 0.2], [40.0, 9.5]],
+    });
     roundtrip(LaserScan {
         robot: "husky".into(),
         sim_time_ms: 7,

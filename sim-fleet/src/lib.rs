@@ -8,6 +8,7 @@
 //! - [`sensors`]: drifting wheel odometry, a 60°, 10 m camera with noise and misses, a 360°
 //!   range scanner and the lidar's people clusters, each from its own seeded stream, reported
 //!   in the robot's odometry frame (the robot's agent localises them).
+//! - [`arm`]: the arm driver (`robot/<r>/sim/arm`): pushes in the robot's frame, in reach.
 //! - [`forcetorque`]: the wrist force/torque sensor during a push, from the hidden truth.
 //! - [`demonstrator`]: scripted covert-driving demonstrations for the covert planner.
 //! - [`service`]: [`service::run`], the world on a clock over Zenoh.
@@ -15,6 +16,7 @@
 //! The simulator is the only holder of ground truth. It shares it only through the
 //! `sim/truth` queryable, which tests and evaluations read and the fleet never does.
 
+pub mod arm;
 pub mod demonstrator;
 pub mod forcetorque;
 pub mod scenario;

@@ -77,6 +77,13 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
         .await
         .map_err(wire::zenoh_err(&truth_key))?;
 
+    let arm_key = keys.sim_arm_all();
+    let arms = session
+        .declare_queryable(&arm_key)
+        .await
+        .map_err(wire::zenoh_err(&arm_key))?;
+    let mut pushes = crate::forcetorque::PushModel::new(config.seed);
+
     let mut sensors = Sensors::new(config.seed, CameraModel::default());
     let period = Duration::from_secs_f64(config.step_ms as f64 / 1000.0 / config.speed);
     let mut ticker = tokio::time::interval(period);
@@ -98,6 +105,17 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                     let known = lock(&world).command(&robot, cmd.twist);
                     if !known {
                         tracing::debug!("velocity command for unknown robot {robot:?}");
+                    }
+                }
+            }
+            query = arms.recv_async() => {
+                let Ok(query) = query else { break };
+                let Some(robot) = keys.robot_from_key(query.key_expr().as_str()).map(str::to_string) else { continue };
+                if let Some(cmd) = wire::decode_query::<schemas::sim::ArmCommand>(&query, &counters).await {
+                    let reply = crate::arm::act(&lock(&world), &mut pushes, &robot, &cmd);
+                    tracing::debug!(%robot, ?cmd, outcome = ?reply.outcome, "arm");
+                    if let Err(e) = wire::reply(&query, &reply).await {
+                        tracing::warn!("arm reply: {e}");
                     }
                 }
             }

@@ -150,6 +150,8 @@ pub struct SimObject {
     pub color: Option<String>,
     pub pose: Pose2,
     pub size: Option<Vec2>,
+    /// Hidden properties ("full", "heavy") that only interaction reveals.
+    pub truth: std::collections::BTreeMap<String, bool>,
 }
 
 /// Commands older than this stop the base, as a real base's watchdog would.
@@ -202,6 +204,7 @@ impl SimWorld {
                         .size
                         .as_ref()
                         .map(|s| Vec2::new(s.get_ref().x, s.get_ref().y)),
+                    truth: o.truth.clone(),
                 })
                 .collect(),
             people: s

@@ -286,3 +286,76 @@ async fn a_report_names_exactly_the_objects_in_view_with_counts() {
     }
     f.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_push_measures_the_barrel_and_contradicts_a_wrong_declaration() {
+    use schemas::world::{Inconsistency, WorldQuery, WorldSnapshot};
+    let f = fleet("push", "field.toml").await;
+    f.wait_for("barrel", 4).await;
+    let inconsistencies = f
+        .session
+        .declare_subscriber(f.keys.world_inconsistencies())
+        .await
+        .unwrap();
+    // On ur5's right is barrel-b (4, -9), empty.
+    let (outcome, text) = f.say("ur5, the right barrel is full", false).await;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    let (outcome, text) = f.say("ur5, push the right barrel", false).await;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(
+        text.contains("I pushed the right barrel. [succeeded]"),
+        "{text}"
+    );
+    let sample = tokio::time::timeout(Duration::from_secs(5), inconsistencies.recv_async())
+        .await
+        .expect("the contradiction was published")
+        .unwrap();
+    let found: Inconsistency = wire::decode_bytes("inconsistency", sample.payload()).unwrap();
+    assert_eq!(found.property, "full");
+    assert!(found.p_true < 0.5, "{found:?}");
+    let barrels: WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &WorldQuery::ByType {
+            object_type: Some("barrel".into()),
+            subtype: None,
+        },
+        T,
+    )
+    .await
+    .unwrap();
+    let belief_at = |x: f64, y: f64| {
+        let o = barrels
+            .objects
+            .iter()
+            .min_by(|a, b| {
+                a.pose
+                    .position()
+                    .distance(Vec2::new(x, y))
+                    .total_cmp(&b.pose.position().distance(Vec2::new(x, y)))
+            })
+            .expect("a barrel");
+        let summary: Vec<_> = barrels
+            .objects
+            .iter()
+            .map(|b| {
+                (
+                    b.pose.position(),
+                    b.properties.get("full").map(|p| p.p_true()),
+                )
+            })
+            .collect();
+        o.properties
+            .get("full")
+            .map(|b| b.p_true())
+            .unwrap_or_else(|| panic!("no belief about full at ({x}, {y}): {summary:?}"))
+    };
+    // The declaration alone made it 5/6 full (an operator's word weighs 4, a robot's
+    // measurement 2); the push pulled it back.
+    let empty = belief_at(4.0, -9.0);
+    assert!(
+        empty < 0.75,
+        "the empty barrel, declared full, after a push: {empty}"
+    );
+    f.stop().await;
+}
