@@ -92,6 +92,20 @@ impl Counters {
     }
 }
 
+/// Subscribes to `key` with the default FIFO handler, naming the key in the error.
+pub async fn subscribe(
+    session: &Session,
+    key: &str,
+) -> Result<
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    WireError,
+> {
+    session
+        .declare_subscriber(key)
+        .await
+        .map_err(zenoh_err(key))
+}
+
 /// Publishes `msg` on `key`.
 pub async fn put<M: Message>(session: &Session, key: &str, msg: &M) -> Result<(), WireError> {
     let bytes = encode(msg)?;

@@ -242,25 +242,13 @@ pub async fn run(
         .await
         .map_err(wire::zenoh_err(&cmd_key))?;
     let odom_key = keys.robot_pose(&name);
-    let odometry = session
-        .declare_subscriber(&odom_key)
-        .await
-        .map_err(wire::zenoh_err(&odom_key))?;
+    let odometry = wire::subscribe(&session, &odom_key).await?;
     let changes_key = keys.world_changes();
-    let changes = session
-        .declare_subscriber(&changes_key)
-        .await
-        .map_err(wire::zenoh_err(&changes_key))?;
+    let changes = wire::subscribe(&session, &changes_key).await?;
     let result_key = keys.behavior_result_all(&name);
-    let results = session
-        .declare_subscriber(&result_key)
-        .await
-        .map_err(wire::zenoh_err(&result_key))?;
+    let results = wire::subscribe(&session, &result_key).await?;
     let feedback_key = keys.behavior_feedback_all(&name);
-    let feedback = session
-        .declare_subscriber(&feedback_key)
-        .await
-        .map_err(wire::zenoh_err(&feedback_key))?;
+    let feedback = wire::subscribe(&session, &feedback_key).await?;
 
     let mut twist = Twist2::default();
     let mut seen = SeenCommands::new();
@@ -330,8 +318,8 @@ pub async fn run(
                 let Ok(sample) = sample else { break };
                 if let Some(f) = wire::decode_sample::<ActionFeedback>(&sample, &counters)
                     && let Some(state) = board.goals.get_mut(&f.goal_id)
-                    && matches!(state, GoalState::Sent { .. } | GoalState::Accepted { .. }) {
-                        *state = GoalState::Accepted { feedback: Some(f.text) };
+                    && matches!(state, GoalState::Sent { .. } | GoalState::Accepted) {
+                        *state = GoalState::Accepted;
                     }
             }
             ack = ack_rx.recv() => {
@@ -339,7 +327,7 @@ pub async fn run(
                 if let Some(state) = board.goals.get_mut(&id)
                     && matches!(state, GoalState::Sent { .. }) {
                         *state = match answer {
-                            Ok(GoalAck { rejected: None, .. }) => GoalState::Accepted { feedback: None },
+                            Ok(GoalAck { rejected: None, .. }) => GoalState::Accepted,
                             Ok(GoalAck { rejected: Some(why), .. }) | Err(why) => GoalState::Rejected(why),
                         };
                     }

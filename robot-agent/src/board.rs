@@ -31,9 +31,8 @@ pub enum GoalState {
     Sent {
         at: Instant,
     },
-    Accepted {
-        feedback: Option<String>,
-    },
+    /// Acknowledged, or heard from (feedback implies the server took it).
+    Accepted,
     Rejected(String),
     Done {
         outcome: ActionOutcome,

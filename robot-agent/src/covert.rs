@@ -20,6 +20,8 @@ use schemas::common::Vec2;
 use schemas::world::{Geometry, WorldObject};
 use serde::{Deserialize, Serialize};
 
+use crate::grid::inside;
+
 /// Names of the features, in order.
 pub const FEATURES: [&str; 8] = [
     "bias",
@@ -64,18 +66,6 @@ pub struct SemanticMap {
     pub features: Vec<[f32; N]>,
     /// Cells a robot cannot drive through (buildings, object footprints).
     pub blocked: Vec<bool>,
-}
-
-fn inside(poly: &[Vec2], p: Vec2) -> bool {
-    let mut inside = false;
-    let n = poly.len();
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + n - 1) % n]);
-        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
-            inside = !inside;
-        }
-    }
-    inside
 }
 
 /// The planner's costmap for covert driving: `base` (the occupancy costmap) with each free

@@ -245,7 +245,7 @@ impl Behavior<Board> for Dispatch {
                 outcome: ActionOutcome::Canceled,
                 ..
             }) => self.fail(board, "it was canceled".into()),
-            Some(GoalState::Sent { .. } | GoalState::Accepted { .. }) => {
+            Some(GoalState::Sent { .. } | GoalState::Accepted) => {
                 if self.spec.uses_mode() && mode != board.mode {
                     // "Go covertly": the same goal, driven in the new mode. The server
                     // preempts the old goal with the new one.

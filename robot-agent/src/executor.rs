@@ -593,9 +593,7 @@ mod tests {
         );
         tick(&mut ex, &mut board, &domain);
         let (first, _) = sent(&mut board);
-        board
-            .goals
-            .insert(first[0].0, GoalState::Accepted { feedback: None });
+        board.goals.insert(first[0].0, GoalState::Accepted);
         let m = Uuid::new_v4();
         let (_, events) = ex.command(
             &mut board,

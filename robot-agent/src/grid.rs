@@ -67,7 +67,8 @@ impl Shape {
     }
 }
 
-fn inside(poly: &[Vec2], p: Vec2) -> bool {
+/// Whether `p` is inside the simple polygon `poly` (even–odd rule).
+pub fn inside(poly: &[Vec2], p: Vec2) -> bool {
     let mut inside = false;
     let mut j = poly.len() - 1;
     for i in 0..poly.len() {

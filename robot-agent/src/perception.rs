@@ -34,20 +34,11 @@ pub async fn run(
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
-    let subscribe = |key: String| {
-        let session = session.clone();
-        async move {
-            session
-                .declare_subscriber(&key)
-                .await
-                .map_err(wire::zenoh_err(&key))
-        }
-    };
-    let odometry = subscribe(keys.sim_odom(&robot)).await?;
-    let scans = subscribe(keys.sim_scan(&robot)).await?;
-    let camera = subscribe(keys.sim_camera(&robot)).await?;
-    let people = subscribe(keys.sim_people(&robot)).await?;
-    let changes = subscribe(keys.world_changes()).await?;
+    let odometry = wire::subscribe(&session, &keys.sim_odom(&robot)).await?;
+    let scans = wire::subscribe(&session, &keys.sim_scan(&robot)).await?;
+    let camera = wire::subscribe(&session, &keys.sim_camera(&robot)).await?;
+    let people = wire::subscribe(&session, &keys.sim_people(&robot)).await?;
+    let changes = wire::subscribe(&session, &keys.world_changes()).await?;
     let mut world = WorldMirror::default();
     // Scan matching runs on a thread of its own, on the newest scan, so the pose keeps
     // flowing at the odometry's rate however long a match takes.

@@ -42,16 +42,13 @@ pub enum DemoError {
 
 const CELL: f64 = 0.5;
 
+/// Whether `p` is inside `poly`, by parry2d as the simulator's collisions decide it.
 fn inside(poly: &[Vec2], p: Vec2) -> bool {
-    let mut inside = false;
-    let n = poly.len();
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + n - 1) % n]);
-        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
-            inside = !inside;
-        }
-    }
-    inside
+    let outline: Vec<parry2d::math::Vector> = poly
+        .iter()
+        .map(|q| parry2d::math::Vector::new(q.x as f32, q.y as f32))
+        .collect();
+    parry2d::utils::point_in_poly2d(parry2d::math::Vector::new(p.x as f32, p.y as f32), &outline)
 }
 
 fn edge_distance(poly: &[Vec2], p: Vec2) -> f64 {

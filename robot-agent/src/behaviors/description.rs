@@ -34,15 +34,9 @@ pub async fn run(
     )
     .await?;
     let det_key = keys.detections(&robot);
-    let detections = session
-        .declare_subscriber(&det_key)
-        .await
-        .map_err(wire::zenoh_err(&det_key))?;
+    let detections = wire::subscribe(&session, &det_key).await?;
     let odom_key = keys.robot_pose(&robot);
-    let odometry = session
-        .declare_subscriber(&odom_key)
-        .await
-        .map_err(wire::zenoh_err(&odom_key))?;
+    let odometry = wire::subscribe(&session, &odom_key).await?;
     let mut frames: VecDeque<Detections> = VecDeque::new();
     let mut pose = None;
     loop {

@@ -40,15 +40,9 @@ pub async fn run(
     )
     .await?;
     let pose_key = keys.robot_pose(&robot);
-    let poses = session
-        .declare_subscriber(&pose_key)
-        .await
-        .map_err(wire::zenoh_err(&pose_key))?;
+    let poses = wire::subscribe(&session, &pose_key).await?;
     let changes_key = keys.world_changes();
-    let changes = session
-        .declare_subscriber(&changes_key)
-        .await
-        .map_err(wire::zenoh_err(&changes_key))?;
+    let changes = wire::subscribe(&session, &changes_key).await?;
     let mut world = WorldMirror::default();
     let mut pose = None;
     let mut resync = tokio::time::interval(Duration::from_secs(2));

@@ -56,15 +56,9 @@ pub async fn run(
     let robot = config.robot.as_str();
     let io = ServerIo::declare(&session, keys, robot, Server::Navigation, counters.clone()).await?;
     let odom_key = keys.robot_pose(robot);
-    let odometry = session
-        .declare_subscriber(&odom_key)
-        .await
-        .map_err(wire::zenoh_err(&odom_key))?;
+    let odometry = wire::subscribe(&session, &odom_key).await?;
     let changes_key = keys.world_changes();
-    let changes = session
-        .declare_subscriber(&changes_key)
-        .await
-        .map_err(wire::zenoh_err(&changes_key))?;
+    let changes = wire::subscribe(&session, &changes_key).await?;
     // Built once: the motion primitives for 0.2 m cells and curvature at most 0.4 1/m.
     let lattice = Arc::new(Lattice::new(RESOLUTION, MAX_CURVATURE));
     let covert = config.covert.clone();
