@@ -506,7 +506,22 @@ fn planning_grid(
     let inflation = input.radius() + PLANNING_MARGIN;
     let mut grid = Grid::build(objects, ignore, inflation, &[from, goal]);
     let keep_clear = ignore.map(|_| (goal, stop_short + 0.3));
-    grid.block_points(input.occupied, inflation, keep_clear);
+    // Scanned cells near a tracked person are the person, who moves on; scanned cells
+    // under the robot itself are noise of its own footprint. Neither is a wall.
+    let people: Vec<Vec2> = objects
+        .iter()
+        .filter(|o| o.category == schemas::world::Category::Person)
+        .map(|o| o.pose.position())
+        .collect();
+    let scanned: Vec<Vec2> = input
+        .occupied
+        .iter()
+        .copied()
+        .filter(|p| {
+            p.distance(from) > input.radius() && people.iter().all(|q| q.distance(*p) > 1.0)
+        })
+        .collect();
+    grid.block_points(&scanned, inflation, keep_clear);
     grid
 }
 
