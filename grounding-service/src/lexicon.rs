@@ -43,6 +43,8 @@ pub struct Lexicon {
     ignore: Vec<String>,
     /// Both ways round.
     antonyms: BTreeMap<String, String>,
+    /// Each property the world model keeps (`full`), by its opposite (`empty`).
+    canonical: BTreeMap<String, String>,
     /// Longest phrase, in words.
     longest: usize,
 }
@@ -75,14 +77,17 @@ impl Lexicon {
         }
         let longest = entries.iter().map(|e| e.words.len()).max().unwrap_or(1);
         let mut antonyms = BTreeMap::new();
+        let mut canonical = BTreeMap::new();
         for (a, b) in parsed.antonyms {
             antonyms.insert(b.clone(), a.clone());
+            canonical.insert(b.clone(), a.clone());
             antonyms.insert(a, b);
         }
         Ok(Lexicon {
             entries,
             ignore: parsed.ignore,
             antonyms,
+            canonical,
             longest,
         })
     }
@@ -156,6 +161,15 @@ impl Lexicon {
     /// The property that holds when `property` does not, for those that come in pairs.
     pub fn antonym(&self, property: &str) -> Option<&str> {
         self.antonyms.get(property).map(String::as_str)
+    }
+
+    /// A boolean property as the world model keeps it: "empty" holding is "full" not
+    /// holding (the first of each antonym pair in the lexicon file is the one kept).
+    pub fn canonical(&self, property: &str, holds: bool) -> (String, bool) {
+        match self.canonical.get(property) {
+            Some(kept) => (kept.clone(), !holds),
+            None => (property.to_string(), holds),
+        }
     }
 
     pub fn entries(&self) -> &[Entry] {

@@ -1,12 +1,12 @@
-//! Grounding as a Zenoh service: answers `grounding/ground` requests against the latest
-//! world-model snapshot.
+//! Grounding as a Zenoh service: answers `grounding/ground` requests, and `grounding/correct`
+//! requests for correction sentences, against the latest world-model snapshot.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
-use schemas::grounding::GroundRequest;
+use schemas::grounding::{CorrectionReply, CorrectionRequest, GroundRequest};
 use schemas::keys::Keys;
 use schemas::world::{WorldQuery, WorldSnapshot};
 use zenoh::Session;
@@ -62,6 +62,11 @@ pub async fn run(
         .declare_queryable(&key)
         .await
         .map_err(wire::zenoh_err(&key))?;
+    let correct_key = keys.grounding_correct();
+    let corrections = session
+        .declare_queryable(&correct_key)
+        .await
+        .map_err(wire::zenoh_err(&correct_key))?;
     tracing::info!("grounding serving");
     // The last request: whose viewpoint and words to ground ahead for when idle.
     let mut last: Option<GroundRequest> = None;
@@ -92,6 +97,19 @@ pub async fn run(
                 }
                 last = Some(request);
                 asked_since_idle = true;
+            }
+            query = corrections.recv_async() => {
+                let Ok(query) = query else { break };
+                let Some(request) = wire::decode_query::<CorrectionRequest>(&query, &counters).await else { continue };
+                match wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await {
+                    Ok(world) => {
+                        let text = config.grounder.correct(&request, &world);
+                        if let Err(e) = wire::reply(&query, &CorrectionReply { text }).await {
+                            tracing::warn!("correction reply: {e}");
+                        }
+                    }
+                    Err(e) => wire::reply_err(&query, format!("the world model is unavailable: {e}")).await,
+                }
             }
             _ = idle_tick.tick() => {
                 let Some(request) = &last else { continue };

@@ -185,12 +185,19 @@ pub async fn say(
                 let Some(state) = wire::decode_sample::<RobotState>(&sample, &counters) else { continue };
                 if let Some((id, status)) = state.mission
                     && id == command_id && status.is_final() {
-                        // Give the event a moment to arrive so its words are printed.
-                        if let Ok(Ok(sample)) = tokio::time::timeout(Duration::from_millis(500), events.recv_async()).await
-                            && let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters)
-                                && event.command_id == command_id {
-                                    print_event(out, &event.robot, event.status, &event.text);
-                                }
+                        // Give the final event a moment to arrive so its words are printed
+                        // (a correction may come before it).
+                        let grace = tokio::time::Instant::now() + Duration::from_millis(1500);
+                        while let Ok(Ok(sample)) = tokio::time::timeout_at(grace, events.recv_async()).await {
+                            let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) else { continue };
+                            if event.command_id != command_id {
+                                continue;
+                            }
+                            print_event(out, &event.robot, event.status, &event.text);
+                            if event.status.is_final() {
+                                break;
+                            }
+                        }
                         if options.json {
                             line(out, json!({"type": "status", "robot": state.robot, "command_id": command_id.to_string(), "status": status_word(status)}).to_string());
                         }

@@ -1,5 +1,6 @@
 //! The hub service: routes operators' utterances through grounding to robots, keeps each
-//! operator's dialogue context, tracks the fleet, and relays robots' replies to operators.
+//! operator's dialogue context, tracks the fleet, and relays robots' replies to operators,
+//! with corrections of declared facts that robots measured otherwise.
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, Mutex};
@@ -16,9 +17,13 @@ use schemas::mission::{
     AckOutcome, Action, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState,
 };
 use schemas::operator::{OperatorEvent, Roster, RosterEntry, RosterQuery, SayReply, Utterance};
-use schemas::world::{EditReply, Evidence, Observation, Source, WorldEdit};
+use schemas::world::{
+    EditReply, Evidence, Inconsistency, Observation, Source, WorldEdit, WorldQuery, WorldSnapshot,
+};
 use uuid::Uuid;
 use zenoh::Session;
+
+use crate::corrections::{Contradiction, Corrections, Telling};
 use zenoh::sample::SampleKind;
 
 #[derive(Debug, Clone)]
@@ -58,6 +63,8 @@ struct HubState {
     dialogues: HashMap<String, Dialogue>,
     /// Which operator a command belongs to, for relaying its events.
     commands: HashMap<Uuid, String>,
+    /// The objects a command pushes, checked for corrections before its final event.
+    pushes: HashMap<Uuid, Vec<Uuid>>,
 }
 
 #[derive(Default, Clone)]
@@ -99,6 +106,9 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
         .declare_subscriber(&mission_key)
         .await
         .map_err(wire::zenoh_err(&mission_key))?;
+    let inconsistency_key = keys.world_inconsistencies();
+    let inconsistencies = wire::subscribe(&session, &inconsistency_key).await?;
+    let corrections = Arc::new(Corrections::default());
     let say_key = keys.hub_say();
     let says = session
         .declare_queryable(&say_key)
@@ -143,20 +153,54 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
             sample = missions.recv_async() => {
                 let Ok(sample) = sample else { break };
                 let Some(event) = wire::decode_sample::<MissionEvent>(&sample, &counters) else { continue };
-                let operator = {
+                let (operator, pushed, robot_context) = {
                     let mut s = lock(&state);
                     let op = s.commands.get(&event.command_id).cloned();
-                    if event.status.is_final() {
+                    let pushed = if event.status.is_final() {
                         s.commands.remove(&event.command_id);
-                    }
-                    op
+                        s.pushes.remove(&event.command_id).unwrap_or_default()
+                    } else {
+                        Vec::new()
+                    };
+                    (op, pushed, robot_context(&s, &event.robot))
                 };
-                if let Some(operator) = operator {
-                    let relayed = OperatorEvent { command_id: event.command_id, robot: event.robot, status: event.status, text: event.text };
-                    if let Err(e) = wire::put(&session, &keys.operator_events(&operator), &relayed).await {
-                        tracing::error!("reply to {operator} lost: {e}");
-                    }
+                let Some(operator) = operator else { continue };
+                let relayed = OperatorEvent { command_id: event.command_id, robot: event.robot, status: event.status, text: event.text };
+                if pushed.is_empty() {
+                    relay(&session, &keys, &operator, &relayed).await;
+                } else {
+                    // What the pushes measured is in the world model before the robot
+                    // reports; any correction goes first.
+                    let (session, keys, corrections, timeout) = (session.clone(), keys.clone(), corrections.clone(), config.grounding_timeout);
+                    tokio::spawn(async move {
+                        let mut found = Vec::new();
+                        for object in pushed {
+                            if let Ok(snapshot) = wire::get::<_, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::ById(object), timeout).await {
+                                found.extend(snapshot.objects.iter().flat_map(Contradiction::in_object));
+                            }
+                        }
+                        let how = Telling { session: &session, keys: &keys, timeout, robot: robot_context, also: Some(operator.clone()), command_id: relayed.command_id };
+                        corrections.tell(&how, found).await;
+                        relay(&session, &keys, &operator, &relayed).await;
+                    });
                 }
+            }
+            sample = inconsistencies.recv_async() => {
+                let Ok(sample) = sample else { break };
+                let Some(found) = wire::decode_sample::<Inconsistency>(&sample, &counters) else { continue };
+                let found = Contradiction::from_inconsistency(&found);
+                // A push command that measured it: its operator hears it in that exchange.
+                let (robot_context, command) = {
+                    let s = lock(&state);
+                    let command = s.pushes.iter().find(|(_, objects)| objects.contains(&found.object)).and_then(|(id, _)| Some((*id, s.commands.get(id)?.clone())));
+                    (found.robot.as_ref().and_then(|r| robot_context(&s, r)), command)
+                };
+                let (command_id, also) = command.map_or((Uuid::nil(), None), |(id, op)| (id, Some(op)));
+                let (session, keys, corrections, timeout) = (session.clone(), keys.clone(), corrections.clone(), config.grounding_timeout);
+                tokio::spawn(async move {
+                    let how = Telling { session: &session, keys: &keys, timeout, robot: robot_context, also, command_id };
+                    corrections.tell(&how, vec![found]).await;
+                });
             }
             query = rosters.recv_async() => {
                 let Ok(query) = query else { break };
@@ -183,6 +227,22 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
         }
     }
     Ok(())
+}
+
+async fn relay(session: &Session, keys: &Keys, operator: &str, event: &OperatorEvent) {
+    if let Err(e) = wire::put(session, &keys.operator_events(operator), event).await {
+        tracing::error!("reply to {operator} lost: {e}");
+    }
+}
+
+/// A robot's viewpoint as its last state gave it.
+fn robot_context(s: &HubState, robot: &str) -> Option<RobotContext> {
+    let state = s.alive.get(robot)?.state.as_ref()?;
+    Some(RobotContext {
+        name: robot.to_string(),
+        pose: state.pose,
+        capabilities: state.capabilities.clone(),
+    })
 }
 
 fn roster(s: &HubState) -> Roster {
@@ -321,9 +381,20 @@ async fn handle_utterance(
                 utterance: text,
                 body,
             };
-            lock(state)
-                .commands
-                .insert(command.command_id, u.operator.clone());
+            let pushed: Vec<Uuid> = actions
+                .iter()
+                .filter_map(|a| match a {
+                    Action::Push { goal } => Some(goal.object),
+                    _ => None,
+                })
+                .collect();
+            {
+                let mut s = lock(state);
+                s.commands.insert(command.command_id, u.operator.clone());
+                if !pushed.is_empty() {
+                    s.pushes.insert(command.command_id, pushed);
+                }
+            }
             match deliver(session, config, &robot, &command).await {
                 Ok(()) => {
                     let mut s = lock(state);
@@ -341,7 +412,10 @@ async fn handle_utterance(
                     }
                 }
                 Err(text) => {
-                    lock(state).commands.remove(&command.command_id);
+                    let mut s = lock(state);
+                    s.commands.remove(&command.command_id);
+                    s.pushes.remove(&command.command_id);
+                    drop(s);
                     SayReply::Refused { text }
                 }
             }

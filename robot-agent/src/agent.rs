@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
 use schemas::behavior::{ActionFeedback, ActionResult, CancelGoal, GoalAck, MissionTree, TreeNode};
-use schemas::common::{Platform, Twist2};
+use schemas::common::{Capability, Platform, Twist2};
 use schemas::keys::Keys;
 use schemas::mission::{
     AckOutcome, CommandAck, CommandBody, MissionEvent, RobotCommand, RobotState,
@@ -19,8 +19,9 @@ use tokio::sync::mpsc;
 use uuid::Uuid;
 use zenoh::Session;
 
+use crate::behaviors::description;
+use crate::behaviors::manipulation::{self, ManipConfig, SharedPayload};
 use crate::behaviors::navigation::{self, NavConfig, SharedPath, send_drive};
-use crate::behaviors::{description, manipulation};
 use crate::board::{Board, GoalState, Request};
 use crate::conditions::{ConditionError, Conditions};
 use crate::covert::{CovertError, CovertWeights};
@@ -184,6 +185,7 @@ pub async fn run(
     let servers = shutdown.child();
     let path: SharedPath = Arc::new(Mutex::new(Vec::new()));
     let localiser: SharedLocaliser = Arc::new(Mutex::new(Localiser::new()));
+    let payload: SharedPayload = Arc::default();
     let mut behaviors = tokio::task::JoinSet::new();
     behaviors.spawn(perception::run(
         session.clone(),
@@ -204,15 +206,23 @@ pub async fn run(
         },
         path.clone(),
         localiser.clone(),
+        payload.clone(),
         counters.clone(),
         servers.clone(),
     ));
-    if capabilities.contains(&schemas::common::Capability::Push) {
+    let has_arm = [Capability::Push, Capability::Grasp]
+        .iter()
+        .any(|c| capabilities.contains(c));
+    if has_arm {
         behaviors.spawn(manipulation::run(
             session.clone(),
-            keys.clone(),
-            name.clone(),
-            config.estimator.clone(),
+            ManipConfig {
+                keys: keys.clone(),
+                robot: name.clone(),
+                radius: limits.radius,
+                estimator: config.estimator.clone(),
+            },
+            payload.clone(),
             counters.clone(),
             servers.clone(),
         ));

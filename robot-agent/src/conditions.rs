@@ -234,6 +234,20 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
     )?;
     let v = view.clone();
     globals.set(
+        "position",
+        lua.create_function(move |_, id: Value| {
+            let Some(id) = object_id(&id) else {
+                return Ok((None, None));
+            };
+            let at = v
+                .lock()
+                .ok()
+                .and_then(|v| v.objects.get(&id).map(|o| (o.x, o.y)));
+            Ok((at.map(|a| a.0), at.map(|a| a.1)))
+        })?,
+    )?;
+    let v = view.clone();
+    globals.set(
         "distance_to_point",
         lua.create_function(move |_, (x, y): (f64, f64)| {
             Ok(v.lock()

@@ -38,6 +38,10 @@ pub enum GoalSpec {
         verb: String,
         goal: Option<Goal>,
     },
+    Place {
+        goal: Goal,
+        at: Vec2,
+    },
     /// The domain file's arguments do not fit the behavior.
     Invalid(String),
 }
@@ -69,6 +73,16 @@ impl GoalSpec {
                     goal,
                     point: Vec2::new(*x, *y),
                 },
+                // A bare point: where the robot sets down what it carries.
+                (None, [x, y]) => GoalSpec::DriveTo {
+                    goal: Goal {
+                        object: Uuid::nil(),
+                        phrase: "the drop-off".into(),
+                        object_type: "waypoint".into(),
+                        position: Vec2::new(*x, *y),
+                    },
+                    point: Vec2::new(*x, *y),
+                },
                 _ => GoalSpec::Invalid(format!(
                     "{} needs an object and the point's x and y",
                     def.name
@@ -86,6 +100,16 @@ impl GoalSpec {
             BehaviorKind::Manipulate => GoalSpec::Manipulate {
                 verb: def.verb.clone().unwrap_or_default(),
                 goal: object,
+            },
+            BehaviorKind::Place => match (object, numbers.as_slice()) {
+                (Some(goal), [x, y, ..]) => GoalSpec::Place {
+                    goal,
+                    at: Vec2::new(*x, *y),
+                },
+                _ => GoalSpec::Invalid(format!(
+                    "{} needs an object and the place's x and y",
+                    def.name
+                )),
             },
         }
     }
@@ -112,6 +136,10 @@ impl GoalSpec {
                 verb: verb.clone(),
                 goal: goal.clone(),
             },
+            GoalSpec::Place { goal, at } => BehaviorGoal::Place {
+                goal: goal.clone(),
+                at: *at,
+            },
             GoalSpec::Invalid(_) => return None,
         })
     }
@@ -133,6 +161,7 @@ impl GoalSpec {
                 Some(g) => format!("{} {}", verb.replace('_', " "), g.phrase),
                 None => verb.replace('_', " "),
             },
+            GoalSpec::Place { goal, .. } => format!("set {} down", goal.phrase),
             GoalSpec::Invalid(why) => why.clone(),
         }
     }

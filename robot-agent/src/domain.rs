@@ -169,6 +169,8 @@ pub enum BehaviorKind {
     Hold,
     Describe,
     Manipulate,
+    /// Set the held object down at the action's point (its first two numbers).
+    Place,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -243,7 +245,7 @@ pub fn capability_words(c: Capability) -> &'static str {
         Capability::Drive => "wheels",
         Capability::Camera => "a camera",
         Capability::Grasp => "an arm that can grasp",
-        Capability::Place => "an arm that can set things down",
+        Capability::Place => "an arm that can pick things up and set them down",
         Capability::Push => "an arm to push with",
         Capability::ForceTorque => "a force/torque sensor",
         Capability::Lift => "an arm that can lift and carry",
@@ -579,11 +581,12 @@ mod tests {
     fn a_platform_without_the_capability_is_told_which_one_is_missing() {
         let lib = Library::shipped().expect("loads");
         let debris = object("the debris");
-        let cleared = Fact::new("cleared", vec![debris]);
+        let n = Arg::Number;
+        let cleared = Fact::new("cleared", vec![debris, n(4.0), n(6.5), n(5.0), n(7.3)]);
         let husky = AgentDomain::new(lib.clone(), Platform::Husky);
         assert!(husky.achievers(&cleared).is_empty());
         let missing = husky.feasible(&cleared).expect_err("a husky cannot clear");
-        assert_eq!(missing.capability, Capability::Lift);
+        assert_eq!(missing.capability, Capability::Place);
         let roman = AgentDomain::new(lib, Platform::Roman);
         assert_eq!(roman.feasible(&cleared), Ok(()));
     }

@@ -632,7 +632,7 @@ mod tests {
         };
         assert_eq!(
             reason,
-            "I can't clear the debris: that needs an arm that can lift and carry, and a husky has none"
+            "I can't clear the debris: that needs an arm that can pick things up and set them down, and a husky has none"
         );
         assert!(events.is_empty() && !ex.is_running());
         let (ack, _) = ex.command(

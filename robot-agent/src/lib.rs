@@ -9,11 +9,13 @@
 //! - [`conditions`]: conditions as Lua expressions over the robot and world primitives.
 //! - [`board`]: the mission blackboard the tree reads and writes.
 //! - [`dispatch`]: the action leaf, an actionlib-style client of a behavior server.
-//! - [`mission`]: action symbols → goal conditions, and the robot's sentences about them.
+//! - [`mission`]: action symbols → goal conditions, and the robot's sentences about them;
+//!   [`dropoff`] chooses where cleared debris goes.
 //! - [`executor`]: commands ("instead", "after that", "stop", "go covertly") and ticks.
-//! - [`behaviors`]: the behavior servers (navigation, description) over Zenoh.
-//! - [`localise`], [`perception`]: localisation from odometry and range scans against the
-//!   world model and the robot's own occupancy grid; sensor data republished in the map frame.
+//! - [`behaviors`]: the behavior servers (navigation, description, manipulation) over Zenoh.
+//! - [`localise`], [`likelihood`], [`perception`]: localisation from odometry and range
+//!   scans against the world model and the robot's own occupancy grid, fused by their
+//!   covariances; sensor data republished in the map frame.
 //! - [`lattice`], [`arastar`], [`mpc`], [`field`]: the state lattice, anytime ARA* from the
 //!   goal back to the robot, model-predictive tracking, distance fields.
 //! - [`estimation`]: deliberate interactive estimation, HMMs over a push's force/torque.
@@ -38,12 +40,14 @@ pub mod covert;
 pub mod describe;
 pub mod dispatch;
 pub mod domain;
+pub mod dropoff;
 pub mod estimation;
 pub mod executor;
 pub mod feed;
 pub mod field;
 pub mod grid;
 pub mod lattice;
+pub mod likelihood;
 pub mod localise;
 pub mod mirror;
 pub mod mission;

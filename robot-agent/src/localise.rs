@@ -1,13 +1,16 @@
 //! Mapping and localisation from wheel odometry and the 360° range scanner (paper §3.1.2).
 //!
 //! The robot keeps a correction from its odometry frame to the map frame. Each scan is
-//! matched against a likelihood field (distance to the nearest obstacle) built from what the
-//! world model knows (buildings, object footprints) and from the robot's own occupancy grid:
-//! Gauss–Newton over (x, y, yaw) from the odometry prediction, with far points ignored as
-//! outliers (people, unmapped things). The match moves the correction; the scan is then
-//! added to the occupancy grid (log-odds, 0.2 m) at the matched pose. Known landmarks keep
-//! the estimate anchored to the map; the robot's own grid keeps it consistent where the world
-//! model knows nothing.
+//! matched against a likelihood field (distance to the nearest obstacle surface) built from
+//! what the world model knows (buildings, object footprints) and from the robot's own
+//! occupancy grid: Gauss–Newton over (x, y, yaw) from the odometry prediction, with far
+//! points ignored as outliers (people, unmapped things). The match is a measurement with
+//! the covariance its normal equations give, fused with the odometry prediction as in an
+//! extended Kalman filter: a corridor's walls fix the robot across the corridor and leave
+//! the along-corridor estimate to odometry, and a robot standing still averages its scans
+//! instead of jumping with each. The scan is then added to the occupancy grid (log-odds,
+//! 0.2 m) at the fused pose. Known landmarks keep the estimate anchored to the map; the
+//! robot's own grid keeps it consistent where the world model knows nothing.
 
 use std::collections::HashMap;
 
@@ -15,10 +18,13 @@ use schemas::common::{Pose2, Vec2};
 use schemas::sim::LaserScan;
 use schemas::world::WorldObject;
 
+use nalgebra::{Matrix3, Vector3};
+
 use crate::arastar::Costmap;
 use crate::field::DistanceField;
 use crate::grid::{Grid, RESOLUTION};
 use crate::lattice::angle_diff;
+use crate::likelihood::LikelihoodField;
 
 /// `a ⊕ b`: pose `b` given in frame `a`.
 pub fn compose(a: Pose2, b: Pose2) -> Pose2 {
@@ -49,11 +55,24 @@ pub const OCCUPIED: f32 = 1.4;
 /// Free space is carved only this far along a beam, m.
 const CARVE_RANGE: f64 = 10.0;
 
-/// The robot's own occupancy grid, log-odds per 0.2 m cell, sparse.
+/// The robot's own occupancy grid, log-odds per 0.2 m cell, sparse. Each cell also keeps
+/// where in it the hits fell (a running mean), so a wall is placed to the centimetre, not
+/// to the cell.
 #[derive(Debug, Clone, Default)]
 pub struct OccupancyMap {
-    cells: HashMap<(i32, i32), f32>,
+    cells: HashMap<(i32, i32), MapCell>,
 }
+
+#[derive(Debug, Clone, Copy, Default)]
+struct MapCell {
+    log_odds: f32,
+    /// Mean hit position, and how many hits it averages (capped, so it can follow).
+    hit: Vec2,
+    hits: u32,
+}
+
+/// The hit mean follows the last this many hits.
+const HIT_MEMORY: u32 = 20;
 
 impl OccupancyMap {
     fn cell(p: Vec2) -> (i32, i32) {
@@ -63,16 +82,20 @@ impl OccupancyMap {
         )
     }
 
-    fn centre(c: (i32, i32)) -> Vec2 {
-        Vec2::new(
-            (f64::from(c.0) + 0.5) * RESOLUTION,
-            (f64::from(c.1) + 0.5) * RESOLUTION,
-        )
+    fn add(&mut self, c: (i32, i32), v: f32) {
+        let e = self.cells.entry(c).or_default();
+        e.log_odds = (e.log_odds + v).clamp(-LOG_ODDS_LIMIT, LOG_ODDS_LIMIT);
     }
 
-    fn add(&mut self, c: (i32, i32), v: f32) {
-        let e = self.cells.entry(c).or_insert(0.0);
-        *e = (*e + v).clamp(-LOG_ODDS_LIMIT, LOG_ODDS_LIMIT);
+    fn add_hit(&mut self, c: (i32, i32), at: Vec2) {
+        self.add(c, LOG_ODDS_HIT);
+        let e = self.cells.entry(c).or_default();
+        e.hits = (e.hits + 1).min(HIT_MEMORY);
+        let w = 1.0 / f64::from(e.hits);
+        e.hit = Vec2::new(
+            e.hit.x + w * (at.x - e.hit.x),
+            e.hit.y + w * (at.y - e.hit.y),
+        );
     }
 
     /// Adds one scan taken at `pose` (map frame).
@@ -106,17 +129,17 @@ impl OccupancyMap {
                 }
             }
             if hit {
-                self.add(end_cell, LOG_ODDS_HIT);
+                self.add_hit(end_cell, end);
             }
         }
     }
 
-    /// Centres of the occupied cells within `radius` of `around`.
+    /// Where the hits of the occupied cells within `radius` of `around` lie.
     pub fn occupied_near(&self, around: Vec2, radius: f64) -> Vec<Vec2> {
         self.cells
-            .iter()
-            .filter(|(_, v)| **v > OCCUPIED)
-            .map(|(c, _)| Self::centre(*c))
+            .values()
+            .filter(|v| v.log_odds > OCCUPIED && v.hits > 0)
+            .map(|v| v.hit)
             .filter(|p| p.distance(around) <= radius)
             .collect()
     }
@@ -145,24 +168,61 @@ pub struct MatchReport {
 
 /// Points farther than this from any obstacle are outliers, m.
 const INLIER_DISTANCE: f64 = 0.6;
+/// The spread of one return about the modelled surface, m: sensor noise and the model's
+/// own error (perceived footprints carry no heading, sizes are averages).
+const POINT_SIGMA: f64 = 0.1;
+/// Odometry's uncertainty per scan: a floor, and growth per metre driven and radian turned.
+const ODOM_FLOOR: f64 = 0.004;
+const ODOM_PER_METRE: f64 = 0.05;
+const YAW_FLOOR: f64 = 0.002;
+const YAW_PER_RADIAN: f64 = 0.05;
+const YAW_PER_METRE: f64 = 0.02;
+/// The start pose is known to about this, m and rad.
+const START_SIGMA: (f64, f64) = (0.3, 0.1);
+/// Innovations beyond this squared Mahalanobis distance are wrong matches.
+const GATE: f64 = 25.0;
 /// A match moving the estimate more than this is not believed: between two scans (0.2 s)
 /// odometry drifts by centimetres, so a bigger jump is a wrong match (a corridor, a lookalike).
 const MAX_SHIFT: f64 = 0.5;
 const MAX_TURN: f64 = 0.15;
 
-/// The robot's localisation: odometry correction and its own map.
-#[derive(Debug, Clone, Default)]
+/// The robot's localisation: odometry correction, its uncertainty, and its own map.
+#[derive(Debug, Clone)]
 pub struct Localiser {
     /// Map ← odometry.
     correction: Pose2,
+    /// Covariance of the map-frame pose (x, y, yaw).
+    covariance: Matrix3<f64>,
+    /// The odometry pose of the last scan, for the motion since.
+    last_odom: Option<Pose2>,
     pub map: OccupancyMap,
     pub scans: u64,
     pub accepted: u64,
 }
 
+impl Default for Localiser {
+    fn default() -> Self {
+        let (p, a) = START_SIGMA;
+        Self {
+            correction: Pose2::default(),
+            covariance: Matrix3::from_diagonal(&Vector3::new(p * p, p * p, a * a)),
+            last_odom: None,
+            map: OccupancyMap::default(),
+            scans: 0,
+            accepted: 0,
+        }
+    }
+}
+
 impl Localiser {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The standard deviations of the estimate (x, y in m, yaw in rad).
+    pub fn spread(&self) -> (f64, f64, f64) {
+        let c = &self.covariance;
+        (c[(0, 0)].sqrt(), c[(1, 1)].sqrt(), c[(2, 2)].sqrt())
     }
 
     /// The map-frame pose for an odometry pose.
@@ -197,17 +257,60 @@ impl Localiser {
     /// Takes a match: moves the correction if it is good, and adds the scan to the map.
     pub fn finish(&mut self, scan: &LaserScan, outcome: &ScanOutcome) -> MatchReport {
         self.scans += 1;
-        let pose = match outcome.matched {
-            Some(matched) if outcome.report.accepted => {
-                self.accepted += 1;
-                // The new correction maps this scan's odometry pose to the matched pose.
-                self.correction = compose(matched, invert(scan.odom_pose));
-                matched
+        // Predict: odometry's uncertainty grows with the motion since the last scan.
+        let (moved, turned) = self.last_odom.map_or((0.0, 0.0), |last| {
+            (
+                last.position().distance(scan.odom_pose.position()),
+                angle_diff(scan.odom_pose.yaw, last.yaw).abs(),
+            )
+        });
+        self.last_odom = Some(scan.odom_pose);
+        let sp = ODOM_FLOOR + ODOM_PER_METRE * moved;
+        let sa = YAW_FLOOR + YAW_PER_RADIAN * turned + YAW_PER_METRE * moved;
+        let predicted_cov =
+            self.covariance + Matrix3::from_diagonal(&Vector3::new(sp * sp, sp * sp, sa * sa));
+        let predicted = outcome.predicted;
+        let mut report = outcome.report.clone();
+        let fused = match (&outcome.matched, report.accepted) {
+            (Some(m), true) => {
+                let innovation = Vector3::new(
+                    m.pose.x - predicted.x,
+                    m.pose.y - predicted.y,
+                    angle_diff(m.pose.yaw, predicted.yaw),
+                );
+                let s = predicted_cov + m.covariance;
+                match s.try_inverse() {
+                    Some(s_inv) if (innovation.transpose() * s_inv * innovation)[0] <= GATE => {
+                        let gain = predicted_cov * s_inv;
+                        let step = gain * innovation;
+                        self.covariance = (Matrix3::identity() - gain) * predicted_cov;
+                        self.covariance = (self.covariance + self.covariance.transpose()) * 0.5;
+                        Some(Pose2::new(
+                            predicted.x + step[0],
+                            predicted.y + step[1],
+                            angle_diff(predicted.yaw + step[2], 0.0),
+                        ))
+                    }
+                    _ => None,
+                }
             }
-            _ => outcome.predicted,
+            _ => None,
+        };
+        let pose = match fused {
+            Some(pose) => {
+                self.accepted += 1;
+                // The new correction maps this scan's odometry pose to the fused pose.
+                self.correction = compose(pose, invert(scan.odom_pose));
+                pose
+            }
+            None => {
+                report.accepted = false;
+                self.covariance = predicted_cov;
+                predicted
+            }
         };
         self.map.integrate(pose, scan);
-        outcome.report.clone()
+        report
     }
 }
 
@@ -223,8 +326,15 @@ pub struct ScanJob {
 #[derive(Debug, Clone)]
 pub struct ScanOutcome {
     predicted: Pose2,
-    matched: Option<Pose2>,
+    matched: Option<Match>,
     pub report: MatchReport,
+}
+
+/// A matched pose as a measurement: the pose and its covariance.
+#[derive(Debug, Clone)]
+struct Match {
+    pose: Pose2,
+    covariance: Matrix3<f64>,
 }
 
 impl ScanJob {
@@ -248,14 +358,25 @@ impl ScanJob {
             shift: 0.0,
             turn: 0.0,
         };
-        let Some(field) = self.reference(known) else {
+        let near = self.near(known);
+        if near.is_empty() && self.own.is_empty() {
             return ScanOutcome {
                 predicted,
                 matched: None,
                 report,
             };
-        };
-        let (matched, inliers) = match_scan(&field, &points, predicted);
+        }
+        // Coarse to fine: the filled field brings the pose to the right side of each wall,
+        // the signed field then puts it on the surfaces.
+        let (coarse, _, _) = match_scan(&self.coarse(&near), &points, predicted);
+        let fine = LikelihoodField::build(
+            coarse.position(),
+            self.reach,
+            &near,
+            &self.own,
+            INLIER_DISTANCE + 0.2,
+        );
+        let (matched, inliers, information) = match_scan(&fine, &points, coarse);
         report.inliers = inliers;
         report.shift = matched.position().distance(predicted.position());
         report.turn = angle_diff(matched.yaw, predicted.yaw).abs();
@@ -263,30 +384,43 @@ impl ScanJob {
             && inliers * 2 >= points.len()
             && report.shift <= MAX_SHIFT
             && report.turn <= MAX_TURN;
+        // Where the walls leave a direction free (a corridor), the information is nearly
+        // singular and the measurement says nothing along it.
+        let regularised = information + Matrix3::from_diagonal(&Vector3::new(1e-2, 1e-2, 1e-2));
+        let matched = regularised.try_inverse().map(|inverse| Match {
+            pose: matched,
+            covariance: inverse * (POINT_SIGMA * POINT_SIGMA),
+        });
+        if matched.is_none() {
+            report.accepted = false;
+        }
         ScanOutcome {
             predicted,
-            matched: Some(matched),
+            matched,
             report,
         }
     }
 
-    /// The likelihood field around the prediction: known obstacles and the robot's occupied
-    /// cells.
-    fn reference(&self, known: &[WorldObject]) -> Option<DistanceField> {
-        let (at, reach) = (self.predicted.position(), self.reach);
-        let near: Vec<WorldObject> = known
+    /// The obstacles near the prediction: known ones and the robot's occupied cells.
+    fn near<'k>(&self, known: &'k [WorldObject]) -> Vec<&'k WorldObject> {
+        let at = self.predicted.position();
+        known
             .iter()
-            .filter(|o| o.is_obstacle() && crate::grid::distance_to_object(o, at) <= reach)
-            .cloned()
-            .collect();
-        if near.is_empty() && self.own.is_empty() {
-            return None;
-        }
+            .filter(|o| o.is_obstacle() && crate::grid::distance_to_object(o, at) <= self.reach)
+            .collect()
+    }
+
+    /// The coarse field: distance to the nearest filled obstacle cell (0.2 m). Its basin
+    /// spans a wall's whole thickness, so it pulls a prediction that is off by decimetres
+    /// to the right side of every wall.
+    fn coarse(&self, near: &[&WorldObject]) -> DistanceField {
+        let (at, reach) = (self.predicted.position(), self.reach);
         let corners = [
             Vec2::new(at.x - reach, at.y - reach),
             Vec2::new(at.x + reach, at.y + reach),
         ];
-        let grid = Grid::build(&near, None, RESOLUTION * 0.5, &corners);
+        let owned: Vec<WorldObject> = near.iter().map(|o| (*o).clone()).collect();
+        let grid = Grid::build(&owned, None, RESOLUTION * 0.5, &corners);
         let mut costmap = Costmap::from_grid(&grid);
         for p in &self.own {
             let c = costmap.cell(*p);
@@ -294,15 +428,33 @@ impl ScanJob {
                 costmap.cost[(c.1 * costmap.width + c.0) as usize] = f32::INFINITY;
             }
         }
-        Some(DistanceField::new(&costmap))
+        DistanceField::new(&costmap)
     }
 }
 
-/// Gauss–Newton on the scan's distances to the field, from `start`; returns the pose and its
-/// inlier count.
-fn match_scan(field: &DistanceField, points: &[Vec2], start: Pose2) -> (Pose2, usize) {
+/// A field the matcher descends: distance (signed or not) and gradient at a point.
+trait Field {
+    fn sample(&self, p: Vec2) -> (f64, f64, f64);
+}
+
+impl Field for DistanceField {
+    fn sample(&self, p: Vec2) -> (f64, f64, f64) {
+        self.smooth(p)
+    }
+}
+
+impl Field for LikelihoodField {
+    fn sample(&self, p: Vec2) -> (f64, f64, f64) {
+        self.smooth(p)
+    }
+}
+
+/// Gauss–Newton on the scan's distances to the field, from `start`; returns the pose, its
+/// inlier count and the information matrix (JᵀJ) at the pose.
+fn match_scan(field: &impl Field, points: &[Vec2], start: Pose2) -> (Pose2, usize, Matrix3<f64>) {
     let mut pose = start;
     let mut inliers = 0;
+    let mut information = Matrix3::zeros();
     for _ in 0..15 {
         let (s, c) = pose.yaw.sin_cos();
         // Normal equations of the 3-parameter problem.
@@ -311,8 +463,8 @@ fn match_scan(field: &DistanceField, points: &[Vec2], start: Pose2) -> (Pose2, u
         inliers = 0;
         for p in points {
             let q = Vec2::new(pose.x + c * p.x - s * p.y, pose.y + s * p.x + c * p.y);
-            let (d, gx, gy) = field.smooth(q);
-            if d > INLIER_DISTANCE {
+            let (d, gx, gy) = field.sample(q);
+            if d.abs() > INLIER_DISTANCE {
                 continue;
             }
             inliers += 1;
@@ -324,6 +476,7 @@ fn match_scan(field: &DistanceField, points: &[Vec2], start: Pose2) -> (Pose2, u
                 }
             }
         }
+        information = Matrix3::from_fn(|r, k| h[r][k]);
         if inliers < 10 {
             break;
         }
@@ -337,7 +490,7 @@ fn match_scan(field: &DistanceField, points: &[Vec2], start: Pose2) -> (Pose2, u
             break;
         }
     }
-    (pose, inliers)
+    (pose, inliers, information)
 }
 
 fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
@@ -432,6 +585,35 @@ mod tests {
         assert!(est.position().distance(truth.position()) < 0.08, "{est:?}");
         assert!(angle_diff(est.yaw, truth.yaw).abs() < 0.02, "{est:?}");
         assert!(!loc.map.is_empty());
+    }
+
+    /// The passage of paper §5.5 seen from its mouth: two thin barriers along x, debris
+    /// between, a building far ahead; few returns. A robot standing still stays put.
+    #[test]
+    fn standing_still_with_few_returns_the_estimate_stays_put() {
+        let walls = vec![
+            wall(6.0, 10.0, 2.0, 0.4),
+            wall(6.0, 6.0, 2.0, 0.4),
+            wall(6.0, 8.0, 0.5, 0.3),
+            wall(13.0, 8.0, 6.0, 10.0),
+        ];
+        let truth = Pose2::new(0.0, 8.0, 0.0);
+        let clean = scan(truth, truth, &walls);
+        let mut loc = Localiser::new();
+        let mut worst: f64 = 0.0;
+        for k in 0..100u32 {
+            // Range noise of a few centimetres, different each sweep.
+            let mut noisy = clean.clone();
+            for (i, r) in noisy.ranges.iter_mut().enumerate() {
+                *r += 0.03 * ((i as f32) * 7.3 + k as f32 * 1.7).sin();
+            }
+            loc.on_scan(&noisy, &walls);
+            let est = loc.estimate(truth);
+            worst = worst.max(est.position().distance(truth.position()));
+        }
+        assert!(worst < 0.03, "the estimate wandered {worst} m");
+        let (sx, sy, _) = loc.spread();
+        assert!(sx < 0.05 && sy < 0.05, "spread {sx} {sy}");
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //!
 //! navigate → `near(object)`, or `beside(object, relation, x, y)` for a place relative to it
 //! (fixed from the robot's viewpoint when the command arrives: "behind" is the far side);
-//! follow → `followed`; report → `reported(step)`; push → `pushed`; clear → `cleared`;
+//! follow → `followed`; report → `reported(step)`; push → `pushed`; clear →
+//! `cleared(object, drop-off, stand point)` with a drop-off clear of the passage;
 //! pick up → `holding`; place → `placed_at`; inspect → `near` then `reported`; wait →
 //! `stopped()`. "go covertly" is no goal: it changes the navigation mode.
 
@@ -32,6 +33,8 @@ pub enum MissionError {
         capability: Capability,
         platform: Platform,
     },
+    #[error("I can't {what}: I find no free place clear of the passage to set it down")]
+    NoDropOff { what: String },
     #[error("the mission has no actions")]
     Empty,
 }
@@ -80,7 +83,40 @@ pub fn goals_for(
             Action::Follow { goal } => vec![Fact::new("followed", vec![object(goal)])],
             Action::Report => vec![Fact::new("reported", vec![step()])],
             Action::Push { goal } => vec![Fact::new("pushed", vec![object(goal)])],
-            Action::Clear { goal } => vec![Fact::new("cleared", vec![object(goal)])],
+            Action::Clear { goal } => {
+                // Whether the platform can clear at all comes first; the drop-off after.
+                let zero = Arg::Number(0.0);
+                let probe = Fact::new(
+                    "cleared",
+                    vec![object(goal), zero.clone(), zero.clone(), zero.clone(), zero],
+                );
+                domain
+                    .feasible(&probe)
+                    .map_err(|missing| MissionError::Incapable {
+                        what: action.summary(),
+                        capability: missing.capability,
+                        platform: domain.platform(),
+                    })?;
+                let drop = board.world.get(goal.object).and_then(|o| {
+                    let from = board.pose.map_or(goal.position, |p| p.position());
+                    crate::dropoff::choose(&board.world.objects(), o, from, board.radius)
+                });
+                let Some(drop) = drop else {
+                    return Err(MissionError::NoDropOff {
+                        what: action.summary(),
+                    });
+                };
+                vec![Fact::new(
+                    "cleared",
+                    vec![
+                        object(goal),
+                        Arg::Number(drop.place.x),
+                        Arg::Number(drop.place.y),
+                        Arg::Number(drop.stand.x),
+                        Arg::Number(drop.stand.y),
+                    ],
+                )]
+            }
             Action::PickUp { goal } => vec![Fact::new("holding", vec![object(goal)])],
             Action::Place { goal } => vec![Fact::new("placed_at", vec![object(goal)])],
             Action::Inspect { goal } => vec![

@@ -94,9 +94,10 @@ pub enum BehaviorGoal {
     Hold,
     /// Describe what the camera sees now.
     Describe,
-    /// Act with the arm: `push`, `grasp`, `place_clear`, `place_at` an object, or `set_down`
-    /// what is held (no object).
+    /// Act with the arm on an object: `push` it, `grasp` it, `lift` what is grasped.
     Manipulate { verb: String, goal: Option<Goal> },
+    /// Set the held object `goal` down with its centre at `at` (map frame).
+    Place { goal: Goal, at: Vec2 },
 }
 
 impl BehaviorGoal {
@@ -107,7 +108,7 @@ impl BehaviorGoal {
             | BehaviorGoal::Follow { .. }
             | BehaviorGoal::Hold => Server::Navigation,
             BehaviorGoal::Describe => Server::Description,
-            BehaviorGoal::Manipulate { .. } => Server::Manipulation,
+            BehaviorGoal::Manipulate { .. } | BehaviorGoal::Place { .. } => Server::Manipulation,
         }
     }
 }

@@ -177,6 +177,8 @@ messages! {
     behavior::ActionResult = 48,
     grounding::GroundRequest = 60,
     grounding::GroundReply = 61,
+    grounding::CorrectionRequest = 62,
+    grounding::CorrectionReply = 63,
     operator::Utterance = 80,
     operator::SayReply = 81,
     operator::OperatorEvent = 82,

@@ -45,6 +45,32 @@ impl Pose2 {
         let (s, c) = self.yaw.sin_cos();
         Vec2::new(c * dx + s * dy, -s * dx + c * dy)
     }
+
+    /// The body-frame point `local` in the frame this pose is expressed in.
+    pub fn to_world(self, local: Vec2) -> Vec2 {
+        let (s, c) = self.yaw.sin_cos();
+        Vec2::new(
+            self.x + c * local.x - s * local.y,
+            self.y + s * local.x + c * local.y,
+        )
+    }
+
+    /// The body-frame pose `local` in the frame this pose is expressed in.
+    pub fn compose(self, local: Pose2) -> Pose2 {
+        let p = self.to_world(local.position());
+        Pose2::new(p.x, p.y, wrap(self.yaw + local.yaw))
+    }
+
+    /// `other` expressed in this pose's body frame; `self.compose(self.relative(o)) == o`.
+    pub fn relative(self, other: Pose2) -> Pose2 {
+        let p = self.to_local(other.position());
+        Pose2::new(p.x, p.y, wrap(other.yaw - self.yaw))
+    }
+}
+
+/// `a` in (-π, π].
+fn wrap(a: f64) -> f64 {
+    a.sin().atan2(a.cos())
 }
 
 /// Linear and angular velocity of a differential-drive base in its body frame.

@@ -117,3 +117,22 @@ pub struct GroundReply {
     /// Ids of candidate objects considered, for explanations and highlighting.
     pub considered: Vec<Uuid>,
 }
+
+/// Hub → grounding service: a sentence telling `speaker` that a property they declared of
+/// `object` was measured otherwise ("The leftmost barrel is empty, not full."), naming the
+/// object as `robot`'s viewpoint would.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionRequest {
+    pub robot: Option<RobotContext>,
+    pub speaker: String,
+    pub object: Uuid,
+    pub property: String,
+    /// What the measurement found: `true` when the property holds.
+    pub measured: bool,
+}
+
+/// The correction sentence; `None` when no phrase singles the object out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionReply {
+    pub text: Option<String>,
+}

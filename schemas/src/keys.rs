@@ -201,6 +201,12 @@ impl Keys {
         format!("fleet/{}/grounding/ground", self.fleet)
     }
 
+    /// Correction sentences for measurements that contradict a declaration
+    /// (`CorrectionRequest` → `CorrectionReply`).
+    pub fn grounding_correct(&self) -> String {
+        format!("fleet/{}/grounding/correct", self.fleet)
+    }
+
     // Hub and operators.
 
     /// Operator utterances to the hub (`Utterance` → `SayReply`).

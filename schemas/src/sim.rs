@@ -75,6 +75,14 @@ pub struct LaserScan {
 pub enum ArmCommand {
     /// Push the object at `target` and record the wrist force/torque.
     Push { target: Vec2 },
+    /// Close the gripper on the object at `target`, with the first grasp pose (from the
+    /// object's footprint) that the arm reaches without touching anything else.
+    Grasp { target: Vec2 },
+    /// Lift the held object `height` metres under compliance control; the reply's
+    /// force/torque is the load the wrist felt.
+    Lift { height: f64 },
+    /// Set the held object down with its centre at `target` and open the gripper.
+    Place { target: Vec2 },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -86,10 +94,18 @@ pub enum ArmOutcome {
     NothingThere,
     /// This platform has no arm for the command.
     NoArm,
+    /// No grasp pose of the object is both reachable and free of collisions.
+    NoGrasp,
+    /// The command needs an object in the gripper and there is none (or one already).
+    GripperState,
+    /// The place target is taken by another body.
+    Blocked,
+    /// The load is beyond what the arm may lift.
+    TooHeavy,
 }
 
-/// The arm driver's answer: the outcome and, for a push, the wrist force (N) and torque
-/// (N·m) at 50 Hz.
+/// The arm driver's answer: the outcome and, for a push or a lift, the wrist force (N) and
+/// torque (N·m) at 50 Hz.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArmReply {
     pub outcome: ArmOutcome,

@@ -111,3 +111,50 @@ fn behavior_goal_ack_and_result_bytes() {
     .expect("encodes");
     assert_eq!(result, expected);
 }
+
+#[test]
+fn arm_grasp_lift_place_and_correction_bytes() {
+    use schemas::common::Vec2;
+    use schemas::grounding::{CorrectionReply, CorrectionRequest};
+    use schemas::sim::{ArmCommand, ArmOutcome, ArmReply};
+    let mut expected = vec![3, 0, 27, 0, 1];
+    expected.extend_from_slice(&0.5f64.to_le_bytes());
+    expected.extend_from_slice(&(-0.25f64).to_le_bytes());
+    let grasp = ArmCommand::Grasp {
+        target: Vec2::new(0.5, -0.25),
+    };
+    assert_eq!(encode(&grasp).expect("encodes"), expected);
+
+    let mut expected = vec![3, 0, 27, 0, 2];
+    expected.extend_from_slice(&0.3f64.to_le_bytes());
+    assert_eq!(
+        encode(&ArmCommand::Lift { height: 0.3 }).expect("encodes"),
+        expected
+    );
+
+    let reply = ArmReply {
+        outcome: ArmOutcome::NoGrasp,
+        force_torque: vec![],
+    };
+    assert_eq!(encode(&reply).expect("encodes"), vec![3, 0, 28, 0, 4, 0]);
+
+    let id = Uuid::from_u128(0x0102_0304_0506_0708_090a_0b0c_0d0e_0f10);
+    let mut expected = vec![3, 0, 62, 0, 0, 2, b'o', b'p', 16];
+    expected.extend(1..=16u8);
+    expected.extend_from_slice(&[4, b'f', b'u', b'l', b'l', 0]);
+    let request = CorrectionRequest {
+        robot: None,
+        speaker: "op".into(),
+        object: id,
+        property: "full".into(),
+        measured: false,
+    };
+    assert_eq!(encode(&request).expect("encodes"), expected);
+    assert_eq!(
+        encode(&CorrectionReply {
+            text: Some("x".into())
+        })
+        .expect("encodes"),
+        vec![3, 0, 63, 0, 1, 1, b'x']
+    );
+}

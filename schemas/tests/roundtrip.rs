@@ -231,6 +231,25 @@ fn sim_messages_roundtrip() {
     roundtrip(ArmCommand::Push {
         target: Vec2::new(0.8, 0.1),
     });
+    roundtrip(ArmCommand::Grasp {
+        target: Vec2::new(0.9, 0.0),
+    });
+    roundtrip(ArmCommand::Lift { height: 0.3 });
+    roundtrip(ArmCommand::Place {
+        target: Vec2::new(1.0, 0.5),
+    });
+    roundtrip(ArmReply {
+        outcome: ArmOutcome::TooHeavy,
+        force_torque: vec![],
+    });
+    roundtrip(CorrectionRequest {
+        robot: None,
+        speaker: "op".into(),
+        object: Uuid::from_u128(9),
+        property: "full".into(),
+        measured: true,
+    });
+    roundtrip(CorrectionReply { text: None });
     roundtrip(ArmReply {
         outcome: ArmOutcome::Done,
         force_torque: vec![[1.0, 0.2], [40.0, 9.5]],

@@ -99,6 +99,33 @@ impl PushModel {
         }
     }
 
+    /// The wrist's vertical load while lifting an object of `mass_kg` for 1 s: the
+    /// compliant arm takes the weight up gradually, so the force rises to `m·g` without a
+    /// jerk; noise as for a push.
+    pub fn lift(&mut self, mass_kg: f64) -> Vec<[f32; 2]> {
+        let rng = &mut self.rng;
+        let weight = mass_kg * G;
+        let lever = rng.random_range(0.05..0.12);
+        let mut force = 0.0f64;
+        (0..SAMPLES / 2)
+            .map(|_| {
+                force += 0.12 * (weight - force);
+                let f = force + normal(rng, 0.0, 2.5);
+                let tau = force * lever + normal(rng, 0.0, 0.6);
+                [f as f32, tau as f32]
+            })
+            .collect()
+    }
+
+    /// A mass for an object the truth calls `heavy` or not, kg.
+    pub fn mass(&mut self, heavy: bool) -> f64 {
+        if heavy {
+            normal(&mut self.rng, 60.0, 10.0).max(35.0)
+        } else {
+            normal(&mut self.rng, 8.0, 2.5).clamp(2.0, 15.0)
+        }
+    }
+
     /// `count` pushes of barrels that are full (and heavy) half of the time.
     pub fn dataset(&mut self, count: usize) -> Vec<PushRecord> {
         (0..count)

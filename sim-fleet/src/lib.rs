@@ -8,7 +8,8 @@
 //! - [`sensors`]: drifting wheel odometry, a 60°, 10 m camera with noise and misses, a 360°
 //!   range scanner and the lidar's people clusters, each from its own seeded stream, reported
 //!   in the robot's odometry frame (the robot's agent localises them).
-//! - [`arm`]: the arm driver (`robot/<r>/sim/arm`): pushes in the robot's frame, in reach.
+//! - [`arm`]: the arm driver (`robot/<r>/sim/arm`): pushes, grasps, lifts and places in the
+//!   robot's frame, within reach; a lifted object rides with the robot until set down.
 //! - [`forcetorque`]: the wrist force/torque sensor during a push, from the hidden truth.
 //! - [`demonstrator`]: scripted covert-driving demonstrations for the covert planner.
 //! - [`service`]: [`service::run`], the world on a clock over Zenoh.

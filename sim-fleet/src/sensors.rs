@@ -278,7 +278,10 @@ impl Sensors {
         let things = world
             .objects
             .iter()
-            .map(|o| (o.pose.position(), Some(o), false))
+            .enumerate()
+            // A carried object is in the gripper, not a thing out in the scene.
+            .filter(|(i, _)| !world.carried(*i))
+            .map(|(_, o)| (o.pose.position(), Some(o), false))
             .chain(world.people.iter().map(|p| (p.pose.position(), None, true)));
         for (position, object, is_person) in things {
             let local = robot.pose.to_local(position);

@@ -112,7 +112,7 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
                 let Ok(query) = query else { break };
                 let Some(robot) = keys.robot_from_key(query.key_expr().as_str()).map(str::to_string) else { continue };
                 if let Some(cmd) = wire::decode_query::<schemas::sim::ArmCommand>(&query, &counters).await {
-                    let reply = crate::arm::act(&lock(&world), &mut pushes, &robot, &cmd);
+                    let reply = crate::arm::act(&mut lock(&world), &mut pushes, &robot, &cmd);
                     tracing::debug!(%robot, ?cmd, outcome = ?reply.outcome, "arm");
                     if let Err(e) = wire::reply(&query, &reply).await {
                         tracing::warn!("arm reply: {e}");

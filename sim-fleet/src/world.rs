@@ -11,11 +11,26 @@ use schemas::sim::{GroundTruth, TrueObject, TrueRobot};
 
 use crate::scenario::Scenario;
 
-/// Static obstacles: object footprints and buildings.
+/// Obstacles: object footprints (which move when an arm carries them) and buildings.
 #[derive(Debug, Clone, Default)]
 pub struct Obstacles {
-    boxes: Vec<(String, Pose, Cuboid)>,
+    boxes: Vec<BoxObstacle>,
     buildings: Vec<(String, Vec<Vector>, Polyline)>,
+}
+
+/// One object's footprint. A lifted object is off the ground: nothing bumps into it or
+/// scans it until it is set down.
+#[derive(Debug, Clone)]
+struct BoxObstacle {
+    name: String,
+    object: String,
+    pose: Pose,
+    cuboid: Cuboid,
+    lifted: bool,
+}
+
+fn parry_pose(p: Pose2) -> Pose {
+    Pose::new(Vector::new(p.x as f32, p.y as f32), p.yaw as f32)
 }
 
 fn vector(p: Vec2) -> Vector {
@@ -29,15 +44,13 @@ impl Obstacles {
             if let Some(size) = &o.size {
                 let size = size.get_ref();
                 let half = Vector::new((size.x / 2.0) as f32, (size.y / 2.0) as f32);
-                let pose = Pose::new(
-                    Vector::new(o.pose.x as f32, o.pose.y as f32),
-                    o.pose.yaw as f32,
-                );
-                obs.boxes.push((
-                    format!("{} {:?}", o.object_type, o.id.get_ref()),
-                    pose,
-                    Cuboid::new(half),
-                ));
+                obs.boxes.push(BoxObstacle {
+                    name: format!("{} {:?}", o.object_type, o.id.get_ref()),
+                    object: o.id.get_ref().clone(),
+                    pose: parry_pose(o.pose.into()),
+                    cuboid: Cuboid::new(half),
+                    lifted: false,
+                });
             }
         }
         for r in s.regions.iter().filter(|r| r.region_type == "building") {
@@ -60,25 +73,63 @@ impl Obstacles {
 
     /// The obstacle a disk of `radius` at `p` overlaps, if any.
     pub fn colliding(&self, p: Vec2, radius: f64) -> Option<&str> {
+        self.colliding_except(p, radius, None)
+    }
+
+    /// As [`Obstacles::colliding`], not counting object `except` (the one being grasped).
+    pub fn colliding_except(&self, p: Vec2, radius: f64, except: Option<&str>) -> Option<&str> {
         let ball = Ball::new(radius as f32);
         let at = Pose::from_translation(vector(p));
-        for (name, pose, cuboid) in &self.boxes {
-            if parry2d::query::intersection_test(&at, &ball, pose, cuboid)
+        self.touching(&at, &ball, except)
+            .or_else(|| self.in_building(p))
+    }
+
+    /// The obstacle a `size` box at `pose` overlaps, not counting object `except`.
+    pub fn box_colliding(&self, pose: Pose2, size: Vec2, except: Option<&str>) -> Option<&str> {
+        let cuboid = Cuboid::new(Vector::new((size.x / 2.0) as f32, (size.y / 2.0) as f32));
+        self.touching(&parry_pose(pose), &cuboid, except)
+            .or_else(|| self.in_building(pose.position()))
+    }
+
+    fn touching(
+        &self,
+        at: &Pose,
+        shape: &dyn parry2d::shape::Shape,
+        except: Option<&str>,
+    ) -> Option<&str> {
+        for b in self.boxes.iter().filter(|b| !b.lifted) {
+            if Some(b.object.as_str()) == except {
+                continue;
+            }
+            if parry2d::query::intersection_test(at, shape, &b.pose, &b.cuboid)
+                .is_ok_and(|i| i.intersecting)
+            {
+                return Some(&b.name);
+            }
+        }
+        for (name, _, polyline) in &self.buildings {
+            if parry2d::query::intersection_test(at, shape, &Pose::identity(), polyline)
                 .is_ok_and(|i| i.intersecting)
             {
                 return Some(name);
             }
         }
-        for (name, outline, polyline) in &self.buildings {
-            let inside = parry2d::utils::point_in_poly2d(vector(p), outline);
-            let touching =
-                parry2d::query::intersection_test(&at, &ball, &Pose::identity(), polyline)
-                    .is_ok_and(|i| i.intersecting);
-            if inside || touching {
-                return Some(name);
-            }
-        }
         None
+    }
+
+    fn in_building(&self, p: Vec2) -> Option<&str> {
+        self.buildings
+            .iter()
+            .find(|(_, outline, _)| parry2d::utils::point_in_poly2d(vector(p), outline))
+            .map(|(name, _, _)| name.as_str())
+    }
+
+    /// Moves object `id`'s footprint: lifted off the ground, or set down at `pose`.
+    pub fn set_object(&mut self, id: &str, pose: Pose2, lifted: bool) {
+        for b in self.boxes.iter_mut().filter(|b| b.object == id) {
+            b.pose = parry_pose(pose);
+            b.lifted = lifted;
+        }
     }
 }
 
@@ -92,14 +143,17 @@ impl Obstacles {
         );
         let mut best: Option<f32> = None;
         let reach = max as f32;
-        for (_, pose, cuboid) in &self.boxes {
+        for b in self.boxes.iter().filter(|b| !b.lifted) {
             // Boxes beyond the range cannot be hit; skip the exact test.
-            let centre = pose.translation;
-            let extent = cuboid.half_extents.length();
+            let centre = b.pose.translation;
+            let extent = b.cuboid.half_extents.length();
             if (centre - vector(origin)).length() - extent > reach {
                 continue;
             }
-            if let Some(t) = cuboid.cast_ray(pose, &ray, best.unwrap_or(reach), true) {
+            if let Some(t) = b
+                .cuboid
+                .cast_ray(&b.pose, &ray, best.unwrap_or(reach), true)
+            {
                 best = Some(t);
             }
         }
@@ -129,6 +183,19 @@ pub struct SimRobot {
     /// Set when the last step could not move as commanded because of an obstacle.
     pub blocked: bool,
     pub battery: f32,
+    /// What the gripper holds, if the platform has one.
+    pub grip: Option<Grip>,
+}
+
+/// An object in a robot's gripper: where it sits in the robot's frame, and whether it is
+/// lifted (carried, moving with the robot) or still resting on the ground.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grip {
+    /// Index into [`SimWorld::objects`].
+    pub object: usize,
+    /// The object's pose in the robot's frame.
+    pub offset: Pose2,
+    pub lifted: bool,
 }
 
 /// A person, standing or walking a scripted path.
@@ -188,6 +255,7 @@ impl SimWorld {
                         command_at_ms: 0,
                         blocked: false,
                         battery: 1.0,
+                        grip: None,
                     }
                 })
                 .collect(),
@@ -220,6 +288,15 @@ impl SimWorld {
                 .collect(),
             obstacles: Obstacles::from_scenario(s),
         }
+    }
+
+    /// Whether object `index` is lifted in some robot's gripper.
+    pub fn carried(&self, index: usize) -> bool {
+        self.robots.iter().any(|r| {
+            r.grip
+                .as_ref()
+                .is_some_and(|g| g.lifted && g.object == index)
+        })
     }
 
     pub fn robot_mut(&mut self, name: &str) -> Option<&mut SimRobot> {
@@ -283,6 +360,11 @@ impl SimWorld {
             }
             let drain = 0.00002 * dt_ms as f32 * (0.2 + r.twist.v.abs() as f32);
             r.battery = (r.battery - drain).max(0.0);
+            if let Some(grip) = r.grip.as_ref().filter(|g| g.lifted)
+                && let Some(o) = self.objects.get_mut(grip.object)
+            {
+                o.pose = r.pose.compose(grip.offset);
+            }
         }
         for p in &mut self.people {
             let Some(target) = p.path.get(p.next).copied() else {

@@ -34,6 +34,10 @@ pub struct Fleet {
 /// Starts hub, world model, grounding, simulator (3× real time) and one agent per robot of
 /// `scenario`, and waits until every robot is on the roster.
 pub async fn fleet(tag: &str, scenario: &str) -> Fleet {
+    // `RUST_LOG=info cargo test …` shows every service's log of a failing run.
+    if std::env::var_os("RUST_LOG").is_some() {
+        fleet_net::logging::init();
+    }
     let turn = tokio::time::timeout(Duration::from_secs(600), RUNNING.acquire())
         .await
         .expect("a turn to run a fleet")

@@ -214,7 +214,7 @@ async fn a_platform_without_the_capability_says_it_cannot() {
     let (outcome, text) = f.say("husky, clear the debris", false).await;
     assert_eq!(outcome, Outcome::Failed, "{text}");
     assert!(
-        text.contains("I can't clear the debris: that needs an arm that can lift and carry, and a husky has none"),
+        text.contains("I can't clear the debris: that needs an arm that can pick things up and set them down, and a husky has none"),
         "{text}"
     );
     f.stop().await;
@@ -287,32 +287,77 @@ async fn a_report_names_exactly_the_objects_in_view_with_counts() {
     f.stop().await;
 }
 
+/// The barrel of a snapshot nearest to (x, y).
+fn nearest(
+    snapshot: &schemas::world::WorldSnapshot,
+    x: f64,
+    y: f64,
+) -> &schemas::world::WorldObject {
+    snapshot
+        .objects
+        .iter()
+        .min_by(|a, b| {
+            let p = Vec2::new(x, y);
+            a.pose
+                .position()
+                .distance(p)
+                .total_cmp(&b.pose.position().distance(p))
+        })
+        .expect("an object")
+}
+
+/// The pushes recorded in an object's provenance: what each measured of "full".
+fn pushes(o: &schemas::world::WorldObject) -> Vec<f64> {
+    o.provenance
+        .iter()
+        .filter_map(|p| match &p.act {
+            schemas::world::Act::Measured { property, p_true } if property == "full" => {
+                Some(*p_true)
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Paper §5.4: both barrels declared full; pushing the leftmost finds it empty and the
+/// operator is told so before the push is reported; "the full barrel" is then the other
+/// one, and pushing it agrees with what was said, so nothing is corrected.
 #[tokio::test(flavor = "multi_thread")]
-async fn a_push_measures_the_barrel_and_contradicts_a_wrong_declaration() {
-    use schemas::world::{Inconsistency, WorldQuery, WorldSnapshot};
-    let f = fleet("push", "field.toml").await;
-    f.wait_for("barrel", 4).await;
-    let inconsistencies = f
-        .session
-        .declare_subscriber(f.keys.world_inconsistencies())
-        .await
-        .unwrap();
-    // On ur5's right is barrel-b (4, -9), empty.
-    let (outcome, text) = f.say("ur5, the right barrel is full", false).await;
+async fn interactive_estimation_corrects_a_wrong_declaration_and_not_a_right_one() {
+    use schemas::world::{WorldQuery, WorldSnapshot};
+    let f = fleet("estimation", "estimation.toml").await;
+    f.wait_for("barrel", 2).await;
+    for declared in [
+        "the leftmost barrel is full",
+        "the rightmost barrel is full",
+    ] {
+        let (outcome, text) = f.say(declared, false).await;
+        assert_eq!(outcome, Outcome::Succeeded, "{text}");
+        assert!(text.contains("Noted"), "{text}");
+    }
+    let (outcome, text) = f.say("push the leftmost barrel", false).await;
     assert_eq!(outcome, Outcome::Succeeded, "{text}");
-    let (outcome, text) = f.say("ur5, push the right barrel", false).await;
+    let corrected = text
+        .find("barrel is empty, not full.")
+        .unwrap_or_else(|| panic!("no correction: {text}"));
+    let pushed = text
+        .find("I pushed the leftmost barrel. [succeeded]")
+        .unwrap_or_else(|| panic!("no report of the push: {text}"));
+    assert!(corrected < pushed, "the correction comes first: {text}");
+
+    let (outcome, text) = f.say("push the full barrel", false).await;
     assert_eq!(outcome, Outcome::Succeeded, "{text}");
     assert!(
-        text.contains("I pushed the right barrel. [succeeded]"),
+        text.contains("I pushed the full barrel. [succeeded]"),
         "{text}"
     );
-    let sample = tokio::time::timeout(Duration::from_secs(5), inconsistencies.recv_async())
-        .await
-        .expect("the contradiction was published")
-        .unwrap();
-    let found: Inconsistency = wire::decode_bytes("inconsistency", sample.payload()).unwrap();
-    assert_eq!(found.property, "full");
-    assert!(found.p_true < 0.5, "{found:?}");
+    assert!(
+        !text.contains("not full") && !text.contains("empty"),
+        "{text}"
+    );
+
+    // The truth of what was pushed, in the world model: the left barrel once (found
+    // empty), the right barrel once (found full).
     let barrels: WorldSnapshot = wire::get(
         &f.session,
         &f.keys.world_query(),
@@ -324,38 +369,111 @@ async fn a_push_measures_the_barrel_and_contradicts_a_wrong_declaration() {
     )
     .await
     .unwrap();
-    let belief_at = |x: f64, y: f64| {
-        let o = barrels
-            .objects
-            .iter()
-            .min_by(|a, b| {
-                a.pose
-                    .position()
-                    .distance(Vec2::new(x, y))
-                    .total_cmp(&b.pose.position().distance(Vec2::new(x, y)))
-            })
-            .expect("a barrel");
-        let summary: Vec<_> = barrels
-            .objects
-            .iter()
-            .map(|b| {
-                (
-                    b.pose.position(),
-                    b.properties.get("full").map(|p| p.p_true()),
-                )
-            })
-            .collect();
-        o.properties
-            .get("full")
-            .map(|b| b.p_true())
-            .unwrap_or_else(|| panic!("no belief about full at ({x}, {y}): {summary:?}"))
-    };
-    // The declaration alone made it 5/6 full (an operator's word weighs 4, a robot's
-    // measurement 2); the push pulled it back.
-    let empty = belief_at(4.0, -9.0);
+    let (left, right) = (nearest(&barrels, 4.0, 1.2), nearest(&barrels, 4.0, -1.2));
+    assert_eq!(pushes(left).len(), 1, "{:?}", left.provenance);
+    assert!(pushes(left)[0] < 0.5);
+    assert_eq!(pushes(right).len(), 1, "{:?}", right.provenance);
+    assert!(pushes(right)[0] > 0.5);
+    let p = |o: &schemas::world::WorldObject| o.properties["full"].p_true();
     assert!(
-        empty < 0.75,
-        "the empty barrel, declared full, after a push: {empty}"
+        p(left) < 0.5 && p(right) > 0.9,
+        "beliefs {} and {}",
+        p(left),
+        p(right)
     );
+    f.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_husky_asked_to_push_says_it_cannot() {
+    let f = fleet("husky-push", "field.toml").await;
+    f.wait_for("barrel", 2).await;
+    let (outcome, text) = f.say("husky, push the left barrel", false).await;
+    assert_eq!(outcome, Outcome::Failed, "{text}");
+    assert!(
+        text.contains("I can't push the left barrel: that needs"),
+        "{text}"
+    );
+    assert!(text.contains("and a husky has none"), "{text}");
+    f.stop().await;
+}
+
+/// Paper §5.5: "clear the debris" is one planned mission (approach, grasp, lift, carry,
+/// place), and in the simulator's truth the debris ends outside the passage, set down.
+#[tokio::test(flavor = "multi_thread")]
+async fn clearing_the_debris_moves_it_out_of_the_passage() {
+    let f = fleet("passage", "passage.toml").await;
+    f.wait_for("barrier", 2).await;
+    f.wait_for("debris", 1).await;
+    let trees = f
+        .session
+        .declare_subscriber(f.keys.robot_tree("roman"))
+        .with(zenoh::handlers::RingChannel::new(16))
+        .await
+        .unwrap();
+    let (outcome, text) = f.say("clear the debris", false).await;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    assert!(text.contains("I cleared the debris. [succeeded]"), "{text}");
+
+    let truth: GroundTruth = wire::get(&f.session, &f.keys.sim_truth(), &TruthQuery, T)
+        .await
+        .unwrap();
+    let debris = truth
+        .objects
+        .iter()
+        .find(|o| o.id == "debris-1")
+        .expect("the debris is in the truth")
+        .pose
+        .position();
+    let in_passage = (4.9..=7.1).contains(&debris.x) && (6.2..=9.8).contains(&debris.y);
+    assert!(
+        !in_passage,
+        "the debris is still in the passage at {debris:?}"
+    );
+    let roman = pose(&f, "roman").await.position();
+    assert!(
+        debris.distance(roman) > 0.6,
+        "the debris was set down, not carried: {debris:?}, roman at {roman:?}"
+    );
+    // The world model knows where it now is.
+    f.wait_for("debris", 1).await;
+    let seen: schemas::world::WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &schemas::world::WorldQuery::ByType {
+            object_type: Some("debris".into()),
+            subtype: None,
+        },
+        T,
+    )
+    .await
+    .unwrap();
+    assert!(
+        seen.objects
+            .iter()
+            .any(|o| o.pose.position().distance(debris) < 0.5),
+        "world model: {:?}, truth {debris:?}",
+        seen.objects.iter().map(|o| o.pose).collect::<Vec<_>>()
+    );
+    // One plan of the whole job, found by expansion: reach, grasp, lift, be at the
+    // drop-off (carrying there if the robot is not already), place.
+    let mut all = Vec::new();
+    while let Ok(Some(sample)) = trees.try_recv() {
+        let tree =
+            schemas::codec::decode_json::<MissionTree>(&sample.payload().to_bytes()).unwrap();
+        names(&tree.tree, &mut all);
+    }
+    for step in [
+        "prep_to_grasp(",
+        "grasp(",
+        "lift(",
+        "at_point(",
+        "place_clear",
+    ] {
+        assert!(
+            all.iter().any(|n| n.starts_with(step)),
+            "{step} not in {all:?}"
+        );
+    }
     f.stop().await;
 }

@@ -146,6 +146,16 @@ pub async fn run(
             query = edits.recv_async() => {
                 let Ok(query) = query else { break };
                 let Some(edit) = wire::decode_query::<WorldEdit>(&query, &counters).await else { continue };
+                // An object moved or replaced by an edit (a robot set it down elsewhere) is
+                // tracked afresh from its new place, not predicted from the old one.
+                let moved = match &edit {
+                    WorldEdit::Modify(o) => Some(o.id),
+                    WorldEdit::Delete(id) => Some(*id),
+                    WorldEdit::Insert(_) | WorldEdit::Evidence(_) => None,
+                };
+                if let Some(id) = moved {
+                    tracks.filters.remove(&id);
+                }
                 match store.apply(edit).and_then(|change| store.commit().map(|()| change)) {
                     Ok(change) => {
                         let revision = change.revision;

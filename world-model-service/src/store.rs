@@ -47,10 +47,13 @@ pub struct Trust {
 
 impl Default for Trust {
     fn default() -> Self {
-        // An operator's word counts for four observations; a robot's measurement for two.
+        // An operator's word counts for four observations. A robot's deliberate measurement
+        // (one push is right about 95 % of the time, docs/estimation-eval.md) counts for
+        // eight: a robot that finds otherwise overturns a declaration, as in paper §5.4,
+        // and a second word weighs it back.
         Self {
             operator: 4.0,
-            robot: 2.0,
+            robot: 8.0,
             map: 8.0,
         }
     }
@@ -681,25 +684,25 @@ pub(crate) mod tests {
         assert_eq!((belief(&s).alpha, belief(&s).beta), (5.0, 1.0));
         assert!((belief(&s).p_true() - 5.0 / 6.0).abs() < 1e-12);
         assert!(s.take_inconsistencies().is_empty());
-        // A measurement agreeing with it: + 2 x (0.9, 0.1).
+        // A measurement agreeing with it: + 8 (robot trust) x (0.9, 0.1).
         s.observe(evidence(
             robot.clone(),
             Observation::Measured { p_true: 0.9 },
         ))
         .expect("known");
-        assert!((belief(&s).alpha - 6.8).abs() < 1e-12);
-        assert!((belief(&s).beta - 1.2).abs() < 1e-12);
+        assert!((belief(&s).alpha - 12.2).abs() < 1e-12);
+        assert!((belief(&s).beta - 1.8).abs() < 1e-12);
         assert!(s.take_inconsistencies().is_empty());
-        // One contradicting it: + 2 x (0.1, 0.9), and noted.
+        // One contradicting it: + 8 x (0.1, 0.9), and noted.
         let change = s
             .observe(evidence(
                 robot.clone(),
                 Observation::Measured { p_true: 0.1 },
             ))
             .expect("known");
-        assert!((belief(&s).alpha - 7.0).abs() < 1e-12);
-        assert!((belief(&s).beta - 3.0).abs() < 1e-12);
-        assert!((belief(&s).variance() - 7.0 * 3.0 / (100.0 * 11.0)).abs() < 1e-12);
+        assert!((belief(&s).alpha - 13.0).abs() < 1e-12);
+        assert!((belief(&s).beta - 9.0).abs() < 1e-12);
+        assert!((belief(&s).variance() - 13.0 * 9.0 / (22.0 * 22.0 * 23.0)).abs() < 1e-12);
         let noted = s.take_inconsistencies();
         assert_eq!(noted.len(), 1);
         assert_eq!(noted[0].declared.by, operator);

@@ -10,10 +10,12 @@
 //! - `words`: from meanings to wire goals, and the sentences of the replies.
 
 use schemas::grounding::{
-    Candidate, DeclaredFact, FactSubject, GroundReply, GroundRequest, Grounding,
+    Candidate, CorrectionRequest, DeclaredFact, FactSubject, GroundReply, GroundRequest, Grounding,
     Sequencing as WireSequencing,
 };
 use schemas::mission::{Action, Goal, Modifier as WireModifier};
+
+use crate::lexicon::Lexicon;
 use schemas::world::WorldSnapshot;
 use uuid::Uuid;
 
@@ -50,6 +52,12 @@ pub trait Grounder: Send + Sync {
 
     /// Counters of the proactive lookup tables, if the grounder keeps them.
     fn table_stats(&self) -> Option<TableStats> {
+        None
+    }
+
+    /// A sentence telling the speaker a declared fact was measured otherwise; `None` when
+    /// this grounder does not generate language or no phrase names the object.
+    fn correct(&self, _request: &CorrectionRequest, _world: &WorldSnapshot) -> Option<String> {
         None
     }
 }
@@ -137,7 +145,7 @@ impl ParseGrounder {
         measured: bool,
     ) -> Option<String> {
         let speaking = self.speaking.as_ref()?;
-        let world = world_of(request, snapshot);
+        let world = world_of(&self.parser.lexicon, request, snapshot);
         let thing = world
             .things
             .iter()
@@ -186,15 +194,49 @@ impl ParseGrounder {
 /// What went wrong, or the grounding.
 type Outcome = Result<Grounding, Grounding>;
 
-fn world_of(request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundingWorld {
+/// The world as grounding sees it from `request`'s robot. The world model keeps one of each
+/// pair of opposite properties; the other is added here, so "the empty barrel" finds the
+/// barrel whose "full" is unlikely.
+fn world_of(
+    lexicon: &Lexicon,
+    request: &GroundRequest,
+    snapshot: &WorldSnapshot,
+) -> GroundingWorld {
     let viewpoint = request.robot.as_ref().map(|r| r.pose).unwrap_or_default();
     let robot = request.robot.as_ref().map_or("robot", |r| r.name.as_str());
-    GroundingWorld::from_snapshot(snapshot, viewpoint, robot, &request.speaker)
+    let mut world = GroundingWorld::from_snapshot(snapshot, viewpoint, robot, &request.speaker);
+    for thing in &mut world.things {
+        let opposites: Vec<(String, f64)> = thing
+            .properties
+            .iter()
+            .filter_map(|(p, v)| Some((lexicon.antonym(p)?.to_string(), 1.0 - v)))
+            .collect();
+        for (p, v) in opposites {
+            thing.properties.entry(p).or_insert(v);
+        }
+    }
+    world
 }
 
 impl Grounder for ParseGrounder {
+    fn correct(&self, request: &CorrectionRequest, world: &WorldSnapshot) -> Option<String> {
+        let viewpoint = GroundRequest {
+            utterance: String::new(),
+            robot: request.robot.clone(),
+            context: Default::default(),
+            speaker: request.speaker.clone(),
+        };
+        self.correction(
+            &viewpoint,
+            world,
+            request.object,
+            &request.property,
+            request.measured,
+        )
+    }
+
     fn ground(&self, request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundReply {
-        let world = world_of(request, snapshot);
+        let world = world_of(&self.parser.lexicon, request, snapshot);
         let outcome = match &self.speaking {
             Some(speaking) => {
                 let mut tables = speaking.lock();
@@ -220,7 +262,7 @@ impl Grounder for ParseGrounder {
             return false;
         };
         let started = Instant::now();
-        let world = world_of(request, snapshot);
+        let world = world_of(&self.parser.lexicon, request, snapshot);
         let mut tables = speaking.lock();
         let entry = speaking.table(&mut tables, &world);
         let mut classes: Vec<&str> = world.things.iter().map(|t| t.class.as_str()).collect();
@@ -612,10 +654,22 @@ impl ParseGrounder {
                 (p, "false") => format!("{who} is not {p}"),
                 (p, _) => format!("{who} is {p}"),
             });
+            // "The barrel is empty" is recorded as "full" not holding, so a push that
+            // measures "full" can confirm or contradict it.
+            let (property, value) = match f.value.as_str() {
+                "true" | "false" => {
+                    let (p, holds) = self
+                        .parser
+                        .lexicon
+                        .canonical(&f.property, f.value == "true");
+                    (p, holds.to_string())
+                }
+                _ => (f.property.clone(), f.value.clone()),
+            };
             out.push(DeclaredFact {
                 subject,
-                property: f.property.clone(),
-                value: f.value.clone(),
+                property,
+                value,
             });
         }
         Ok(Grounding::Facts {
@@ -733,6 +787,34 @@ mod tests {
     }
 
     #[test]
+    fn a_property_and_its_opposite_pick_out_the_same_barrels() {
+        use schemas::world::Belief;
+        let mut full = obj("barrel", Category::Object, None, 6.0, 2.0);
+        full.properties.insert("full".into(), Belief::new(9.0, 1.0));
+        let mut empty = obj("barrel", Category::Object, None, 6.0, -2.0);
+        empty
+            .properties
+            .insert("full".into(), Belief::new(1.0, 9.0));
+        let w = world(vec![full.clone(), empty.clone()]);
+        for g in grounders() {
+            for (text, want) in [
+                ("push the full barrel", full.id),
+                ("push the empty barrel", empty.id),
+            ] {
+                let Grounding::Actions { actions, .. } = g.ground(&request(text), &w).grounding
+                else {
+                    panic!("{text}: not actions")
+                };
+                assert!(
+                    matches!(&actions[..], [Action::Push { goal }] if goal.object == want),
+                    "{text} ({}): {actions:?}",
+                    g.reader().name()
+                );
+            }
+        }
+    }
+
+    #[test]
     fn two_cones_ask_and_the_answer_resolves() {
         let left = obj("cone", Category::Object, None, 6.0, 2.0);
         let right = obj("cone", Category::Object, None, 6.0, -2.0);
@@ -820,10 +902,11 @@ mod tests {
             match g.ground(&request("the barrel is empty"), &w).grounding {
                 Grounding::Facts { facts, .. } => assert_eq!(
                     facts,
+                    // Kept as the world model keeps it: "empty" is "full" not holding.
                     [DeclaredFact {
                         subject: FactSubject::Object(barrel.id),
-                        property: "empty".into(),
-                        value: "true".into()
+                        property: "full".into(),
+                        value: "false".into()
                     }]
                 ),
                 other => panic!("{other:?}"),

@@ -36,6 +36,8 @@ pub struct NavInput<'a> {
     pub occupied: &'a [Vec2],
     /// The learned covert planner's weights, for `NavMode::Covert`.
     pub covert: &'a CovertWeights,
+    /// The object in the gripper, carried with the robot: not an obstacle.
+    pub held: Option<uuid::Uuid>,
 }
 
 impl NavInput<'_> {
@@ -45,6 +47,13 @@ impl NavInput<'_> {
 
     fn radius(&self) -> f64 {
         self.limits.radius
+    }
+
+    /// The world model's objects, without the one the robot carries.
+    fn objects(&self) -> Vec<schemas::world::WorldObject> {
+        let mut objects = self.world.objects();
+        objects.retain(|o| Some(o.id) != self.held);
+        objects
     }
 
     fn tracker(&self) -> Tracker {
@@ -305,7 +314,7 @@ impl Drive {
         };
         let grid = planning_grid(
             input,
-            &input.world.objects(),
+            &input.objects(),
             spec.ignore,
             pose.position(),
             spec.goal,
@@ -377,7 +386,7 @@ impl Drive {
     }
 
     fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
-        let objects = input.world.objects();
+        let objects = input.objects();
         let (goal_point, ignore, stop_short) = match &self.target {
             Target::Point { point, .. } => (*point, None, 0.0),
             Target::Object { goal, clearance } => {
@@ -479,7 +488,7 @@ impl Drive {
         let p = pose.position();
         let target = Vec2::new(p.x + f * (person.x - p.x), p.y + f * (person.y - p.y));
         let grid = Grid::build(
-            &input.world.objects(),
+            &input.objects(),
             Some(goal.object),
             input.radius() + PLANNING_MARGIN,
             &[p, target],
@@ -588,6 +597,7 @@ mod tests {
             lattice,
             occupied: &[],
             covert,
+            held: None,
         }
     }
 

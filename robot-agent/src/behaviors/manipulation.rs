@@ -1,45 +1,71 @@
-//! The manipulation behavior server (paper §3.3.4–3.3.5): pushes an object with the arm
-//! through the robot's arm driver, reads the wrist force/torque, and sends the push
-//! estimator's evidence for each property to the world model, which updates the property's
-//! Beta belief and notes a contradiction of what an operator declared. Grasping, lifting and
-//! placing are refused in words until the simulator's arms can hold objects.
+//! The manipulation behavior server (paper §3.3.4–3.3.5, Table 3) over the robot's arm
+//! driver: push an object and estimate its hidden properties from the wrist force/torque;
+//! grasp, lift, and place what is held at a drop-off or set it down ahead.
+//!
+//! A push's evidence for each property goes to the world model, which updates the Beta
+//! belief and notes a contradiction of what an operator declared. A placed object's new
+//! place goes to the world model too, so everyone's map shows where it now is. What the
+//! gripper holds is shared with the navigation server, which plans around everything but it.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
 use schemas::behavior::{ActionOutcome, BehaviorGoal, Server};
+use schemas::common::{Pose2, Vec2};
 use schemas::keys::Keys;
 use schemas::mission::Goal;
 use schemas::sim::{ArmCommand, ArmOutcome, ArmReply, Odometry};
 use schemas::world::{EditReply, Evidence, Observation, Source, WorldChange, WorldEdit};
+use uuid::Uuid;
 use zenoh::Session;
 
 use super::server::{Incoming, ServerIo};
+use crate::dropoff::extent;
 use crate::estimation::PushEstimator;
 use crate::feed;
 use crate::mirror::WorldMirror;
 
+/// The world-model id of the object in the gripper, shared with navigation.
+pub type SharedPayload = Arc<Mutex<Option<Uuid>>>;
+
 const ARM_TIMEOUT: Duration = Duration::from_secs(3);
+/// How high a lift raises the load, m.
+const LIFT_HEIGHT: f64 = 0.3;
+
+#[derive(Debug, Clone)]
+pub struct ManipConfig {
+    pub keys: Keys,
+    pub robot: String,
+    /// The base's footprint radius, m.
+    pub radius: f64,
+    pub estimator: PushEstimator,
+}
+
+/// What the server knows when it acts.
+struct Known<'a> {
+    world: &'a WorldMirror,
+    pose: Option<Pose2>,
+}
 
 pub async fn run(
     session: Session,
-    keys: Keys,
-    robot: String,
-    estimator: PushEstimator,
+    config: ManipConfig,
+    payload: SharedPayload,
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
+    let (keys, robot) = (&config.keys, config.robot.as_str());
     let io = ServerIo::declare(
         &session,
-        &keys,
-        &robot,
+        keys,
+        robot,
         Server::Manipulation,
         counters.clone(),
     )
     .await?;
-    let pose_key = keys.robot_pose(&robot);
+    let pose_key = keys.robot_pose(robot);
     let poses = wire::subscribe(&session, &pose_key).await?;
     let changes_key = keys.world_changes();
     let changes = wire::subscribe(&session, &changes_key).await?;
@@ -52,19 +78,17 @@ pub async fn run(
             incoming = io.next() => {
                 let Some((incoming, query)) = incoming else { break };
                 match incoming {
-                    Incoming::Goal(g) => match &g.goal {
-                        BehaviorGoal::Manipulate { verb, goal: Some(goal) } if verb == "push" => {
-                            io.ack(&query, g.goal_id, None).await;
-                            let (outcome, text) = push(&session, &keys, &robot, &estimator, &world, pose, goal).await;
-                            io.result(g.goal_id, outcome, text).await;
+                    Incoming::Goal(g) => {
+                        if !matches!(g.goal.server(), Server::Manipulation) {
+                            io.ack(&query, g.goal_id, Some(format!("{:?} is not a manipulation goal", g.goal))).await;
+                            continue;
                         }
-                        BehaviorGoal::Manipulate { verb, .. } => {
-                            let why = format!("I can't {} yet: my arm cannot hold objects in this simulator", verb.replace('_', " "));
-                            io.ack(&query, g.goal_id, Some(why)).await;
-                        }
-                        other => io.ack(&query, g.goal_id, Some(format!("{other:?} is not a manipulation goal"))).await,
-                    },
-                    // A push takes one request; nothing runs to cancel.
+                        io.ack(&query, g.goal_id, None).await;
+                        let known = Known { world: &world, pose };
+                        let (outcome, text) = act(&session, &config, &payload, &known, &g.goal).await;
+                        io.result(g.goal_id, outcome, text).await;
+                    }
+                    // An arm motion takes one request; nothing runs to cancel.
                     Incoming::Cancel(id) => io.ack(&query, id, None).await,
                 }
             }
@@ -77,12 +101,12 @@ pub async fn run(
             sample = changes.recv_async() => {
                 let Ok(sample) = sample else { break };
                 if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
-                    feed::apply(&session, &keys, &mut world, change).await;
+                    feed::apply(&session, keys, &mut world, change).await;
                 }
             }
             _ = resync.tick() => {
                 if !world.is_ready() {
-                    feed::fetch(&session, &keys, &mut world).await;
+                    feed::fetch(&session, keys, &mut world).await;
                 }
             }
         }
@@ -90,86 +114,215 @@ pub async fn run(
     Ok(())
 }
 
-/// Pushes `goal`, estimates its properties and tells the world model.
-async fn push(
+fn set_payload(payload: &SharedPayload, held: Option<Uuid>) {
+    // The payload is a plain id; a panic elsewhere cannot leave it half-written.
+    *payload.lock().unwrap_or_else(|p| p.into_inner()) = held;
+}
+
+fn held(payload: &SharedPayload) -> Option<Uuid> {
+    *payload.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+async fn act(
     session: &Session,
-    keys: &Keys,
-    robot: &str,
-    estimator: &PushEstimator,
-    world: &WorldMirror,
-    pose: Option<schemas::common::Pose2>,
-    goal: &Goal,
+    config: &ManipConfig,
+    payload: &SharedPayload,
+    known: &Known<'_>,
+    goal: &BehaviorGoal,
 ) -> (ActionOutcome, String) {
-    let Some(pose) = pose else {
+    let Some(pose) = known.pose else {
         return (ActionOutcome::Aborted, "I do not know where I am.".into());
     };
-    let at = world
-        .get(goal.object)
-        .map_or(goal.position, |o| o.pose.position());
-    let target = pose.to_local(at);
-    let reply: ArmReply = match wire::get(
+    let at = |g: &Goal| {
+        known
+            .world
+            .get(g.object)
+            .map_or(g.position, |o| o.pose.position())
+    };
+    let arm = |command: ArmCommand| arm(session, config, command);
+    match goal {
+        BehaviorGoal::Manipulate {
+            verb,
+            goal: Some(g),
+        } if verb == "push" => {
+            match arm(ArmCommand::Push {
+                target: pose.to_local(at(g)),
+            })
+            .await
+            {
+                Ok(reply) => {
+                    measure(session, config, g, &reply).await;
+                    (ActionOutcome::Succeeded, String::new())
+                }
+                Err(why) => failed("push", g, why),
+            }
+        }
+        BehaviorGoal::Manipulate {
+            verb,
+            goal: Some(g),
+        } if verb == "grasp" => {
+            match arm(ArmCommand::Grasp {
+                target: pose.to_local(at(g)),
+            })
+            .await
+            {
+                Ok(_) => {
+                    set_payload(payload, Some(g.object));
+                    (ActionOutcome::Succeeded, String::new())
+                }
+                Err(why) => failed("grasp", g, why),
+            }
+        }
+        BehaviorGoal::Manipulate {
+            verb,
+            goal: Some(g),
+        } if verb == "lift" => {
+            match arm(ArmCommand::Lift {
+                height: LIFT_HEIGHT,
+            })
+            .await
+            {
+                Ok(reply) => {
+                    let load = reply.force_torque.last().map_or(0.0, |s| f64::from(s[0]));
+                    tracing::info!(robot = %config.robot, object = %g.phrase, load_n = load, "lifted");
+                    (ActionOutcome::Succeeded, String::new())
+                }
+                Err(why) => {
+                    if why.contains("heavy") {
+                        // The arm let go rather than strain.
+                        set_payload(payload, None);
+                    }
+                    failed("lift", g, why)
+                }
+            }
+        }
+        BehaviorGoal::Manipulate { verb, .. } if verb == "set_down" || verb == "place_at" => {
+            let Some(id) = held(payload) else {
+                return (
+                    ActionOutcome::Aborted,
+                    "I have nothing in my gripper to set down.".into(),
+                );
+            };
+            let size = known.world.get(id).map_or(0.25, extent);
+            let ahead = Vec2::new(config.radius + size + 0.15, 0.0);
+            let g = Goal {
+                object: id,
+                phrase: "what I hold".into(),
+                object_type: String::new(),
+                position: pose.to_world(ahead),
+            };
+            place(
+                session,
+                config,
+                payload,
+                known,
+                pose,
+                &g,
+                pose.to_world(ahead),
+            )
+            .await
+        }
+        BehaviorGoal::Place { goal: g, at } => {
+            place(session, config, payload, known, pose, g, *at).await
+        }
+        other => (
+            ActionOutcome::Aborted,
+            format!("I can't do that with my arm: {other:?}."),
+        ),
+    }
+}
+
+/// Sets what is held down at `at` and tells the world model where it now is.
+async fn place(
+    session: &Session,
+    config: &ManipConfig,
+    payload: &SharedPayload,
+    known: &Known<'_>,
+    pose: Pose2,
+    g: &Goal,
+    at: Vec2,
+) -> (ActionOutcome, String) {
+    if let Err(why) = arm(
         session,
-        &keys.sim_arm(robot),
-        &ArmCommand::Push { target },
-        ARM_TIMEOUT,
+        config,
+        ArmCommand::Place {
+            target: pose.to_local(at),
+        },
     )
     .await
     {
-        Ok(r) => r,
-        Err(e) => {
-            return (
-                ActionOutcome::Aborted,
-                format!(
-                    "I could not push {}: my arm does not answer ({e}).",
-                    goal.phrase
-                ),
-            );
-        }
-    };
-    match reply.outcome {
-        ArmOutcome::Done => {}
-        ArmOutcome::OutOfReach => {
-            return (
-                ActionOutcome::Aborted,
-                format!(
-                    "I could not push {}: it is out of my arm's reach.",
-                    goal.phrase
-                ),
-            );
-        }
-        ArmOutcome::NothingThere => {
-            return (
-                ActionOutcome::Aborted,
-                format!(
-                    "I could not push {}: my arm found nothing there.",
-                    goal.phrase
-                ),
-            );
-        }
-        ArmOutcome::NoArm => {
-            return (
-                ActionOutcome::Aborted,
-                format!(
-                    "I could not push {}: I have no arm to push with.",
-                    goal.phrase
-                ),
-            );
-        }
+        return failed("set down", g, why);
     }
-    for (property, p_true) in estimator.estimate(&reply.force_torque) {
+    set_payload(payload, None);
+    let Some(mut object) = known.world.get(g.object).cloned() else {
+        return (ActionOutcome::Succeeded, String::new());
+    };
+    object.pose = Pose2::new(at.x, at.y, object.pose.yaw);
+    object.updated_unix_ms = fleet_net::unix_ms();
+    object.source = Source::Robot(config.robot.clone());
+    let edit = WorldEdit::Modify(object);
+    if let Err(e) =
+        wire::get::<_, EditReply>(session, &config.keys.world_edit(), &edit, ARM_TIMEOUT).await
+    {
+        tracing::warn!("the new place of {} not recorded: {e}", g.phrase);
+    }
+    (ActionOutcome::Succeeded, String::new())
+}
+
+/// Sends `command` to the arm driver; a failure is the reason in words.
+async fn arm(
+    session: &Session,
+    config: &ManipConfig,
+    command: ArmCommand,
+) -> Result<ArmReply, String> {
+    let reply: ArmReply = wire::get(
+        session,
+        &config.keys.sim_arm(&config.robot),
+        &command,
+        ARM_TIMEOUT,
+    )
+    .await
+    .map_err(|e| format!("my arm does not answer ({e})"))?;
+    match reply.outcome {
+        ArmOutcome::Done => Ok(reply),
+        ArmOutcome::OutOfReach => Err("it is out of my arm's reach".into()),
+        ArmOutcome::NothingThere => Err("my arm found nothing there".into()),
+        ArmOutcome::NoArm => Err("I have no arm for that".into()),
+        ArmOutcome::NoGrasp => {
+            Err("no grasp of it is both within reach and clear of other things".into())
+        }
+        ArmOutcome::GripperState => Err(match command {
+            ArmCommand::Push { .. } | ArmCommand::Grasp { .. } => "my gripper is not free".into(),
+            ArmCommand::Lift { .. } | ArmCommand::Place { .. } => "I am not holding it".into(),
+        }),
+        ArmOutcome::Blocked => Err("the place to set it down is taken".into()),
+        ArmOutcome::TooHeavy => Err("it is too heavy for my arm".into()),
+    }
+}
+
+fn failed(verb: &str, g: &Goal, why: String) -> (ActionOutcome, String) {
+    (
+        ActionOutcome::Aborted,
+        format!("I could not {verb} {}: {why}.", g.phrase),
+    )
+}
+
+/// Sends the push estimator's evidence for each property to the world model.
+async fn measure(session: &Session, config: &ManipConfig, g: &Goal, reply: &ArmReply) {
+    for (property, p_true) in config.estimator.estimate(&reply.force_torque) {
         let evidence = WorldEdit::Evidence(Evidence {
-            object: goal.object,
+            object: g.object,
             property: property.clone(),
-            source: Source::Robot(robot.to_string()),
+            source: Source::Robot(config.robot.clone()),
             observation: Observation::Measured { p_true },
             unix_ms: fleet_net::unix_ms(),
         });
-        tracing::info!(%robot, object = %goal.phrase, %property, p_true, "push measured");
+        tracing::info!(robot = %config.robot, object = %g.phrase, %property, p_true, "push measured");
         if let Err(e) =
-            wire::get::<_, EditReply>(session, &keys.world_edit(), &evidence, ARM_TIMEOUT).await
+            wire::get::<_, EditReply>(session, &config.keys.world_edit(), &evidence, ARM_TIMEOUT)
+                .await
         {
             tracing::warn!("push evidence for {property} not recorded: {e}");
         }
     }
-    (ActionOutcome::Succeeded, String::new())
 }

@@ -16,6 +16,7 @@ use uuid::Uuid;
 use zenoh::Session;
 
 use super::drive::{Drive, NavInput, Step};
+use super::manipulation::SharedPayload;
 use super::server::{Incoming, ServerIo};
 use crate::covert::CovertWeights;
 use crate::feed;
@@ -49,6 +50,7 @@ pub async fn run(
     config: NavConfig,
     path: SharedPath,
     localiser: SharedLocaliser,
+    payload: SharedPayload,
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
@@ -124,7 +126,9 @@ pub async fn run(
             _ = tick.tick() => {
                 let Some((id, drive)) = active.as_mut() else { continue };
                 let occupied = pose.map(|p: schemas::common::Pose2| perception::lock(&localiser).map.occupied_near(p.position(), OWN_MAP_RADIUS)).unwrap_or_default();
-                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice, occupied: &occupied, covert: &covert };
+                // What the gripper carries moves with the robot: it is no obstacle.
+                let held = *payload.lock().unwrap_or_else(|p| p.into_inner());
+                let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice, occupied: &occupied, covert: &covert, held };
                 let step = drive.step(&input);
                 set_path(drive.path());
                 let id = *id;
