@@ -12,6 +12,8 @@ use serde_json::json;
 use uuid::Uuid;
 use zenoh::Session;
 
+use crate::json::status_word;
+
 /// How an exchange ended; decides `say`'s exit code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
@@ -45,15 +47,6 @@ pub struct SayOptions {
     pub mission_timeout: Duration,
 }
 
-fn status_word(s: MissionStatus) -> &'static str {
-    match s {
-        MissionStatus::Running => "running",
-        MissionStatus::Succeeded => "succeeded",
-        MissionStatus::Failed => "failed",
-        MissionStatus::Canceled => "canceled",
-    }
-}
-
 fn line(out: &mut dyn Write, text: String) {
     // A closed stdout (a pipe whose reader left) must not abort the exchange.
     let _ = writeln!(out, "{text}");
@@ -85,67 +78,41 @@ pub async fn say(
     };
     let reply: SayReply =
         wire::get(session, &keys.hub_say(), &utterance, options.answer_timeout).await?;
+    if options.json {
+        line(out, crate::json::say_reply(&reply).to_string());
+    }
     let (command_id, robot) = match &reply {
         SayReply::Dispatched {
             command_id,
             robot,
-            actions,
             summary,
+            ..
         } => {
-            if options.json {
-                line(out, json!({"type": "dispatched", "robot": robot, "command_id": command_id.to_string(), "summary": summary, "actions": serde_json::to_value(actions).unwrap_or_default()}).to_string());
-            } else {
+            if !options.json {
                 line(out, format!("{robot} (understood): {summary}"));
             }
             (*command_id, robot.clone())
         }
-        SayReply::Question {
-            robot,
-            text,
-            candidates,
-        } => {
-            if options.json {
-                let c: Vec<_> = candidates
-                    .iter()
-                    .map(|c| json!({"object": c.object.to_string(), "phrase": c.phrase}))
-                    .collect();
-                line(
-                    out,
-                    json!({"type": "question", "robot": robot, "text": text, "candidates": c})
-                        .to_string(),
-                );
-            } else {
+        SayReply::Question { robot, text, .. } => {
+            if !options.json {
                 line(out, format!("{robot} asks: {text}"));
             }
             return Ok(Outcome::Asked);
         }
-        SayReply::NotUnderstood {
-            unknown_words,
-            text,
-        } => {
-            if options.json {
-                line(
-                    out,
-                    json!({"type": "not_understood", "unknown_words": unknown_words, "text": text})
-                        .to_string(),
-                );
-            } else {
+        SayReply::NotUnderstood { text, .. } => {
+            if !options.json {
                 line(out, format!("hub: {text}"));
             }
             return Ok(Outcome::NotUnderstood);
         }
         SayReply::Noted { text } => {
-            if options.json {
-                line(out, json!({"type": "noted", "text": text}).to_string());
-            } else {
+            if !options.json {
                 line(out, format!("hub: {text}"));
             }
             return Ok(Outcome::Succeeded);
         }
         SayReply::Refused { text } => {
-            if options.json {
-                line(out, json!({"type": "refused", "text": text}).to_string());
-            } else {
+            if !options.json {
                 line(out, format!("hub: {text}"));
             }
             return Ok(Outcome::Failed);
@@ -153,7 +120,13 @@ pub async fn say(
     };
     let print_event = |out: &mut dyn Write, robot: &str, status: MissionStatus, text: &str| {
         if options.json {
-            line(out, json!({"type": "event", "robot": robot, "command_id": command_id.to_string(), "status": status_word(status), "text": text}).to_string());
+            let event = OperatorEvent {
+                command_id,
+                robot: robot.to_string(),
+                status,
+                text: text.to_string(),
+            };
+            line(out, crate::json::event(&event).to_string());
         } else if status.is_final() {
             line(out, format!("{robot}: {text} [{}]", status_word(status)));
         } else {

@@ -173,10 +173,7 @@ impl Corrections {
                 text,
             };
             for op in &to {
-                if let Err(e) = wire::put(how.session, &how.keys.operator_events(op), &event).await
-                {
-                    tracing::error!("correction to {op} lost: {e}");
-                }
+                crate::hub::relay(how.session, how.keys, op, &event).await;
             }
             told.insert(c.key());
         }

@@ -24,6 +24,7 @@ use uuid::Uuid;
 use zenoh::Session;
 
 use crate::corrections::{Contradiction, Corrections, Telling};
+use crate::{json, text_api};
 use zenoh::sample::SampleKind;
 
 #[derive(Debug, Clone)]
@@ -114,6 +115,16 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
         .declare_queryable(&say_key)
         .await
         .map_err(wire::zenoh_err(&say_key))?;
+    let text_key = keys.operator_say_text_all();
+    let text_says = session
+        .declare_queryable(&text_key)
+        .await
+        .map_err(wire::zenoh_err(&text_key))?;
+    let robots_json_key = keys.hub_robots_json();
+    let robots_json = session
+        .declare_queryable(&robots_json_key)
+        .await
+        .map_err(wire::zenoh_err(&robots_json_key))?;
     let roster_key = keys.hub_roster();
     let rosters = session
         .declare_queryable(&roster_key)
@@ -142,6 +153,7 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
             sample = states.recv_async() => {
                 let Ok(sample) = sample else { break };
                 if let Some(robot_state) = wire::decode_sample::<RobotState>(&sample, &counters) {
+                    text_api::publish(&session, &keys.robot_state_json(&robot_state.robot), &json::robot_state(&robot_state)).await;
                     let mut s = lock(&state);
                     // A state published just before a robot was declared lost must not revive it.
                     if let Some(info) = s.alive.get_mut(&robot_state.robot) {
@@ -202,6 +214,28 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                     corrections.tell(&how, vec![found]).await;
                 });
             }
+            query = text_says.recv_async() => {
+                let Ok(query) = query else { break };
+                match text_api::utterance(&keys, &query) {
+                    Ok(utterance) => {
+                        let (session, config, state) = (session.clone(), config.clone(), state.clone());
+                        tokio::spawn(async move {
+                            let reply = handle_utterance(&session, &config, &state, utterance).await;
+                            text_api::reply(&query, &json::say_reply(&reply)).await;
+                        });
+                    }
+                    Err(e) => {
+                        counters.add("malformed_text", 1);
+                        tracing::warn!("text utterance refused: {e}");
+                        text_api::reply_err(&query, &e).await;
+                    }
+                }
+            }
+            query = robots_json.recv_async() => {
+                let Ok(query) = query else { break };
+                let roster = roster(&lock(&state));
+                text_api::reply(&query, &json::roster(&roster)).await;
+            }
             query = rosters.recv_async() => {
                 let Ok(query) = query else { break };
                 if wire::decode_query::<RosterQuery>(&query, &counters).await.is_some() {
@@ -229,10 +263,17 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
     Ok(())
 }
 
-async fn relay(session: &Session, keys: &Keys, operator: &str, event: &OperatorEvent) {
+/// Tells `operator` what a robot said, on the Rust and the JSON interface.
+pub(crate) async fn relay(session: &Session, keys: &Keys, operator: &str, event: &OperatorEvent) {
     if let Err(e) = wire::put(session, &keys.operator_events(operator), event).await {
         tracing::error!("reply to {operator} lost: {e}");
     }
+    text_api::publish(
+        session,
+        &keys.operator_replies(operator),
+        &json::event(event),
+    )
+    .await;
 }
 
 /// A robot's viewpoint as its last state gave it.

@@ -6,9 +6,12 @@
 //!   liveliness, relaying robots' mission events to the operator who asked.
 //! - [`corrections`]: telling operators when a measurement contradicts what they declared.
 //! - [`console`]: the operator's side of one exchange (`say`), text or JSON lines.
+//! - [`json`]: the JSON forms of replies, events, states and the roster, for `say --json`
+//!   and the hub's text interface.
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.
+//! - [`text_api`]: the hub's plain-text and JSON interface for any Zenoh client.
 //!
 //! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`.
 
@@ -16,4 +19,6 @@ pub mod console;
 pub mod corrections;
 pub mod embedded;
 pub mod hub;
+pub mod json;
 pub mod roster;
+pub mod text_api;

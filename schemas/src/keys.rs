@@ -224,6 +224,39 @@ impl Keys {
         format!("fleet/{}/operator/{operator}/events", self.fleet)
     }
 
+    /// The hub's text interface for any Zenoh client: a plain UTF-8 utterance in (the
+    /// selector may name the robot: `?robot=husky`), a JSON reply out.
+    pub fn operator_say_text(&self, operator: &str) -> String {
+        format!("fleet/{}/operator/{operator}/say", self.fleet)
+    }
+
+    pub fn operator_say_text_all(&self) -> String {
+        self.operator_say_text("*")
+    }
+
+    /// The operator from a key under `fleet/<f>/operator/<o>/…`.
+    pub fn operator_from_key<'k>(&self, key: &'k str) -> Option<&'k str> {
+        key.strip_prefix(&format!("fleet/{}/operator/", self.fleet))?
+            .split('/')
+            .next()
+            .filter(|o| !o.is_empty())
+    }
+
+    /// What the robots say about an operator's commands, as JSON, one object a sample.
+    pub fn operator_replies(&self, operator: &str) -> String {
+        format!("fleet/{}/operator/{operator}/replies", self.fleet)
+    }
+
+    /// A robot's state as JSON, republished by the hub.
+    pub fn robot_state_json(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/state/json", self.fleet)
+    }
+
+    /// The roster as JSON (any payload → the roster).
+    pub fn hub_robots_json(&self) -> String {
+        format!("fleet/{}/hub/robots", self.fleet)
+    }
+
     // Health.
 
     /// Health counters of one service, queryable (`HealthQuery` → `ServiceHealth`); `role`
@@ -268,6 +301,17 @@ mod tests {
         assert_eq!(k.sim_cmd_vel("husky"), "fleet/f1/robot/husky/sim/cmd_vel");
         assert_eq!(k.world_changes(), "fleet/f1/world/changes");
         assert_eq!(k.world_inconsistencies(), "fleet/f1/world/inconsistencies");
+        assert_eq!(k.operator_say_text("ana"), "fleet/f1/operator/ana/say");
+        assert_eq!(
+            k.operator_from_key("fleet/f1/operator/ana/say"),
+            Some("ana")
+        );
+        assert_eq!(k.operator_from_key("fleet/f2/operator/ana/say"), None);
+        assert_eq!(k.operator_replies("ana"), "fleet/f1/operator/ana/replies");
+        assert_eq!(
+            k.robot_state_json("husky"),
+            "fleet/f1/robot/husky/state/json"
+        );
         assert_eq!(k.lidar("husky"), "fleet/f1/robot/husky/lidar");
         assert_eq!(k.alive("robot", "husky"), "fleet/f1/alive/robot/husky");
         assert_eq!(k.all(), "fleet/f1/**");

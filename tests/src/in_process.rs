@@ -115,6 +115,15 @@ impl Fleet {
         .expect("the world model perceived it");
     }
 
+    /// An endpoint of the fleet's router session, for clients in other processes.
+    pub fn endpoint(&self) -> String {
+        self.services
+            .endpoints()
+            .first()
+            .cloned()
+            .unwrap_or_default()
+    }
+
     /// Says `text` as operator `tester` and waits for the final word.
     pub async fn say(&self, text: &str, json: bool) -> (Outcome, String) {
         say(&self.session, &self.keys, text, json).await

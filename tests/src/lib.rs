@@ -229,3 +229,31 @@ pub async fn client(hub: &str) -> anyhow::Result<zenoh::Session> {
     let config = fleet_net::local_client_config(&[hub.to_string()])?;
     Ok(fleet_net::open(config).await?)
 }
+
+/// A Python interpreter with the `eclipse-zenoh` package: `$FLEET_PYTHON`, or the virtual
+/// environment `scripts/install-test-deps` makes, or `python3` if it has the package.
+pub fn python_with_zenoh() -> anyhow::Result<PathBuf> {
+    let cache = std::env::var_os("FLEET_CACHE")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/fleet-robots")));
+    let candidates: Vec<PathBuf> = std::env::var_os("FLEET_PYTHON")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(cache.map(|c| c.join("venv/bin/python")))
+        .chain(std::iter::once(PathBuf::from("python3")))
+        .collect();
+    for python in &candidates {
+        let ok = Command::new(python)
+            .args(["-c", "import zenoh"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if ok {
+            return Ok(python.clone());
+        }
+    }
+    anyhow::bail!(
+        "no Python with the eclipse-zenoh package (tried {candidates:?}); run scripts/install-test-deps"
+    )
+}

@@ -1,0 +1,122 @@
+//! The JSON forms of the hub's replies and events: what `say --json` prints, one object a
+//! line, and what the hub's text interface (`operator/<id>/say`, `operator/<id>/replies`)
+//! answers, for clients that do not link this project (docs/zenoh-api.md).
+
+use schemas::mission::{MissionStatus, RobotState};
+use schemas::operator::{OperatorEvent, Roster, SayReply};
+use serde_json::{Value, json};
+
+pub fn status_word(s: MissionStatus) -> &'static str {
+    match s {
+        MissionStatus::Running => "running",
+        MissionStatus::Succeeded => "succeeded",
+        MissionStatus::Failed => "failed",
+        MissionStatus::Canceled => "canceled",
+    }
+}
+
+/// The hub's answer to an utterance.
+pub fn say_reply(reply: &SayReply) -> Value {
+    match reply {
+        SayReply::Dispatched {
+            command_id,
+            robot,
+            actions,
+            summary,
+        } => json!({
+            "type": "dispatched",
+            "robot": robot,
+            "command_id": command_id.to_string(),
+            "summary": summary,
+            "actions": serde_json::to_value(actions).unwrap_or_default(),
+        }),
+        SayReply::Question {
+            robot,
+            text,
+            candidates,
+        } => json!({
+            "type": "question",
+            "robot": robot,
+            "text": text,
+            "candidates": candidates
+                .iter()
+                .map(|c| json!({"object": c.object.to_string(), "phrase": c.phrase}))
+                .collect::<Vec<_>>(),
+        }),
+        SayReply::NotUnderstood {
+            unknown_words,
+            text,
+        } => json!({"type": "not_understood", "unknown_words": unknown_words, "text": text}),
+        SayReply::Noted { text } => json!({"type": "noted", "text": text}),
+        SayReply::Refused { text } => json!({"type": "refused", "text": text}),
+    }
+}
+
+/// A robot's word about a command: progress, a correction, the outcome.
+pub fn event(e: &OperatorEvent) -> Value {
+    json!({
+        "type": "event",
+        "robot": e.robot,
+        "command_id": e.command_id.to_string(),
+        "status": status_word(e.status),
+        "final": e.status.is_final(),
+        "text": e.text,
+    })
+}
+
+/// A robot's published state.
+pub fn robot_state(s: &RobotState) -> Value {
+    json!({
+        "type": "state",
+        "robot": s.robot,
+        "platform": s.platform.name(),
+        "pose": {"x": s.pose.x, "y": s.pose.y, "yaw": s.pose.yaw},
+        "battery": s.battery,
+        "mission": s.mission.map(|(id, status)| json!({
+            "command_id": id.to_string(),
+            "status": status_word(status),
+        })),
+    })
+}
+
+/// The fleet as the hub sees it.
+pub fn roster(r: &Roster) -> Value {
+    json!({
+        "type": "roster",
+        "robots": r.robots.iter().map(|e| json!({
+            "robot": e.robot,
+            "platform": e.platform.map(|p| p.name()),
+            "pose": e.pose.map(|p| json!({"x": p.x, "y": p.y, "yaw": p.yaw})),
+            "battery": e.battery,
+            "mission": e.mission.map(|(id, status)| json!({
+                "command_id": id.to_string(),
+                "status": status_word(status),
+            })),
+            "last_seen_ms": e.last_seen_ms,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use uuid::Uuid;
+
+    #[test]
+    fn replies_and_events_have_a_type_and_their_fields() {
+        let noted = say_reply(&SayReply::Noted {
+            text: "Noted: x.".into(),
+        });
+        assert_eq!(noted, json!({"type": "noted", "text": "Noted: x."}));
+        let e = event(&OperatorEvent {
+            command_id: Uuid::nil(),
+            robot: "husky".into(),
+            status: MissionStatus::Succeeded,
+            text: "I reached the cone.".into(),
+        });
+        assert_eq!(e["type"], "event");
+        assert_eq!(e["status"], "succeeded");
+        assert_eq!(e["final"], true);
+        assert_eq!(e["command_id"], Uuid::nil().to_string());
+    }
+}
