@@ -125,7 +125,9 @@ impl Platform {
         use Capability::*;
         match self {
             Platform::Husky => &[Drive, Camera],
-            Platform::HuskyUr5 => &[Drive, Camera, Push, ForceTorque],
+            // A UR5 with a two-finger gripper: it pushes, and grasps what fits its fingers
+            // and its 5 kg payload.
+            Platform::HuskyUr5 => &[Drive, Camera, Push, ForceTorque, Grasp, Lift, Place],
             Platform::Roman => &[Drive, Camera, Grasp, Lift, Place],
         }
     }

@@ -1,13 +1,14 @@
 //! The arms of `husky-ur5` and `roman` as the simulator's arm driver sees them: a command in
 //! the robot's frame, acted on whatever is really there, within the arm's reach (paper
-//! §3.3.4–3.3.5). A UR5 pushes; RoMan's arm grasps, lifts, carries and places.
+//! §3.3.4–3.3.5). Both arms push, grasp, lift, carry and place, within their gripper's
+//! opening and their payload ([`ArmSpec`]): RoMan clears debris, a UR5 only small things.
 //!
 //! A grasp is tried at each face of the object's footprint (the fingers close across the
 //! face's width, which must fit the gripper); the first pose whose wrist the arm reaches on
 //! the robot's side, without touching another body, is taken. A lifted object is carried
 //! tucked over the chassis and moves with the robot until placed.
 
-use schemas::common::{Capability, Pose2, Vec2};
+use schemas::common::{Capability, Platform, Pose2, Vec2};
 use schemas::sim::{ArmCommand, ArmOutcome, ArmReply};
 
 use crate::forcetorque::PushModel;
@@ -17,14 +18,36 @@ use crate::world::{Grip, SimObject, SimRobot, SimWorld};
 pub const REACH: f64 = 0.7;
 /// How near the target an object's footprint must be for the arm to find it, m.
 const FIND_WITHIN: f64 = 0.35;
-/// The widest face the gripper closes across, m.
-const GRIPPER_OPENING: f64 = 0.6;
 /// The wrist stands this far off the face it grasps, m.
 const WRIST_STANDOFF: f64 = 0.12;
 /// The wrist's own size for collision checks, m.
 const WRIST_RADIUS: f64 = 0.06;
-/// The most the arm lifts, kg.
-const LIFT_LIMIT_KG: f64 = 25.0;
+
+/// One platform's arm and gripper.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSpec {
+    /// The widest face the gripper closes across, m.
+    pub opening: f64,
+    /// The most the arm lifts, kg.
+    pub payload_kg: f64,
+}
+
+impl ArmSpec {
+    /// RoMan's arms hug a 0.6 m face and lift 25 kg; the UR5's two-finger gripper opens
+    /// 0.14 m and the arm carries 5 kg.
+    pub fn of(platform: Platform) -> ArmSpec {
+        match platform {
+            Platform::Roman => ArmSpec {
+                opening: 0.6,
+                payload_kg: 25.0,
+            },
+            Platform::HuskyUr5 | Platform::Husky => ArmSpec {
+                opening: 0.14,
+                payload_kg: 5.0,
+            },
+        }
+    }
+}
 /// Where a lifted object rides, ahead of the base's centre, as a fraction of its radius.
 const CARRY_AHEAD: f64 = 0.4;
 
@@ -115,9 +138,9 @@ fn push(world: &SimWorld, model: &mut PushModel, index: usize, target: Vec2) -> 
     }
 }
 
-/// The wrist positions of the grasps of a `size` footprint at `pose`: one per face the
-/// gripper spans, the wrist off the face's centre.
-pub fn grasp_poses(pose: Pose2, size: Vec2) -> Vec<Vec2> {
+/// The wrist positions of the grasps of a `size` footprint at `pose`: one per face a
+/// gripper opening `opening` spans, the wrist off the face's centre.
+pub fn grasp_poses(pose: Pose2, size: Vec2, opening: f64) -> Vec<Vec2> {
     let faces = [
         (Vec2::new(1.0, 0.0), size.x / 2.0, size.y),
         (Vec2::new(-1.0, 0.0), size.x / 2.0, size.y),
@@ -126,7 +149,7 @@ pub fn grasp_poses(pose: Pose2, size: Vec2) -> Vec<Vec2> {
     ];
     faces
         .into_iter()
-        .filter(|(_, _, span)| *span <= GRIPPER_OPENING)
+        .filter(|(_, _, span)| *span <= opening)
         .map(|(normal, half, _)| {
             let d = half + WRIST_STANDOFF;
             pose.to_world(Vec2::new(normal.x * d, normal.y * d))
@@ -151,7 +174,7 @@ fn grasp(world: &mut SimWorld, index: usize, target: Vec2) -> ArmReply {
     }
     let base = r.pose.position();
     let centre = object.pose.position();
-    let mut poses = grasp_poses(object.pose, size);
+    let mut poses = grasp_poses(object.pose, size, ArmSpec::of(r.platform).opening);
     poses.sort_by(|a, b| a.distance(base).total_cmp(&b.distance(base)));
     let chosen = poses.into_iter().find(|wrist| {
         // On the robot's side of the object (the arm does not reach through it), within
@@ -190,8 +213,9 @@ fn lift(world: &mut SimWorld, model: &mut PushModel, index: usize) -> ArmReply {
     };
     let heavy = object.truth.get("heavy").copied().unwrap_or(false);
     let mass = model.mass(heavy);
-    let force_torque = model.lift(mass.min(LIFT_LIMIT_KG * 1.2));
-    if mass > LIFT_LIMIT_KG {
+    let payload = ArmSpec::of(world.robots[index].platform).payload_kg;
+    let force_torque = model.lift(mass.min(payload * 1.2));
+    if mass > payload {
         // Compliance: the arm gives before it strains; the object stays down and the
         // gripper lets go.
         world.robots[index].grip = None;
@@ -415,9 +439,11 @@ mod tests {
             ArmOutcome::NoGrasp
         );
         assert_eq!(
-            grasp_poses(Pose2::new(0.0, 0.0, 0.0), Vec2::new(0.5, 0.3)).len(),
+            grasp_poses(Pose2::new(0.0, 0.0, 0.0), Vec2::new(0.5, 0.3), 0.6).len(),
             4
         );
+        // A UR5's fingers span neither face of the debris.
+        assert!(grasp_poses(Pose2::new(0.0, 0.0, 0.0), Vec2::new(0.5, 0.3), 0.14).is_empty());
     }
 
     #[test]

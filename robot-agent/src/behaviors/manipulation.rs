@@ -289,7 +289,7 @@ async fn arm(
         ArmOutcome::NothingThere => Err("my arm found nothing there".into()),
         ArmOutcome::NoArm => Err("I have no arm for that".into()),
         ArmOutcome::NoGrasp => {
-            Err("no grasp of it is both within reach and clear of other things".into())
+            Err("none of its faces fits my gripper within reach and clear of other things".into())
         }
         ArmOutcome::GripperState => Err(match command {
             ArmCommand::Push { .. } | ArmCommand::Grasp { .. } => "my gripper is not free".into(),
