@@ -8,13 +8,15 @@ use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
+use schemas::common::{HealthQuery, ServiceHealth};
 use schemas::grounding::{
     DeclaredFact, DialogueContext, FactSubject, GroundReply, GroundRequest, Grounding,
     PendingQuestion, RobotContext, Sequencing,
 };
 use schemas::keys::Keys;
 use schemas::mission::{
-    AckOutcome, Action, CommandAck, CommandBody, Mission, MissionEvent, RobotCommand, RobotState,
+    AckOutcome, Action, CommandAck, CommandBody, Mission, MissionEvent, MissionStatus,
+    RobotCommand, RobotState,
 };
 use schemas::operator::{OperatorEvent, Roster, RosterEntry, RosterQuery, SayReply, Utterance};
 use schemas::world::{
@@ -22,6 +24,7 @@ use schemas::world::{
 };
 use uuid::Uuid;
 use zenoh::Session;
+use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig, RecoveryConfig};
 
 use crate::corrections::{Contradiction, Corrections, Telling};
 use crate::{json, text_api};
@@ -66,6 +69,63 @@ struct HubState {
     commands: HashMap<Uuid, String>,
     /// The objects a command pushes, checked for corrections before its final event.
     pushes: HashMap<Uuid, Vec<Uuid>>,
+    /// Which mission events were relayed, so a recovered one is not relayed twice.
+    delivered: Delivered,
+    /// Which robot runs each unfinished command.
+    robot_of: HashMap<Uuid, String>,
+    /// When each robot that left was last seen: on its return, its uptime tells a cut link
+    /// (it kept its missions) from a restart (it lost them).
+    left_at: HashMap<String, Instant>,
+}
+
+impl HubState {
+    /// Forgets a command that ended.
+    fn finish(&mut self, command: Uuid) {
+        self.commands.remove(&command);
+        self.pushes.remove(&command);
+        self.robot_of.remove(&command);
+    }
+
+    /// The unfinished commands of a robot that restarted, with their operators; they are
+    /// forgotten.
+    fn lost_missions(&mut self, restarted: &str) -> Vec<(Uuid, String)> {
+        let lost: Vec<Uuid> = self
+            .robot_of
+            .iter()
+            .filter(|(_, robot)| robot.as_str() == restarted)
+            .map(|(id, _)| *id)
+            .collect();
+        lost.into_iter()
+            .filter_map(|id| {
+                let operator = self.commands.get(&id).cloned();
+                self.finish(id);
+                Some((id, operator?))
+            })
+            .collect()
+    }
+}
+
+/// The mission events seen, by command: each command's events are numbered from 0.
+#[derive(Default)]
+struct Delivered {
+    seen: HashMap<Uuid, std::collections::BTreeSet<u32>>,
+}
+
+/// Commands whose events are remembered; the oldest are forgotten beyond this.
+const COMMANDS_REMEMBERED: usize = 4096;
+
+impl Delivered {
+    /// Whether `event` is new (and remembers it).
+    fn first_time(&mut self, event: &MissionEvent) -> bool {
+        if self.seen.len() >= COMMANDS_REMEMBERED && !self.seen.contains_key(&event.command_id) {
+            // Rare: a long-running hub; forgetting all is safe, the robots' caches are bounded.
+            self.seen.clear();
+        }
+        self.seen
+            .entry(event.command_id)
+            .or_default()
+            .insert(event.seq)
+    }
 }
 
 #[derive(Default, Clone)]
@@ -102,9 +162,14 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
         .declare_subscriber(&state_key)
         .await
         .map_err(wire::zenoh_err(&state_key))?;
+    // Robots cache their mission events; the hub recovers the ones a cut link or its own
+    // restart made it miss (heartbeats show the gap), and drops the ones it already has.
     let mission_key = keys.robot_mission_all();
     let missions = session
         .declare_subscriber(&mission_key)
+        .history(HistoryConfig::default().detect_late_publishers())
+        .recovery(RecoveryConfig::default().heartbeat())
+        .subscriber_detection()
         .await
         .map_err(wire::zenoh_err(&mission_key))?;
     let inconsistency_key = keys.world_inconsistencies();
@@ -142,11 +207,16 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                 match sample.kind() {
                     SampleKind::Put => {
                         tracing::info!(%robot, "robot joined the fleet");
-                        s.alive.entry(robot).or_default();
+                        s.alive.entry(robot.clone()).or_default();
+                        if let Some(left) = s.left_at.remove(&robot) {
+                            let (session, keys, state) = (session.clone(), keys.clone(), state.clone());
+                            tokio::spawn(async move { check_restart(&session, &keys, &state, robot, left).await });
+                        }
                     }
                     SampleKind::Delete => {
                         tracing::info!(%robot, "robot left the fleet");
                         s.alive.remove(&robot);
+                        s.left_at.insert(robot, Instant::now());
                     }
                 }
             }
@@ -167,10 +237,15 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                 let Some(event) = wire::decode_sample::<MissionEvent>(&sample, &counters) else { continue };
                 let (operator, pushed, robot_context) = {
                     let mut s = lock(&state);
+                    if !s.delivered.first_time(&event) {
+                        counters.add("duplicate_events", 1);
+                        continue;
+                    }
                     let op = s.commands.get(&event.command_id).cloned();
                     let pushed = if event.status.is_final() {
-                        s.commands.remove(&event.command_id);
-                        s.pushes.remove(&event.command_id).unwrap_or_default()
+                        let pushed = s.pushes.get(&event.command_id).cloned().unwrap_or_default();
+                        s.finish(event.command_id);
+                        pushed
                     } else {
                         Vec::new()
                     };
@@ -261,6 +336,48 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
         }
     }
     Ok(())
+}
+
+/// A robot that left and came back: if it has been up for less time than it was gone, it
+/// restarted, and its unfinished missions are lost; their operators are told they failed.
+async fn check_restart(
+    session: &Session,
+    keys: &Keys,
+    state: &Shared,
+    robot: String,
+    left: Instant,
+) {
+    let gone = left.elapsed();
+    let health = wire::get::<_, ServiceHealth>(
+        session,
+        &keys.health("robot", &robot),
+        &HealthQuery,
+        Duration::from_secs(3),
+    )
+    .await;
+    let restarted = match &health {
+        Ok(h) => Duration::from_millis(h.uptime_ms) <= gone + Duration::from_secs(1),
+        Err(e) => {
+            tracing::warn!(%robot, "no health from a robot that came back: {e}");
+            false
+        }
+    };
+    if !restarted {
+        return;
+    }
+    tracing::info!(%robot, ?gone, "the robot restarted while it was gone");
+    let lost = lock(state).lost_missions(&robot);
+    for (command_id, operator) in lost {
+        tracing::warn!(%robot, %command_id, "a restarted robot lost its mission");
+        let text = format!("{robot} restarted and lost this mission; it did not finish.");
+        let event = OperatorEvent {
+            command_id,
+            robot: robot.clone(),
+            status: MissionStatus::Failed,
+            text,
+        };
+        relay(session, keys, &operator, &event).await;
+    }
 }
 
 /// Tells `operator` what a robot said, on the Rust and the JSON interface.
@@ -432,6 +549,7 @@ async fn handle_utterance(
             {
                 let mut s = lock(state);
                 s.commands.insert(command.command_id, u.operator.clone());
+                s.robot_of.insert(command.command_id, robot.clone());
                 if !pushed.is_empty() {
                     s.pushes.insert(command.command_id, pushed);
                 }
@@ -453,10 +571,7 @@ async fn handle_utterance(
                     }
                 }
                 Err(text) => {
-                    let mut s = lock(state);
-                    s.commands.remove(&command.command_id);
-                    s.pushes.remove(&command.command_id);
-                    drop(s);
+                    lock(state).finish(command.command_id);
                     SayReply::Refused { text }
                 }
             }

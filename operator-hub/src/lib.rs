@@ -12,8 +12,9 @@
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.
 //! - [`text_api`]: the hub's plain-text and JSON interface for any Zenoh client.
+//! - [`world_cli`]: `operator-hub world`.
 //!
-//! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`.
+//! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`, `world`.
 
 pub mod console;
 pub mod corrections;
@@ -22,3 +23,4 @@ pub mod hub;
 pub mod json;
 pub mod roster;
 pub mod text_api;
+pub mod world_cli;

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, Outcome, SayOptions};
 use operator_hub::embedded::Services;
-use operator_hub::roster;
+use operator_hub::{roster, world_cli};
 use schemas::common::Platform;
 use schemas::operator::{Roster, RosterQuery};
 use sim_fleet::Scenario;
@@ -73,6 +73,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print what the world model holds: every object with its type, label and position.
+    World {
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -107,7 +112,7 @@ fn main() {
     let cli = Cli::parse();
     let quiet = matches!(
         cli.command,
-        Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. }
+        Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. } | Command::World { .. }
     );
     if quiet && std::env::var_os("RUST_LOG").is_none() {
         // The transcript is the output; logs stay available with RUST_LOG.
@@ -199,6 +204,12 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             roster::print(&session, &keys, json, &mut std::io::stdout()).await?;
             let _ = session.close().await;
             Ok(0)
+        }
+        Command::World { json } => {
+            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
+            let printed = world_cli::print(&session, &keys, json, &mut std::io::stdout()).await;
+            let _ = session.close().await;
+            printed.map(|()| 0)
         }
     }
 }

@@ -18,6 +18,7 @@ use schemas::world::WorldChange;
 use tokio::sync::mpsc;
 use uuid::Uuid;
 use zenoh::Session;
+use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, MissDetectionConfig};
 
 use crate::behaviors::description;
 use crate::behaviors::manipulation::{self, ManipConfig, SharedPayload};
@@ -246,6 +247,7 @@ pub async fn run(
 
     let _presence =
         fleet_net::presence::declare(&session, &keys, "robot", &name, counters.clone()).await?;
+    let missions = declare_mission_publisher(&session, &keys, &name).await?;
     let cmd_key = keys.robot_cmd(&name);
     let commands = session
         .declare_queryable(&cmd_key)
@@ -299,7 +301,7 @@ pub async fn run(
                 if let Err(e) = wire::reply(&query, &CommandAck { command_id: cmd.command_id, outcome }).await {
                     tracing::warn!("command ack: {e}");
                 }
-                emit(&session, &keys, &name, events).await;
+                emit(&missions, events).await;
                 publish_tree(&session, &keys, &name, &mut executor, &board, &mut published_tree).await;
             }
             sample = odometry.recv_async() => {
@@ -352,7 +354,7 @@ pub async fn run(
                 board.begin_tick(Instant::now());
                 let events = executor.tick(&mut board, &domain);
                 flush(&mut board);
-                emit(&session, &keys, &name, events).await;
+                emit(&missions, events).await;
                 publish_tree(&session, &keys, &name, &mut executor, &board, &mut published_tree).await;
             }
             _ = state_tick.tick() => {
@@ -375,7 +377,7 @@ pub async fn run(
     }
     let events = executor.halt(&mut board, "The robot agent is shutting down.");
     flush(&mut board);
-    emit(&session, &keys, &name, events).await;
+    emit(&missions, events).await;
     drop(request_tx);
     // Let queued cancels reach the servers before they stop.
     let _ = tokio::time::timeout(Duration::from_secs(1), requests).await;
@@ -389,12 +391,39 @@ pub async fn run(
     Ok(())
 }
 
-async fn emit(session: &Session, keys: &Keys, robot: &str, events: Vec<MissionEvent>) {
+/// Publishes mission events. The publisher caches them, so a hub that was cut off or
+/// restarted recovers what it missed, in order (see [`declare_mission_publisher`]).
+async fn emit(missions: &AdvancedPublisher<'_>, events: Vec<MissionEvent>) {
     for event in events {
-        if let Err(e) = wire::put(session, &keys.robot_mission(robot), &event).await {
+        let sent = match schemas::encode(&event) {
+            Ok(bytes) => missions.put(bytes).await.map_err(|e| e.to_string()),
+            Err(e) => Err(e.to_string()),
+        };
+        if let Err(e) = sent {
             tracing::error!("mission event lost: {e}");
         }
     }
+}
+
+/// Mission events a hub can recover after a cut link: this many per robot.
+const MISSION_EVENTS_KEPT: usize = 512;
+/// How often the publisher says how far its events have got, so a subscriber that missed
+/// some notices and asks for them.
+const MISSION_HEARTBEAT: Duration = Duration::from_millis(500);
+
+async fn declare_mission_publisher(
+    session: &Session,
+    keys: &Keys,
+    robot: &str,
+) -> Result<AdvancedPublisher<'static>, WireError> {
+    let key = keys.robot_mission(robot);
+    session
+        .declare_publisher(key.clone())
+        .cache(CacheConfig::default().max_samples(MISSION_EVENTS_KEPT))
+        .sample_miss_detection(MissDetectionConfig::default().heartbeat(MISSION_HEARTBEAT))
+        .publisher_detection()
+        .await
+        .map_err(wire::zenoh_err(&key))
 }
 
 /// Publishes the mission's tree when a node's status changed, and once more when it ends.

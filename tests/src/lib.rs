@@ -5,6 +5,7 @@
 //! parallel never see each other; every wait has a deadline.
 
 pub mod in_process;
+pub mod netns;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -61,25 +62,46 @@ pub struct Proc {
     seen: Vec<String>,
 }
 
+fn forward(from: impl std::io::Read + Send + 'static, to: mpsc::Sender<String>) {
+    std::thread::spawn(move || {
+        for line in BufReader::new(from).lines().map_while(Result::ok) {
+            if to.send(line).is_err() {
+                break;
+            }
+        }
+    });
+}
+
 impl Proc {
-    pub fn spawn(name: &str, mut command: Command) -> anyhow::Result<Proc> {
+    /// Starts `command`, collecting its stderr (where our services log).
+    pub fn spawn(name: &str, command: Command) -> anyhow::Result<Proc> {
+        Self::start(name, command, false)
+    }
+
+    /// Starts `command`, collecting stdout and stderr together (`zenohd` logs to stdout).
+    pub fn spawn_all_output(name: &str, command: Command) -> anyhow::Result<Proc> {
+        Self::start(name, command, true)
+    }
+
+    fn start(name: &str, mut command: Command, with_stdout: bool) -> anyhow::Result<Proc> {
         command
             .stdin(Stdio::null())
-            .stdout(Stdio::null())
+            .stdout(if with_stdout {
+                Stdio::piped()
+            } else {
+                Stdio::null()
+            })
             .stderr(Stdio::piped());
         command.current_dir(workspace());
         let mut child = command
             .spawn()
             .with_context(|| format!("starting {name}"))?;
         let (tx, rx) = mpsc::channel();
+        if let Some(stdout) = child.stdout.take() {
+            forward(stdout, tx.clone());
+        }
         if let Some(stderr) = child.stderr.take() {
-            std::thread::spawn(move || {
-                for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                    if tx.send(line).is_err() {
-                        break;
-                    }
-                }
-            });
+            forward(stderr, tx);
         }
         Ok(Proc {
             name: name.to_string(),
@@ -233,9 +255,7 @@ pub async fn client(hub: &str) -> anyhow::Result<zenoh::Session> {
 /// A Python interpreter with the `eclipse-zenoh` package: `$FLEET_PYTHON`, or the virtual
 /// environment `scripts/install-test-deps` makes, or `python3` if it has the package.
 pub fn python_with_zenoh() -> anyhow::Result<PathBuf> {
-    let cache = std::env::var_os("FLEET_CACHE")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/fleet-robots")));
+    let cache = cache_dir();
     let candidates: Vec<PathBuf> = std::env::var_os("FLEET_PYTHON")
         .map(PathBuf::from)
         .into_iter()
@@ -256,4 +276,24 @@ pub fn python_with_zenoh() -> anyhow::Result<PathBuf> {
     anyhow::bail!(
         "no Python with the eclipse-zenoh package (tried {candidates:?}); run scripts/install-test-deps"
     )
+}
+
+fn cache_dir() -> Option<PathBuf> {
+    std::env::var_os("FLEET_CACHE")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/fleet-robots")))
+}
+
+/// The `zenohd` 1.10 router: `$FLEET_ZENOHD`, or the one `scripts/install-test-deps` built.
+pub fn zenohd() -> anyhow::Result<PathBuf> {
+    let path = std::env::var_os("FLEET_ZENOHD")
+        .map(PathBuf::from)
+        .or_else(|| cache_dir().map(|c| c.join("zenohd/bin/zenohd")))
+        .context("no HOME to find zenohd under")?;
+    anyhow::ensure!(
+        path.is_file(),
+        "no zenohd at {} (run scripts/install-test-deps, or set FLEET_ZENOHD)",
+        path.display()
+    );
+    Ok(path)
 }

@@ -1,0 +1,394 @@
+//! The fleet across real network hosts (issue 9): the router, the hub and a robot each in
+//! their own Linux network namespace, joined by a bridge, with a real `zenohd`. The robot's
+//! host runs its agent and its simulated hardware (the simulator) on its own loopback, as a
+//! robot carries its sensors; its one cable to the router can be cut.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use fleet_tests::netns::{Host, Lab};
+use fleet_tests::*;
+
+/// The lease of every Zenoh link in these tests: a silent peer is dropped after it.
+const LEASE_MS: u64 = 2000;
+
+fn lease() -> [String; 2] {
+    [
+        "--cfg".into(),
+        format!("transport/link/tx/lease:{LEASE_MS}"),
+    ]
+}
+
+/// A fleet of three hosts: `core` (zenohd), `hub` (operator-hub serve), `robot` (sim-fleet
+/// and robot-agent for `husky` of `scenario`).
+struct Field {
+    // Processes first: they stop before the lab's namespaces go.
+    procs: Vec<Proc>,
+    hub_host: Host,
+    robot_host: Host,
+    router: String,
+    fleet: String,
+    scenario: String,
+    /// The hub's world-model database, kept across its restarts.
+    db: std::path::PathBuf,
+    lab: Lab,
+}
+
+/// The robot's own bus: the simulator listens on the robot's loopback; the agent reaches
+/// it there and the fleet through the router.
+const BUS: &str = "tcp/127.0.0.1:7500";
+
+fn hub_command(
+    host: &Host,
+    fleet: &str,
+    router: &str,
+    scenario: &str,
+    db: &std::path::Path,
+) -> anyhow::Result<Command> {
+    let mut cmd = Lab::command(&host.ns, &bin("operator-hub")?);
+    cmd.args(net_flags(fleet, Some(router)))
+        .args(["--mode", "client"])
+        .args(lease())
+        .args(["serve", "--map", scenario, "--db"])
+        .arg(db);
+    Ok(cmd)
+}
+
+fn agent_command(host: &Host, fleet: &str, router: &str) -> anyhow::Result<Command> {
+    let mut cmd = Lab::command(&host.ns, &bin("robot-agent")?);
+    cmd.args(net_flags(fleet, Some(router)))
+        .args(["--mode", "peer", "--connect", BUS])
+        .args(lease())
+        .args(["--name", "husky", "--platform", "husky"]);
+    Ok(cmd)
+}
+
+impl Drop for Field {
+    fn drop(&mut self) {
+        self.procs.clear();
+        let _ = std::fs::remove_file(&self.db);
+    }
+}
+
+impl Field {
+    fn start(tag: &str, scenario_file: &str) -> anyhow::Result<Field> {
+        let zenohd = zenohd()?;
+        Lab::available()?;
+        let mut lab = Lab::new(tag)?;
+        let hub_host = lab.host("hub")?;
+        let robot_host = lab.host("robot")?;
+        let router = format!("tcp/{}:7447", lab.core_addr());
+        let fleet = unique_fleet(tag);
+        let mut procs = Vec::new();
+
+        let mut cmd = Lab::command(&lab.core(), &zenohd);
+        cmd.args(["--listen", &router, "--no-multicast-scouting"])
+            .args(lease());
+        let mut router_proc = Proc::spawn_all_output("zenohd", cmd)?;
+        router_proc.wait_for_line("Zenoh can be reached at", Duration::from_secs(10))?;
+        procs.push(router_proc);
+
+        let scenario = scenario(scenario_file);
+        let scenario = scenario.to_str().context("scenario path")?.to_string();
+        let db = std::env::temp_dir().join(format!("{fleet}.redb"));
+        let hub = hub_command(&hub_host, &fleet, &router, &scenario, &db)?;
+        procs.push(Proc::spawn("operator-hub serve", hub)?);
+
+        let mut cmd = Lab::command(&robot_host.ns, &bin("sim-fleet")?);
+        cmd.args(net_flags(&fleet, Some(&router)))
+            .args(["--mode", "peer", "--listen", BUS])
+            .args(lease())
+            .args(["--scenario", &scenario, "--speed", "2"]);
+        procs.push(Proc::spawn("sim-fleet", cmd)?);
+        procs.push(Proc::spawn(
+            "robot-agent",
+            agent_command(&robot_host, &fleet, &router)?,
+        )?);
+        let field = Field {
+            procs,
+            hub_host,
+            robot_host,
+            router,
+            fleet,
+            scenario,
+            db,
+            lab,
+        };
+        eventually(Duration::from_secs(30), "husky on the hub's roster", || {
+            field.robots().filter(|s| {
+                s.contains("\"robot\":\"husky\"") && s.contains("\"platform\":\"husky\"")
+            })
+        })
+        .map_err(|e| e.context(field.logs()))?;
+        Ok(field)
+    }
+
+    /// `operator-hub ARGS` from the hub's host, as an operator there would run it.
+    fn hub_cli(&self, args: &[&str], within: Duration) -> anyhow::Result<Output> {
+        let mut cmd = Lab::command(&self.hub_host.ns, &bin("operator-hub")?);
+        cmd.args(net_flags(&self.fleet, Some(&self.router)))
+            .args(["--mode", "client"])
+            .args(args)
+            .current_dir(workspace());
+        run_bounded(cmd, within)
+    }
+
+    fn say(&self, text: &str) -> Command {
+        let mut cmd = Lab::command(&self.hub_host.ns, &bin("operator-hub").unwrap());
+        cmd.args(net_flags(&self.fleet, Some(&self.router)))
+            .args(["--mode", "client", "say", "--json", text])
+            .current_dir(workspace());
+        cmd
+    }
+
+    fn robots(&self) -> Option<String> {
+        let out = self
+            .hub_cli(&["robots", "--json"], Duration::from_secs(10))
+            .ok()?;
+        Some(String::from_utf8_lossy(&out.stdout).into_owned())
+    }
+
+    fn world(&self) -> anyhow::Result<serde_json::Value> {
+        let out = self.hub_cli(&["world", "--json"], Duration::from_secs(15))?;
+        anyhow::ensure!(
+            out.status.success(),
+            "world: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        Ok(serde_json::from_slice(&out.stdout)?)
+    }
+
+    fn proc(&mut self, name: &str) -> &mut Proc {
+        self.procs
+            .iter_mut()
+            .find(|p| p.name == name)
+            .expect("a started process")
+    }
+
+    fn logs(&self) -> String {
+        format!("lab {} (router {})", self.lab.core(), self.router)
+    }
+}
+
+/// The robot's pose as the roster gives it.
+fn pose_in(roster: &str) -> Option<(f64, f64)> {
+    let v: serde_json::Value = serde_json::from_str(roster.lines().next()?).ok()?;
+    let husky = v["robots"]
+        .as_array()?
+        .iter()
+        .find(|r| r["robot"] == "husky")?;
+    Some((husky["pose"]["x"].as_f64()?, husky["pose"]["y"].as_f64()?))
+}
+
+#[test]
+fn a_cut_link_is_reported_lost_and_the_mission_completes_after_reconnect() -> anyhow::Result<()> {
+    let mut field = Field::start("cut", "field.toml")?;
+    // A 25 m drive, long enough to cut the cable on the way.
+    let say = field.say("husky, drive to waypoint bravo");
+    let operator = std::thread::spawn(move || run_bounded(say, Duration::from_secs(240)));
+    let start = eventually(Duration::from_secs(30), "husky on its way", || {
+        pose_in(&field.robots()?).filter(|(x, _)| *x > 2.0)
+    })?;
+
+    let cut_at = Instant::now();
+    field.lab.cut(&field.robot_host)?;
+    let hub = field.proc("operator-hub serve");
+    hub.wait_for_line(
+        "robot left the fleet",
+        Duration::from_millis(LEASE_MS + 3000),
+    )?;
+    let noticed = cut_at.elapsed();
+    eprintln!("the hub noticed the cut after {noticed:?}");
+    assert!(
+        noticed <= Duration::from_millis(LEASE_MS + 1000),
+        "the hub noticed the lost robot after {noticed:?} (lease {LEASE_MS} ms)"
+    );
+    // Cut off, the robot drives on by itself and arrives (about 12 s at twice real time);
+    // its reports wait in its publisher's cache.
+    std::thread::sleep(Duration::from_secs(20));
+    assert!(
+        !field.robots().unwrap_or_default().contains("husky"),
+        "husky is still on the roster while cut off"
+    );
+    field.lab.restore(&field.robot_host)?;
+    let restored_at = Instant::now();
+    field
+        .proc("operator-hub serve")
+        .wait_for_line("robot joined the fleet", Duration::from_secs(20))?;
+
+    // Already at bravo when it is heard from again: it arrived while cut off.
+    let (x, _) = eventually(
+        Duration::from_secs(10),
+        "husky's pose after the cut",
+        || pose_in(&field.robots()?),
+    )?;
+    assert!(x > 20.0, "husky at x = {x:.1} when heard from again");
+    let out = operator
+        .join()
+        .expect("the operator's thread")
+        .context("say")?;
+    eprintln!(
+        "the operator heard the end {:?} after the link came back",
+        restored_at.elapsed()
+    );
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    eprintln!("{text}");
+    assert_eq!(out.status.code(), Some(0), "say:\n{text}");
+    let events: Vec<serde_json::Value> = text
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .filter(|v: &serde_json::Value| v["type"] == "event")
+        .collect();
+    let last = events.last().expect("events");
+    assert_eq!(last["text"], "I reached waypoint bravo.", "{text}");
+    // Every report once: no event text repeated (the on-its-way and arrival words).
+    let texts: Vec<&str> = events.iter().filter_map(|e| e["text"].as_str()).collect();
+    let mut unique = texts.clone();
+    unique.dedup();
+    assert_eq!(texts, unique, "a report was relayed twice:\n{text}");
+    // The hub's view converges: the robot is back, at bravo (25, 0), its mission succeeded.
+    let (x, y) = eventually(Duration::from_secs(10), "husky's pose at bravo", || {
+        pose_in(&field.robots()?).filter(|(x, _)| *x > 20.0)
+    })?;
+    assert!(
+        (x - 25.0).hypot(y) < 1.5,
+        "husky at ({x:.1}, {y:.1}), from ({:.1}, {:.1})",
+        start.0,
+        start.1
+    );
+    Ok(())
+}
+
+/// The final event a `say --json` printed.
+fn final_event(out: &Output) -> serde_json::Value {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .rev()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find(|v| v["type"] == "event" && v["final"] == true)
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_killed_robot_re_registers_and_its_stale_mission_is_reported_failed() -> anyhow::Result<()> {
+    let mut field = Field::start("rkill", "field.toml")?;
+    let say = field.say("husky, drive to waypoint bravo");
+    let operator = std::thread::spawn(move || run_bounded(say, Duration::from_secs(120)));
+    eventually(Duration::from_secs(30), "husky on its way", || {
+        pose_in(&field.robots()?).filter(|(x, _)| *x > 2.0)
+    })?;
+    field.proc("robot-agent").kill();
+    field
+        .proc("operator-hub serve")
+        .wait_for_line("robot left the fleet", Duration::from_secs(5))?;
+    let agent = agent_command(&field.robot_host, &field.fleet, &field.router)?;
+    field.procs.retain(|p| p.name != "robot-agent");
+    field.procs.push(Proc::spawn("robot-agent", agent)?);
+    field
+        .proc("operator-hub serve")
+        .wait_for_line("robot joined the fleet", Duration::from_secs(20))?;
+    let out = operator.join().expect("the operator's thread")?;
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(1), "say:\n{text}");
+    let last = final_event(&out);
+    assert_eq!(last["status"], "failed", "{text}");
+    assert_eq!(
+        last["text"], "husky restarted and lost this mission; it did not finish.",
+        "{text}"
+    );
+    // Back on the roster, able to take a new mission.
+    eventually(
+        Duration::from_secs(15),
+        "husky back with its platform",
+        || {
+            field
+                .robots()
+                .filter(|s| s.contains("\"platform\":\"husky\""))
+        },
+    )?;
+    let out = field.hub_cli(&["say", "husky, report"], Duration::from_secs(60))?;
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    Ok(())
+}
+
+#[test]
+fn a_killed_hub_restarts_with_the_world_whole_and_the_robot_carries_on() -> anyhow::Result<()> {
+    let mut field = Field::start("hkill", "field.toml")?;
+    // Something seen and something said, before the crash.
+    eventually(Duration::from_secs(30), "barrels seen", || {
+        let w = field.world().ok()?;
+        let barrels = w["objects"]
+            .as_array()?
+            .iter()
+            .filter(|o| o["type"] == "barrel")
+            .count();
+        (barrels >= 2).then_some(())
+    })?;
+    let out = field.hub_cli(
+        &["say", "husky, the barrel on the right is empty"],
+        Duration::from_secs(30),
+    )?;
+    assert_eq!(out.status.code(), Some(0));
+    let say = field.say("husky, drive to waypoint bravo");
+    let operator = std::thread::spawn(move || run_bounded(say, Duration::from_secs(180)));
+    eventually(Duration::from_secs(30), "husky on its way", || {
+        pose_in(&field.robots()?).filter(|(x, _)| *x > 2.0)
+    })?;
+    let before = field.world()?;
+    field.proc("operator-hub serve").kill();
+    std::thread::sleep(Duration::from_secs(3));
+    let hub = hub_command(
+        &field.hub_host,
+        &field.fleet,
+        &field.router,
+        &field.scenario,
+        &field.db,
+    )?;
+    field.procs.retain(|p| p.name != "operator-hub serve");
+    let restarted = Instant::now();
+    field.procs.push(Proc::spawn("operator-hub serve", hub)?);
+    // Operators see the fleet again within seconds.
+    eventually(
+        Duration::from_secs(15),
+        "husky on the restarted hub's roster",
+        || {
+            field
+                .robots()
+                .filter(|s| s.contains("\"platform\":\"husky\""))
+        },
+    )?;
+    let back = restarted.elapsed();
+    eprintln!("the restarted hub had the fleet back after {back:?}");
+    // The world model comes back whole: every object it had is there again.
+    let after = field.world()?;
+    let ids = |w: &serde_json::Value| -> std::collections::BTreeSet<String> {
+        w["objects"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|o| o["id"].as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let missing: Vec<String> = ids(&before).difference(&ids(&after)).cloned().collect();
+    assert!(missing.is_empty(), "lost with the hub: {missing:?}");
+    assert!(after["revision"].as_u64() >= before["revision"].as_u64());
+    // The robot carried on and arrived; the operator's exchange ended with it.
+    let out = operator.join().expect("the operator's thread")?;
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(0), "say:\n{text}");
+    let (x, y) = eventually(Duration::from_secs(10), "husky at bravo", || {
+        pose_in(&field.robots()?).filter(|(x, _)| *x > 20.0)
+    })?;
+    assert!((x - 25.0).hypot(y) < 1.5, "husky at ({x:.1}, {y:.1})");
+    Ok(())
+}
