@@ -48,13 +48,30 @@ pub async fn listening_endpoints(session: &zenoh::Session) -> Vec<String> {
 /// A config for a client session joining `endpoints` (tools and tests): no scouting, no
 /// listener, giving up if the router does not answer within seconds.
 pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireError> {
+    client_config_like(&NetArgs::default(), endpoints)
+}
+
+/// A client of `endpoints` with `like`'s configuration file and `--cfg` settings (a login,
+/// a lease), for the services a process runs beside its own session. It listens nowhere.
+pub fn client_config_like(
+    like: &NetArgs,
+    endpoints: &[String],
+) -> Result<zenoh::Config, WireError> {
     let args = NetArgs {
         mode: Some(Mode::Client),
         connect: endpoints.to_vec(),
+        listen: Vec::new(),
         no_multicast_scouting: true,
+        config: like.config.clone(),
+        cfg: like.cfg.clone(),
         ..NetArgs::default()
     };
-    args.to_config(Mode::Client)
+    let mut config = args.to_config(Mode::Client)?;
+    // A listener from the configuration file belongs to the process's own session.
+    config
+        .insert_json5("listen/endpoints", "[]")
+        .map_err(|e| WireError::Config(format!("listen/endpoints: {e}")))?;
+    Ok(config)
 }
 
 /// Wall-clock time, ms since the Unix epoch (0 if the clock is before it).

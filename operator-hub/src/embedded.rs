@@ -23,6 +23,7 @@ pub struct Services {
     endpoints: Vec<String>,
     keys: Keys,
     shutdown: Shutdown,
+    like: NetArgs,
 }
 
 impl Services {
@@ -33,7 +34,15 @@ impl Services {
             endpoints,
             keys,
             shutdown,
+            like: NetArgs::default(),
         }
+    }
+
+    /// Services' sessions take `net`'s configuration file and `--cfg` settings (a login, a
+    /// lease).
+    pub fn configured_like(mut self, net: &NetArgs) -> Self {
+        self.like = net.clone();
+        self
     }
 
     pub fn endpoints(&self) -> &[String] {
@@ -46,7 +55,7 @@ impl Services {
     /// linked or the router brokers for them, and queries sent in that window go unanswered. A
     /// star of clients around the hub's router has no such window.
     pub async fn session(&self) -> anyhow::Result<zenoh::Session> {
-        let config = fleet_net::local_client_config(&self.endpoints)?;
+        let config = fleet_net::client_config_like(&self.like, &self.endpoints)?;
         Ok(fleet_net::open(config).await?)
     }
 
@@ -183,7 +192,8 @@ impl Services {
         if endpoints.is_empty() {
             anyhow::bail!("the hub is not listening on any TCP endpoint");
         }
-        Ok((hub, Services::new(endpoints, net.keys(), shutdown)))
+        let services = Services::new(endpoints, net.keys(), shutdown).configured_like(&net);
+        Ok((hub, services))
     }
 
     /// Runs the hub itself on `session` (the router session the others joined).

@@ -6,6 +6,8 @@
 //!   liveliness, relaying robots' mission events to the operator who asked.
 //! - [`corrections`]: telling operators when a measurement contradicts what they declared.
 //! - [`console`]: the operator's side of one exchange (`say`), text or JSON lines.
+//! - [`acl`]: the router configuration that admits only the fleet's identities
+//!   (`router-config`).
 //! - [`json`]: the JSON forms of replies, events, states and the roster, for `say --json`
 //!   and the hub's text interface.
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
@@ -14,8 +16,10 @@
 //! - [`text_api`]: the hub's plain-text and JSON interface for any Zenoh client.
 //! - [`world_cli`]: `operator-hub world`.
 //!
-//! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`, `world`.
+//! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`, `world`,
+//! `router-config`.
 
+pub mod acl;
 pub mod console;
 pub mod corrections;
 pub mod embedded;

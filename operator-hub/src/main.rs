@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, Outcome, SayOptions};
 use operator_hub::embedded::Services;
-use operator_hub::{roster, world_cli};
+use operator_hub::{acl, roster, world_cli};
 use schemas::common::Platform;
 use schemas::operator::{Roster, RosterQuery};
 use sim_fleet::Scenario;
@@ -77,6 +77,29 @@ enum Command {
     World {
         #[arg(long)]
         json: bool,
+    },
+    /// Print a zenohd configuration (JSON) that admits only the fleet's identities, each to
+    /// its own keys: user/password authentication against DICTIONARY, access control that
+    /// denies by default (docs/security.md).
+    RouterConfig {
+        /// Where the router listens, e.g. tcp/0.0.0.0:7447 (repeat for several).
+        #[arg(long = "endpoint", required = true)]
+        endpoints: Vec<String>,
+        /// The `user:password` dictionary file the router checks logins against.
+        #[arg(long)]
+        dictionary: String,
+        /// User names of the hub (repeatable).
+        #[arg(long = "hub-user", default_value = "hub")]
+        hub: Vec<String>,
+        /// Robot names; each robot logs in under its own name (repeatable).
+        #[arg(long = "robot")]
+        robots: Vec<String>,
+        /// User names of simulators (repeatable).
+        #[arg(long = "sim-user")]
+        sims: Vec<String>,
+        /// Operator names; each logs in under its own name (repeatable).
+        #[arg(long = "operator")]
+        operators: Vec<String>,
     },
 }
 
@@ -203,6 +226,29 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
             roster::print(&session, &keys, json, &mut std::io::stdout()).await?;
             let _ = session.close().await;
+            Ok(0)
+        }
+        Command::RouterConfig {
+            endpoints,
+            dictionary,
+            hub,
+            robots,
+            sims,
+            operators,
+        } => {
+            for name in robots.iter().chain(&operators).chain(&hub).chain(&sims) {
+                if !schemas::keys::valid_name(name) {
+                    bail!("{name:?} cannot be a user name: no spaces or any of / * $ ? # @");
+                }
+            }
+            let ids = acl::Identities {
+                hub,
+                robots,
+                sims,
+                operators,
+            };
+            let config = acl::router_config(&keys, &ids, &endpoints, &dictionary);
+            println!("{}", serde_json::to_string_pretty(&config)?);
             Ok(0)
         }
         Command::World { json } => {

@@ -38,6 +38,40 @@ impl Keys {
         format!("fleet/{}/**", self.fleet)
     }
 
+    /// The verbatim `@adv/…` chunks Zenoh's advanced publishers and subscribers declare
+    /// below the keys of a scope (their cache, liveliness and heartbeats), which `**` does
+    /// not match: `fleet/f/robot/r/**` → `fleet/f/robot/r/**/@adv/**`.
+    pub fn advanced_under(scope: &str) -> String {
+        format!("{}/**/@adv/**", scope.trim_end_matches("/**"))
+    }
+
+    // Scopes, for access control: what one role may touch.
+
+    /// Everything of robot `robot`.
+    pub fn robot_scope(&self, robot: &str) -> String {
+        format!("fleet/{}/robot/{robot}/**", self.fleet)
+    }
+
+    /// The world model's keys.
+    pub fn world_scope(&self) -> String {
+        format!("fleet/{}/world/**", self.fleet)
+    }
+
+    /// Every operator's keys, or one's.
+    pub fn operator_scope(&self, operator: &str) -> String {
+        format!("fleet/{}/operator/{operator}/**", self.fleet)
+    }
+
+    /// The simulator's sensors and arms of every robot.
+    pub fn sim_scope(&self) -> String {
+        format!("fleet/{}/robot/*/sim/**", self.fleet)
+    }
+
+    /// Every liveliness token of the fleet.
+    pub fn alive_scope(&self) -> String {
+        format!("fleet/{}/alive/**", self.fleet)
+    }
+
     // Robot agent.
 
     /// Robot state, published by the agent (`RobotState`).
@@ -302,6 +336,11 @@ mod tests {
         assert_eq!(k.world_changes(), "fleet/f1/world/changes");
         assert_eq!(k.world_inconsistencies(), "fleet/f1/world/inconsistencies");
         assert_eq!(k.operator_say_text("ana"), "fleet/f1/operator/ana/say");
+        assert_eq!(k.robot_scope("husky"), "fleet/f1/robot/husky/**");
+        assert_eq!(
+            Keys::advanced_under(&k.robot_scope("husky")),
+            "fleet/f1/robot/husky/**/@adv/**"
+        );
         assert_eq!(
             k.operator_from_key("fleet/f1/operator/ana/say"),
             Some("ana")

@@ -134,7 +134,9 @@ impl Lab {
 
     /// Whether this machine can make labs: root and `ip netns`.
     pub fn available() -> anyhow::Result<()> {
-        let probe = format!("flprobe{}", std::process::id() % 100_000);
+        static PROBES: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let probe = format!("flprobe{}-{n}", std::process::id() % 100_000);
         ip(&["netns", "add", &probe]).context("network namespaces are needed (run as root)")?;
         ip(&["netns", "del", &probe])
     }

@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use fleet_tests::netns::{Host, Lab};
 use fleet_tests::*;
+use schemas::keys::Keys;
 
 /// The lease of every Zenoh link in these tests: a silent peer is dropped after it.
 const LEASE_MS: u64 = 2000;
@@ -34,6 +35,8 @@ struct Field {
     scenario: String,
     /// The hub's world-model database, kept across its restarts.
     db: std::path::PathBuf,
+    /// Whether the router authenticates; operators' tools then log in as `alice`.
+    auth: bool,
     lab: Lab,
 }
 
@@ -70,11 +73,69 @@ impl Drop for Field {
     fn drop(&mut self) {
         self.procs.clear();
         let _ = std::fs::remove_file(&self.db);
+        for suffix in ["users", "json5", "bus-users"] {
+            let _ =
+                std::fs::remove_file(std::env::temp_dir().join(format!("{}.{suffix}", self.fleet)));
+        }
     }
+}
+
+/// The identities of an authenticated fleet, `user:password`.
+const USERS: &[(&str, &str)] = &[
+    ("hub", "hub-secret"),
+    ("husky", "husky-secret"),
+    ("sim", "sim-secret"),
+    ("alice", "alice-secret"),
+    ("mallory", "mallory-secret"),
+];
+
+/// The flags that log a process in as `user` (none without authentication).
+fn login(auth: bool, user: &str) -> Vec<String> {
+    if !auth {
+        return Vec::new();
+    }
+    let password = USERS
+        .iter()
+        .find(|(u, _)| *u == user)
+        .map_or("", |(_, p)| p);
+    vec![
+        "--cfg".into(),
+        format!("transport/auth/usrpwd/user:\"{user}\""),
+        "--cfg".into(),
+        format!("transport/auth/usrpwd/password:\"{password}\""),
+    ]
+}
+
+/// On the robot's own bus the agent and its hardware check each other's logins too: a
+/// dictionary of the two.
+fn bus_login(auth: bool, fleet: &str) -> anyhow::Result<Vec<String>> {
+    if !auth {
+        return Ok(Vec::new());
+    }
+    let path = std::env::temp_dir().join(format!("{fleet}.bus-users"));
+    let lines: Vec<String> = USERS
+        .iter()
+        .filter(|(u, _)| matches!(*u, "husky" | "sim"))
+        .map(|(u, p)| format!("{u}:{p}"))
+        .collect();
+    std::fs::write(&path, lines.join("\n") + "\n")?;
+    Ok(vec![
+        "--cfg".into(),
+        format!(
+            "transport/auth/usrpwd/dictionary_file:\"{}\"",
+            path.display()
+        ),
+    ])
 }
 
 impl Field {
     fn start(tag: &str, scenario_file: &str) -> anyhow::Result<Field> {
+        Self::start_with(tag, scenario_file, false)
+    }
+
+    /// With `auth`, the router admits only [`USERS`], each to its keys, by the access
+    /// control `operator-hub router-config` writes.
+    fn start_with(tag: &str, scenario_file: &str, auth: bool) -> anyhow::Result<Field> {
         let zenohd = zenohd()?;
         Lab::available()?;
         let mut lab = Lab::new(tag)?;
@@ -85,8 +146,33 @@ impl Field {
         let mut procs = Vec::new();
 
         let mut cmd = Lab::command(&lab.core(), &zenohd);
-        cmd.args(["--listen", &router, "--no-multicast-scouting"])
-            .args(lease());
+        if auth {
+            let dir = std::env::temp_dir();
+            let dictionary = dir.join(format!("{fleet}.users"));
+            let lines: Vec<String> = USERS.iter().map(|(u, p)| format!("{u}:{p}")).collect();
+            std::fs::write(&dictionary, lines.join("\n") + "\n")?;
+            let mut write_config = Command::new(bin("operator-hub")?);
+            write_config
+                .args(["--fleet", &fleet, "router-config", "--endpoint", &router])
+                .args([
+                    "--robot",
+                    "husky",
+                    "--sim-user",
+                    "sim",
+                    "--operator",
+                    "alice",
+                ])
+                .arg("--dictionary")
+                .arg(&dictionary);
+            let out = run_bounded(write_config, Duration::from_secs(10))?;
+            anyhow::ensure!(out.status.success(), "router-config failed");
+            let config = dir.join(format!("{fleet}.json5"));
+            std::fs::write(&config, &out.stdout)?;
+            cmd.arg("--config").arg(&config);
+        } else {
+            cmd.args(["--listen", &router]);
+        }
+        cmd.arg("--no-multicast-scouting").args(lease());
         let mut router_proc = Proc::spawn_all_output("zenohd", cmd)?;
         router_proc.wait_for_line("Zenoh can be reached at", Duration::from_secs(10))?;
         procs.push(router_proc);
@@ -94,20 +180,24 @@ impl Field {
         let scenario = scenario(scenario_file);
         let scenario = scenario.to_str().context("scenario path")?.to_string();
         let db = std::env::temp_dir().join(format!("{fleet}.redb"));
-        let hub = hub_command(&hub_host, &fleet, &router, &scenario, &db)?;
+        let mut hub = hub_command(&hub_host, &fleet, &router, &scenario, &db)?;
+        hub.args(login(auth, "hub"));
         procs.push(Proc::spawn("operator-hub serve", hub)?);
 
         let mut cmd = Lab::command(&robot_host.ns, &bin("sim-fleet")?);
         cmd.args(net_flags(&fleet, Some(&router)))
             .args(["--mode", "peer", "--listen", BUS])
             .args(lease())
+            .args(login(auth, "sim"))
+            .args(bus_login(auth, &fleet)?)
             .args(["--scenario", &scenario, "--speed", "2"]);
         procs.push(Proc::spawn("sim-fleet", cmd)?);
-        procs.push(Proc::spawn(
-            "robot-agent",
-            agent_command(&robot_host, &fleet, &router)?,
-        )?);
-        let field = Field {
+        let mut agent = agent_command(&robot_host, &fleet, &router)?;
+        agent
+            .args(login(auth, "husky"))
+            .args(bus_login(auth, &fleet)?);
+        procs.push(Proc::spawn("robot-agent", agent)?);
+        let mut field = Field {
             procs,
             hub_host,
             robot_host,
@@ -115,15 +205,18 @@ impl Field {
             fleet,
             scenario,
             db,
+            auth,
             lab,
         };
-        eventually(Duration::from_secs(30), "husky on the hub's roster", || {
+        let up = eventually(Duration::from_secs(30), "husky on the hub's roster", || {
             field.robots().filter(|s| {
                 s.contains("\"robot\":\"husky\"") && s.contains("\"platform\":\"husky\"")
             })
-        })
-        .map_err(|e| e.context(field.logs()))?;
-        Ok(field)
+        });
+        match up {
+            Ok(_) => Ok(field),
+            Err(e) => Err(e.context(field.logs())),
+        }
     }
 
     /// `operator-hub ARGS` from the hub's host, as an operator there would run it.
@@ -131,6 +224,7 @@ impl Field {
         let mut cmd = Lab::command(&self.hub_host.ns, &bin("operator-hub")?);
         cmd.args(net_flags(&self.fleet, Some(&self.router)))
             .args(["--mode", "client"])
+            .args(login(self.auth, "alice"))
             .args(args)
             .current_dir(workspace());
         run_bounded(cmd, within)
@@ -139,7 +233,9 @@ impl Field {
     fn say(&self, text: &str) -> Command {
         let mut cmd = Lab::command(&self.hub_host.ns, &bin("operator-hub").unwrap());
         cmd.args(net_flags(&self.fleet, Some(&self.router)))
-            .args(["--mode", "client", "say", "--json", text])
+            .args(["--mode", "client"])
+            .args(login(self.auth, "alice"))
+            .args(["say", "--json", text])
             .current_dir(workspace());
         cmd
     }
@@ -168,8 +264,19 @@ impl Field {
             .expect("a started process")
     }
 
-    fn logs(&self) -> String {
-        format!("lab {} (router {})", self.lab.core(), self.router)
+    /// The lab and the last lines each process printed, for a failure's message.
+    fn logs(&mut self) -> String {
+        let mut text = format!("lab {} (router {})", self.lab.core(), self.router);
+        for p in &mut self.procs {
+            let log = p.log();
+            let tail: Vec<&str> = log.lines().rev().take(15).collect();
+            text.push_str(&format!("\n--- {} ---\n", p.name));
+            for line in tail.into_iter().rev() {
+                text.push_str(line);
+                text.push('\n');
+            }
+        }
+        text
     }
 }
 
@@ -390,5 +497,108 @@ fn a_killed_hub_restarts_with_the_world_whole_and_the_robot_carries_on() -> anyh
         pose_in(&field.robots()?).filter(|(x, _)| *x > 20.0)
     })?;
     assert!((x - 25.0).hypot(y) < 1.5, "husky at ({x:.1}, {y:.1})");
+    Ok(())
+}
+
+/// Runs `tests/python/probe.py ARGS` on the hub's host; its one JSON line.
+fn probe(field: &Field, args: &[&str]) -> anyhow::Result<serde_json::Value> {
+    let python = python_with_zenoh()?;
+    let script = workspace().join("tests/python/probe.py");
+    let mut cmd = Lab::command(&field.hub_host.ns, &python);
+    cmd.arg(script)
+        .args(["--connect", &field.router])
+        .args(args);
+    let out = run_bounded(cmd, Duration::from_secs(30))?;
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    serde_json::from_str(text.trim()).with_context(|| {
+        format!(
+            "probe printed {text:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+fn secret(user: &str) -> &'static str {
+    USERS
+        .iter()
+        .find(|(u, _)| *u == user)
+        .map_or("", |(_, p)| p)
+}
+
+#[test]
+fn only_the_fleet_s_identities_get_in_each_to_its_own_keys() -> anyhow::Result<()> {
+    let field = Field::start_with("acl", "field.toml", true)?;
+    let cmd = Keys::new(field.fleet.clone()).robot_cmd("husky");
+    let keys = Keys::new(field.fleet.clone());
+    // The operator is served: a mission runs.
+    let out = field.hub_cli(&["say", "husky, report"], Duration::from_secs(60))?;
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "alice: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    // Nobody without a login gets in.
+    let v = probe(&field, &["query", &cmd])?;
+    assert_eq!(v["connected"], false, "{v}");
+    // A login that is not the fleet's: its command never reaches the robot (the robot
+    // answers even garbage, with an error, whenever anything reaches it).
+    let v = probe(
+        &field,
+        &[
+            "--user",
+            "mallory",
+            "--password",
+            secret("mallory"),
+            "query",
+            &cmd,
+        ],
+    )?;
+    assert_eq!(v["replies"], 0, "mallory reached the robot: {v}");
+    // Neither does an operator's, bypassing the hub.
+    let v = probe(
+        &field,
+        &[
+            "--user",
+            "alice",
+            "--password",
+            secret("alice"),
+            "query",
+            &cmd,
+        ],
+    )?;
+    assert_eq!(v["replies"], 0, "alice reached the robot directly: {v}");
+    // The hub's does (the control: the probe sees a reply when there is a way through).
+    let v = probe(
+        &field,
+        &["--user", "hub", "--password", secret("hub"), "query", &cmd],
+    )?;
+    assert_eq!(v["replies"], 1, "{v}");
+    // A robot publishes under its own keys only.
+    let watch = ["--watch-user", "hub", "--watch-password", secret("hub")];
+    let own = keys.robot_state("husky").replace("/state", "/probe");
+    let other = keys.robot_state("ur5");
+    let mut args = vec![
+        "--user",
+        "husky",
+        "--password",
+        secret("husky"),
+        "put",
+        own.as_str(),
+    ];
+    args.extend(watch);
+    let v = probe(&field, &args)?;
+    assert!(v["received"].as_u64() > Some(0), "husky's own key: {v}");
+    let mut args = vec![
+        "--user",
+        "husky",
+        "--password",
+        secret("husky"),
+        "put",
+        other.as_str(),
+    ];
+    args.extend(watch);
+    let v = probe(&field, &args)?;
+    assert_eq!(v["received"], 0, "husky spoke as ur5: {v}");
     Ok(())
 }
