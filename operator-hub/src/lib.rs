@@ -13,11 +13,12 @@
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.
+//! - [`load`]: `operator-hub bench-load`, the hub under many robots, measured.
 //! - [`text_api`]: the hub's plain-text and JSON interface for any Zenoh client.
 //! - [`world_cli`]: `operator-hub world`.
 //!
 //! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`, `world`,
-//! `router-config`.
+//! `router-config`, `bench-load`.
 
 pub mod acl;
 pub mod console;
@@ -25,6 +26,7 @@ pub mod corrections;
 pub mod embedded;
 pub mod hub;
 pub mod json;
+pub mod load;
 pub mod roster;
 pub mod text_api;
 pub mod world_cli;

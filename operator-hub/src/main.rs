@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, Outcome, SayOptions};
 use operator_hub::embedded::Services;
-use operator_hub::{acl, roster, world_cli};
+use operator_hub::{acl, load, roster, world_cli};
 use schemas::common::Platform;
 use schemas::operator::{Roster, RosterQuery};
 use sim_fleet::Scenario;
@@ -77,6 +77,25 @@ enum Command {
     World {
         #[arg(long)]
         json: bool,
+    },
+    /// Measure the hub under load: a zenohd router, the hub as its own process, ROBOTS
+    /// stand-in robots publishing state at RATE Hz through the router for SECONDS, and
+    /// commands at COMMAND_RATE Hz timed from the operator's side; prints a markdown table.
+    BenchLoad {
+        #[arg(long, default_value_t = 50)]
+        robots: usize,
+        #[arg(long, default_value_t = 10.0)]
+        rate: f64,
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+        #[arg(long, default_value_t = 5.0)]
+        command_rate: f64,
+        /// The zenohd 1.10 binary [default: $FLEET_ZENOHD, or the one scripts/install-test-deps built].
+        #[arg(long)]
+        zenohd: Option<PathBuf>,
+        /// Also write the table to this file.
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
     /// Print a zenohd configuration (JSON) that admits only the fleet's identities, each to
     /// its own keys: user/password authentication against DICTIONARY, access control that
@@ -226,6 +245,37 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
             roster::print(&session, &keys, json, &mut std::io::stdout()).await?;
             let _ = session.close().await;
+            Ok(0)
+        }
+        Command::BenchLoad {
+            robots,
+            rate,
+            seconds,
+            command_rate,
+            zenohd,
+            report,
+        } => {
+            let zenohd = zenohd
+                .or_else(|| std::env::var_os("FLEET_ZENOHD").map(PathBuf::from))
+                .or_else(|| {
+                    std::env::var_os("HOME")
+                        .map(|h| PathBuf::from(h).join(".cache/fleet-robots/zenohd/bin/zenohd"))
+                })
+                .context("no zenohd: pass --zenohd")?;
+            let config = load::LoadConfig {
+                robots,
+                rate_hz: rate,
+                seconds,
+                command_rate_hz: command_rate,
+                zenohd,
+            };
+            let measured = load::run(&cli.net, &config).await?;
+            let table = measured.markdown();
+            print!("{table}");
+            if let Some(path) = report {
+                std::fs::write(&path, &table)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
             Ok(0)
         }
         Command::RouterConfig {

@@ -1,0 +1,354 @@
+//! `operator-hub bench-load`: the hub under a fleet's load, measured (issue 9). Starts a
+//! `zenohd` router and `operator-hub serve` as a client of it (its own process, so its CPU
+//! time and memory are its own), then N stand-in robots, each its own Zenoh session through
+//! the router: a liveliness token, health, `RobotState` at the given rate, and a command
+//! queryable that accepts and reports at once. An operator session then sends commands
+//! ("r7, report") one after another and times each: to the hub's "dispatched" answer
+//! (grounding, delivery, the robot's acknowledgement) and to the robot's final word relayed
+//! back. The report gives the percentiles and the hub's CPU and resident memory.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use fleet_net::wire::{self, Counters};
+use fleet_net::{Mode, NetArgs};
+use schemas::common::{Platform, Pose2, Twist2};
+use schemas::keys::Keys;
+use schemas::mission::{
+    AckOutcome, CommandAck, MissionEvent, MissionStatus, RobotCommand, RobotState,
+};
+use schemas::operator::{OperatorEvent, SayReply, Utterance};
+use tokio::task::JoinSet;
+use uuid::Uuid;
+
+/// What to load the hub with.
+#[derive(Debug, Clone)]
+pub struct LoadConfig {
+    pub robots: usize,
+    pub rate_hz: f64,
+    /// How long the steady load is measured.
+    pub seconds: f64,
+    /// Commands per second during it, one after another.
+    pub command_rate_hz: f64,
+    pub zenohd: PathBuf,
+}
+
+/// What was measured.
+#[derive(Debug, Clone)]
+pub struct LoadReport {
+    pub robots: usize,
+    pub rate_hz: f64,
+    pub states_per_second: f64,
+    pub commands: usize,
+    pub dispatched_ms: (f64, f64),
+    pub final_ms: (f64, f64),
+    pub hub_cpu_percent: f64,
+    pub hub_rss_mib: f64,
+    pub seconds: f64,
+    pub robots_on_roster: usize,
+}
+
+impl LoadReport {
+    pub fn markdown(&self) -> String {
+        format!(
+            "| robots | state rate | states/s through the router | commands | say → dispatched p50 / p99 | say → final word p50 / p99 | hub CPU (of one core) | hub resident memory | robots on the hub's roster |\n\
+             |---|---|---|---|---|---|---|---|---|\n\
+             | {} | {} Hz | {:.0} | {} | {:.1} / {:.1} ms | {:.1} / {:.1} ms | {:.1} % | {:.1} MiB | {} |\n",
+            self.robots,
+            self.rate_hz,
+            self.states_per_second,
+            self.commands,
+            self.dispatched_ms.0,
+            self.dispatched_ms.1,
+            self.final_ms.0,
+            self.final_ms.1,
+            self.hub_cpu_percent,
+            self.hub_rss_mib,
+            self.robots_on_roster,
+        )
+    }
+}
+
+/// Kills the child when dropped.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> anyhow::Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port())
+}
+
+/// The process's CPU time (user + system), from /proc.
+fn cpu_seconds(pid: u32) -> anyhow::Result<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat"))?;
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest = stat
+        .rsplit_once(')')
+        .map(|(_, r)| r)
+        .context("/proc stat")?;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| -> anyhow::Result<f64> {
+        Ok(fields.get(i).context("/proc stat field")?.parse::<f64>()?)
+    };
+    // utime and stime are fields 14 and 15 of stat, 12 and 13 after the name.
+    Ok((ticks(11)? + ticks(12)?) / 100.0)
+}
+
+fn rss_mib(pid: u32) -> anyhow::Result<f64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status"))?;
+    let kib: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .context("VmRSS")?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()?;
+    Ok(kib / 1024.0)
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+/// One stand-in robot: token, health, state at `rate_hz`, commands answered at once.
+async fn stand_in(
+    session: zenoh::Session,
+    keys: Keys,
+    name: String,
+    rate_hz: f64,
+    stop: fleet_net::Shutdown,
+    sent: Arc<std::sync::atomic::AtomicU64>,
+) -> anyhow::Result<()> {
+    let counters = Arc::new(Counters::default());
+    let _presence =
+        fleet_net::presence::declare(&session, &keys, "robot", &name, counters.clone()).await?;
+    let cmd_key = keys.robot_cmd(&name);
+    let commands = session
+        .declare_queryable(&cmd_key)
+        .await
+        .map_err(wire::zenoh_err(&cmd_key))?;
+    let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / rate_hz));
+    let mut mission = None;
+    let i = name.trim_start_matches('r').parse::<f64>().unwrap_or(0.0);
+    loop {
+        tokio::select! {
+            _ = stop.wait() => break,
+            _ = tick.tick() => {
+                let state = RobotState {
+                    robot: name.clone(),
+                    platform: Platform::Husky,
+                    capabilities: Platform::Husky.capabilities().to_vec(),
+                    pose: Pose2::new(i, 0.0, 0.0),
+                    twist: Twist2::default(),
+                    battery: 0.9,
+                    mission,
+                    path: Vec::new(),
+                    unix_ms: fleet_net::unix_ms(),
+                };
+                if wire::put(&session, &keys.robot_state(&name), &state).await.is_ok() {
+                    sent.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+            query = commands.recv_async() => {
+                let Ok(query) = query else { break };
+                let Some(command) = wire::decode_query::<RobotCommand>(&query, &counters).await else { continue };
+                let ack = CommandAck { command_id: command.command_id, outcome: AckOutcome::Accepted };
+                let _ = wire::reply(&query, &ack).await;
+                mission = Some((command.command_id, MissionStatus::Succeeded));
+                for (seq, (status, text)) in [(MissionStatus::Running, "On it."), (MissionStatus::Succeeded, "I see nothing.")].into_iter().enumerate() {
+                    let event = MissionEvent { command_id: command.command_id, robot: name.clone(), seq: seq as u32, status, text: text.into() };
+                    let _ = wire::put(&session, &keys.robot_mission(&name), &event).await;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Runs the load and measures it.
+pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadReport> {
+    if config.robots == 0
+        || config.rate_hz <= 0.0
+        || config.seconds <= 0.0
+        || config.command_rate_hz <= 0.0
+    {
+        bail!("robots, rates and seconds must be positive");
+    }
+    let port = free_port()?;
+    let router = format!("tcp/127.0.0.1:{port}");
+    let zenohd = Command::new(&config.zenohd)
+        .args(["--listen", &router, "--no-multicast-scouting"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .with_context(|| format!("starting {}", config.zenohd.display()))?;
+    let _zenohd = Reaped(zenohd);
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let keys = net.keys();
+    let hub = Command::new(std::env::current_exe()?)
+        .args([
+            "--fleet",
+            keys.fleet(),
+            "--mode",
+            "client",
+            "--connect",
+            &router,
+        ])
+        .args(["--no-multicast-scouting", "serve"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("starting the hub")?;
+    let hub_pid = hub.id();
+    let _hub = Reaped(hub);
+
+    let client = NetArgs {
+        fleet: keys.fleet().to_string(),
+        mode: Some(Mode::Client),
+        connect: vec![router.clone()],
+        no_multicast_scouting: true,
+        ..NetArgs::default()
+    };
+    let stop = fleet_net::Shutdown::new();
+    let sent = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut robots = JoinSet::new();
+    for i in 0..config.robots {
+        let session = fleet_net::open(client.to_config(Mode::Client)?).await?;
+        robots.spawn(stand_in(
+            session,
+            keys.clone(),
+            format!("r{i}"),
+            config.rate_hz,
+            stop.clone(),
+            sent.clone(),
+        ));
+    }
+    let operator = fleet_net::open(client.to_config(Mode::Client)?).await?;
+    // Wait for the hub to see the whole fleet.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let roster: Option<schemas::operator::Roster> = wire::get(
+            &operator,
+            &keys.hub_roster(),
+            &schemas::operator::RosterQuery,
+            Duration::from_secs(2),
+        )
+        .await
+        .ok();
+        if roster.is_some_and(|r| {
+            r.robots.iter().filter(|e| e.platform.is_some()).count() == config.robots
+        }) {
+            break;
+        }
+        if Instant::now() > deadline {
+            bail!(
+                "the hub did not see all {} robots within 60 s",
+                config.robots
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+
+    let events = operator
+        .declare_subscriber(keys.operator_events("bench"))
+        .await
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let counters = Counters::default();
+    // The steady state: a moment to settle, then the window.
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let (cpu0, t0) = (cpu_seconds(hub_pid)?, Instant::now());
+    let sent0 = sent.load(std::sync::atomic::Ordering::Relaxed);
+    let mut rss_max: f64 = rss_mib(hub_pid)?;
+    let (mut dispatched, mut finals) = (Vec::new(), Vec::new());
+    let every = Duration::from_secs_f64(1.0 / config.command_rate_hz);
+    let mut i = 0usize;
+    while t0.elapsed().as_secs_f64() < config.seconds {
+        let robot = format!("r{}", i % config.robots);
+        i += 1;
+        let start = Instant::now();
+        let utterance = Utterance {
+            utterance_id: Uuid::new_v4(),
+            operator: "bench".into(),
+            robot: Some(robot.clone()),
+            text: "report".into(),
+        };
+        let reply: SayReply = wire::get(
+            &operator,
+            &keys.hub_say(),
+            &utterance,
+            Duration::from_secs(10),
+        )
+        .await?;
+        let SayReply::Dispatched { command_id, .. } = reply else {
+            bail!("{robot} did not take the command: {reply:?}");
+        };
+        dispatched.push(start.elapsed().as_secs_f64() * 1000.0);
+        let until = Instant::now() + Duration::from_secs(10);
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            let sample = tokio::time::timeout(left, events.recv_async())
+                .await
+                .context("no final word in 10 s")?
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) else {
+                continue;
+            };
+            if event.command_id == command_id && event.status.is_final() {
+                break;
+            }
+        }
+        finals.push(start.elapsed().as_secs_f64() * 1000.0);
+        rss_max = rss_max.max(rss_mib(hub_pid)?);
+        tokio::time::sleep(every.saturating_sub(start.elapsed())).await;
+    }
+    let seconds = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds(hub_pid)? - cpu0;
+    rss_max = rss_max.max(rss_mib(hub_pid)?);
+    let roster: schemas::operator::Roster = wire::get(
+        &operator,
+        &keys.hub_roster(),
+        &schemas::operator::RosterQuery,
+        Duration::from_secs(2),
+    )
+    .await?;
+    let fresh = roster
+        .robots
+        .iter()
+        .filter(|e| e.last_seen_ms.is_some_and(|ms| ms < 1000))
+        .count();
+    let states = sent.load(std::sync::atomic::Ordering::Relaxed) - sent0;
+    stop.trigger();
+    while let Some(done) = robots.join_next().await {
+        done??;
+    }
+    let _ = operator.close().await;
+    dispatched.sort_by(f64::total_cmp);
+    finals.sort_by(f64::total_cmp);
+    Ok(LoadReport {
+        robots: config.robots,
+        rate_hz: config.rate_hz,
+        states_per_second: states as f64 / seconds.max(1e-9),
+        commands: dispatched.len(),
+        dispatched_ms: (percentile(&dispatched, 0.5), percentile(&dispatched, 0.99)),
+        final_ms: (percentile(&finals, 0.5), percentile(&finals, 0.99)),
+        hub_cpu_percent: 100.0 * cpu / seconds.max(1e-9),
+        hub_rss_mib: rss_max,
+        seconds,
+        robots_on_roster: fresh,
+    })
+}
