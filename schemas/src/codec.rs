@@ -67,7 +67,8 @@ pub fn encode<M: Message>(msg: &M) -> Result<Vec<u8>, EncodeError> {
     Ok(out)
 }
 
-/// Decodes a message of type `M`, refusing anything but exactly one well-formed `M`.
+/// Decodes a message of type `M`, refusing anything but exactly one well-formed `M` in its
+/// canonical encoding.
 pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
     let expected = M::NAME;
     if bytes.len() < HEADER_LEN {
@@ -91,8 +92,17 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
             found: kind,
         });
     }
-    match postcard::take_from_bytes::<M>(&bytes[HEADER_LEN..]) {
-        Ok((msg, [])) => Ok(msg),
+    let body = &bytes[HEADER_LEN..];
+    match postcard::take_from_bytes::<M>(body) {
+        // One message, one byte string: an overlong number (postcard's varints accept
+        // `0x80 0x00` for 0) would let two payloads that differ mean the same message.
+        Ok((msg, [])) => match postcard::to_allocvec(&msg) {
+            Ok(again) if again == body => Ok(msg),
+            _ => Err(DecodeError::Malformed {
+                expected,
+                reason: "not the canonical encoding (a number written too long)".into(),
+            }),
+        },
         Ok((_, rest)) => Err(DecodeError::TrailingBytes {
             expected,
             count: rest.len(),

@@ -459,3 +459,76 @@ async fn a_snapshot_and_the_change_feed_give_the_model_with_no_gap_and_no_duplic
     );
     f.stop().await;
 }
+
+/// A flood of malformed messages on every key the hub listens to leaves it answering: after
+/// thousands of garbage queries and publications, an operator's command still goes through
+/// in good time, and the garbage is counted, not acted on.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_flood_of_malformed_messages_leaves_the_hub_responsive() {
+    let f = fleet("flood", "one-cone.toml").await;
+    f.wait_for("cone", 1).await;
+    let before = f.health("hub", "hub").await.malformed;
+    let garbage: Vec<Vec<u8>> = (0..64u8)
+        .map(|i| {
+            // Short, long, wrong version, right version and wrong kind, random tails.
+            let mut g = vec![3, 0, i, 0];
+            g.extend((0..(i as usize * 7) % 300).map(|j| (j as u8).wrapping_mul(31) ^ i));
+            if i % 3 == 0 {
+                g.truncate(i as usize % 4);
+            }
+            g
+        })
+        .collect();
+    let publications = [
+        f.keys.robot_state("husky"),
+        f.keys.robot_mission("husky"),
+        f.keys.world_inconsistencies(),
+    ];
+    let queries = [
+        f.keys.hub_say(),
+        f.keys.hub_roster(),
+        f.keys.operator_say_text("flood"),
+    ];
+    let sent = std::time::Instant::now();
+    let mut pending = Vec::new();
+    for round in 0..40 {
+        for (k, g) in garbage.iter().enumerate() {
+            let key = &publications[(round + k) % publications.len()];
+            f.session.put(key, g.clone()).await.unwrap();
+            if k % 8 == 0 {
+                let q = &queries[(round + k) % queries.len()];
+                pending.push(
+                    f.session
+                        .get(q)
+                        .payload(g.clone())
+                        .timeout(T)
+                        .await
+                        .unwrap(),
+                );
+            }
+        }
+    }
+    let flood = sent.elapsed();
+    // Every query is answered (an error reply for garbage), none left hanging.
+    for replies in pending {
+        let reply = tokio::time::timeout(T, replies.recv_async()).await;
+        assert!(
+            reply.is_ok_and(|r| r.is_ok()),
+            "a garbage query got no answer"
+        );
+    }
+    // And the hub still serves an operator, promptly.
+    let start = std::time::Instant::now();
+    let (outcome, text) = f.say("drive to the cone", false).await;
+    assert_eq!(outcome, Outcome::Succeeded, "{text}");
+    let took = start.elapsed();
+    let after = f.health("hub", "hub").await;
+    eprintln!(
+        "flood of {} messages in {flood:?}; hub malformed {} -> {}; a mission then took {took:?}",
+        40 * garbage.len(),
+        before,
+        after.malformed
+    );
+    assert!(after.malformed > before + 1000, "{after:?}");
+    f.stop().await;
+}
