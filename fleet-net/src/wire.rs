@@ -220,9 +220,12 @@ pub async fn get_all<Q: Message, R: Message>(
         key: key.to_string(),
         message: e.to_string(),
     };
+    // Replies as they come: with the default consolidation a reply is held until every
+    // route has finished, so a local server's answer would wait on a slow remote link.
     let replies = session
         .get(key)
         .payload(encode(request)?)
+        .consolidation(zenoh::query::ConsolidationMode::None)
         .timeout(timeout)
         .await
         .map_err(zenoh_err)?;

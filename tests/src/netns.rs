@@ -41,6 +41,31 @@ fn ip(args: &[&str]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Turns off checksum and segmentation offloads on `devices` of namespace `ns` (ethtool).
+fn no_offloads(ns: &str, devices: &[&str]) -> anyhow::Result<()> {
+    for dev in devices {
+        let out = Command::new("ip")
+            .args(["netns", "exec", ns, "ethtool", "-K", dev])
+            .args([
+                "tx", "off", "rx", "off", "gso", "off", "tso", "off", "gro", "off",
+            ])
+            .output()
+            .context("running ethtool (scripts/install-test-deps installs it)")?;
+        // ethtool fails for the features a device does not have; what matters is `tx off`.
+        let check = Command::new("ip")
+            .args(["netns", "exec", ns, "ethtool", "-k", dev])
+            .output()?;
+        let features = String::from_utf8_lossy(&check.stdout);
+        if features.contains("tx-checksumming: on") {
+            bail!(
+                "{dev}: checksum offload still on: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+    }
+    Ok(())
+}
+
 impl Lab {
     /// A lab whose core namespace holds the bridge at `10.<net>.0.1`. `tag` names it.
     pub fn new(tag: &str) -> anyhow::Result<Lab> {
@@ -113,6 +138,80 @@ impl Lab {
         let host = Host { ns, addr, port };
         self.hosts.push(host.clone());
         Ok(host)
+    }
+
+    /// Adds host `name` whose cable runs through a namespace of its own, the link, where a
+    /// program can carry frames between its two ends (`impair`): host `eth0` ↔ `la` in the
+    /// link, `lb` in the link ↔ the host's port on the bridge. Until something forwards,
+    /// the host is cut off. Returns the host and the link's namespace.
+    pub fn host_behind_link(&mut self, name: &str) -> anyhow::Result<(Host, String)> {
+        let n = self.hosts.len() + 2;
+        let ns = format!("{}-{name}", self.prefix);
+        let link = format!("{}-{name}-link", self.prefix);
+        let port = format!("p{}{}", self.net, n);
+        let (inside, la, lb) = (
+            format!("e{}{}", self.net, n),
+            format!("a{}{}", self.net, n),
+            format!("b{}{}", self.net, n),
+        );
+        ip(&["netns", "add", &ns])?;
+        ip(&["netns", "add", &link])?;
+        // Registered now, so a failure below still removes both.
+        self.hosts.push(Host {
+            ns: link.clone(),
+            addr: String::new(),
+            port: String::new(),
+        });
+        ip(&["-n", &ns, "link", "set", "lo", "up"])?;
+        ip(&["-n", &link, "link", "set", "lo", "up"])?;
+        ip(&[
+            "-n", &ns, "link", "add", &inside, "type", "veth", "peer", "name", &la, "netns", &link,
+        ])?;
+        ip(&[
+            "-n",
+            &link,
+            "link",
+            "add",
+            &lb,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &port,
+            "netns",
+            &self.core(),
+        ])?;
+        ip(&["-n", &ns, "link", "set", &inside, "name", "eth0"])?;
+        let addr = format!("10.{}.0.{n}", self.net);
+        ip(&[
+            "-n",
+            &ns,
+            "addr",
+            "add",
+            &format!("{addr}/24"),
+            "dev",
+            "eth0",
+        ])?;
+        ip(&["-n", &ns, "link", "set", "eth0", "up"])?;
+        for end in [&la, &lb] {
+            ip(&["-n", &link, "link", "set", end, "up"])?;
+        }
+        ip(&["-n", &self.core(), "link", "set", &port, "master", "br0"])?;
+        ip(&["-n", &self.core(), "link", "set", &port, "up"])?;
+        // Frames crossing a program must be whole: no checksums left to the hardware, no
+        // segments merged or split on the way.
+        no_offloads(&ns, &["eth0"])?;
+        no_offloads(&link, &[&la, &lb])?;
+        no_offloads(&self.core(), &[&port, "br0"])?;
+        let host = Host { ns, addr, port };
+        self.hosts.push(host.clone());
+        Ok((host, link))
+    }
+
+    /// The two ends, in the link's namespace, of a host added by [`Lab::host_behind_link`].
+    pub fn link_ends(&self, host: &Host) -> (String, String) {
+        let n = host.port.trim_start_matches(&format!("p{}", self.net));
+        (format!("a{}{n}", self.net), format!("b{}{n}", self.net))
     }
 
     /// Cuts the host's cable: its port on the bridge goes down.

@@ -17,10 +17,22 @@ use schemas::keys::Keys;
 const LEASE_MS: u64 = 2000;
 
 fn lease() -> [String; 2] {
-    [
-        "--cfg".into(),
-        format!("transport/link/tx/lease:{LEASE_MS}"),
-    ]
+    lease_of(LEASE_MS)
+}
+
+fn lease_of(ms: u64) -> [String; 2] {
+    ["--cfg".into(), format!("transport/link/tx/lease:{ms}")]
+}
+
+/// The robot's cable to the bridge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Cable {
+    Plain,
+    /// Through `impair`: this share of frames lost, the rest this late, each way.
+    Impaired {
+        loss: f64,
+        delay_ms: u64,
+    },
 }
 
 /// A fleet of three hosts: `core` (zenohd), `hub` (operator-hub serve), `robot` (sim-fleet
@@ -61,10 +73,19 @@ fn hub_command(
 }
 
 fn agent_command(host: &Host, fleet: &str, router: &str) -> anyhow::Result<Command> {
+    agent_command_with(host, fleet, router, &lease())
+}
+
+fn agent_command_with(
+    host: &Host,
+    fleet: &str,
+    router: &str,
+    lease: &[String],
+) -> anyhow::Result<Command> {
     let mut cmd = Lab::command(&host.ns, &bin("robot-agent")?);
     cmd.args(net_flags(fleet, Some(router)))
         .args(["--mode", "peer", "--connect", BUS])
-        .args(lease())
+        .args(lease)
         .args(["--name", "husky", "--platform", "husky"]);
     Ok(cmd)
 }
@@ -136,14 +157,37 @@ impl Field {
     /// With `auth`, the router admits only [`USERS`], each to its keys, by the access
     /// control `operator-hub router-config` writes.
     fn start_with(tag: &str, scenario_file: &str, auth: bool) -> anyhow::Result<Field> {
+        Self::start_full(tag, scenario_file, auth, Cable::Plain)
+    }
+
+    fn start_full(
+        tag: &str,
+        scenario_file: &str,
+        auth: bool,
+        cable: Cable,
+    ) -> anyhow::Result<Field> {
         let zenohd = zenohd()?;
         Lab::available()?;
         let mut lab = Lab::new(tag)?;
         let hub_host = lab.host("hub")?;
-        let robot_host = lab.host("robot")?;
+        let mut procs = Vec::new();
+        let (robot_host, lease) = match cable {
+            Cable::Plain => (lab.host("robot")?, lease()),
+            Cable::Impaired { loss, delay_ms } => {
+                let (host, link) = lab.host_behind_link("robot")?;
+                let (a, b) = lab.link_ends(&host);
+                let mut cmd = Lab::command(&link, &bin("impair")?);
+                cmd.args(["--a", &a, "--b", &b, "--loss", &loss.to_string()])
+                    .args(["--delay-ms", &delay_ms.to_string()]);
+                let mut link_proc = Proc::spawn("impair", cmd)?;
+                link_proc.wait_for_line("impair:", Duration::from_secs(5))?;
+                procs.push(link_proc);
+                // Zenoh's own lease: a lossy link is slow, not gone.
+                (host, lease_of(10_000))
+            }
+        };
         let router = format!("tcp/{}:7447", lab.core_addr());
         let fleet = unique_fleet(tag);
-        let mut procs = Vec::new();
 
         let mut cmd = Lab::command(&lab.core(), &zenohd);
         if auth {
@@ -172,7 +216,7 @@ impl Field {
         } else {
             cmd.args(["--listen", &router]);
         }
-        cmd.arg("--no-multicast-scouting").args(lease());
+        cmd.arg("--no-multicast-scouting").args(lease.clone());
         let mut router_proc = Proc::spawn_all_output("zenohd", cmd)?;
         router_proc.wait_for_line("Zenoh can be reached at", Duration::from_secs(10))?;
         procs.push(router_proc);
@@ -187,12 +231,12 @@ impl Field {
         let mut cmd = Lab::command(&robot_host.ns, &bin("sim-fleet")?);
         cmd.args(net_flags(&fleet, Some(&router)))
             .args(["--mode", "peer", "--listen", BUS])
-            .args(lease())
+            .args(lease.clone())
             .args(login(auth, "sim"))
             .args(bus_login(auth, &fleet)?)
             .args(["--scenario", &scenario, "--speed", "2"]);
         procs.push(Proc::spawn("sim-fleet", cmd)?);
-        let mut agent = agent_command(&robot_host, &fleet, &router)?;
+        let mut agent = agent_command_with(&robot_host, &fleet, &router, &lease)?;
         agent
             .args(login(auth, "husky"))
             .args(bus_login(auth, &fleet)?);
@@ -600,5 +644,36 @@ fn only_the_fleet_s_identities_get_in_each_to_its_own_keys() -> anyhow::Result<(
     args.extend(watch);
     let v = probe(&field, &args)?;
     assert_eq!(v["received"], 0, "husky spoke as ur5: {v}");
+    Ok(())
+}
+
+#[test]
+fn missions_complete_over_a_lossy_slow_link() -> anyhow::Result<()> {
+    // 20 % of frames lost and 200 ms added, each way, on the robot's cable.
+    let cable = Cable::Impaired {
+        loss: 0.2,
+        delay_ms: 200,
+    };
+    let field = Field::start_full("lossy", "field.toml", false, cable)?;
+    let started = Instant::now();
+    let out = field.hub_cli(
+        &["say", "--json", "husky, drive to waypoint alpha"],
+        Duration::from_secs(240),
+    )?;
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    eprintln!(
+        "over the lossy link the mission took {:?}:\n{text}",
+        started.elapsed()
+    );
+    assert_eq!(out.status.code(), Some(0), "say:\n{text}");
+    assert_eq!(
+        final_event(&out)["text"],
+        "I reached waypoint alpha.",
+        "{text}"
+    );
+    let (x, y) = eventually(Duration::from_secs(30), "husky at alpha", || {
+        pose_in(&field.robots()?).filter(|(x, _)| *x > 8.0)
+    })?;
+    assert!((x - 10.0).hypot(y + 3.0) < 1.5, "husky at ({x:.1}, {y:.1})");
     Ok(())
 }
