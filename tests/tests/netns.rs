@@ -677,3 +677,39 @@ fn missions_complete_over_a_lossy_slow_link() -> anyhow::Result<()> {
     assert!((x - 10.0).hypot(y + 3.0) < 1.5, "husky at ({x:.1}, {y:.1})");
     Ok(())
 }
+
+#[test]
+fn a_python_client_commands_a_robot_through_zenohd() -> anyhow::Result<()> {
+    let field = Field::start("py", "field.toml")?;
+    let python = python_with_zenoh()?;
+    let script = workspace().join("tests/python/command_robot.py");
+    let mut cmd = Lab::command(&field.hub_host.ns, &python);
+    cmd.arg(script)
+        .args(["--connect", &field.router, "--fleet", &field.fleet])
+        .args(["--operator", "py", "husky, report"]);
+    let out = run_bounded(cmd, Duration::from_secs(90))?;
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    assert_eq!(
+        lines.first().map(|l| l["type"].clone()),
+        Some("dispatched".into()),
+        "{text}"
+    );
+    let last = lines.last().expect("replies");
+    assert_eq!(last["final"], true, "{text}");
+    assert!(
+        last["text"]
+            .as_str()
+            .is_some_and(|t| t.starts_with("I see")),
+        "{text}"
+    );
+    Ok(())
+}
