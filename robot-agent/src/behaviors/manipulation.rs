@@ -242,6 +242,10 @@ async fn place(
     g: &Goal,
     at: Vec2,
 ) -> (ActionOutcome, String) {
+    // The base stops within a few decimetres of where it was sent: never set the object
+    // down on the base itself, keep a hand's width between them.
+    let size = known.world.get(g.object).map_or(0.25, extent);
+    let at = clear_of_base(pose, at, config.radius + size + 0.15);
     if let Err(why) = arm(
         session,
         config,
@@ -267,6 +271,21 @@ async fn place(
         tracing::warn!("the new place of {} not recorded: {e}", g.phrase);
     }
     (ActionOutcome::Succeeded, String::new())
+}
+
+/// `at`, moved out along the line from the base until it is `min` from the base's centre.
+fn clear_of_base(pose: Pose2, at: Vec2, min: f64) -> Vec2 {
+    let from = pose.position();
+    let d = at.distance(from);
+    if d >= min {
+        return at;
+    }
+    let (ux, uy) = if d > 1e-6 {
+        ((at.x - from.x) / d, (at.y - from.y) / d)
+    } else {
+        (pose.yaw.cos(), pose.yaw.sin())
+    };
+    Vec2::new(from.x + ux * min, from.y + uy * min)
 }
 
 /// Sends `command` to the arm driver; a failure is the reason in words.
@@ -324,5 +343,22 @@ async fn measure(session: &Session, config: &ManipConfig, g: &Goal, reply: &ArmR
         {
             tracing::warn!("push evidence for {property} not recorded: {e}");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_place_too_near_the_base_moves_out_along_the_same_line() {
+        let pose = Pose2::new(1.0, 1.0, 0.0);
+        let near = clear_of_base(pose, Vec2::new(1.5, 1.0), 1.0);
+        assert!((near.x - 2.0).abs() < 1e-9 && (near.y - 1.0).abs() < 1e-9);
+        let far = Vec2::new(3.0, 1.0);
+        assert_eq!(clear_of_base(pose, far, 1.0), far);
+        // On the base's centre: straight ahead.
+        let ahead = clear_of_base(pose, Vec2::new(1.0, 1.0), 1.0);
+        assert!((ahead.x - 2.0).abs() < 1e-9);
     }
 }
