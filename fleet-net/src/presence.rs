@@ -31,6 +31,15 @@ pub async fn declare(
     name: &str,
     counters: Arc<Counters>,
 ) -> Result<Presence, WireError> {
+    // Health first: whoever sees the token appear may ask at once.
+    let health_key = keys.health(role, name);
+    let queryable = session
+        .declare_queryable(&health_key)
+        .await
+        .map_err(|e| WireError::Zenoh {
+            key: health_key.clone(),
+            message: e.to_string(),
+        })?;
     let alive = keys.alive(role, name);
     let token = session
         .liveliness()
@@ -38,14 +47,6 @@ pub async fn declare(
         .await
         .map_err(|e| WireError::Zenoh {
             key: alive.clone(),
-            message: e.to_string(),
-        })?;
-    let health_key = keys.health(role, name);
-    let queryable = session
-        .declare_queryable(&health_key)
-        .await
-        .map_err(|e| WireError::Zenoh {
-            key: health_key.clone(),
             message: e.to_string(),
         })?;
     let service = format!("{role}/{name}");

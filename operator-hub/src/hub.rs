@@ -347,25 +347,40 @@ async fn check_restart(
     robot: String,
     left: Instant,
 ) {
-    let gone = left.elapsed();
-    let health = wire::get::<_, ServiceHealth>(
-        session,
-        &keys.health("robot", &robot),
-        &HealthQuery,
-        Duration::from_secs(3),
-    )
-    .await;
+    // A robot just back may take a moment to answer (its session is still joining).
+    let mut health = None;
+    for attempt in 1..=5 {
+        match wire::get::<_, ServiceHealth>(
+            session,
+            &keys.health("robot", &robot),
+            &HealthQuery,
+            Duration::from_secs(2),
+        )
+        .await
+        {
+            Ok(h) => {
+                // Up for less time than it has been gone: it started after it left.
+                health = Some((h, left.elapsed()));
+                break;
+            }
+            Err(e) => {
+                tracing::debug!(%robot, attempt, "no health yet from a robot that came back: {e}")
+            }
+        }
+    }
     let restarted = match &health {
-        Ok(h) => Duration::from_millis(h.uptime_ms) <= gone + Duration::from_secs(1),
-        Err(e) => {
-            tracing::warn!(%robot, "no health from a robot that came back: {e}");
-            false
+        Some((h, gone)) => Duration::from_millis(h.uptime_ms) < *gone,
+        None => {
+            // No health in time (a loaded host): its first state tells instead. A robot
+            // that kept its mission reports it; one that restarted reports none of them.
+            tracing::warn!(%robot, "no health from a robot that came back; asking its state");
+            first_state_lacks_its_mission(state, &robot, Instant::now()).await
         }
     };
     if !restarted {
         return;
     }
-    tracing::info!(%robot, ?gone, "the robot restarted while it was gone");
+    tracing::info!(%robot, "the robot restarted while it was gone");
     let lost = lock(state).lost_missions(&robot);
     for (command_id, operator) in lost {
         tracing::warn!(%robot, %command_id, "a restarted robot lost its mission");
@@ -378,6 +393,34 @@ async fn check_restart(
         };
         relay(session, keys, &operator, &event).await;
     }
+}
+
+/// Whether the first state `robot` publishes after `since` names none of its unfinished
+/// missions (false if it has none, or says nothing within 10 s).
+async fn first_state_lacks_its_mission(state: &Shared, robot: &str, since: Instant) -> bool {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        {
+            let s = lock(state);
+            let fresh = s
+                .alive
+                .get(robot)
+                .filter(|i| i.heard_at.is_some_and(|t| t > since))
+                .and_then(|i| i.state.as_ref());
+            if let Some(st) = fresh {
+                let running = st.mission.map(|(id, _)| id);
+                let pending: Vec<Uuid> = s
+                    .robot_of
+                    .iter()
+                    .filter(|(_, r)| r.as_str() == robot)
+                    .map(|(id, _)| *id)
+                    .collect();
+                return !pending.is_empty() && pending.iter().all(|id| Some(*id) != running);
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    false
 }
 
 /// Tells `operator` what a robot said, on the Rust and the JSON interface.

@@ -427,7 +427,7 @@ fn final_event(out: &Output) -> serde_json::Value {
 fn a_killed_robot_re_registers_and_its_stale_mission_is_reported_failed() -> anyhow::Result<()> {
     let mut field = Field::start("rkill", "field.toml")?;
     let say = field.say("husky, drive to waypoint bravo");
-    let operator = std::thread::spawn(move || run_bounded(say, Duration::from_secs(120)));
+    let operator = std::thread::spawn(move || run_bounded(say, Duration::from_secs(60)));
     eventually(Duration::from_secs(30), "husky on its way", || {
         pose_in(&field.robots()?).filter(|(x, _)| *x > 2.0)
     })?;
@@ -441,7 +441,10 @@ fn a_killed_robot_re_registers_and_its_stale_mission_is_reported_failed() -> any
     field
         .proc("operator-hub serve")
         .wait_for_line("robot joined the fleet", Duration::from_secs(20))?;
-    let out = operator.join().expect("the operator's thread")?;
+    let out = match operator.join().expect("the operator's thread") {
+        Ok(out) => out,
+        Err(e) => return Err(e.context(field.logs())),
+    };
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
     assert_eq!(out.status.code(), Some(1), "say:\n{text}");
     let last = final_event(&out);
