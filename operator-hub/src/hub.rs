@@ -714,9 +714,10 @@ async fn deliver(
     let key = config.keys.robot_cmd(robot);
     let mut last_error = String::new();
     for attempt in 1..=config.command_attempts.max(1) {
-        match wire::get::<RobotCommand, CommandAck>(session, &key, command, config.command_timeout)
-            .await
-        {
+        // Each attempt waits twice as long as the last, up to four times the first: a slow,
+        // lossy field link gets time, a dead one is given up in seconds.
+        let wait = config.command_timeout * (1u32 << (attempt - 1).min(2));
+        match wire::get::<RobotCommand, CommandAck>(session, &key, command, wait).await {
             Ok(ack) => {
                 return match ack.outcome {
                     AckOutcome::Accepted | AckOutcome::Duplicate => Ok(()),

@@ -144,7 +144,8 @@ impl OperatorArgs {
             operator: self.operator.clone(),
             robot,
             json,
-            answer_timeout: Duration::from_secs(10),
+            // The hub may try a slow robot three times (2, 4 and 8 s) before it answers.
+            answer_timeout: Duration::from_secs(20),
             mission_timeout: Duration::from_secs(self.timeout),
         })
     }
