@@ -12,6 +12,7 @@
 use schemas::common::{Pose2, Vec2};
 use schemas::world::{Geometry, WorldObject};
 
+use crate::field::{CellGrid, bilinear};
 use crate::grid::{closest_on_segment, inside};
 
 /// Cell size, m.
@@ -145,22 +146,13 @@ impl LikelihoodField {
     /// Signed distance and its gradient at `p`, bilinear between cell centres; the cap
     /// outside the field.
     pub fn smooth(&self, p: Vec2) -> (f64, f64, f64) {
-        let fx = (p.x - self.origin.x) / RESOLUTION - 0.5;
-        let fy = (p.y - self.origin.y) / RESOLUTION - 0.5;
-        let (x0, y0) = (fx.floor() as i32, fy.floor() as i32);
-        if x0 < 0 || y0 < 0 || x0 + 1 >= self.width || y0 + 1 >= self.height {
-            return (f64::from(self.cap), 0.0, 0.0);
-        }
-        let (tx, ty) = (fx - f64::from(x0), fy - f64::from(y0));
-        let v = |x: i32, y: i32| f64::from(self.distance[(y * self.width + x) as usize]);
-        let (d00, d10, d01, d11) = (v(x0, y0), v(x0 + 1, y0), v(x0, y0 + 1), v(x0 + 1, y0 + 1));
-        let d = d00 * (1.0 - tx) * (1.0 - ty)
-            + d10 * tx * (1.0 - ty)
-            + d01 * (1.0 - tx) * ty
-            + d11 * tx * ty;
-        let gx = ((d10 - d00) * (1.0 - ty) + (d11 - d01) * ty) / RESOLUTION;
-        let gy = ((d01 - d00) * (1.0 - tx) + (d11 - d10) * tx) / RESOLUTION;
-        (d, gx, gy)
+        let grid = CellGrid {
+            origin: self.origin,
+            width: self.width,
+            height: self.height,
+            resolution: RESOLUTION,
+        };
+        bilinear(&grid, &self.distance, p).unwrap_or((f64::from(self.cap), 0.0, 0.0))
     }
 }
 

@@ -114,21 +114,27 @@ fn in_reach(r: &SimRobot, o: &SimObject, size: Vec2) -> bool {
     box_distance(o.pose.position(), o.pose.yaw, size, r.pose.position()) <= r.limits.radius + REACH
 }
 
+/// What a push or a grasp needs first: a free hand, an object with a footprint at `target`
+/// (robot frame), within reach. The object's index and footprint, or why not.
+fn reachable(world: &SimWorld, r: &SimRobot, target: Vec2) -> Result<(usize, Vec2), ArmOutcome> {
+    if r.grip.is_some() {
+        return Err(ArmOutcome::GripperState);
+    }
+    let i = object_at(&world.objects, r.pose.to_world(target)).ok_or(ArmOutcome::NothingThere)?;
+    let object = &world.objects[i];
+    let size = object.size.ok_or(ArmOutcome::NothingThere)?;
+    if !in_reach(r, object, size) {
+        return Err(ArmOutcome::OutOfReach);
+    }
+    Ok((i, size))
+}
+
 fn push(world: &SimWorld, model: &mut PushModel, index: usize, target: Vec2) -> ArmReply {
     let r = &world.robots[index];
-    if r.grip.is_some() {
-        return reply(ArmOutcome::GripperState);
-    }
-    let Some(i) = object_at(&world.objects, r.pose.to_world(target)) else {
-        return reply(ArmOutcome::NothingThere);
+    let object = match reachable(world, r, target) {
+        Ok((i, _)) => &world.objects[i],
+        Err(outcome) => return reply(outcome),
     };
-    let object = &world.objects[i];
-    let Some(size) = object.size else {
-        return reply(ArmOutcome::NothingThere);
-    };
-    if !in_reach(r, object, size) {
-        return reply(ArmOutcome::OutOfReach);
-    }
     let full = object.truth.get("full").copied().unwrap_or(false);
     let heavy = object.truth.get("heavy").copied().unwrap_or(full);
     tracing::debug!(robot = %r.name, object = %object.id, full, heavy, "arm pushes");
@@ -159,19 +165,11 @@ pub fn grasp_poses(pose: Pose2, size: Vec2, opening: f64) -> Vec<Vec2> {
 
 fn grasp(world: &mut SimWorld, index: usize, target: Vec2) -> ArmReply {
     let r = &world.robots[index];
-    if r.grip.is_some() {
-        return reply(ArmOutcome::GripperState);
-    }
-    let Some(i) = object_at(&world.objects, r.pose.to_world(target)) else {
-        return reply(ArmOutcome::NothingThere);
+    let (i, size) = match reachable(world, r, target) {
+        Ok(found) => found,
+        Err(outcome) => return reply(outcome),
     };
     let object = &world.objects[i];
-    let Some(size) = object.size else {
-        return reply(ArmOutcome::NothingThere);
-    };
-    if !in_reach(r, object, size) {
-        return reply(ArmOutcome::OutOfReach);
-    }
     let base = r.pose.position();
     let centre = object.pose.position();
     let mut poses = grasp_poses(object.pose, size, ArmSpec::of(r.platform).opening);
