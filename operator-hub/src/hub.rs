@@ -76,6 +76,9 @@ struct HubState {
     /// When each robot that left was last seen: on its return, its uptime tells a cut link
     /// (it kept its missions) from a restart (it lost them).
     left_at: HashMap<String, Instant>,
+    /// The last state of each robot that left: an operator may still tell the hub about the
+    /// world as that robot last saw it ("husky, the case is heavy"), though not command it.
+    departed: BTreeMap<String, RobotState>,
 }
 
 impl HubState {
@@ -208,6 +211,7 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                     SampleKind::Put => {
                         tracing::info!(%robot, "robot joined the fleet");
                         s.alive.entry(robot.clone()).or_default();
+                        s.departed.remove(&robot);
                         if let Some(left) = s.left_at.remove(&robot) {
                             let (session, keys, state) = (session.clone(), keys.clone(), state.clone());
                             tokio::spawn(async move { check_restart(&session, &keys, &state, robot, left).await });
@@ -215,7 +219,9 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                     }
                     SampleKind::Delete => {
                         tracing::info!(%robot, "robot left the fleet");
-                        s.alive.remove(&robot);
+                        if let Some(last) = s.alive.remove(&robot).and_then(|info| info.state) {
+                            s.departed.insert(robot.clone(), last);
+                        }
                         s.left_at.insert(robot, Instant::now());
                     }
                 }
@@ -439,11 +445,16 @@ pub(crate) async fn relay(session: &Session, keys: &Keys, operator: &str, event:
 /// A robot's viewpoint as its last state gave it.
 fn robot_context(s: &HubState, robot: &str) -> Option<RobotContext> {
     let state = s.alive.get(robot)?.state.as_ref()?;
-    Some(RobotContext {
+    Some(context_of(robot, state))
+}
+
+/// Where `robot` stands and what it can do, for grounding what is said to it.
+fn context_of(robot: &str, state: &RobotState) -> RobotContext {
+    RobotContext {
         name: robot.to_string(),
         pose: state.pose,
         capabilities: state.capabilities.clone(),
-    })
+    }
 }
 
 fn roster(s: &HubState) -> Roster {
@@ -458,6 +469,7 @@ fn roster(s: &HubState) -> Roster {
                 battery: info.state.as_ref().map(|st| st.battery),
                 mission: info.state.as_ref().and_then(|st| st.mission),
                 last_seen_ms: info.heard_at.map(|t| t.elapsed().as_millis() as u64),
+                world_revision: info.state.as_ref().and_then(|st| st.world_revision),
             })
             .collect(),
     }
@@ -481,16 +493,21 @@ async fn handle_utterance(
     state: &Shared,
     u: Utterance,
 ) -> SayReply {
-    let (robots, dialogue) = {
+    let (robots, known, dialogue) = {
         let s = lock(state);
         (
             s.alive.keys().cloned().collect::<Vec<_>>(),
+            s.alive
+                .keys()
+                .chain(s.departed.keys())
+                .cloned()
+                .collect::<Vec<_>>(),
             s.dialogues.get(&u.operator).cloned().unwrap_or_default(),
         )
     };
-    // Who is addressed: the explicit robot, a name said first, the robot a pending question is
-    // about, or the only robot there is.
-    let (robot, text) = match (&u.robot, split_addressee(&u.text, &robots)) {
+    // Who is addressed: the explicit robot, a name said first (also of a robot out of
+    // contact), the robot a pending question is about, or the only robot there is.
+    let (robot, text) = match (&u.robot, split_addressee(&u.text, &known)) {
         (Some(r), _) => (r.clone(), u.text.trim().to_string()),
         (None, Some((r, rest))) => (r, rest.to_string()),
         (None, None) => match (&dialogue.robot, robots.as_slice()) {
@@ -515,10 +532,15 @@ async fn handle_utterance(
             }
         },
     };
-    let robot_context = {
+    let (robot_context, out_of_contact) = {
         let s = lock(state);
-        match s.alive.get(&robot) {
-            None => {
+        let departed = s.departed.get(&robot).map(|st| {
+            let heard = s.left_at.get(&robot).map_or(0, |t| t.elapsed().as_secs());
+            (context_of(&robot, st), heard)
+        });
+        match (s.alive.get(&robot), departed) {
+            (None, Some((context, heard))) => (Some(context), Some(heard)),
+            (None, None) => {
                 return SayReply::Refused {
                     text: format!(
                         "I don't know a robot named {robot:?} (robots: {}).",
@@ -530,11 +552,7 @@ async fn handle_utterance(
                     ),
                 };
             }
-            Some(info) => info.state.as_ref().map(|st| RobotContext {
-                name: robot.clone(),
-                pose: st.pose,
-                capabilities: st.capabilities.clone(),
-            }),
+            (Some(info), _) => (info.state.as_ref().map(|st| context_of(&robot, st)), None),
         }
     };
     let mut context = dialogue.context.clone();
@@ -563,6 +581,12 @@ async fn handle_utterance(
         }
     };
     match reply.grounding {
+        Grounding::Actions { .. } if out_of_contact.is_some() => SayReply::Refused {
+            text: format!(
+                "{robot} is out of contact (it left the fleet {} s ago); nothing was sent. Try again when it is back.",
+                out_of_contact.unwrap_or_default()
+            ),
+        },
         Grounding::Actions {
             actions,
             sequencing,

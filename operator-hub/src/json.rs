@@ -3,7 +3,7 @@
 //! answers, for clients that do not link this project (docs/zenoh-api.md).
 
 use schemas::mission::{MissionStatus, RobotState};
-use schemas::operator::{OperatorEvent, Roster, SayReply};
+use schemas::operator::{OperatorEvent, Roster, RosterEntry, SayReply};
 use serde_json::{Value, json};
 
 pub fn status_word(s: MissionStatus) -> &'static str {
@@ -76,6 +76,7 @@ pub fn robot_state(s: &RobotState) -> Value {
             "command_id": id.to_string(),
             "status": status_word(status),
         })),
+        "world_revision": s.world_revision,
     })
 }
 
@@ -83,17 +84,23 @@ pub fn robot_state(s: &RobotState) -> Value {
 pub fn roster(r: &Roster) -> Value {
     json!({
         "type": "roster",
-        "robots": r.robots.iter().map(|e| json!({
-            "robot": e.robot,
-            "platform": e.platform.map(|p| p.name()),
-            "pose": e.pose.map(|p| json!({"x": p.x, "y": p.y, "yaw": p.yaw})),
-            "battery": e.battery,
-            "mission": e.mission.map(|(id, status)| json!({
-                "command_id": id.to_string(),
-                "status": status_word(status),
-            })),
-            "last_seen_ms": e.last_seen_ms,
-        })).collect::<Vec<_>>(),
+        "robots": r.robots.iter().map(|e| roster_entry(&e.robot, Some(e))).collect::<Vec<_>>(),
+    })
+}
+
+/// One robot of a roster; what the hub has not heard yet is `null`.
+pub fn roster_entry(robot: &str, e: Option<&RosterEntry>) -> Value {
+    json!({
+        "robot": robot,
+        "platform": e.and_then(|e| e.platform).map(|p| p.name()),
+        "pose": e.and_then(|e| e.pose).map(|p| json!({"x": p.x, "y": p.y, "yaw": p.yaw})),
+        "battery": e.and_then(|e| e.battery),
+        "mission": e.and_then(|e| e.mission).map(|(id, status)| json!({
+            "command_id": id.to_string(),
+            "status": status_word(status),
+        })),
+        "last_seen_ms": e.and_then(|e| e.last_seen_ms),
+        "world_revision": e.and_then(|e| e.world_revision),
     })
 }
 

@@ -159,6 +159,7 @@ async fn stand_in(
                     mission,
                     path: Vec::new(),
                     unix_ms: fleet_net::unix_ms(),
+                    world_revision: None,
                 };
                 if wire::put(&session, &keys.robot_state(&name), &state).await.is_ok() {
                     sent.fetch_add(1, std::sync::atomic::Ordering::Relaxed);

@@ -58,16 +58,7 @@ pub async fn print(
     if json_output {
         let robots: Vec<_> = names
             .iter()
-            .map(|n| {
-                let d = detail(n);
-                json!({
-                    "robot": n,
-                    "platform": d.and_then(|d| d.platform).map(|p| p.name()),
-                    "pose": d.and_then(|d| d.pose).map(|p| json!({"x": p.x, "y": p.y, "yaw": p.yaw})),
-                    "battery": d.and_then(|d| d.battery),
-                    "last_seen_ms": d.and_then(|d| d.last_seen_ms),
-                })
-            })
+            .map(|n| crate::json::roster_entry(n, detail(n)))
             .collect();
         writeln!(out, "{}", json!({"robots": robots}))?;
         return Ok(());

@@ -14,7 +14,6 @@ use schemas::mission::{
     AckOutcome, CommandAck, CommandBody, MissionEvent, RobotCommand, RobotState,
 };
 use schemas::sim::Odometry;
-use schemas::world::WorldChange;
 use tokio::sync::mpsc;
 use uuid::Uuid;
 use zenoh::Session;
@@ -29,7 +28,7 @@ use crate::covert::{CovertError, CovertWeights};
 use crate::domain::{AgentDomain, DomainError, Library};
 use crate::estimation::{EstimationError, PushEstimator};
 use crate::executor::Executor;
-use crate::feed;
+use crate::feed::WorldFeed;
 use crate::localise::Localiser;
 use crate::perception::{self, SharedLocaliser};
 
@@ -255,8 +254,7 @@ pub async fn run(
         .map_err(wire::zenoh_err(&cmd_key))?;
     let odom_key = keys.robot_pose(&name);
     let odometry = wire::subscribe(&session, &odom_key).await?;
-    let changes_key = keys.world_changes();
-    let changes = wire::subscribe(&session, &changes_key).await?;
+    let mut feed = WorldFeed::declare(&session, &keys, counters.clone()).await?;
     let result_key = keys.behavior_result_all(&name);
     let results = wire::subscribe(&session, &result_key).await?;
     let feedback_key = keys.behavior_feedback_all(&name);
@@ -267,7 +265,6 @@ pub async fn run(
     let mut published_tree: Option<TreeNode> = None;
     let mut tick = tokio::time::interval(config.tick);
     let mut state_tick = tokio::time::interval(config.state_every);
-    let mut resync = tokio::time::interval(Duration::from_secs(2));
     let flush = |board: &mut Board| {
         for r in board.outbox.drain(..) {
             if request_tx.send(r).is_err() {
@@ -313,11 +310,9 @@ pub async fn run(
                     twist = odom.twist;
                 }
             }
-            sample = changes.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
-                    feed::apply(&session, &keys, &mut board.world, change).await;
-                }
+            event = feed.next() => {
+                let Some(event) = event else { break };
+                feed.handle(event, &mut board.world).await;
             }
             sample = results.recv_async() => {
                 let Ok(sample) = sample else { break };
@@ -344,11 +339,6 @@ pub async fn run(
                         };
                     }
             }
-            _ = resync.tick() => {
-                if !board.world.is_ready() {
-                    feed::fetch(&session, &keys, &mut board.world).await;
-                }
-            }
             _ = tick.tick() => {
                 if !executor.is_running() { continue }
                 board.begin_tick(Instant::now());
@@ -368,6 +358,7 @@ pub async fn run(
                     mission: executor.last,
                     path: path.lock().map(|p| p.clone()).unwrap_or_default(),
                     unix_ms: fleet_net::unix_ms(),
+                    world_revision: board.world.revision(),
                 };
                 if let Err(e) = wire::put(&session, &keys.robot_state(&name), &state).await {
                     tracing::debug!("state: {e}");

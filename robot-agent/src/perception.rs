@@ -10,10 +10,10 @@ use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
 use schemas::keys::Keys;
 use schemas::sim::{Detections, LaserScan, LidarFrame, Odometry};
-use schemas::world::{WorldChange, WorldObject};
+use schemas::world::WorldObject;
 use zenoh::Session;
 
-use crate::feed;
+use crate::feed::WorldFeed;
 use crate::localise::Localiser;
 use crate::mirror::WorldMirror;
 
@@ -38,7 +38,7 @@ pub async fn run(
     let scans = wire::subscribe(&session, &keys.sim_scan(&robot)).await?;
     let camera = wire::subscribe(&session, &keys.sim_camera(&robot)).await?;
     let people = wire::subscribe(&session, &keys.sim_people(&robot)).await?;
-    let changes = wire::subscribe(&session, &keys.world_changes()).await?;
+    let mut feed = WorldFeed::declare(&session, &keys, counters.clone()).await?;
     let mut world = WorldMirror::default();
     // Scan matching runs on a thread of its own, on the newest scan, so the pose keeps
     // flowing at the odometry's rate however long a match takes.
@@ -58,7 +58,6 @@ pub async fn run(
         }
     };
     let mut known: (Option<u64>, Arc<Vec<WorldObject>>) = (None, Arc::new(Vec::new()));
-    let mut resync = tokio::time::interval(std::time::Duration::from_secs(2));
     let (pose_key, detections_key, lidar_key) = (
         keys.robot_pose(&robot),
         keys.detections(&robot),
@@ -113,16 +112,9 @@ pub async fn run(
                     tracing::warn!("lidar: {e}");
                 }
             }
-            sample = changes.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
-                    feed::apply(&session, &keys, &mut world, change).await;
-                }
-            }
-            _ = resync.tick() => {
-                if !world.is_ready() {
-                    feed::fetch(&session, &keys, &mut world).await;
-                }
+            event = feed.next() => {
+                let Some(event) = event else { break };
+                feed.handle(event, &mut world).await;
             }
         }
     }

@@ -8,8 +8,8 @@ use serde::{Serialize, de::DeserializeOwned};
 
 /// Version of the wire protocol. Bumped on any change that is not an appended enum variant.
 /// 3: `ServiceHealth` carries named counters; a `Belief` its last declaration; a
-/// `WorldObject` its provenance.
-pub const PROTOCOL_VERSION: u16 = 3;
+/// `WorldObject` its provenance. 4: `RobotState` carries the robot's world revision.
+pub const PROTOCOL_VERSION: u16 = 4;
 
 const HEADER_LEN: usize = 4;
 

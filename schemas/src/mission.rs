@@ -240,4 +240,7 @@ pub struct RobotState {
     /// The path being followed, if any.
     pub path: Vec<Vec2>,
     pub unix_ms: u64,
+    /// The world-model revision the robot's copy of the world holds (`None` before its
+    /// first snapshot): behind the world model's own, the robot plans on an older world.
+    pub world_revision: Option<u64>,
 }

@@ -80,6 +80,8 @@ pub struct RosterEntry {
     pub mission: Option<(Uuid, MissionStatus)>,
     /// Milliseconds since the hub last heard the robot's state.
     pub last_seen_ms: Option<u64>,
+    /// The world-model revision the robot's copy holds, as its last state said.
+    pub world_revision: Option<u64>,
 }
 
 /// The robots the hub sees alive.

@@ -349,6 +349,7 @@ fn mission_messages_roundtrip() {
         mission: Some((id(11), MissionStatus::Running)),
         path: vec![Vec2::new(1.0, 1.0)],
         unix_ms: 5,
+        world_revision: Some(7),
     });
 }
 
@@ -471,6 +472,7 @@ fn grounding_and_operator_messages_roundtrip() {
             battery: Some(1.0),
             mission: None,
             last_seen_ms: Some(120),
+            world_revision: Some(3),
         }],
     });
     roundtrip(ServiceError::new("bad request"));

@@ -324,6 +324,16 @@ impl Field {
     }
 }
 
+/// The world-model revision husky's copy holds, as the roster gives it.
+fn world_revision_in(roster: &str) -> Option<u64> {
+    let v: serde_json::Value = serde_json::from_str(roster.lines().next()?).ok()?;
+    v["robots"]
+        .as_array()?
+        .iter()
+        .find(|r| r["robot"] == "husky")?["world_revision"]
+        .as_u64()
+}
+
 /// The robot's pose as the roster gives it.
 fn pose_in(roster: &str) -> Option<(f64, f64)> {
     let v: serde_json::Value = serde_json::from_str(roster.lines().next()?).ok()?;
@@ -359,11 +369,30 @@ fn a_cut_link_is_reported_lost_and_the_mission_completes_after_reconnect() -> an
     );
     // Cut off, the robot drives on by itself and arrives (about 12 s at twice real time);
     // its reports wait in its publisher's cache.
-    std::thread::sleep(Duration::from_secs(20));
+    std::thread::sleep(Duration::from_secs(10));
     assert!(
         !field.robots().unwrap_or_default().contains("husky"),
         "husky is still on the roster while cut off"
     );
+    // Meanwhile the world changes: an operator declares what husky saw on its way.
+    let out = field.hub_cli(
+        &["say", "--json", "husky, the pelican case is heavy"],
+        Duration::from_secs(30),
+    )?;
+    let noted = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(noted.contains("Noted"), "the declaration: {noted}");
+    let revision = field.world()?["revision"].as_u64().context("revision")?;
+    // It cannot be commanded while out of contact: the operator is told at once.
+    let out = field.hub_cli(
+        &["say", "--json", "husky, drive to waypoint alpha"],
+        Duration::from_secs(10),
+    )?;
+    let refused = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        refused.contains("refused") && refused.contains("husky is out of contact"),
+        "a command while cut off: {refused}"
+    );
+    std::thread::sleep(Duration::from_secs(10));
     field.lab.restore(&field.robot_host)?;
     let restored_at = Instant::now();
     field
@@ -400,6 +429,19 @@ fn a_cut_link_is_reported_lost_and_the_mission_completes_after_reconnect() -> an
     let mut unique = texts.clone();
     unique.dedup();
     assert_eq!(texts, unique, "a report was relayed twice:\n{text}");
+    // The robot's copy of the world catches up with what changed while it was away.
+    let caught_up = eventually(
+        Duration::from_secs(10),
+        "husky's world at the declaration's revision",
+        || world_revision_in(&field.robots()?).filter(|r| *r >= revision),
+    );
+    if let Err(e) = caught_up {
+        let roster = field.robots().unwrap_or_default();
+        return Err(e.context(format!(
+            "revision {revision}, roster {roster}\n{}",
+            field.logs()
+        )));
+    }
     // The hub's view converges: the robot is back, at bravo (25, 0), its mission succeeded.
     let (x, y) = eventually(Duration::from_secs(10), "husky's pose at bravo", || {
         pose_in(&field.robots()?).filter(|(x, _)| *x > 20.0)

@@ -17,14 +17,14 @@ use schemas::common::{Pose2, Vec2};
 use schemas::keys::Keys;
 use schemas::mission::Goal;
 use schemas::sim::{ArmCommand, ArmOutcome, ArmReply, Odometry};
-use schemas::world::{EditReply, Evidence, Observation, Source, WorldChange, WorldEdit};
+use schemas::world::{EditReply, Evidence, Observation, Source, WorldEdit};
 use uuid::Uuid;
 use zenoh::Session;
 
 use super::server::{Incoming, ServerIo};
 use crate::dropoff::extent;
 use crate::estimation::PushEstimator;
-use crate::feed;
+use crate::feed::WorldFeed;
 use crate::mirror::WorldMirror;
 
 /// The world-model id of the object in the gripper, shared with navigation.
@@ -67,11 +67,9 @@ pub async fn run(
     .await?;
     let pose_key = keys.robot_pose(robot);
     let poses = wire::subscribe(&session, &pose_key).await?;
-    let changes_key = keys.world_changes();
-    let changes = wire::subscribe(&session, &changes_key).await?;
+    let mut feed = WorldFeed::declare(&session, keys, counters.clone()).await?;
     let mut world = WorldMirror::default();
     let mut pose = None;
-    let mut resync = tokio::time::interval(Duration::from_secs(2));
     loop {
         tokio::select! {
             _ = shutdown.wait() => break,
@@ -98,16 +96,9 @@ pub async fn run(
                     pose = Some(odom.pose);
                 }
             }
-            sample = changes.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
-                    feed::apply(&session, keys, &mut world, change).await;
-                }
-            }
-            _ = resync.tick() => {
-                if !world.is_ready() {
-                    feed::fetch(&session, keys, &mut world).await;
-                }
+            event = feed.next() => {
+                let Some(event) = event else { break };
+                feed.handle(event, &mut world).await;
             }
         }
     }

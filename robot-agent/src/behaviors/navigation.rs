@@ -11,7 +11,6 @@ use schemas::behavior::{ActionOutcome, Server};
 use schemas::common::{PlatformLimits, Twist2, Vec2};
 use schemas::keys::Keys;
 use schemas::sim::{DriveCommand, Odometry};
-use schemas::world::WorldChange;
 use uuid::Uuid;
 use zenoh::Session;
 
@@ -19,7 +18,7 @@ use super::drive::{Drive, NavInput, Step};
 use super::manipulation::SharedPayload;
 use super::server::{Incoming, ServerIo};
 use crate::covert::CovertWeights;
-use crate::feed;
+use crate::feed::WorldFeed;
 use crate::grid::RESOLUTION;
 use crate::lattice::Lattice;
 use crate::mirror::WorldMirror;
@@ -59,8 +58,7 @@ pub async fn run(
     let io = ServerIo::declare(&session, keys, robot, Server::Navigation, counters.clone()).await?;
     let odom_key = keys.robot_pose(robot);
     let odometry = wire::subscribe(&session, &odom_key).await?;
-    let changes_key = keys.world_changes();
-    let changes = wire::subscribe(&session, &changes_key).await?;
+    let mut feed = WorldFeed::declare(&session, keys, counters.clone()).await?;
     // Built once: the motion primitives for 0.2 m cells and curvature at most 0.4 1/m.
     let lattice = Arc::new(Lattice::new(RESOLUTION, MAX_CURVATURE));
     let covert = config.covert.clone();
@@ -69,7 +67,6 @@ pub async fn run(
     let mut active: Option<(Uuid, Drive)> = None;
     let mut last_feedback = Instant::now();
     let mut tick = tokio::time::interval(config.tick);
-    let mut resync = tokio::time::interval(Duration::from_secs(2));
     let set_path = |p: &[Vec2]| {
         if let Ok(mut shared) = path.lock() {
             shared.clear();
@@ -112,16 +109,9 @@ pub async fn run(
                     twist = odom.twist;
                 }
             }
-            sample = changes.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &counters) {
-                    feed::apply(&session, keys, &mut world, change).await;
-                }
-            }
-            _ = resync.tick() => {
-                if !world.is_ready() {
-                    feed::fetch(&session, keys, &mut world).await;
-                }
+            event = feed.next() => {
+                let Some(event) = event else { break };
+                feed.handle(event, &mut world).await;
             }
             _ = tick.tick() => {
                 let Some((id, drive)) = active.as_mut() else { continue };
