@@ -69,10 +69,19 @@ pub fn access_control(keys: &Keys, ids: &Identities) -> Value {
         subjects.push(json!({"id": format!("robot-{robot}"), "usernames": [robot]}));
         policies.push(json!({
             "id": format!("robot-{robot}"),
-            "rules": [own, "robot-world-ask", "robot-world-hear"],
+            "rules": [own, "robot-world-ask", "robot-world-hear", "robot-listeners"],
             "subjects": [format!("robot-{robot}")],
         }));
     }
+    // A client publishes only what someone subscribes to, and learns of subscribers from its
+    // router: robots (and the simulator) must be told of the hub's, the world model's and the
+    // consoles' subscriptions to `robot/*/…`, though the data of other robots stays theirs.
+    rules.push(rule(
+        "robot-listeners",
+        &["declare_subscriber"],
+        &["egress"],
+        with_advanced(vec![keys.robots_scope()]),
+    ));
     // Robots ask the world model and hear its feed; they never speak for it.
     rules.push(rule(
         "robot-world-ask",
@@ -99,7 +108,8 @@ pub fn access_control(keys: &Keys, ids: &Identities) -> Value {
             ],
         ));
         subjects.push(json!({"id": "sim", "usernames": ids.sims}));
-        policies.push(json!({"id": "sim", "rules": ["sim"], "subjects": ["sim"]}));
+        policies
+            .push(json!({"id": "sim", "rules": ["sim", "robot-listeners"], "subjects": ["sim"]}));
     }
     for op in &ids.operators {
         let asks = vec![

@@ -52,6 +52,11 @@ impl Keys {
         format!("fleet/{}/robot/{robot}/**", self.fleet)
     }
 
+    /// Everything of every robot.
+    pub fn robots_scope(&self) -> String {
+        format!("fleet/{}/robot/**", self.fleet)
+    }
+
     /// The world model's keys.
     pub fn world_scope(&self) -> String {
         format!("fleet/{}/world/**", self.fleet)
@@ -100,6 +105,10 @@ impl Keys {
     /// The mission's behavior tree, as JSON (`MissionTree`).
     pub fn robot_tree(&self, robot: &str) -> String {
         format!("fleet/{}/robot/{robot}/tree", self.fleet)
+    }
+
+    pub fn robot_tree_all(&self) -> String {
+        self.robot_tree("*")
     }
 
     /// A behavior server's goal queryable (`ActionGoal` → `GoalAck`).
@@ -281,6 +290,20 @@ impl Keys {
         format!("fleet/{}/operator/{operator}/replies", self.fleet)
     }
 
+    pub fn operator_replies_all(&self) -> String {
+        self.operator_replies("*")
+    }
+
+    /// Every exchange of an operator with the hub, as JSON: what was said and the hub's
+    /// answer, so other operators (the web console) see each other's commands.
+    pub fn operator_said(&self, operator: &str) -> String {
+        format!("fleet/{}/operator/{operator}/said", self.fleet)
+    }
+
+    pub fn operator_said_all(&self) -> String {
+        self.operator_said("*")
+    }
+
     /// A robot's state as JSON, republished by the hub.
     pub fn robot_state_json(&self, robot: &str) -> String {
         format!("fleet/{}/robot/{robot}/state/json", self.fleet)
@@ -347,6 +370,10 @@ mod tests {
         );
         assert_eq!(k.operator_from_key("fleet/f2/operator/ana/say"), None);
         assert_eq!(k.operator_replies("ana"), "fleet/f1/operator/ana/replies");
+        assert_eq!(k.operator_said("ana"), "fleet/f1/operator/ana/said");
+        assert_eq!(k.operator_said_all(), "fleet/f1/operator/*/said");
+        assert_eq!(k.robots_scope(), "fleet/f1/robot/**");
+        assert_eq!(k.robot_tree_all(), "fleet/f1/robot/*/tree");
         assert_eq!(
             k.robot_state_json("husky"),
             "fleet/f1/robot/husky/state/json"
