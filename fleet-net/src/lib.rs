@@ -10,15 +10,20 @@
 //! - [`presence`]: what every service declares: its liveliness token and a health queryable
 //!   reporting its counters.
 //! - [`logging`]: tracing set-up from `RUST_LOG`.
+//! - [`mirror`] and [`world_feed`]: a local copy of the world model (a snapshot, then the
+//!   change feed in revision order), resynchronised after a gap or when the world model comes
+//!   back into view; every agent's behaviors and the web console keep one.
 //!
 //! Services never build their own sessions: the binary (or a test) opens one with
 //! [`open`] and hands it over, so several services can share a process or run apart.
 
 pub mod args;
 pub mod logging;
+pub mod mirror;
 pub mod presence;
 pub mod shutdown;
 pub mod wire;
+pub mod world_feed;
 
 pub use args::{Mode, NetArgs};
 pub use shutdown::Shutdown;

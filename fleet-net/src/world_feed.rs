@@ -6,8 +6,8 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use fleet_net::WireError;
-use fleet_net::wire::{self, Counters};
+use crate::WireError;
+use crate::wire::{self, Counters};
 use schemas::keys::Keys;
 use schemas::world::{WorldChange, WorldQuery, WorldSnapshot};
 use zenoh::Session;

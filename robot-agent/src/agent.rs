@@ -28,9 +28,9 @@ use crate::covert::{CovertError, CovertWeights};
 use crate::domain::{AgentDomain, DomainError, Library};
 use crate::estimation::{EstimationError, PushEstimator};
 use crate::executor::Executor;
-use crate::feed::WorldFeed;
 use crate::localise::Localiser;
 use crate::perception::{self, SharedLocaliser};
+use fleet_net::world_feed::WorldFeed;
 
 #[derive(Debug, Clone)]
 pub struct AgentConfig {

@@ -15,8 +15,8 @@ use crate::bt::Blackboard;
 use crate::conditions::{Conditions, ObjectView};
 use crate::domain::{Arg, Fact};
 use crate::grid::distance_to_object;
-use crate::mirror::WorldMirror;
 use crate::mission::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
+use fleet_net::mirror::WorldMirror;
 
 /// A request to a behavior server, sent by the agent after the tick.
 #[derive(Debug, Clone, PartialEq)]

@@ -20,7 +20,7 @@
 //!   goal back to the robot, model-predictive tracking, distance fields.
 //! - [`estimation`]: deliberate interactive estimation, HMMs over a push's force/torque.
 //! - [`covert`]: the learned covert planner's features, weights and IRL training.
-//! - [`mirror`], [`feed`]: the agent's copy of the world model and its change feed.
+//! - `fleet_net::mirror`, `fleet_net::world_feed`: each behavior's copy of the world model.
 //! - [`grid`], [`planner`], [`control`]: occupancy grid from world-model obstacles, A* with
 //!   shortcutting, pure-pursuit tracking.
 //! - [`describe`]: scene description for `report`.
@@ -43,13 +43,11 @@ pub mod domain;
 pub mod dropoff;
 pub mod estimation;
 pub mod executor;
-pub mod feed;
 pub mod field;
 pub mod grid;
 pub mod lattice;
 pub mod likelihood;
 pub mod localise;
-pub mod mirror;
 pub mod mission;
 pub mod mpc;
 pub mod pabt;

@@ -13,9 +13,9 @@ use schemas::sim::{Detections, LaserScan, LidarFrame, Odometry};
 use schemas::world::WorldObject;
 use zenoh::Session;
 
-use crate::feed::WorldFeed;
 use crate::localise::Localiser;
-use crate::mirror::WorldMirror;
+use fleet_net::mirror::WorldMirror;
+use fleet_net::world_feed::WorldFeed;
 
 /// The localiser, shared with the navigation server (which plans around the robot's own map).
 pub type SharedLocaliser = Arc<Mutex<Localiser>>;

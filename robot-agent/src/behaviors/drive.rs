@@ -18,10 +18,10 @@ use crate::covert::{CovertWeights, covert_costmap};
 use crate::field::DistanceField;
 use crate::grid::{Grid, approach_point, distance_to_object};
 use crate::lattice::Lattice;
-use crate::mirror::WorldMirror;
 use crate::mission::{ARRIVE_AT_POINT, PLANNING_MARGIN};
 use crate::mpc::{Mpc, MpcConfig};
 use crate::planner::plan;
+use fleet_net::mirror::WorldMirror;
 
 /// What the behavior knows this tick.
 pub struct NavInput<'a> {

@@ -24,8 +24,8 @@ use zenoh::Session;
 use super::server::{Incoming, ServerIo};
 use crate::dropoff::extent;
 use crate::estimation::PushEstimator;
-use crate::feed::WorldFeed;
-use crate::mirror::WorldMirror;
+use fleet_net::mirror::WorldMirror;
+use fleet_net::world_feed::WorldFeed;
 
 /// The world-model id of the object in the gripper, shared with navigation.
 pub type SharedPayload = Arc<Mutex<Option<Uuid>>>;

@@ -18,11 +18,11 @@ use super::drive::{Drive, NavInput, Step};
 use super::manipulation::SharedPayload;
 use super::server::{Incoming, ServerIo};
 use crate::covert::CovertWeights;
-use crate::feed::WorldFeed;
 use crate::grid::RESOLUTION;
 use crate::lattice::Lattice;
-use crate::mirror::WorldMirror;
 use crate::perception::{self, SharedLocaliser};
+use fleet_net::mirror::WorldMirror;
+use fleet_net::world_feed::WorldFeed;
 
 /// The path being followed, shared with the agent for the robot's state.
 pub type SharedPath = Arc<Mutex<Vec<Vec2>>>;
