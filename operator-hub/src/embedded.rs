@@ -197,6 +197,55 @@ impl Services {
     }
 
     /// Runs the hub itself on `session` (the router session the others joined).
+    /// The web console, if `args` wants one; returns where it listens.
+    pub async fn start_console(
+        &mut self,
+        args: &crate::web::WebArgs,
+    ) -> anyhow::Result<Option<std::net::SocketAddr>> {
+        if args.no_web {
+            return Ok(None);
+        }
+        let users = match &args.users {
+            Some(path) => Some(crate::web::users::Users::load(path)?),
+            None => None,
+        };
+        // A fleet whose processes log in has routers that judge each identity: operators
+        // then speak through sessions of their own.
+        let authenticates = self
+            .like
+            .cfg
+            .iter()
+            .any(|c| c.starts_with("transport/auth/usrpwd/user"));
+        let operator_sessions = authenticates.then(|| crate::web::OperatorSessions {
+            like: self.like.clone(),
+            endpoints: self.endpoints.clone(),
+        });
+        let bound = crate::web::bind(args).await?;
+        let addr = bound.addr;
+        let shared = self
+            .session()
+            .await
+            .context("session for the web console")?;
+        let feed = self
+            .session()
+            .await
+            .context("session for the web console")?;
+        let console = crate::web::Console::new(
+            shared,
+            self.keys.clone(),
+            users,
+            operator_sessions,
+            self.shutdown.clone(),
+        );
+        self.tasks.spawn(async move {
+            (
+                "web console".to_string(),
+                crate::web::serve(bound, console, feed).await,
+            )
+        });
+        Ok(Some(addr))
+    }
+
     pub fn start_hub(&mut self, session: zenoh::Session) {
         let config = crate::hub::HubConfig::new(self.keys.clone());
         let shutdown = self.shutdown.clone();

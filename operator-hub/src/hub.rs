@@ -301,7 +301,7 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                     Ok(utterance) => {
                         let (session, config, state) = (session.clone(), config.clone(), state.clone());
                         tokio::spawn(async move {
-                            let reply = handle_utterance(&session, &config, &state, utterance).await;
+                            let reply = answer(&session, &config, &state, utterance).await;
                             text_api::reply(&query, &json::say_reply(&reply)).await;
                         });
                     }
@@ -333,7 +333,7 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                 // its own task so one slow robot does not hold up other operators.
                 let (session, config, state) = (session.clone(), config.clone(), state.clone());
                 tokio::spawn(async move {
-                    let reply = handle_utterance(&session, &config, &state, utterance).await;
+                    let reply = answer(&session, &config, &state, utterance).await;
                     if let Err(e) = wire::reply(&query, &reply).await {
                         tracing::warn!("say reply: {e}");
                     }
@@ -487,6 +487,20 @@ pub fn split_addressee<'t>(text: &'t str, robots: &[String]) -> Option<(String, 
     Some((robot.clone(), rest))
 }
 
+/// Answers an utterance, and tells everyone watching the fleet what was said and answered
+/// (`operator/<id>/said`), so operators see each other's commands.
+async fn answer(session: &Session, config: &HubConfig, state: &Shared, u: Utterance) -> SayReply {
+    let (operator, robot, text) = (u.operator.clone(), u.robot.clone(), u.text.clone());
+    let reply = handle_utterance(session, config, state, u).await;
+    text_api::publish(
+        session,
+        &config.keys.operator_said(&operator),
+        &json::said(&operator, robot.as_deref(), &text, &reply),
+    )
+    .await;
+    reply
+}
+
 async fn handle_utterance(
     session: &Session,
     config: &HubConfig,
@@ -508,7 +522,11 @@ async fn handle_utterance(
     // Who is addressed: the explicit robot, a name said first (also of a robot out of
     // contact), the robot a pending question is about, or the only robot there is.
     let (robot, text) = match (&u.robot, split_addressee(&u.text, &known)) {
-        (Some(r), _) => (r.clone(), u.text.trim().to_string()),
+        // Named twice ("husky, report" with husky chosen in a console): said once.
+        (Some(r), _) => match split_addressee(&u.text, std::slice::from_ref(r)) {
+            Some((_, rest)) if !rest.is_empty() => (r.clone(), rest.to_string()),
+            _ => (r.clone(), u.text.trim().to_string()),
+        },
         (None, Some((r, rest))) => (r, rest.to_string()),
         (None, None) => match (&dialogue.robot, robots.as_slice()) {
             (Some(r), _) if dialogue.context.pending.is_some() => {

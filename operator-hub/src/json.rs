@@ -64,6 +64,17 @@ pub fn event(e: &OperatorEvent) -> Value {
     })
 }
 
+/// One exchange: who said what (to which robot, if named) and the hub's answer.
+pub fn said(operator: &str, robot: Option<&str>, text: &str, reply: &SayReply) -> Value {
+    json!({
+        "type": "said",
+        "operator": operator,
+        "robot": robot,
+        "text": text,
+        "reply": say_reply(reply),
+    })
+}
+
 /// A robot's published state.
 pub fn robot_state(s: &RobotState) -> Value {
     json!({

@@ -16,6 +16,8 @@
 //! - [`load`]: `operator-hub bench-load`, the hub under many robots, measured.
 //! - [`text_api`]: the hub's plain-text and JSON interface for any Zenoh client.
 //! - [`world_cli`]: `operator-hub world`.
+//! - [`web`]: the operator console in the browser, served by `serve` and `demo`.
+//! - [`recording`]: `record`, `replay`, `inspect`: runs of the fleet in MCAP.
 //!
 //! The binary (`main.rs`) is only the CLI: `demo`, `serve`, `say`, `robots`, `world`,
 //! `router-config`, `bench-load`.
@@ -27,6 +29,8 @@ pub mod embedded;
 pub mod hub;
 pub mod json;
 pub mod load;
+pub mod recording;
 pub mod roster;
 pub mod text_api;
+pub mod web;
 pub mod world_cli;

@@ -9,7 +9,8 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, Outcome, SayOptions};
 use operator_hub::embedded::Services;
-use operator_hub::{acl, load, roster, world_cli};
+use operator_hub::web::WebArgs;
+use operator_hub::{acl, load, recording, roster, world_cli};
 use schemas::common::Platform;
 use schemas::operator::{Roster, RosterQuery};
 use sim_fleet::Scenario;
@@ -41,6 +42,11 @@ enum Command {
         seed: Option<u64>,
         #[command(flatten)]
         operator: OperatorArgs,
+        #[command(flatten)]
+        web: WebArgs,
+        /// Record the run into this MCAP file.
+        #[arg(long, value_name = "FILE")]
+        record: Option<PathBuf>,
     },
     /// The hub alone (with its world model and grounding), as the fleet's router.
     Serve {
@@ -52,6 +58,8 @@ enum Command {
         /// without one it lives in memory.
         #[arg(long)]
         db: Option<PathBuf>,
+        #[command(flatten)]
+        web: WebArgs,
     },
     /// Send one utterance to a running fleet and print every reply until the mission ends.
     /// Exit codes: 0 succeeded, 1 failed or refused, 2 not understood, 3 a question was asked.
@@ -75,6 +83,28 @@ enum Command {
     },
     /// Print what the world model holds: every object with its type, label and position.
     World {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Record every message of the fleet into an MCAP file (with Foxglove viewer channels)
+    /// until Ctrl-C.
+    Record {
+        #[arg(long, short)]
+        output: PathBuf,
+    },
+    /// Republish a recording's messages on Zenoh with their recorded timing, onto `--fleet`.
+    Replay {
+        file: PathBuf,
+        /// Times as fast as recorded.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Do not answer world-model queries from the recording (a live world model does).
+        #[arg(long)]
+        no_world: bool,
+    },
+    /// Summarise a recording: channels, counts, time span, robots, utterances and groundings.
+    Inspect {
+        file: PathBuf,
         #[arg(long)]
         json: bool,
     },
@@ -188,11 +218,13 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             speed,
             seed,
             operator,
+            web,
+            record,
         } => {
             let scenario = Scenario::load(&scenario)?;
-            demo(&cli.net, scenario, speed, seed, &operator).await
+            demo(&cli.net, scenario, speed, seed, &operator, &web, record).await
         }
-        Command::Serve { map, db } => {
+        Command::Serve { map, db, web } => {
             let initial = match &map {
                 Some(path) => Scenario::load(path)?.map_knowledge(),
                 None => Vec::new(),
@@ -202,6 +234,7 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             services.start_world_model(initial, db).await?;
             services.start_grounding().await?;
             services.start_hub(router);
+            let console = services.start_console(&web).await?;
             let how = match cli.net.mode {
                 None | Some(Mode::Router) => "listening on",
                 Some(_) => "connected through",
@@ -211,6 +244,9 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
                 keys.fleet(),
                 services.endpoints().join(", ")
             );
+            if let Some(addr) = console {
+                eprintln!("operator-hub: web console on http://{addr}");
+            }
             tokio::select! {
                 _ = shutdown.wait() => {}
                 exit = services.next_exit() => {
@@ -308,6 +344,56 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             let _ = session.close().await;
             printed.map(|()| 0)
         }
+        Command::Record { output } => {
+            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
+            eprintln!(
+                "operator-hub: recording fleet {:?} into {}",
+                keys.fleet(),
+                output.display()
+            );
+            let stats = recording::record(session, keys, &output, Shutdown::on_signals()).await?;
+            eprintln!(
+                "operator-hub: recorded {} messages of the fleet ({} with the viewer channels, {} bytes of payload) into {}",
+                stats.fleet_messages,
+                stats.messages,
+                stats.bytes,
+                output.display()
+            );
+            Ok(0)
+        }
+        Command::Replay {
+            file,
+            speed,
+            no_world,
+        } => {
+            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
+            let stats = recording::replay::replay(
+                &session,
+                &keys,
+                &file,
+                speed,
+                !no_world,
+                Shutdown::on_signals(),
+            )
+            .await?;
+            eprintln!(
+                "operator-hub: replayed {} messages ({:.1} s of recording) onto fleet {:?}",
+                stats.published,
+                stats.span.as_secs_f64(),
+                keys.fleet()
+            );
+            let _ = session.close().await;
+            Ok(0)
+        }
+        Command::Inspect { file, json } => {
+            let summary = recording::replay::inspect(&file)?;
+            if json {
+                println!("{summary}");
+            } else {
+                print_summary(&summary);
+            }
+            Ok(0)
+        }
     }
 }
 
@@ -317,6 +403,8 @@ async fn demo(
     speed: f64,
     seed: Option<u64>,
     operator: &OperatorArgs,
+    web: &WebArgs,
+    record: Option<PathBuf>,
 ) -> anyhow::Result<i32> {
     let mut net = net.clone();
     // Everything is in this process: no need to look for anyone on the LAN.
@@ -334,6 +422,7 @@ async fn demo(
         .await?;
     services.start_grounding().await?;
     services.start_hub(router);
+    let console = services.start_console(web).await?;
     services
         .start_simulator(scenario.clone(), speed, seed)
         .await?;
@@ -341,6 +430,18 @@ async fn demo(
         services.start_agent(name, *platform).await?;
     }
     let session = services.session().await?;
+    let recorder = match record {
+        Some(path) => {
+            let (session, keys, shutdown) =
+                (services.session().await?, keys.clone(), shutdown.clone());
+            Some(tokio::spawn(async move {
+                recording::record(session, keys, &path, shutdown)
+                    .await
+                    .map(|s| (s, path))
+            }))
+        }
+        None => None,
+    };
     wait_for_fleet(&session, &keys, robots.len(), Duration::from_secs(20)).await?;
     // A few camera frames, so the world model holds what the robots see before the first command.
     tokio::time::sleep(Duration::from_millis(1200)).await;
@@ -355,6 +456,9 @@ async fn demo(
         names.join(", ")
     );
     println!("Hub listening on {}.", services.endpoints().join(", "));
+    if let Some(addr) = console {
+        println!("Operator console on http://{addr}");
+    }
     if interactive {
         let example = robots
             .first()
@@ -394,6 +498,25 @@ async fn demo(
         }
     }
     let _ = session.close().await;
+    if let Some(recorder) = recorder {
+        // The recorder ends with the shutdown: its summary and indexes are written then.
+        shutdown.trigger();
+        match recorder.await {
+            Ok(Ok((stats, path))) => println!(
+                "Recorded {} messages of the fleet into {}.",
+                stats.fleet_messages,
+                path.display()
+            ),
+            Ok(Err(e)) => {
+                println!("hub: the recording failed: {e:#}");
+                all_ok = false;
+            }
+            Err(e) => {
+                println!("hub: the recorder stopped: {e}");
+                all_ok = false;
+            }
+        }
+    }
     services.stop(Duration::from_secs(3)).await;
     Ok(if all_ok { 0 } else { 1 })
 }
@@ -425,5 +548,43 @@ async fn wait_for_fleet(
             bail!("only {ready} of {expected} robots came up within {within:?}");
         }
         tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+/// `inspect`'s human-readable form.
+fn print_summary(summary: &serde_json::Value) {
+    println!(
+        "{}: {} messages over {:.1} s; robots: {}",
+        summary["file"].as_str().unwrap_or_default(),
+        summary["messages"],
+        summary["span_s"].as_f64().unwrap_or_default(),
+        summary["robots"]
+            .as_array()
+            .map(|r| r
+                .iter()
+                .filter_map(|v| v.as_str())
+                .collect::<Vec<_>>()
+                .join(", "))
+            .unwrap_or_default()
+    );
+    println!("channels:");
+    for c in summary["channels"].as_array().into_iter().flatten() {
+        println!(
+            "  {:>7}  {}  [{} {}]",
+            c["messages"],
+            c["topic"].as_str().unwrap_or_default(),
+            c["schema"].as_str().unwrap_or_default(),
+            c["encoding"].as_str().unwrap_or_default()
+        );
+    }
+    println!("utterances:");
+    for u in summary["utterances"].as_array().into_iter().flatten() {
+        println!(
+            "  {}: \"{}\" → {} {}",
+            u["operator"].as_str().unwrap_or_default(),
+            u["text"].as_str().unwrap_or_default(),
+            u["answer"].as_str().unwrap_or_default(),
+            u["grounding"].as_str().unwrap_or_default()
+        );
     }
 }

@@ -32,6 +32,32 @@ fn a_bad_scenario_is_refused_with_line_and_field() {
 }
 
 #[test]
+fn a_bad_users_file_is_refused_with_its_line() {
+    let dir = std::env::temp_dir().join(format!("hub-cli-users-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("users");
+    std::fs::write(&file, "alice:secret\nbob\n").expect("write");
+    let out = hub()
+        .args([
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "serve",
+            "--web",
+            "127.0.0.1:0",
+            "--users",
+        ])
+        .arg(&file)
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("users line 2: expected user:password"),
+        "{err}"
+    );
+}
+
+#[test]
 fn say_needs_text() {
     let out = hub().arg("say").output().expect("runs");
     assert_eq!(out.status.code(), Some(2));
@@ -77,6 +103,11 @@ fn the_demo_runs_a_piped_script() {
         Some(0),
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+    // The console comes with the demo, on 8080 or, if that is taken, a free port.
+    assert!(
+        text.contains("Operator console on http://127.0.0.1:"),
+        "{text}"
     );
     assert!(text.contains("> drive to the cone"), "{text}");
     assert!(

@@ -255,6 +255,12 @@ pub async fn client(hub: &str) -> anyhow::Result<zenoh::Session> {
 /// A Python interpreter with the `eclipse-zenoh` package: `$FLEET_PYTHON`, or the virtual
 /// environment `scripts/install-test-deps` makes, or `python3` if it has the package.
 pub fn python_with_zenoh() -> anyhow::Result<PathBuf> {
+    python_with("zenoh")
+}
+
+/// A Python interpreter that can import `module` (`zenoh`, `playwright`), found as
+/// [`python_with_zenoh`] finds one.
+pub fn python_with(module: &str) -> anyhow::Result<PathBuf> {
     let cache = cache_dir();
     let candidates: Vec<PathBuf> = std::env::var_os("FLEET_PYTHON")
         .map(PathBuf::from)
@@ -264,7 +270,7 @@ pub fn python_with_zenoh() -> anyhow::Result<PathBuf> {
         .collect();
     for python in &candidates {
         let ok = Command::new(python)
-            .args(["-c", "import zenoh"])
+            .args(["-c", &format!("import {module}")])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
             .status()
@@ -274,7 +280,7 @@ pub fn python_with_zenoh() -> anyhow::Result<PathBuf> {
         }
     }
     anyhow::bail!(
-        "no Python with the eclipse-zenoh package (tried {candidates:?}); run scripts/install-test-deps"
+        "no Python with the {module} package (tried {candidates:?}); run scripts/install-test-deps"
     )
 }
 

@@ -52,6 +52,9 @@ struct Field {
     lab: Lab,
 }
 
+/// Where the hub's console listens on the hub's host, in an authenticated field.
+const CONSOLE: &str = "127.0.0.1:8080";
+
 /// The robot's own bus: the simulator listens on the robot's loopback; the agent reaches
 /// it there and the fleet through the router.
 const BUS: &str = "tcp/127.0.0.1:7500";
@@ -226,6 +229,11 @@ impl Field {
         let db = std::env::temp_dir().join(format!("{fleet}.redb"));
         let mut hub = hub_command(&hub_host, &fleet, &router, &scenario, &db)?;
         hub.args(login(auth, "hub"));
+        if auth {
+            // Its console signs operators in against the routers' dictionary.
+            let dictionary = std::env::temp_dir().join(format!("{fleet}.users"));
+            hub.args(["--web", CONSOLE]).arg("--users").arg(dictionary);
+        }
         procs.push(Proc::spawn("operator-hub serve", hub)?);
 
         let mut cmd = Lab::command(&robot_host.ns, &bin("sim-fleet")?);
@@ -282,6 +290,17 @@ impl Field {
             .args(["say", "--json", text])
             .current_dir(workspace());
         cmd
+    }
+
+    /// A browser on the hub's host signs in to the console as `operator`, says `text` and
+    /// waits for a conversation line containing `expect`.
+    fn console_say(&self, operator: &str, text: &str, expect: &str) -> anyhow::Result<Output> {
+        let mut cmd = Lab::command(&self.hub_host.ns, &python_with("playwright")?);
+        cmd.arg(workspace().join("tests/browser/console_e2e.py"))
+            .args(["--url", &format!("http://{CONSOLE}"), "--check", "say"])
+            .args(["--operator", operator, "--password", secret(operator)])
+            .args(["--text", text, "--expect", expect]);
+        run_bounded(cmd, Duration::from_secs(120))
     }
 
     fn robots(&self) -> Option<String> {
@@ -616,7 +635,7 @@ fn secret(user: &str) -> &'static str {
 
 #[test]
 fn only_the_fleet_s_identities_get_in_each_to_its_own_keys() -> anyhow::Result<()> {
-    let field = Field::start_with("acl", "field.toml", true)?;
+    let mut field = Field::start_with("acl", "field.toml", true)?;
     let cmd = Keys::new(field.fleet.clone()).robot_cmd("husky");
     let keys = Keys::new(field.fleet.clone());
     // The operator is served: a mission runs.
@@ -626,6 +645,21 @@ fn only_the_fleet_s_identities_get_in_each_to_its_own_keys() -> anyhow::Result<(
         Some(0),
         "alice: {}",
         String::from_utf8_lossy(&out.stdout)
+    );
+    // In the console too, each operator's rights are the router's: alice is served, mallory
+    // (a login of the fleet, but no operator) signs in and is not.
+    let said = field.console_say("alice", "husky, report", "husky: I see")?;
+    assert!(
+        said.status.success(),
+        "alice in the console: {}\n{}",
+        String::from_utf8_lossy(&said.stdout),
+        field.logs()
+    );
+    let said = field.console_say("mallory", "husky, report", "the hub did not answer")?;
+    assert!(
+        said.status.success(),
+        "mallory in the console: {}",
+        String::from_utf8_lossy(&said.stdout)
     );
     // Nobody without a login gets in.
     let v = probe(&field, &["query", &cmd])?;
