@@ -34,6 +34,18 @@ pub struct LoadConfig {
     /// Commands per second during it, one after another.
     pub command_rate_hz: f64,
     pub zenohd: PathBuf,
+    /// Record the fleet meanwhile with `operator-hub record` (its own process) into this file.
+    pub record: Option<PathBuf>,
+}
+
+/// What recording the load cost.
+#[derive(Debug, Clone)]
+pub struct RecordingLoad {
+    pub fleet_messages_per_second: f64,
+    pub file_bytes: u64,
+    pub bytes_per_robot_minute: f64,
+    pub recorder_cpu_percent: f64,
+    pub recorder_rss_mib: f64,
 }
 
 /// What was measured.
@@ -49,6 +61,7 @@ pub struct LoadReport {
     pub hub_rss_mib: f64,
     pub seconds: f64,
     pub robots_on_roster: usize,
+    pub recording: Option<RecordingLoad>,
 }
 
 impl LoadReport {
@@ -68,7 +81,18 @@ impl LoadReport {
             self.hub_cpu_percent,
             self.hub_rss_mib,
             self.robots_on_roster,
-        )
+        ) + &self.recording.as_ref().map_or(String::new(), |r| {
+            format!(
+                "\n| recording | fleet messages/s written | file | per robot-minute | recorder CPU (of one core) | recorder resident memory |\n\
+                 |---|---|---|---|---|---|\n\
+                 | MCAP, LZ4 chunks, with the Foxglove channels | {:.0} | {:.1} MiB | {:.1} KiB | {:.1} % | {:.1} MiB |\n",
+                r.fleet_messages_per_second,
+                r.file_bytes as f64 / (1024.0 * 1024.0),
+                r.bytes_per_robot_minute / 1024.0,
+                r.recorder_cpu_percent,
+                r.recorder_rss_mib,
+            )
+        })
     }
 }
 
@@ -265,6 +289,27 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
 
+    let recorder = match &config.record {
+        Some(path) => {
+            let child = Command::new(std::env::current_exe()?)
+                .args([
+                    "--fleet",
+                    keys.fleet(),
+                    "--mode",
+                    "client",
+                    "--connect",
+                    &router,
+                ])
+                .args(["--no-multicast-scouting", "record", "--output"])
+                .arg(path)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .context("starting the recorder")?;
+            Some(Reaped(child))
+        }
+        None => None,
+    };
     let events = operator
         .declare_subscriber(keys.operator_events("bench"))
         .await
@@ -273,6 +318,11 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
     // The steady state: a moment to settle, then the window.
     tokio::time::sleep(Duration::from_secs(2)).await;
     let (cpu0, t0) = (cpu_seconds(hub_pid)?, Instant::now());
+    let recorder_cpu0 = match &recorder {
+        Some(r) => cpu_seconds(r.0.id())?,
+        None => 0.0,
+    };
+    let mut recorder_rss: f64 = 0.0;
     let sent0 = sent.load(std::sync::atomic::Ordering::Relaxed);
     let mut rss_max: f64 = rss_mib(hub_pid)?;
     let (mut dispatched, mut finals) = (Vec::new(), Vec::new());
@@ -315,10 +365,41 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
         }
         finals.push(start.elapsed().as_secs_f64() * 1000.0);
         rss_max = rss_max.max(rss_mib(hub_pid)?);
+        if let Some(r) = &recorder {
+            recorder_rss = recorder_rss.max(rss_mib(r.0.id())?);
+        }
         tokio::time::sleep(every.saturating_sub(start.elapsed())).await;
     }
     let seconds = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds(hub_pid)? - cpu0;
+    let recording = match (recorder, &config.record) {
+        (Some(mut r), Some(path)) => {
+            let recorder_cpu = cpu_seconds(r.0.id())? - recorder_cpu0;
+            // Ctrl-C: the recorder closes the file with its summary.
+            Command::new("kill")
+                .args(["-INT", &r.0.id().to_string()])
+                .status()?;
+            let _ = r.0.wait();
+            let summary = crate::recording::replay::inspect(path)?;
+            let span = summary["span_s"].as_f64().unwrap_or_default().max(1e-9);
+            let fleet_messages: u64 = summary["channels"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter(|c| c["topic"].as_str().is_some_and(|t| t.starts_with("fleet/")))
+                .filter_map(|c| c["messages"].as_u64())
+                .sum();
+            let file_bytes = std::fs::metadata(path)?.len();
+            Some(RecordingLoad {
+                fleet_messages_per_second: fleet_messages as f64 / span,
+                file_bytes,
+                bytes_per_robot_minute: file_bytes as f64 / (config.robots as f64 * span / 60.0),
+                recorder_cpu_percent: 100.0 * recorder_cpu / seconds.max(1e-9),
+                recorder_rss_mib: recorder_rss,
+            })
+        }
+        _ => None,
+    };
     rss_max = rss_max.max(rss_mib(hub_pid)?);
     let roster: schemas::operator::Roster = wire::get(
         &operator,
@@ -351,5 +432,6 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
         hub_rss_mib: rss_max,
         seconds,
         robots_on_roster: fresh,
+        recording,
     })
 }

@@ -126,6 +126,9 @@ enum Command {
         /// Also write the table to this file.
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Record the fleet meanwhile into this MCAP file and report what it cost.
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Print a zenohd configuration (JSON) that admits only the fleet's identities, each to
     /// its own keys: user/password authentication against DICTIONARY, access control that
@@ -291,6 +294,7 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             command_rate,
             zenohd,
             report,
+            record,
         } => {
             let zenohd = zenohd
                 .or_else(|| std::env::var_os("FLEET_ZENOHD").map(PathBuf::from))
@@ -305,6 +309,7 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
                 seconds,
                 command_rate_hz: command_rate,
                 zenohd,
+                record,
             };
             let measured = load::run(&cli.net, &config).await?;
             let table = measured.markdown();
