@@ -18,8 +18,11 @@ use crate::json::status_word;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
     Succeeded,
-    /// The mission failed, was cancelled or refused, or no final answer came in time.
+    /// The mission failed or was refused, or no final answer came in time.
     Failed,
+    /// The mission was cancelled: replaced ("instead") or stopped. `say` exits 1 as for a
+    /// failure; a script that replaced it meant to.
+    Canceled,
     NotUnderstood,
     /// The robot asked a question; answer it with another utterance.
     Asked,
@@ -29,7 +32,7 @@ impl Outcome {
     pub fn exit_code(self) -> i32 {
         match self {
             Outcome::Succeeded => 0,
-            Outcome::Failed => 1,
+            Outcome::Failed | Outcome::Canceled => 1,
             Outcome::NotUnderstood => 2,
             Outcome::Asked => 3,
         }
@@ -47,10 +50,18 @@ pub struct SayOptions {
     pub mission_timeout: Duration,
 }
 
-fn line(out: &mut dyn Write, text: String) {
+fn line(out: &mut (dyn Write + Send), text: String) {
     // A closed stdout (a pipe whose reader left) must not abort the exchange.
     let _ = writeln!(out, "{text}");
     let _ = out.flush();
+}
+
+fn outcome_of(status: MissionStatus) -> Outcome {
+    match status {
+        MissionStatus::Succeeded => Outcome::Succeeded,
+        MissionStatus::Canceled => Outcome::Canceled,
+        _ => Outcome::Failed,
+    }
 }
 
 /// Sends `text` and prints replies to `out` until the exchange ends.
@@ -59,7 +70,7 @@ pub async fn say(
     keys: &Keys,
     options: &SayOptions,
     text: &str,
-    out: &mut dyn Write,
+    out: &mut (dyn Write + Send),
 ) -> anyhow::Result<Outcome> {
     let counters = Counters::default();
     let events = session
@@ -118,21 +129,22 @@ pub async fn say(
             return Ok(Outcome::Failed);
         }
     };
-    let print_event = |out: &mut dyn Write, robot: &str, status: MissionStatus, text: &str| {
-        if options.json {
-            let event = OperatorEvent {
-                command_id,
-                robot: robot.to_string(),
-                status,
-                text: text.to_string(),
-            };
-            line(out, crate::json::event(&event).to_string());
-        } else if status.is_final() {
-            line(out, format!("{robot}: {text} [{}]", status_word(status)));
-        } else {
-            line(out, format!("{robot}: {text}"));
-        }
-    };
+    let print_event =
+        |out: &mut (dyn Write + Send), robot: &str, status: MissionStatus, text: &str| {
+            if options.json {
+                let event = OperatorEvent {
+                    command_id,
+                    robot: robot.to_string(),
+                    status,
+                    text: text.to_string(),
+                };
+                line(out, crate::json::event(&event).to_string());
+            } else if status.is_final() {
+                line(out, format!("{robot}: {text} [{}]", status_word(status)));
+            } else {
+                line(out, format!("{robot}: {text}"));
+            }
+        };
     let deadline = tokio::time::Instant::now() + options.mission_timeout;
     loop {
         tokio::select! {
@@ -148,7 +160,7 @@ pub async fn say(
                 }
                 print_event(out, &event.robot, event.status, &event.text);
                 if event.status.is_final() {
-                    return Ok(if event.status == MissionStatus::Succeeded { Outcome::Succeeded } else { Outcome::Failed });
+                    return Ok(outcome_of(event.status));
                 }
             }
             sample = states.recv_async() => {
@@ -174,7 +186,7 @@ pub async fn say(
                         if options.json {
                             line(out, json!({"type": "status", "robot": state.robot, "command_id": command_id.to_string(), "status": status_word(status)}).to_string());
                         }
-                        return Ok(if status == MissionStatus::Succeeded { Outcome::Succeeded } else { Outcome::Failed });
+                        return Ok(outcome_of(status));
                     }
             }
         }

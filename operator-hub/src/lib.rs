@@ -13,6 +13,7 @@
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.
+//! - [`script`]: command scripts (`demo < SCRIPT`, the acceptance tests): lines, `&`, `!sleep`.
 //! - [`load`]: `operator-hub bench-load`, the hub under many robots, measured.
 //! - [`text_api`]: the hub's plain-text and JSON interface for any Zenoh client.
 //! - [`world_cli`]: `operator-hub world`.
@@ -31,6 +32,7 @@ pub mod json;
 pub mod load;
 pub mod recording;
 pub mod roster;
+pub mod script;
 pub mod text_api;
 pub mod web;
 pub mod world_cli;

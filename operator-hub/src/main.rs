@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, Outcome, SayOptions};
 use operator_hub::embedded::Services;
+use operator_hub::script::{self, ScriptLine};
 use operator_hub::web::WebArgs;
 use operator_hub::{acl, load, recording, roster, world_cli};
 use schemas::common::Platform;
@@ -472,6 +473,7 @@ async fn demo(
     }
     let mut lines = tokio::io::BufReader::new(tokio::io::stdin()).lines();
     let mut all_ok = true;
+    let mut running = Vec::new();
     loop {
         if interactive {
             print!("> ");
@@ -482,25 +484,42 @@ async fn demo(
             line = lines.next_line() => line.context("reading commands")?,
         };
         let Some(line) = line else { break };
-        let text = line.trim();
-        if text.is_empty() || text.starts_with('#') {
+        let (text, background) = match script::parse_line(&line) {
+            Ok(ScriptLine::Skip) => continue,
+            Ok(ScriptLine::Quit) => break,
+            Ok(ScriptLine::Sleep(d)) => {
+                tokio::time::sleep(d).await;
+                continue;
+            }
+            Ok(ScriptLine::Say { text, background }) => (text, background),
+            Err(e) => {
+                println!("hub: {e}");
+                all_ok = false;
+                continue;
+            }
+        };
+        if !interactive {
+            println!("> {text}{}", if background { " &" } else { "" });
+        }
+        if background {
+            // Runs beside the next lines; its replies print as they come.
+            let (session, keys, options) = (session.clone(), keys.clone(), options.clone());
+            running.push(tokio::spawn(async move {
+                console::say(&session, &keys, &options, &text, &mut std::io::stdout()).await
+            }));
             continue;
         }
-        if matches!(text, "quit" | "exit") {
-            break;
-        }
-        if !interactive {
-            println!("> {text}");
-        }
-        let outcome = console::say(&session, &keys, &options, text, &mut std::io::stdout()).await;
-        match outcome {
-            Ok(Outcome::Succeeded | Outcome::Asked) => {}
-            Ok(_) => all_ok = false,
+        let outcome = console::say(&session, &keys, &options, &text, &mut std::io::stdout()).await;
+        all_ok &= outcome_ok(outcome);
+    }
+    for task in running {
+        all_ok &= match task.await {
+            Ok(outcome) => outcome_ok(outcome),
             Err(e) => {
-                println!("hub: {e:#}");
-                all_ok = false;
+                println!("hub: {e}");
+                false
             }
-        }
+        };
     }
     let _ = session.close().await;
     if let Some(recorder) = recorder {
@@ -591,5 +610,18 @@ fn print_summary(summary: &serde_json::Value) {
             u["answer"].as_str().unwrap_or_default(),
             u["grounding"].as_str().unwrap_or_default()
         );
+    }
+}
+
+/// Whether an exchange of a script went as a script wants (a question is fine: the next line
+/// answers it; so is a mission a later line replaced or stopped); what went wrong is printed.
+fn outcome_ok(outcome: anyhow::Result<Outcome>) -> bool {
+    match outcome {
+        Ok(Outcome::Succeeded | Outcome::Asked | Outcome::Canceled) => true,
+        Ok(_) => false,
+        Err(e) => {
+            println!("hub: {e:#}");
+            false
+        }
     }
 }

@@ -595,12 +595,13 @@ fn a_mission_tree_roundtrips_as_json() {
 /// empty polygon had two encodings. Only the canonical one decodes.
 #[test]
 fn an_overlong_number_is_refused() {
-    let canonical = [3u8, 0, 2, 0, 3, 0];
+    let [v0, v1] = schemas::PROTOCOL_VERSION.to_le_bytes();
+    let canonical = [v0, v1, 2, 0, 3, 0];
     assert_eq!(
         decode::<WorldQuery>(&canonical).unwrap(),
         WorldQuery::InPolygon(vec![])
     );
-    let overlong = [3u8, 0, 2, 0, 3, 0x80, 0];
+    let overlong = [v0, v1, 2, 0, 3, 0x80, 0];
     let err = decode::<WorldQuery>(&overlong).unwrap_err();
     assert!(err.to_string().contains("canonical"), "{err}");
 }

@@ -67,7 +67,7 @@ async fn instead_replaces_the_running_plan() {
         "{text}"
     );
     let (outcome, text) = first;
-    assert_eq!(outcome, Outcome::Failed, "{text}");
+    assert_eq!(outcome, Outcome::Canceled, "{text}");
     assert!(text.contains("[canceled]"), "{text}");
 
     // The truth: at alpha (10, -3), nowhere near bravo (25, 0).
@@ -186,7 +186,7 @@ async fn stop_halts_within_one_tick() {
     let (outcome, text) = second;
     assert_eq!(outcome, Outcome::Succeeded, "{text}");
     let (outcome, text) = first;
-    assert_eq!(outcome, Outcome::Failed, "{text}");
+    assert_eq!(outcome, Outcome::Canceled, "{text}");
     assert!(text.contains("Stopped. [canceled]"), "{text}");
 
     // Within one tick (100 ms) of the stop, nothing drives the base any more: a command
