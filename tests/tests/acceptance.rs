@@ -18,8 +18,15 @@ use schemas::keys::Keys;
 use schemas::sim::{GroundTruth, TruthQuery};
 use schemas::world::{WorldQuery, WorldSnapshot};
 
+/// One experiment at a time: each runs a hub, a simulator at twice real time and agents
+/// that plan in real time; two at once on a two-core machine starve each other's planners
+/// (a U-turn plan that takes 40 ms alone did not finish in time), which says nothing about
+/// the system under test.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 /// One experiment's fleet.
 struct Experiment {
+    _turn: tokio::sync::MutexGuard<'static, ()>,
     _procs: Vec<Proc>,
     fleet: String,
     hub: String,
@@ -82,6 +89,7 @@ impl Experiment {
         scenario_file: &str,
         robots: &[(&str, &str)],
     ) -> anyhow::Result<Experiment> {
+        let turn = ONE_AT_A_TIME.lock().await;
         let fleet = unique_fleet(tag);
         let map = scenario(scenario_file);
         let map = map.to_str().context("scenario path")?.to_string();
@@ -118,6 +126,7 @@ impl Experiment {
         }
         let session = client(&ep).await?;
         let e = Experiment {
+            _turn: turn,
             _procs: procs,
             keys: Keys::new(fleet.clone()),
             fleet,
@@ -498,8 +507,7 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
         .lock()
         .unwrap()
         .iter()
-        .filter(|(t, _)| *t < said[1].sent_at)
-        .next_back()
+        .rfind(|(t, _)| *t < said[1].sent_at)
         .map(|(_, p)| *p)
         .context("a pose before the report")?;
     assert!(
@@ -522,7 +530,7 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
     let husky = e.robot_at("husky").await?;
     assert!(husky.distance(alpha) < 1.5, "husky at {husky:?}");
     // A few seconds after the switch the robot is at the road's edge, and stays there.
-    let settled = said[3].sent_at + Duration::from_secs(6);
+    let settled = said[3].sent_at + Duration::from_secs(5);
     let off_road: Vec<(Vec2, f64)> = trail
         .lock()
         .unwrap()
