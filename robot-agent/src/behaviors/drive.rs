@@ -122,13 +122,54 @@ enum Target {
     Hold,
 }
 
+/// Which path a progress measure was taken along: a new path starts a new measure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PathKey {
+    len: usize,
+    first: Vec2,
+    last: Vec2,
+}
+
+impl PathKey {
+    fn of(path: &[Vec2]) -> PathKey {
+        PathKey {
+            len: path.len(),
+            first: path.first().copied().unwrap_or_default(),
+            last: path.last().copied().unwrap_or_default(),
+        }
+    }
+}
+
+/// How far is left along `path` from the point of it nearest to `p`.
+fn remaining_along(path: &[Vec2], p: Vec2) -> f64 {
+    let Some(last) = path.last() else { return 0.0 };
+    if path.len() < 2 {
+        return p.distance(*last);
+    }
+    let (mut best, mut at) = (f64::INFINITY, 0.0);
+    let mut from_start = 0.0;
+    for w in path.windows(2) {
+        let q = crate::grid::closest_on_segment(p, w[0], w[1]);
+        let d = q.distance(p);
+        if d < best {
+            best = d;
+            at = from_start + w[0].distance(q);
+        }
+        from_start += w[0].distance(w[1]);
+    }
+    from_start - at
+}
+
 /// One navigation goal in progress.
 pub struct Drive {
     target: Target,
     mode: NavMode,
     path: Option<Vec<Vec2>>,
     started: Option<Instant>,
-    progress: Option<(f64, Instant)>,
+    /// The least distance still to go so far, when it was reached, and along which path:
+    /// progress is measured along the path being followed, so a path that must first swing
+    /// away from the goal (a turn wider than the robot can make on the spot) is progress.
+    progress: Option<(f64, Instant, Option<PathKey>)>,
     replans: u32,
     /// For following: where the person was and since when they have been there.
     still: Option<(Vec2, Instant)>,
@@ -257,9 +298,17 @@ impl Drive {
             }
             return Step::Succeeded(String::new());
         }
-        let (best, since) = *self.progress.get_or_insert((distance, input.now));
-        if distance < best - 0.3 {
-            self.progress = Some((distance, input.now));
+        let key = self.path.as_deref().map(PathKey::of);
+        let to_go = match &self.path {
+            Some(path) => remaining_along(path, pose.position()),
+            None => distance,
+        };
+        if self.progress.is_none_or(|(_, _, k)| k != key) {
+            self.progress = Some((to_go, input.now, key));
+        }
+        let (best, since, _) = self.progress.unwrap_or((to_go, input.now, key));
+        if to_go < best - 0.3 {
+            self.progress = Some((to_go, input.now, key));
         } else if input.now.duration_since(since) > STUCK_AFTER {
             self.replans += 1;
             tracing::debug!(goal = %self.phrase(), ?pose, distance, "no progress; replanning");
@@ -267,7 +316,7 @@ impl Drive {
                 return self.abort("I am stuck");
             }
             self.path = None;
-            self.progress = Some((distance, input.now));
+            self.progress = None;
         }
         self.check_path(input, pose);
         if self.path.is_none()
@@ -560,6 +609,21 @@ pub fn trim_end(path: &mut Vec<Vec2>, by: f64) {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn what_is_left_is_measured_along_the_path() {
+        // A path that swings away first: the robot at its start has 4 m to go along it,
+        // though the goal is 2 m away as the crow flies.
+        let path = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(2.0, 1.0),
+            Vec2::new(2.0, 0.0),
+        ];
+        assert!((super::remaining_along(&path, Vec2::new(0.0, 0.0)) - 4.0).abs() < 1e-9);
+        assert!((super::remaining_along(&path, Vec2::new(1.0, 1.1)) - 2.0).abs() < 1e-9);
+        assert!(super::remaining_along(&path, Vec2::new(2.0, 0.0)).abs() < 1e-9);
+    }
+
     use super::*;
     use uuid::Uuid;
 
