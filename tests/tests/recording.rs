@@ -71,6 +71,30 @@ async fn a_recorded_mission_reads_back_validates_and_replays_in_order() -> anyho
             .contains("\"robot\":\"husky\"")
             .then_some(())
     })?;
+    // The cone enters the world model only through the robot's camera.
+    let session = client(&ep).await?;
+    let keys = schemas::keys::Keys::new(fleet.clone());
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    loop {
+        let seen: Result<schemas::world::WorldSnapshot, _> = fleet_net::wire::get(
+            &session,
+            &keys.world_query(),
+            &schemas::world::WorldQuery::ByType {
+                object_type: Some("cone".into()),
+                subtype: None,
+            },
+            Duration::from_secs(2),
+        )
+        .await;
+        if seen.is_ok_and(|w| !w.objects.is_empty()) {
+            break;
+        }
+        anyhow::ensure!(
+            tokio::time::Instant::now() < deadline,
+            "the world model never saw the cone"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     let dir = std::env::temp_dir().join(&fleet);
     std::fs::create_dir_all(&dir)?;
     let file = dir.join("run.mcap");
@@ -134,7 +158,6 @@ async fn a_recorded_mission_reads_back_validates_and_replays_in_order() -> anyho
 
     // Replay onto a fleet of its own: the same messages, in the same order, on its keys.
     let replayed_fleet = unique_fleet("replayed");
-    let session = client(&ep).await?;
     let sub = session
         .declare_subscriber(format!("fleet/{replayed_fleet}/**"))
         .with(RingChannel::new(100_000))
