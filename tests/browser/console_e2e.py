@@ -76,6 +76,11 @@ def check_fleet(page, robots):
 
 
 def check_question(page, robot, observer, question_shot):
+    # The cones reach the world model through the robot's camera: wait until both are known.
+    page.wait_for_function(
+        "() => [...fleet.objects.values()].filter(o => o.object_type === 'cone').length >= 2",
+        timeout=30_000,
+    )
     page.fill("#utterance", "drive to the cone")
     page.click("#send")
     page.wait_for_selector("#choices button", timeout=30_000)
