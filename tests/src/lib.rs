@@ -178,11 +178,19 @@ pub fn net_flags(fleet: &str, connect: Option<&str>) -> Vec<String> {
     flags
 }
 
-/// Starts `operator-hub serve` on a free loopback port; returns it and its endpoint.
+/// Starts `operator-hub serve` on a free loopback port, without its web console; returns it
+/// and its endpoint.
 pub fn start_hub(fleet: &str) -> anyhow::Result<(Proc, String)> {
+    start_hub_serving(fleet, &["--no-web"])
+}
+
+/// Starts `operator-hub serve SERVE_ARGS` on a free loopback port; returns it and its
+/// endpoint.
+pub fn start_hub_serving(fleet: &str, serve_args: &[&str]) -> anyhow::Result<(Proc, String)> {
     let mut cmd = Command::new(bin("operator-hub")?);
     cmd.args(net_flags(fleet, None))
-        .args(["--listen", "tcp/127.0.0.1:0", "serve"]);
+        .args(["--listen", "tcp/127.0.0.1:0", "serve"])
+        .args(serve_args);
     let mut hub = Proc::spawn("operator-hub serve", cmd)?;
     let line = hub.wait_for_line("listening on", Duration::from_secs(20))?;
     let endpoint = line
@@ -199,6 +207,76 @@ pub fn start_service(binary: &str, fleet: &str, hub: &str, args: &[&str]) -> any
     let mut cmd = Command::new(bin(binary)?);
     cmd.args(net_flags(fleet, Some(hub))).args(args);
     Proc::spawn(binary, cmd)
+}
+
+/// The simulator of `scenario` (at twice real time) and one agent per `(name, platform)`,
+/// each its own process, clients of the hub at `hub`.
+pub fn start_robots(
+    fleet: &str,
+    hub: &str,
+    scenario: &str,
+    robots: &[(&str, &str)],
+) -> anyhow::Result<Vec<Proc>> {
+    let mut procs = vec![start_service(
+        "sim-fleet",
+        fleet,
+        hub,
+        &["--scenario", scenario, "--speed", "2"],
+    )?];
+    for (name, platform) in robots {
+        procs.push(start_service(
+            "robot-agent",
+            fleet,
+            hub,
+            &["--name", name, "--platform", platform],
+        )?);
+    }
+    Ok(procs)
+}
+
+/// Waits until the world model holds at least `count` objects of `object_type`: what the
+/// robots' cameras must have shown it before a command can refer to them.
+pub async fn wait_for_objects(
+    session: &zenoh::Session,
+    keys: &schemas::keys::Keys,
+    object_type: &str,
+    count: usize,
+    within: Duration,
+) -> anyhow::Result<()> {
+    let deadline = tokio::time::Instant::now() + within;
+    loop {
+        let seen: Result<schemas::world::WorldSnapshot, _> = fleet_net::wire::get(
+            session,
+            &keys.world_query(),
+            &schemas::world::WorldQuery::ByType {
+                object_type: Some(object_type.into()),
+                subtype: None,
+            },
+            Duration::from_secs(2),
+        )
+        .await;
+        if seen.is_ok_and(|w| w.objects.len() >= count) {
+            return Ok(());
+        }
+        anyhow::ensure!(
+            tokio::time::Instant::now() < deadline,
+            "the world model never held {count} {object_type} within {within:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+/// The distance from `p` to the nearest edge of any of `roads` (polygons).
+pub fn road_edge_distance(roads: &[Vec<schemas::common::Vec2>], p: schemas::common::Vec2) -> f64 {
+    roads
+        .iter()
+        .flat_map(|poly| {
+            (0..poly.len()).map(move |i| {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                p.distance(robot_agent::grid::closest_on_segment(p, a, b))
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Runs `operator-hub` with `args` against the fleet, bounded by `within`.

@@ -93,37 +93,9 @@ impl Experiment {
         let fleet = unique_fleet(tag);
         let map = scenario(scenario_file);
         let map = map.to_str().context("scenario path")?.to_string();
-        let mut cmd = Command::new(bin("operator-hub")?);
-        cmd.args(net_flags(&fleet, None)).args([
-            "--listen",
-            "tcp/127.0.0.1:0",
-            "serve",
-            "--map",
-            &map,
-            "--no-web",
-        ]);
-        let mut hub = Proc::spawn("operator-hub serve", cmd)?;
-        let line = hub.wait_for_line("listening on", Duration::from_secs(20))?;
-        let ep = line
-            .split_whitespace()
-            .find(|w| w.starts_with("tcp/"))
-            .map(|w| w.trim_end_matches(',').to_string())
-            .context("no endpoint in the hub's banner")?;
+        let (hub, ep) = start_hub_serving(&fleet, &["--map", &map, "--no-web"])?;
         let mut procs = vec![hub];
-        procs.push(start_service(
-            "sim-fleet",
-            &fleet,
-            &ep,
-            &["--scenario", &map, "--speed", "2"],
-        )?);
-        for (name, platform) in robots {
-            procs.push(start_service(
-                "robot-agent",
-                &fleet,
-                &ep,
-                &["--name", name, "--platform", platform],
-            )?);
-        }
+        procs.extend(start_robots(&fleet, &ep, &map, robots)?);
         let session = client(&ep).await?;
         let e = Experiment {
             _turn: turn,
@@ -157,27 +129,14 @@ impl Experiment {
     /// Waits until the world model holds `count` objects of `object_type` (what the robots'
     /// cameras must have seen before the script can refer to them).
     async fn wait_for(&self, object_type: &str, count: usize) -> anyhow::Result<()> {
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
-        loop {
-            let seen: Result<WorldSnapshot, _> = wire::get(
-                &self.session,
-                &self.keys.world_query(),
-                &WorldQuery::ByType {
-                    object_type: Some(object_type.into()),
-                    subtype: None,
-                },
-                Duration::from_secs(2),
-            )
-            .await;
-            if seen.is_ok_and(|w| w.objects.len() >= count) {
-                return Ok(());
-            }
-            anyhow::ensure!(
-                tokio::time::Instant::now() < deadline,
-                "the world model never held {count} {object_type}"
-            );
-            tokio::time::sleep(Duration::from_millis(300)).await;
-        }
+        wait_for_objects(
+            &self.session,
+            &self.keys,
+            object_type,
+            count,
+            Duration::from_secs(30),
+        )
+        .await
     }
 
     fn say(&self, text: &str) -> anyhow::Result<Said> {
@@ -457,19 +416,6 @@ async fn sequencing_and_changing_a_running_mission() -> anyhow::Result<()> {
         "husky at {husky:?}, the barrel at {barrel:?}"
     );
     Ok(())
-}
-
-/// The distance from `p` to the nearest edge of a road.
-fn road_edge_distance(roads: &[Vec<Vec2>], p: Vec2) -> f64 {
-    roads
-        .iter()
-        .flat_map(|poly| {
-            (0..poly.len()).map(move |i| {
-                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-                p.distance(robot_agent::grid::closest_on_segment(p, a, b))
-            })
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// §5.6: behind the barrel on the left, a report of what is in view; then on the way to

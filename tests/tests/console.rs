@@ -42,21 +42,13 @@ fn start(
     let map = map.to_str().context("scenario path")?.to_string();
     let users_file =
         (!users.is_empty()).then(|| std::env::temp_dir().join(format!("{fleet}.users")));
-    let mut cmd = Command::new(bin("operator-hub")?);
-    cmd.args(net_flags(&fleet, None))
-        .args(["--listen", "tcp/127.0.0.1:0", "serve", "--map", &map])
-        .args(["--web", "127.0.0.1:0"]);
-    if let Some(path) = &users_file {
+    let users_arg = users_file.as_ref().map(|p| p.display().to_string());
+    let mut serve_args = vec!["--map", &map, "--web", "127.0.0.1:0"];
+    if let (Some(path), Some(arg)) = (&users_file, &users_arg) {
         std::fs::write(path, users.join("\n") + "\n")?;
-        cmd.arg("--users").arg(path);
+        serve_args.extend(["--users", arg.as_str()]);
     }
-    let mut hub = Proc::spawn("operator-hub serve", cmd)?;
-    let line = hub.wait_for_line("listening on", Duration::from_secs(20))?;
-    let endpoint = line
-        .split_whitespace()
-        .find(|w| w.starts_with("tcp/"))
-        .map(|w| w.trim_end_matches(',').to_string())
-        .context("no endpoint in the hub's banner")?;
+    let (mut hub, endpoint) = start_hub_serving(&fleet, &serve_args)?;
     let line = hub.wait_for_line("web console on", Duration::from_secs(5))?;
     let url = line
         .split_whitespace()
@@ -64,20 +56,7 @@ fn start(
         .context("no address in the console's banner")?
         .to_string();
     let mut procs = vec![hub];
-    procs.push(start_service(
-        "sim-fleet",
-        &fleet,
-        &endpoint,
-        &["--scenario", &map, "--speed", "2"],
-    )?);
-    for (name, platform) in robots {
-        procs.push(start_service(
-            "robot-agent",
-            &fleet,
-            &endpoint,
-            &["--name", name, "--platform", platform],
-        )?);
-    }
+    procs.extend(start_robots(&fleet, &endpoint, &map, robots)?);
     Ok(Fleet {
         _procs: procs,
         url,

@@ -196,19 +196,6 @@ async fn behind_the_barrel_is_its_far_side() {
     f.stop().await;
 }
 
-/// Distance from `p` to the nearest road edge of the scenario.
-fn road_edge_distance(roads: &[Vec<Vec2>], p: Vec2) -> f64 {
-    roads
-        .iter()
-        .flat_map(|poly| {
-            (0..poly.len()).map(move |i| {
-                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-                p.distance(robot_agent::grid::closest_on_segment(p, a, b))
-            })
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
 #[tokio::test(flavor = "multi_thread")]
 async fn going_covertly_mid_mission_keeps_the_goal_and_the_road_edge() {
     let f = fleet("covert", "covert.toml").await;
@@ -268,7 +255,7 @@ async fn going_covertly_mid_mission_keeps_the_goal_and_the_road_edge() {
     let far: Vec<(Vec2, f64)> = trail
         .iter()
         .filter(|p| p.distance(charlie) > 3.0)
-        .map(|p| (*p, road_edge_distance(&roads, *p)))
+        .map(|p| (*p, fleet_tests::road_edge_distance(&roads, *p)))
         .filter(|(_, d)| *d > 2.0)
         .collect();
     assert!(

@@ -48,22 +48,11 @@ async fn a_recorded_mission_reads_back_validates_and_replays_in_order() -> anyho
     let fleet = unique_fleet("rec");
     let one_cone = scenario("one-cone.toml");
     let (_hub, ep) = start_hub(&fleet)?;
-    let _sim = start_service(
-        "sim-fleet",
+    let _robots = start_robots(
         &fleet,
         &ep,
-        &[
-            "--scenario",
-            one_cone.to_str().unwrap_or_default(),
-            "--speed",
-            "2",
-        ],
-    )?;
-    let _agent = start_service(
-        "robot-agent",
-        &fleet,
-        &ep,
-        &["--name", "husky", "--platform", "husky"],
+        one_cone.to_str().unwrap_or_default(),
+        &[("husky", "husky")],
     )?;
     eventually(Duration::from_secs(20), "husky in the roster", || {
         let out = hub_cli(&fleet, &ep, &["robots", "--json"], Duration::from_secs(10)).ok()?;
@@ -74,27 +63,7 @@ async fn a_recorded_mission_reads_back_validates_and_replays_in_order() -> anyho
     // The cone enters the world model only through the robot's camera.
     let session = client(&ep).await?;
     let keys = schemas::keys::Keys::new(fleet.clone());
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-    loop {
-        let seen: Result<schemas::world::WorldSnapshot, _> = fleet_net::wire::get(
-            &session,
-            &keys.world_query(),
-            &schemas::world::WorldQuery::ByType {
-                object_type: Some("cone".into()),
-                subtype: None,
-            },
-            Duration::from_secs(2),
-        )
-        .await;
-        if seen.is_ok_and(|w| !w.objects.is_empty()) {
-            break;
-        }
-        anyhow::ensure!(
-            tokio::time::Instant::now() < deadline,
-            "the world model never saw the cone"
-        );
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    }
+    wait_for_objects(&session, &keys, "cone", 1, Duration::from_secs(20)).await?;
     let dir = std::env::temp_dir().join(&fleet);
     std::fs::create_dir_all(&dir)?;
     let file = dir.join("run.mcap");
