@@ -750,10 +750,13 @@ fn missions_complete_over_a_lossy_slow_link() -> anyhow::Result<()> {
         "I reached waypoint alpha.",
         "{text}"
     );
-    let (x, y) = eventually(Duration::from_secs(30), "husky at alpha", || {
-        pose_in(&field.robots()?).filter(|(x, _)| *x > 8.0)
-    })?;
-    assert!((x - 10.0).hypot(y + 3.0) < 1.5, "husky at ({x:.1}, {y:.1})");
+    // Over this link the roster's state can be a few seconds old: wait for it to catch up.
+    let mut last = None;
+    let at_alpha = eventually(Duration::from_secs(30), "husky at alpha", || {
+        last = pose_in(&field.robots()?);
+        last.filter(|(x, y)| (x - 10.0).hypot(y + 3.0) < 1.5)
+    });
+    assert!(at_alpha.is_ok(), "husky last seen at {last:?}");
     Ok(())
 }
 
