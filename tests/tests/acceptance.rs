@@ -378,7 +378,6 @@ async fn clearing_a_passage_moves_the_debris_out_of_it() -> anyhow::Result<()> {
 /// §3.2.2: "and then", "instead" while it runs, "but first", and "after that" while it runs;
 /// each change lands on the running plan, and the robot ends at the barrel.
 #[tokio::test(flavor = "multi_thread")]
-#[ignore = "about one run in two the last leg circles 1.2 m short of the barrel and gives up as stuck (the approach's path end and its arrival test disagree); run with --ignored"]
 async fn sequencing_and_changing_a_running_mission() -> anyhow::Result<()> {
     let e = Experiment::start("x322", "sequencing.toml", &[("husky", "husky")]).await?;
     for object_type in ["pelican-case", "gas-can", "barrel"] {

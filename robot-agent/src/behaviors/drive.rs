@@ -187,7 +187,13 @@ pub struct Drive {
 struct PlanSpec {
     goal: Vec2,
     ignore: Option<uuid::Uuid>,
+    /// How far short of the goal point the path ends, about: the space kept clear of scans.
     stop_short: f64,
+    /// Driving up to an object: the path ends at the first point this close to its surface.
+    reach: Option<f64>,
+    /// The goal point's cell was blocked: the search goes to the nearest free cell instead,
+    /// as near to the goal as the robot can get.
+    snapped: bool,
 }
 
 impl Drive {
@@ -331,21 +337,26 @@ impl Drive {
     /// reached where the robot is) or when a new obstacle in the world model blocks it.
     fn check_path(&mut self, input: &NavInput<'_>, pose: Pose2) {
         let Some(path) = &self.path else { return };
-        let off = path
-            .windows(2)
-            .map(|w| {
-                crate::grid::closest_on_segment(pose.position(), w[0], w[1])
-                    .distance(pose.position())
-            })
-            .fold(f64::INFINITY, f64::min);
+        let off = match path.as_slice() {
+            [only] => only.distance(pose.position()),
+            _ => path
+                .windows(2)
+                .map(|w| {
+                    crate::grid::closest_on_segment(pose.position(), w[0], w[1])
+                        .distance(pose.position())
+                })
+                .fold(f64::INFINITY, f64::min),
+        };
         if off > OFF_PATH {
             let reused = self.search.as_ref().and_then(|(search, spec)| {
                 search.path_from(pose).map(|p| {
                     let mut path: Vec<Vec2> = p.iter().map(|q| q.position()).collect();
-                    trim_end(&mut path, spec.stop_short);
+                    end_path(&mut path, spec, input);
                     path
                 })
             });
+            // A path of one point leads nowhere: plan afresh from here.
+            let reused = reused.filter(|p| p.len() >= 2);
             tracing::debug!(goal = %self.phrase(), off, reused = reused.is_some(), "off the path");
             self.path = reused;
             return;
@@ -422,13 +433,15 @@ impl Drive {
                     Some(o) => distance_to_object(o, pose.position()),
                     None => goal.position.distance(pose.position()),
                 };
-                let threshold = match object.map(|o| &o.geometry) {
-                    Some(Geometry::Box { .. }) | Some(Geometry::Polygon(_)) => {
-                        input.radius() + clearance
-                    }
-                    _ => ARRIVE_AT_POINT,
-                };
-                (d, d <= threshold)
+                // A goal inside something else (a doorway in a building's wall) is reached
+                // as near as the robot can get: at the free cell the search went to instead.
+                let as_near_as_can_be = self.search.as_ref().is_some_and(|(search, spec)| {
+                    spec.snapped && search.goal().distance(pose.position()) <= ARRIVE_AT_POINT
+                });
+                (
+                    d,
+                    d <= arrival_threshold(input, object, *clearance) || as_near_as_can_be,
+                )
             }
             _ => (0.0, true),
         }
@@ -436,8 +449,8 @@ impl Drive {
 
     fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
         let objects = input.objects();
-        let (goal_point, ignore, stop_short) = match &self.target {
-            Target::Point { point, .. } => (*point, None, 0.0),
+        let (goal_point, ignore, stop_short, reach) = match &self.target {
+            Target::Point { point, .. } => (*point, None, 0.0, None),
             Target::Object { goal, clearance } => {
                 let object = input.world.get(goal.object);
                 let point = object.map_or(goal.position, |o| approach_point(o, pose.position()));
@@ -448,16 +461,12 @@ impl Drive {
                     Some(Geometry::Box { length, width }) => length.max(*width) / 2.0,
                     _ => 0.0,
                 };
-                let threshold = match object.map(|o| &o.geometry) {
-                    Some(Geometry::Box { .. }) => input.radius() + clearance,
-                    _ => ARRIVE_AT_POINT,
-                };
-                let short = if is_region {
-                    0.0
+                let reach = (arrival_threshold(input, object, *clearance) - REACH_MARGIN).max(0.0);
+                if is_region {
+                    (point, None, 0.0, None)
                 } else {
-                    (extent + threshold - 0.15).max(0.0)
-                };
-                (point, (!is_region).then_some(goal.object), short)
+                    (point, Some(goal.object), extent + reach, Some(reach))
+                }
             }
             Target::Follow { .. } | Target::Hold => return Ok(()),
         };
@@ -480,21 +489,21 @@ impl Drive {
             .search(pose, SEARCH_BUDGET)
             .map_err(|e| e.to_string())?;
         let best = solutions.last().ok_or("the search found no path")?;
+        let spec = PlanSpec {
+            goal: goal_point,
+            ignore,
+            stop_short,
+            reach,
+            snapped: search.map().cell(goal_point) != search.map().cell(search.goal()),
+        };
         let mut path: Vec<Vec2> = best.path.iter().map(|p| p.position()).collect();
-        trim_end(&mut path, stop_short);
+        end_path(&mut path, &spec, input);
         tracing::debug!(goal = %self.phrase(), ?pose, epsilon = best.epsilon, cost = best.cost, expansions = best.expansions, "planned");
         self.field = Some(DistanceField::new(search.map()));
         self.mpc
             .get_or_insert_with(|| Mpc::new(MpcConfig::new(input.limits)))
             .reset();
-        self.search = Some((
-            search,
-            PlanSpec {
-                goal: goal_point,
-                ignore,
-                stop_short,
-            },
-        ));
+        self.search = Some((search, spec));
         self.checked = Some((input.world.revision(), input.now));
         self.path = Some(path);
         Ok(())
@@ -581,6 +590,58 @@ fn planning_grid(
         .collect();
     grid.block_points(&scanned, inflation, keep_clear);
     grid
+}
+
+/// How much nearer than the arrival test the path goes, so that tracking it arrives.
+const REACH_MARGIN: f64 = 0.15;
+
+/// How near an object's surface (a point goal's centre) the robot must come to have arrived.
+fn arrival_threshold(
+    input: &NavInput<'_>,
+    object: Option<&schemas::world::WorldObject>,
+    clearance: f64,
+) -> f64 {
+    match object.map(|o| &o.geometry) {
+        Some(Geometry::Box { .. }) | Some(Geometry::Polygon(_)) => input.radius() + clearance,
+        _ => ARRIVE_AT_POINT,
+    }
+}
+
+/// Ends a planned path where following it arrives. Driving up to an object, that is the first
+/// point within `reach` of the object as the world model holds it now, with a straight run
+/// towards the object when the path ends farther off (the object's estimate moved since the
+/// search, or the search's path starts from the robot's cell, not its pose); measuring
+/// the same way as the arrival test is what keeps the two from disagreeing. Otherwise the
+/// path is shortened by `stop_short`.
+fn end_path(path: &mut Vec<Vec2>, spec: &PlanSpec, input: &NavInput<'_>) {
+    if spec.snapped {
+        // The path already ends as near as the robot can get.
+        return;
+    }
+    let object = spec.ignore.and_then(|id| input.world.get(id));
+    let (Some(reach), Some(object)) = (spec.reach, object) else {
+        trim_end(path, spec.stop_short);
+        return;
+    };
+    if let Some(i) = path
+        .iter()
+        .position(|p| distance_to_object(object, *p) <= reach)
+    {
+        path.truncate(i + 1);
+        return;
+    }
+    let Some(&last) = path.last() else { return };
+    let centre = object.pose.position();
+    let to_centre = last.distance(centre);
+    if to_centre < 1e-6 {
+        return;
+    }
+    let step = (distance_to_object(object, last) - reach).clamp(0.0, to_centre);
+    let f = step / to_centre;
+    path.push(Vec2::new(
+        last.x + f * (centre.x - last.x),
+        last.y + f * (centre.y - last.y),
+    ));
 }
 
 fn idle() -> Step {
@@ -702,6 +763,124 @@ mod tests {
         assert!(!drive.path().is_empty());
         let at = drive.step(&input(&w, &l, Some(Pose2::new(4.8, 0.0, 0.0)), now));
         assert_eq!(at, Step::Succeeded(String::new()));
+    }
+
+    /// Drives an ideal base (it does what it is told) with `drive` from `pose` for up to a
+    /// minute of 10 Hz ticks; what the drive ended with.
+    fn drive_ideally(drive: &mut Drive, world: &WorldMirror, mut pose: Pose2) -> (Step, Pose2) {
+        let l = lattice();
+        let start = Instant::now();
+        let mut twist = Twist2::default();
+        for tick in 0..600 {
+            let now = start + Duration::from_millis(100 * tick);
+            let mut i = input(world, &l, Some(pose), now);
+            i.twist = twist;
+            match drive.step(&i) {
+                Step::Drive { twist: t, .. } => twist = t,
+                done => return (done, pose),
+            }
+            let yaw = pose.yaw + 0.05 * twist.w;
+            pose = Pose2::new(
+                pose.x + 0.1 * twist.v * yaw.cos(),
+                pose.y + 0.1 * twist.v * yaw.sin(),
+                pose.yaw + 0.1 * twist.w,
+            );
+        }
+        (Step::Aborted("a minute went by".into()), pose)
+    }
+
+    #[test]
+    fn a_drive_to_a_barrel_arrives_from_any_side_and_heading() {
+        // §3.2.2's last leg: the barrel beside the robot, the robot facing away from it, and
+        // the camera's estimate of the barrel longer than it is wide (seen from one side), so
+        // that its nearest face is not its half-length from its centre.
+        let mut barrel = crate::grid::tests::barrel(8.0, 2.8);
+        barrel.geometry = Geometry::Box {
+            length: 1.2,
+            width: 0.6,
+        };
+        let mut w = WorldMirror::default();
+        w.apply_snapshot(schemas::world::WorldSnapshot {
+            revision: 0,
+            objects: vec![barrel.clone()],
+        });
+        let goal = Goal {
+            object: barrel.id,
+            phrase: "the barrel".into(),
+            object_type: "barrel".into(),
+            position: Vec2::new(8.0, 2.8),
+        };
+        let starts = [
+            Pose2::new(6.72, 2.79, -2.33),
+            Pose2::new(6.5, -2.6, 0.3),
+            Pose2::new(9.4, 2.8, 0.0),
+            Pose2::new(8.0, 4.3, 1.5),
+            Pose2::new(8.1, 1.3, -1.5),
+            Pose2::new(8.9, 1.9, 3.0),
+        ];
+        for start in starts {
+            let mut drive = Drive::new(&BehaviorGoal::Approach {
+                goal: goal.clone(),
+                clearance: 0.3,
+                mode: NavMode::Normal,
+            })
+            .expect("navigation goal");
+            let (end, pose) = drive_ideally(&mut drive, &w, start);
+            assert_eq!(
+                end,
+                Step::Succeeded(String::new()),
+                "from {start:?}: {pose:?}"
+            );
+            let d = distance_to_object(&barrel, pose.position());
+            assert!(d <= 0.45 + 0.3, "from {start:?}: {d} m off at {pose:?}");
+        }
+    }
+
+    #[test]
+    fn a_doorway_in_a_wall_is_reached_as_near_as_the_robot_can_get() {
+        use schemas::world::{Category, Source, WorldObject};
+        let mut building = WorldObject::new(
+            uuid::Uuid::new_v4(),
+            Category::Region,
+            "building",
+            Pose2::new(21.0, 8.0, 0.0),
+            Source::Map,
+        );
+        building.geometry = Geometry::Polygon(vec![
+            Vec2::new(16.0, 4.0),
+            Vec2::new(26.0, 4.0),
+            Vec2::new(26.0, 12.0),
+            Vec2::new(16.0, 12.0),
+        ]);
+        let doorway = WorldObject::new(
+            uuid::Uuid::new_v4(),
+            Category::Object,
+            "doorway",
+            Pose2::new(20.0, 4.0, -1.57),
+            Source::Map,
+        );
+        let mut w = WorldMirror::default();
+        w.apply_snapshot(schemas::world::WorldSnapshot {
+            revision: 0,
+            objects: vec![building, doorway.clone()],
+        });
+        let mut drive = Drive::new(&BehaviorGoal::Approach {
+            goal: Goal {
+                object: doorway.id,
+                phrase: "the nearest doorway".into(),
+                object_type: "doorway".into(),
+                position: Vec2::new(20.0, 4.0),
+            },
+            clearance: 0.3,
+            mode: NavMode::Normal,
+        })
+        .expect("navigation goal");
+        let (end, pose) = drive_ideally(&mut drive, &w, Pose2::new(12.0, 1.0, 0.0));
+        assert_eq!(end, Step::Succeeded(String::new()), "at {pose:?}");
+        assert!(
+            pose.position().distance(Vec2::new(20.0, 4.0)) < 1.2,
+            "at {pose:?}"
+        );
     }
 
     #[test]
