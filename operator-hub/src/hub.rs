@@ -687,15 +687,37 @@ async fn handle_utterance(
         }
         Grounding::NoReferent { text } => SayReply::Refused { text },
         Grounding::Facts { facts, summary } => {
+            let mut said = vec![format!("Noted: {summary}.")];
             for fact in &facts {
-                if let Err(e) = record_fact(session, config, &u.operator, fact).await {
+                let recorded = match (&fact.subject, fact.property.as_str()) {
+                    (FactSubject::Robot, "location") => {
+                        let Some(at) = request.robot.as_ref().map(|r| r.pose) else {
+                            return SayReply::Refused {
+                                text: format!("I don't know where {robot} is yet."),
+                            };
+                        };
+                        crate::places::name_place(
+                            session,
+                            &config.keys,
+                            config.grounding_timeout,
+                            &u.operator,
+                            &robot,
+                            at,
+                            &fact.value,
+                        )
+                        .await
+                        .map(|words| said.push(words))
+                    }
+                    _ => record_fact(session, config, &u.operator, fact).await,
+                };
+                if let Err(e) = recorded {
                     return SayReply::Refused {
                         text: format!("I could not record that: {e}"),
                     };
                 }
             }
             SayReply::Noted {
-                text: format!("Noted: {summary}."),
+                text: said.join(" "),
             }
         }
         Grounding::NotUnderstood {
@@ -709,8 +731,8 @@ async fn handle_utterance(
 }
 
 /// Takes a declared fact into the world model: a boolean property of an object is evidence
-/// for its belief (the world model weighs it by its trust in operators); facts about the
-/// robot or the speaker are logged for the planners that use them.
+/// for its belief (the world model weighs it by its trust in operators); other facts about
+/// the robot or the speaker are logged for the planners that use them.
 async fn record_fact(
     session: &Session,
     config: &HubConfig,

@@ -5,6 +5,7 @@
 //!   with retries under one command id, per-operator dialogue context, the roster from
 //!   liveliness, relaying robots' mission events to the operator who asked.
 //! - [`corrections`]: telling operators when a measurement contradicts what they declared.
+//! - [`places`]: "your location is waypoint alpha": a waypoint where the robot is.
 //! - [`console`]: the operator's side of one exchange (`say`), text or JSON lines.
 //! - [`acl`]: the router configuration that admits only the fleet's identities
 //!   (`router-config`).
@@ -30,6 +31,7 @@ pub mod embedded;
 pub mod hub;
 pub mod json;
 pub mod load;
+pub mod places;
 pub mod recording;
 pub mod roster;
 pub mod script;

@@ -345,6 +345,54 @@ impl ParseGrounder {
         out
     }
 
+    /// "Your location is waypoint zulu": a name for the place where the robot is (paper
+    /// §5.3), which the world cannot know yet. The unknown words right after "waypoint" are
+    /// read as the name of a waypoint at the robot's position; only a declaration of the
+    /// robot's location is taken that way ("drive to waypoint zulu" stays not understood).
+    fn naming(
+        &self,
+        request: &GroundRequest,
+        world: &GroundingWorld,
+        unknown: &[String],
+        table: Option<&mut LookupTable>,
+    ) -> Option<Outcome> {
+        let tokens = crate::tokens::tokenize(&request.utterance);
+        let after = tokens.iter().position(|t| {
+            self.parser
+                .lexicon
+                .lookup(std::slice::from_ref(t))
+                .any(|e| e.sense == "waypoint")
+        })? + 1;
+        let name: Vec<&String> = tokens[after..]
+            .iter()
+            .take_while(|t| unknown.contains(t))
+            .collect();
+        if name.is_empty() || unknown.iter().any(|u| !name.contains(&u)) {
+            return None;
+        }
+        let name = name
+            .iter()
+            .map(|w| w.as_str())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mut named = world.clone();
+        named.things.push(crate::semantics::world::Thing {
+            id: format!("waypoint {name}"),
+            class: "waypoint".into(),
+            category: schemas::world::Category::Waypoint,
+            position: world.viewpoint.position(),
+            label: Some(name.clone()),
+            color: None,
+            properties: Default::default(),
+        });
+        let outcome = self.ground_in(request, &named, table);
+        let names_here = matches!(&outcome, Ok(Grounding::Facts { facts, .. })
+        if !facts.is_empty() && facts.iter().all(|f| {
+            f.subject == FactSubject::Robot && f.property == "location" && f.value == name
+        }));
+        names_here.then_some(outcome)
+    }
+
     fn ground_in(
         &self,
         request: &GroundRequest,
@@ -354,6 +402,11 @@ impl ParseGrounder {
         let names = world.names();
         let parsed = self.parser.parse(&request.utterance, &names);
         let unknown = parsed.words.unknown.clone();
+        if !unknown.is_empty()
+            && let Some(outcome) = self.naming(request, world, &unknown, table.as_deref_mut())
+        {
+            return outcome;
+        }
         if parsed.too_long {
             return Err(Grounding::NotUnderstood {
                 unknown_words: unknown,
@@ -910,6 +963,40 @@ mod tests {
                     }]
                 ),
                 other => panic!("{other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_new_waypoint_name_is_taken_only_as_the_robots_location() {
+        for g in grounders() {
+            let w = world(vec![]);
+            match g
+                .ground(&request("your location is waypoint zulu"), &w)
+                .grounding
+            {
+                Grounding::Facts { facts, .. } => assert_eq!(
+                    facts,
+                    [DeclaredFact {
+                        subject: FactSubject::Robot,
+                        property: "location".into(),
+                        value: "zulu".into()
+                    }]
+                ),
+                other => panic!("{other:?}"),
+            }
+            for not_a_naming in [
+                "drive to waypoint zulu",
+                "the barrel is waypoint zulu flarb",
+            ] {
+                let grounding = g.ground(&request(not_a_naming), &w).grounding;
+                assert!(
+                    matches!(
+                        grounding,
+                        Grounding::NotUnderstood { .. } | Grounding::NoReferent { .. }
+                    ),
+                    "{not_a_naming}: {grounding:?}"
+                );
             }
         }
     }
