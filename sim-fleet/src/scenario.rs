@@ -120,6 +120,20 @@ pub struct PersonSpec {
     /// Walking speed along `path`, m/s.
     #[serde(default = "default_walk_speed")]
     pub speed: f64,
+    /// When the walk starts; without it, at once.
+    #[serde(default)]
+    pub start: Option<Spanned<StartSpec>>,
+}
+
+/// A walk that waits for a robot: the person stands until a robot comes within
+/// `robot_within` metres of them, then sets off `after` seconds later (paper §5.3: the
+/// teammate waits for the robot, says "follow me", and walks).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartSpec {
+    pub robot_within: f64,
+    #[serde(default)]
+    pub after: f64,
 }
 
 fn default_walk_speed() -> f64 {
@@ -273,6 +287,23 @@ impl Scenario {
                     format!("person[{i}].speed"),
                     "speed must be positive".into(),
                 ));
+            }
+            if let Some(start) = &p.start {
+                let st = start.get_ref();
+                if !(st.robot_within > 0.0 && st.robot_within.is_finite()) {
+                    return Err(err(
+                        start.span(),
+                        format!("person[{i}].start.robot_within"),
+                        "a distance in metres, greater than zero".into(),
+                    ));
+                }
+                if !(st.after >= 0.0 && st.after.is_finite()) {
+                    return Err(err(
+                        start.span(),
+                        format!("person[{i}].start.after"),
+                        "seconds, zero or more".into(),
+                    ));
+                }
             }
         }
         let obstacles = crate::world::Obstacles::from_scenario(self);
@@ -521,6 +552,19 @@ path = [[2.0, 3.0], [12.0, 3.0]]
         assert_eq!(
             Scenario::parse("t.toml", &bad).expect_err("space").field,
             "robot[0].name"
+        );
+        let walker = "\n[[person]]\nid = \"p\"\npose = { x = 9.0, y = 0.0 }\npath = [[9.0, 0.0], [18.0, 0.0]]\nstart = { robot_within = -1.0 }\n";
+        let bad = format!("{GOOD}{walker}");
+        let e = Scenario::parse("t.toml", &bad).expect_err("negative distance");
+        let line = bad
+            .lines()
+            .position(|l| l.starts_with("start"))
+            .expect("line")
+            + 1;
+        assert_eq!(
+            (e.line, e.field.as_str()),
+            (line, "person[1].start.robot_within"),
+            "{e}"
         );
     }
 

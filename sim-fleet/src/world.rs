@@ -206,6 +206,22 @@ pub struct SimPerson {
     pub path: Vec<Vec2>,
     pub next: usize,
     pub speed: f64,
+    pub start: Start,
+}
+
+/// When a person's walk begins.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Start {
+    Walking,
+    /// Standing until a robot comes within `within` metres.
+    WaitForRobot {
+        within: f64,
+        after_ms: u64,
+    },
+    /// A robot came near at `since_ms`; walking from `at_ms`.
+    Leaving {
+        at_ms: u64,
+    },
 }
 
 /// A physical object; static in this simulator unless an arm moves it.
@@ -284,6 +300,13 @@ impl SimWorld {
                     path: p.path.iter().map(|q| Vec2::new(q[0], q[1])).collect(),
                     next: 0,
                     speed: p.speed,
+                    start: match &p.start {
+                        None => Start::Walking,
+                        Some(st) => Start::WaitForRobot {
+                            within: st.get_ref().robot_within,
+                            after_ms: (st.get_ref().after * 1000.0).round() as u64,
+                        },
+                    },
                 })
                 .collect(),
             obstacles: Obstacles::from_scenario(s),
@@ -367,6 +390,24 @@ impl SimWorld {
             }
         }
         for p in &mut self.people {
+            match p.start {
+                Start::Walking => {}
+                Start::WaitForRobot { within, after_ms } => {
+                    let here = p.pose.position();
+                    if self
+                        .robots
+                        .iter()
+                        .any(|r| r.pose.position().distance(here) <= within)
+                    {
+                        p.start = Start::Leaving {
+                            at_ms: self.time_ms + after_ms,
+                        };
+                    }
+                    continue;
+                }
+                Start::Leaving { at_ms } if self.time_ms < at_ms => continue,
+                Start::Leaving { .. } => p.start = Start::Walking,
+            }
             let Some(target) = p.path.get(p.next).copied() else {
                 continue;
             };
@@ -496,5 +537,34 @@ mod tests {
         }
         let p = &w.people[0];
         assert!((p.pose.x - 9.0).abs() < 1e-9 && (p.pose.y - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_person_may_wait_for_a_robot_before_walking() {
+        let mut w = world(
+            "[[person]]\nid = \"p\"\npose = { x = 6.0, y = 0.0 }\npath = [[6.0, 0.0], [15.0, 0.0]]\nstart = { robot_within = 3.0, after = 2.0 }\n",
+        );
+        for _ in 0..100 {
+            w.step(50);
+        }
+        assert_eq!(w.people[0].pose.x, 6.0, "nobody came: still standing");
+        // The robot drives up to within three metres of them and stops.
+        while w.robots[0].pose.x < 3.1 {
+            w.command("h", Twist2 { v: 1.0, w: 0.0 });
+            w.step(50);
+        }
+        let came = w.time_ms;
+        while w.time_ms < came + 1_900 {
+            w.step(50);
+        }
+        assert_eq!(w.people[0].pose.x, 6.0, "waits two seconds");
+        for _ in 0..400 {
+            w.step(50);
+        }
+        assert!(
+            (w.people[0].pose.x - 15.0).abs() < 1e-9,
+            "{:?}",
+            w.people[0].pose
+        );
     }
 }
