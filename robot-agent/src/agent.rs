@@ -181,8 +181,10 @@ pub async fn run(
     let mut board = Board::new(limits.radius, Conditions::new(&config.domain.conditions)?);
     let mut executor = Executor::new(name.clone());
 
-    // The behavior servers run beside the executor and stop with it.
-    let servers = shutdown.child();
+    // The behavior servers run beside the executor and stop after it, once the cancels of
+    // its halted mission have reached them (a child of `shutdown` would stop with it, and
+    // the cancels would find nobody).
+    let servers = Shutdown::new();
     let path: SharedPath = Arc::new(Mutex::new(Vec::new()));
     let localiser: SharedLocaliser = Arc::new(Mutex::new(Localiser::new()));
     let payload: SharedPayload = Arc::default();
