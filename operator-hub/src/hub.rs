@@ -222,7 +222,26 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                         if let Some(last) = s.alive.remove(&robot).and_then(|info| info.state) {
                             s.departed.insert(robot.clone(), last);
                         }
-                        s.left_at.insert(robot, Instant::now());
+                        // Whoever waits on its missions hears of it now, not at their timeout.
+                        let waiting: Vec<(Uuid, String)> = s
+                            .robot_of
+                            .iter()
+                            .filter(|(_, r)| **r == robot)
+                            .filter_map(|(id, _)| Some((*id, s.commands.get(id)?.clone())))
+                            .collect();
+                        s.left_at.insert(robot.clone(), Instant::now());
+                        let (session, keys) = (session.clone(), keys.clone());
+                        tokio::spawn(async move {
+                            for (command_id, operator) in waiting {
+                                let event = OperatorEvent {
+                                    command_id,
+                                    robot: robot.clone(),
+                                    status: MissionStatus::Running,
+                                    text: format!("{robot} is out of contact (it left the fleet); I will pass on what it reports if it comes back."),
+                                };
+                                relay(&session, &keys, &operator, &event).await;
+                            }
+                        });
                     }
                 }
             }

@@ -142,6 +142,43 @@ async fn a_killed_robot_is_reported_gone_within_five_seconds() -> anyhow::Result
     Ok(())
 }
 
+/// A robot lost in the middle of a mission (its agent killed): the operator waiting on the
+/// mission hears at once that it is out of contact, not only when their wait times out.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_operator_hears_when_a_robot_is_lost_mid_mission() -> anyhow::Result<()> {
+    let fleet = unique_fleet("lost");
+    let map = scenario("field.toml");
+    let map = map.to_str().context("scenario path")?;
+    let (_hub, ep) = start_hub_serving(&fleet, &["--map", map, "--no-web"])?;
+    let mut procs = start_robots(&fleet, &ep, map, &[("husky", "husky")])?;
+    eventually(Duration::from_secs(30), "husky on the roster", || {
+        robots_alive(&fleet, &ep).filter(|s| s.contains("\"platform\":\"husky\""))
+    })?;
+    let (f, e) = (fleet.clone(), ep.clone());
+    let say = std::thread::spawn(move || {
+        hub_cli(
+            &f,
+            &e,
+            &["say", "--timeout", "12", "husky, drive to waypoint bravo"],
+            Duration::from_secs(60),
+        )
+    });
+    std::thread::sleep(Duration::from_secs(3));
+    let sent_kill = std::time::Instant::now();
+    procs[1].kill();
+    let out = say.join().map_err(|_| anyhow::anyhow!("say thread"))??;
+    let text = stdout(&out);
+    assert!(
+        text.contains("husky: husky is out of contact (it left the fleet)"),
+        "{text}"
+    );
+    assert!(
+        sent_kill.elapsed() > Duration::from_secs(6),
+        "it waits for the robot"
+    );
+    Ok(())
+}
+
 /// Paper §5.2 through the embedded demo with piped input, as a user runs it: three cones, a
 /// question naming each, an answer, and the robot drives to the one chosen.
 #[test]
