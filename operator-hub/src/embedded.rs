@@ -24,6 +24,8 @@ pub struct Services {
     keys: Keys,
     shutdown: Shutdown,
     like: NetArgs,
+    /// Each running agent's own shutdown, so one robot can leave the fleet alone.
+    agents: std::collections::HashMap<String, Shutdown>,
 }
 
 impl Services {
@@ -35,6 +37,7 @@ impl Services {
             keys,
             shutdown,
             like: NetArgs::default(),
+            agents: Default::default(),
         }
     }
 
@@ -68,11 +71,25 @@ impl Services {
         F: std::future::Future<Output = Result<(), E>> + Send + 'static,
         E: Into<anyhow::Error>,
     {
+        let shutdown = self.shutdown.clone();
+        self.spawn_until(name, shutdown, start).await
+    }
+
+    async fn spawn_until<F, E>(
+        &mut self,
+        name: String,
+        shutdown: Shutdown,
+        start: impl FnOnce(zenoh::Session, Shutdown) -> F,
+    ) -> anyhow::Result<()>
+    where
+        F: std::future::Future<Output = Result<(), E>> + Send + 'static,
+        E: Into<anyhow::Error>,
+    {
         let session = self
             .session()
             .await
             .with_context(|| format!("session for {name}"))?;
-        let fut = start(session, self.shutdown.clone());
+        let fut = start(session, shutdown);
         self.tasks
             .spawn(async move { (name, fut.await.map_err(Into::into)) });
         Ok(())
@@ -123,12 +140,30 @@ impl Services {
             .await
     }
 
+    /// Starts robot `name`'s agent: it joins the fleet. Refused while it runs already.
     pub async fn start_agent(&mut self, name: &str, platform: Platform) -> anyhow::Result<()> {
+        if self.agents.get(name).is_some_and(|s| !s.is_triggered()) {
+            anyhow::bail!("{name} is in the fleet already");
+        }
         let config = AgentConfig::new(name, platform, self.keys.clone())?;
-        self.spawn(format!("agent {name}"), |s, sd| {
+        let own = self.shutdown.child();
+        self.agents.insert(name.to_string(), own.clone());
+        self.spawn_until(format!("agent {name}"), own, |s, sd| {
             robot_agent::run(s, config, sd)
         })
         .await
+    }
+
+    /// Shuts robot `name`'s agent down: it ends its mission, telling its operator, and
+    /// leaves the fleet. Refused for a robot whose agent does not run here.
+    pub fn stop_agent(&mut self, name: &str) -> anyhow::Result<()> {
+        match self.agents.remove(name) {
+            Some(own) if !own.is_triggered() => {
+                own.trigger();
+                Ok(())
+            }
+            _ => anyhow::bail!("{name} is not in the fleet"),
+        }
     }
 
     /// Waits until any service stops; returns its name and result.

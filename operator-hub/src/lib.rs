@@ -11,6 +11,7 @@
 //!   (`router-config`).
 //! - [`json`]: the JSON forms of replies, events, states and the roster, for `say --json`
 //!   and the hub's text interface.
+//! - [`demo`]: `operator-hub demo`, the fleet in one process playing a command script.
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.
@@ -27,6 +28,7 @@
 pub mod acl;
 pub mod console;
 pub mod corrections;
+pub mod demo;
 pub mod embedded;
 pub mod hub;
 pub mod json;

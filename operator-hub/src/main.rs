@@ -1,21 +1,17 @@
 //! `operator-hub`: the hub, the embedded demo, and the operator's command line.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
-use operator_hub::console::{self, Outcome, SayOptions};
+use operator_hub::console::{self, SayOptions};
+use operator_hub::demo::DemoOptions;
 use operator_hub::embedded::Services;
-use operator_hub::script::{self, ScriptLine};
 use operator_hub::web::WebArgs;
 use operator_hub::{acl, load, recording, roster, world_cli};
-use schemas::common::Platform;
-use schemas::operator::{Roster, RosterQuery};
 use sim_fleet::Scenario;
-use tokio::io::AsyncBufReadExt;
 
 /// Command field robots in plain English over Zenoh.
 #[derive(Debug, Parser)]
@@ -226,7 +222,16 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             record,
         } => {
             let scenario = Scenario::load(&scenario)?;
-            demo(&cli.net, scenario, speed, seed, &operator, &web, record).await
+            operator_hub::demo::run(DemoOptions {
+                net: cli.net.clone(),
+                scenario,
+                speed,
+                seed,
+                say: operator.options(None, false)?,
+                web,
+                record,
+            })
+            .await
         }
         Command::Serve { map, db, web } => {
             let initial = match &map {
@@ -403,178 +408,6 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
     }
 }
 
-async fn demo(
-    net: &NetArgs,
-    scenario: Scenario,
-    speed: f64,
-    seed: Option<u64>,
-    operator: &OperatorArgs,
-    web: &WebArgs,
-    record: Option<PathBuf>,
-) -> anyhow::Result<i32> {
-    let mut net = net.clone();
-    // Everything is in this process: no need to look for anyone on the LAN.
-    net.no_multicast_scouting = true;
-    let shutdown = Shutdown::on_signals();
-    let (router, mut services) = Services::start_router(&net, shutdown.clone()).await?;
-    let keys = net.keys();
-    let robots: Vec<(String, Platform)> = scenario
-        .robots
-        .iter()
-        .map(|r| (r.name.get_ref().clone(), r.platform.into()))
-        .collect();
-    services
-        .start_world_model(scenario.map_knowledge(), None)
-        .await?;
-    services.start_grounding().await?;
-    services.start_hub(router);
-    let console = services.start_console(web).await?;
-    services
-        .start_simulator(scenario.clone(), speed, seed)
-        .await?;
-    for (name, platform) in &robots {
-        services.start_agent(name, *platform).await?;
-    }
-    let session = services.session().await?;
-    let recorder = match record {
-        Some(path) => {
-            let (session, keys, shutdown) =
-                (services.session().await?, keys.clone(), shutdown.clone());
-            Some(tokio::spawn(async move {
-                recording::record(session, keys, &path, shutdown)
-                    .await
-                    .map(|s| (s, path))
-            }))
-        }
-        None => None,
-    };
-    wait_for_fleet(&session, &keys, robots.len(), Duration::from_secs(20)).await?;
-    // A few camera frames, so the world model holds what the robots see before the first command.
-    tokio::time::sleep(Duration::from_millis(1200)).await;
-
-    let options = operator.options(None, false)?;
-    let interactive = std::io::stdin().is_terminal();
-    let names: Vec<String> = robots.iter().map(|(n, p)| format!("{n} ({p})")).collect();
-    println!(
-        "Fleet {:?}, scenario {:?}: {}.",
-        keys.fleet(),
-        scenario.name,
-        names.join(", ")
-    );
-    println!("Hub listening on {}.", services.endpoints().join(", "));
-    if let Some(addr) = console {
-        println!("Operator console on http://{addr}");
-    }
-    if interactive {
-        let example = robots
-            .first()
-            .map_or("husky".to_string(), |(n, _)| n.clone());
-        println!("Type a command, e.g. \"{example}, drive to the cone\"; Ctrl-D to quit.");
-    }
-    let mut lines = tokio::io::BufReader::new(tokio::io::stdin()).lines();
-    let mut all_ok = true;
-    let mut running = Vec::new();
-    loop {
-        if interactive {
-            print!("> ");
-            let _ = std::io::Write::flush(&mut std::io::stdout());
-        }
-        let line = tokio::select! {
-            _ = shutdown.wait() => break,
-            line = lines.next_line() => line.context("reading commands")?,
-        };
-        let Some(line) = line else { break };
-        let (text, background) = match script::parse_line(&line) {
-            Ok(ScriptLine::Skip) => continue,
-            Ok(ScriptLine::Quit) => break,
-            Ok(ScriptLine::Sleep(d)) => {
-                tokio::time::sleep(d).await;
-                continue;
-            }
-            Ok(ScriptLine::Say { text, background }) => (text, background),
-            Err(e) => {
-                println!("hub: {e}");
-                all_ok = false;
-                continue;
-            }
-        };
-        if !interactive {
-            println!("> {text}{}", if background { " &" } else { "" });
-        }
-        if background {
-            // Runs beside the next lines; its replies print as they come.
-            let (session, keys, options) = (session.clone(), keys.clone(), options.clone());
-            running.push(tokio::spawn(async move {
-                console::say(&session, &keys, &options, &text, &mut std::io::stdout()).await
-            }));
-            continue;
-        }
-        let outcome = console::say(&session, &keys, &options, &text, &mut std::io::stdout()).await;
-        all_ok &= outcome_ok(outcome);
-    }
-    for task in running {
-        all_ok &= match task.await {
-            Ok(outcome) => outcome_ok(outcome),
-            Err(e) => {
-                println!("hub: {e}");
-                false
-            }
-        };
-    }
-    let _ = session.close().await;
-    if let Some(recorder) = recorder {
-        // The recorder ends with the shutdown: its summary and indexes are written then.
-        shutdown.trigger();
-        match recorder.await {
-            Ok(Ok((stats, path))) => println!(
-                "Recorded {} messages of the fleet into {}.",
-                stats.fleet_messages,
-                path.display()
-            ),
-            Ok(Err(e)) => {
-                println!("hub: the recording failed: {e:#}");
-                all_ok = false;
-            }
-            Err(e) => {
-                println!("hub: the recorder stopped: {e}");
-                all_ok = false;
-            }
-        }
-    }
-    services.stop(Duration::from_secs(3)).await;
-    Ok(if all_ok { 0 } else { 1 })
-}
-
-/// Waits until the hub sees `expected` robots with their state.
-async fn wait_for_fleet(
-    session: &zenoh::Session,
-    keys: &schemas::keys::Keys,
-    expected: usize,
-    within: Duration,
-) -> anyhow::Result<()> {
-    let deadline = tokio::time::Instant::now() + within;
-    loop {
-        let roster: Option<Roster> = fleet_net::wire::get(
-            session,
-            &keys.hub_roster(),
-            &RosterQuery,
-            Duration::from_secs(1),
-        )
-        .await
-        .ok();
-        let ready = roster.as_ref().map_or(0, |r| {
-            r.robots.iter().filter(|e| e.platform.is_some()).count()
-        });
-        if ready >= expected {
-            return Ok(());
-        }
-        if tokio::time::Instant::now() > deadline {
-            bail!("only {ready} of {expected} robots came up within {within:?}");
-        }
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    }
-}
-
 /// `inspect`'s human-readable form.
 fn print_summary(summary: &serde_json::Value) {
     println!(
@@ -610,18 +443,5 @@ fn print_summary(summary: &serde_json::Value) {
             u["answer"].as_str().unwrap_or_default(),
             u["grounding"].as_str().unwrap_or_default()
         );
-    }
-}
-
-/// Whether an exchange of a script went as a script wants (a question is fine: the next line
-/// answers it; so is a mission a later line replaced or stopped); what went wrong is printed.
-fn outcome_ok(outcome: anyhow::Result<Outcome>) -> bool {
-    match outcome {
-        Ok(Outcome::Succeeded | Outcome::Asked | Outcome::Canceled) => true,
-        Ok(_) => false,
-        Err(e) => {
-            println!("hub: {e:#}");
-            false
-        }
     }
 }

@@ -2,7 +2,9 @@
 //! `operator-hub say`. One utterance a line, run after the previous one's mission ended;
 //! `#` starts a comment; a line ending in `&` is sent without waiting for its mission (so the
 //! next can change it while it runs: "go to waypoint alpha &", then "go covertly");
-//! `!sleep SECONDS` waits; `quit` or `exit` ends the script.
+//! `!sleep SECONDS` waits; `!join ROBOT` starts a robot's agent (a robot switched on, joining
+//! the fleet; scenario robots with `joins_later` wait for it) and `!leave ROBOT` shuts one
+//! down (it leaves the fleet, ending its mission); `quit` or `exit` ends the script.
 
 use std::time::Duration;
 
@@ -18,15 +20,23 @@ pub enum ScriptLine {
         background: bool,
     },
     Sleep(Duration),
+    /// The robot's agent starts and joins the fleet.
+    Join(String),
+    /// The robot's agent shuts down and leaves the fleet.
+    Leave(String),
 }
 
 /// Why a line is not a script line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScriptError {
-    #[error("unknown directive {0:?} (the one directive is !sleep SECONDS)")]
+    #[error(
+        "unknown directive {0:?} (the directives are !sleep SECONDS, !join ROBOT, !leave ROBOT)"
+    )]
     UnknownDirective(String),
     #[error("!sleep needs a number of seconds from 0 to 600, not {0:?}")]
     BadSleep(String),
+    #[error("{0:?} needs one robot name")]
+    BadRobot(String),
 }
 
 pub fn parse_line(line: &str) -> Result<ScriptLine, ScriptError> {
@@ -47,6 +57,13 @@ pub fn parse_line(line: &str) -> Result<ScriptLine, ScriptError> {
                 _ => Err(ScriptError::BadSleep(s.to_string())),
             },
             (Some("sleep"), _, _) => Err(ScriptError::BadSleep(directive.to_string())),
+            (Some("join"), Some(robot), None) if schemas::keys::valid_name(robot) => {
+                Ok(ScriptLine::Join(robot.to_string()))
+            }
+            (Some("leave"), Some(robot), None) if schemas::keys::valid_name(robot) => {
+                Ok(ScriptLine::Leave(robot.to_string()))
+            }
+            (Some("join" | "leave"), _, _) => Err(ScriptError::BadRobot(text.to_string())),
             _ => Err(ScriptError::UnknownDirective(text.to_string())),
         };
     }
@@ -106,6 +123,17 @@ mod tests {
         assert_eq!(
             parse("!sleep soon"),
             Err((1, ScriptError::BadSleep("soon".into())))
+        );
+        assert_eq!(
+            parse("!join roman\n!leave ur5\n!leave\n"),
+            Err((3, ScriptError::BadRobot("!leave".into())))
+        );
+        assert_eq!(
+            parse("!join roman\n!leave ur5\n"),
+            Ok(vec![
+                ScriptLine::Join("roman".into()),
+                ScriptLine::Leave("ur5".into())
+            ])
         );
         assert_eq!(
             parse_line("&"),

@@ -73,6 +73,10 @@ pub struct RobotSpec {
     pub name: Spanned<String>,
     pub platform: PlatformName,
     pub pose: Spanned<PoseSpec>,
+    /// The robot is in the scene from the start but switched off: its agent joins the fleet
+    /// only when a script says `!join NAME`.
+    #[serde(default)]
+    pub joins_later: bool,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -28,6 +28,10 @@ static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(())
 struct Experiment {
     _turn: tokio::sync::MutexGuard<'static, ()>,
     _procs: Vec<Proc>,
+    /// The robots' agents by name: a script's `!join` adds one, `!leave` ends one.
+    agents: std::sync::Mutex<std::collections::BTreeMap<String, Proc>>,
+    scenario: sim_fleet::Scenario,
+    map: String,
     fleet: String,
     hub: String,
     keys: Keys,
@@ -38,6 +42,8 @@ struct Experiment {
 struct Said {
     text: String,
     sent_at: std::time::Instant,
+    /// When `say` ended: its mission's end, or its answer's.
+    done_at: std::time::Instant,
     code: Option<i32>,
     /// The JSON objects `say --json` printed.
     replies: Vec<serde_json::Value>,
@@ -52,6 +58,7 @@ impl Said {
         Said {
             text: text.to_string(),
             sent_at,
+            done_at: std::time::Instant::now(),
             code: out.status.code(),
             replies,
         }
@@ -95,35 +102,91 @@ impl Experiment {
         let map = map.to_str().context("scenario path")?.to_string();
         let (hub, ep) = start_hub_serving(&fleet, &["--map", &map, "--no-web"])?;
         let mut procs = vec![hub];
-        procs.extend(start_robots(&fleet, &ep, &map, robots)?);
+        // The simulator, then one agent per robot, in `robots`' order.
+        let mut started = start_robots(&fleet, &ep, &map, robots)?.into_iter();
+        procs.extend(started.next());
+        let agents = robots
+            .iter()
+            .map(|(name, _)| name.to_string())
+            .zip(started)
+            .collect();
         let session = client(&ep).await?;
         let e = Experiment {
             _turn: turn,
             _procs: procs,
+            agents: std::sync::Mutex::new(agents),
+            scenario: sim_fleet::Scenario::load(std::path::Path::new(&map))?,
+            map,
             keys: Keys::new(fleet.clone()),
             fleet,
             hub: ep,
             session,
         };
         for (name, _) in robots {
-            eventually(
-                Duration::from_secs(30),
-                &format!("{name} on the roster"),
-                || {
-                    let out = hub_cli(
-                        &e.fleet,
-                        &e.hub,
-                        &["robots", "--json"],
-                        Duration::from_secs(10),
-                    )
-                    .ok()?;
-                    String::from_utf8_lossy(&out.stdout)
-                        .contains(&format!("\"robot\":\"{name}\""))
-                        .then_some(())
-                },
-            )?;
+            e.wait_on_roster(name)?;
         }
         Ok(e)
+    }
+
+    /// The robots on the hub's roster, as `operator-hub robots --json` lists them.
+    fn roster(&self) -> Vec<String> {
+        let Ok(out) = hub_cli(
+            &self.fleet,
+            &self.hub,
+            &["robots", "--json"],
+            Duration::from_secs(10),
+        ) else {
+            return vec![];
+        };
+        let roster: serde_json::Value =
+            serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+        let entries = roster["robots"].as_array().cloned().unwrap_or_default();
+        entries
+            .iter()
+            .filter_map(|r| r["robot"].as_str().map(str::to_string))
+            .collect()
+    }
+
+    fn wait_on_roster(&self, name: &str) -> anyhow::Result<()> {
+        eventually(
+            Duration::from_secs(30),
+            &format!("{name} on the roster"),
+            || self.roster().iter().any(|r| r == name).then_some(()),
+        )
+    }
+
+    /// `!join NAME`: the agent of the scenario's robot `name` starts, as a process of its own,
+    /// and is on the roster; then, as `demo` does, a moment for its camera's first frames.
+    fn join(&self, name: &str) -> anyhow::Result<()> {
+        let robot = self
+            .scenario
+            .robots
+            .iter()
+            .find(|r| r.name.get_ref() == name)
+            .with_context(|| format!("{name} is not in {}", self.map))?;
+        let platform = schemas::common::Platform::from(robot.platform).to_string();
+        let agent = start_service(
+            "robot-agent",
+            &self.fleet,
+            &self.hub,
+            &["--name", name, "--platform", &platform],
+        )?;
+        self.agents.lock().unwrap().insert(name.to_string(), agent);
+        self.wait_on_roster(name)?;
+        std::thread::sleep(Duration::from_millis(1200));
+        Ok(())
+    }
+
+    /// `!leave NAME`: the robot's agent is stopped (SIGTERM) and ends.
+    fn leave(&self, name: &str) -> anyhow::Result<()> {
+        let mut agent = self
+            .agents
+            .lock()
+            .unwrap()
+            .remove(name)
+            .with_context(|| format!("{name} has no agent running"))?;
+        agent.terminate(Duration::from_secs(10));
+        Ok(())
     }
 
     /// Waits until the world model holds `count` objects of `object_type` (what the robots'
@@ -178,17 +241,25 @@ impl Experiment {
                         index,
                         text,
                         std::time::Instant::now(),
-                        std::thread::spawn(move || run_bounded(cmd, Duration::from_secs(180))),
+                        std::thread::spawn(move || {
+                            run_bounded(cmd, Duration::from_secs(180))
+                                .map(|out| (out, std::time::Instant::now()))
+                        }),
                     ));
                 }
                 ScriptLine::Sleep(d) => std::thread::sleep(d),
+                ScriptLine::Join(name) => self.join(&name)?,
+                ScriptLine::Leave(name) => self.leave(&name)?,
                 ScriptLine::Quit => break,
                 ScriptLine::Skip => {}
             }
         }
         for (index, text, sent_at, thread) in running {
-            let out = thread.join().map_err(|_| anyhow::anyhow!("say thread"))??;
-            said[index] = Some(Said::from(&text, sent_at, out));
+            let (out, done_at) = thread.join().map_err(|_| anyhow::anyhow!("say thread"))??;
+            said[index] = Some(Said {
+                done_at,
+                ..Said::from(&text, sent_at, out)
+            });
         }
         Ok(said.into_iter().flatten().collect())
     }
@@ -196,7 +267,8 @@ impl Experiment {
     /// The lines of every process's log that mention `needle`, for a failure's message.
     fn log_lines(&mut self, needle: &str) -> String {
         let mut out = String::new();
-        for p in &mut self._procs {
+        let mut agents = self.agents.lock().unwrap();
+        for p in self._procs.iter_mut().chain(agents.values_mut()) {
             for line in p.log().lines().filter(|l| l.contains(needle)) {
                 out.push_str(&format!("{}: {line}\n", p.name));
             }
@@ -237,6 +309,105 @@ impl Experiment {
             .pose
             .position())
     }
+}
+
+/// The simulator's ground truth four times a second while an experiment runs.
+struct Trail {
+    samples: std::sync::Arc<std::sync::Mutex<Vec<(std::time::Instant, GroundTruth)>>>,
+    sampler: tokio::task::JoinHandle<()>,
+}
+
+impl Trail {
+    fn start(e: &Experiment) -> Trail {
+        let samples = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (session, keys, into) = (e.session.clone(), e.keys.clone(), samples.clone());
+        let sampler = tokio::spawn(async move {
+            loop {
+                if let Ok(truth) = wire::get::<_, GroundTruth>(
+                    &session,
+                    &keys.sim_truth(),
+                    &TruthQuery,
+                    Duration::from_secs(2),
+                )
+                .await
+                {
+                    into.lock()
+                        .unwrap()
+                        .push((std::time::Instant::now(), truth));
+                }
+                tokio::time::sleep(Duration::from_millis(250)).await;
+            }
+        });
+        Trail { samples, sampler }
+    }
+
+    /// The last sample before `t`.
+    fn before(&self, t: std::time::Instant) -> Option<GroundTruth> {
+        self.samples
+            .lock()
+            .unwrap()
+            .iter()
+            .rfind(|(at, _)| *at < t)
+            .map(|(_, truth)| truth.clone())
+    }
+
+    /// Where `robot` was in the last sample before `t`.
+    fn robot_before(&self, robot: &str, t: std::time::Instant) -> Option<Vec2> {
+        self.before(t).and_then(|truth| robot_in(&truth, robot))
+    }
+
+    /// Every sample between `from` and `to`, mapped by `f`.
+    fn between<T>(
+        &self,
+        from: std::time::Instant,
+        to: std::time::Instant,
+        f: impl Fn(&GroundTruth) -> Option<T>,
+    ) -> Vec<T> {
+        self.samples
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|(at, _)| (from..to).contains(at))
+            .filter_map(|(_, truth)| f(truth))
+            .collect()
+    }
+}
+
+impl Drop for Trail {
+    fn drop(&mut self) {
+        self.sampler.abort();
+    }
+}
+
+fn robot_in(truth: &GroundTruth, robot: &str) -> Option<Vec2> {
+    truth
+        .robots
+        .iter()
+        .find(|r| r.name == robot)
+        .map(|r| r.pose.position())
+}
+
+/// How many objects of `class` the robot's camera (60°, 10 m) has in view in `truth`, with
+/// `margin` radians and metres taken off (negative: added to) its field of view and range.
+fn in_view(truth: &GroundTruth, robot: &str, class: &str, margin: f64) -> usize {
+    let Some(pose) = truth
+        .robots
+        .iter()
+        .find(|r| r.name == robot)
+        .map(|r| r.pose)
+    else {
+        return 0;
+    };
+    let things = truth.objects.iter().chain(&truth.people);
+    things
+        .filter(|o| o.object_type == class)
+        .filter(|o| {
+            let local = pose.to_local(o.pose.position());
+            local.x > 0.0
+                && local.y.atan2(local.x).abs() < 30f64.to_radians() - margin
+                && pose.position().distance(o.pose.position()) < 10.0 - margin * 10.0
+        })
+        .count()
 }
 
 /// §5.2, one cone: no question; the robot ends beside the cone.
@@ -433,32 +604,8 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
             _ => None,
         })
         .collect();
-    // Where the robot truly is, four times a second, while the script plays.
-    let trail = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    let sampler = {
-        let (session, keys, trail) = (e.session.clone(), e.keys.clone(), trail.clone());
-        tokio::spawn(async move {
-            loop {
-                if let Ok(truth) = wire::get::<_, GroundTruth>(
-                    &session,
-                    &keys.sim_truth(),
-                    &TruthQuery,
-                    Duration::from_secs(2),
-                )
-                .await
-                    && let Some(r) = truth.robots.first()
-                {
-                    trail
-                        .lock()
-                        .unwrap()
-                        .push((std::time::Instant::now(), r.pose.position()));
-                }
-                tokio::time::sleep(Duration::from_millis(250)).await;
-            }
-        })
-    };
+    let trail = Trail::start(&e);
     let said = tokio::task::block_in_place(|| e.play("reconnaissance.txt"))?;
-    sampler.abort();
     assert_eq!(
         said[0].last_word(),
         "I am behind the barrel on the left.",
@@ -467,11 +614,7 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
     let barrel = e.object_at("barrel-1").await?;
     let start = Vec2::new(0.0, 0.0);
     let behind = trail
-        .lock()
-        .unwrap()
-        .iter()
-        .rfind(|(t, _)| *t < said[1].sent_at)
-        .map(|(_, p)| *p)
+        .robot_before("husky", said[1].sent_at)
         .context("a pose before the report")?;
     assert!(
         behind.distance(start) > barrel.distance(start) && behind.distance(barrel) < 2.0,
@@ -495,16 +638,216 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
     // A few seconds after the switch the robot is at the road's edge, and stays there.
     let settled = said[3].sent_at + Duration::from_secs(5);
     let off_road: Vec<(Vec2, f64)> = trail
-        .lock()
-        .unwrap()
-        .iter()
-        .filter(|(t, p)| *t > settled && p.distance(alpha) > 3.0)
-        .map(|(_, p)| (*p, road_edge_distance(&roads, *p)))
+        .between(settled, said[2].done_at, |t| robot_in(t, "husky"))
+        .into_iter()
+        .filter(|p| p.distance(alpha) > 3.0)
+        .map(|p| (p, road_edge_distance(&roads, p)))
         .filter(|(_, d)| *d > 2.0)
         .collect();
     assert!(
         off_road.is_empty(),
         "covertly, the robot left the road's edge: {off_road:?}"
+    );
+    Ok(())
+}
+
+/// §5.3, the operator study's seven commands in order, each checked in the simulator's truth:
+/// the nearest barrel; behind the left one; a report naming what is in view; the place named
+/// waypoint alpha in the world model; the doorway; following the teammate nine metres down
+/// the avenue at a safe distance; and back to the waypoint the operator named.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_operator_studys_seven_commands() -> anyhow::Result<()> {
+    let e = Experiment::start("x53", "study.toml", &[("husky", "husky")]).await?;
+    e.wait_for("barrel", 2).await?;
+    let trail = Trail::start(&e);
+    let said = tokio::task::block_in_place(|| e.play("study.txt"))?;
+    assert_eq!(said.len(), 7, "{said:?}");
+    let at = |i: usize| {
+        trail
+            .robot_before("husky", said[i].done_at + Duration::from_millis(300))
+            .context("a pose")
+    };
+    let (near, left) = (
+        e.object_at("barrel-1").await?,
+        e.object_at("barrel-2").await?,
+    );
+    // 1. The nearest barrel.
+    assert_eq!(
+        said[0].last_word(),
+        "I reached the nearest barrel.",
+        "{said:?}"
+    );
+    let p = at(0)?;
+    assert!(
+        p.distance(near) < 2.0 && p.distance(near) < p.distance(left),
+        "{p:?}"
+    );
+    // 2. Behind the left barrel: past it, seen from where the robot was.
+    assert_eq!(
+        said[1].last_word(),
+        "I am behind the left barrel.",
+        "{said:?}"
+    );
+    let behind = at(1)?;
+    assert!(
+        behind.distance(p) > left.distance(p) && behind.distance(left) < 2.0,
+        "husky at {behind:?} is not behind the barrel at {left:?} (seen from {p:?})"
+    );
+    // 3. The report names each class the camera surely has in view, and none it cannot.
+    assert_eq!(said[2].code, Some(0), "{said:?}");
+    let report = said[2].last_word();
+    let view = trail.before(said[2].done_at).context("a truth")?;
+    for (class, words) in [
+        ("barrel", &["barrel"][..]),
+        ("cone", &["cone"]),
+        ("person", &["person", "people"]),
+    ] {
+        let (surely, maybe) = (
+            in_view(&view, "husky", class, 0.1),
+            in_view(&view, "husky", class, -0.1),
+        );
+        let named = words.iter().any(|w| report.contains(w));
+        assert!(
+            surely == 0 || named,
+            "{report:?} misses the {class} in view"
+        );
+        assert!(
+            maybe > 0 || !named,
+            "{report:?} names a {class} out of view"
+        );
+        if surely == 1 && maybe == 1 {
+            assert!(
+                !report.contains(&format!("{class}s")),
+                "{report:?}: one {class}"
+            );
+        }
+        if surely == 2 && maybe == 2 {
+            assert!(report.contains(&format!("two {class}s")), "{report:?}: two");
+        }
+    }
+    // 4. The place is named: waypoint alpha is where the robot truly is.
+    assert!(
+        said[3]
+            .last_word()
+            .contains("Waypoint alpha is where husky is"),
+        "{said:?}"
+    );
+    let alpha: WorldSnapshot = wire::get(
+        &e.session,
+        &e.keys.world_query(),
+        &WorldQuery::ByLabel("alpha".into()),
+        Duration::from_secs(5),
+    )
+    .await?;
+    let alpha = alpha
+        .objects
+        .first()
+        .context("waypoint alpha")?
+        .pose
+        .position();
+    assert!(
+        alpha.distance(behind) < 1.0,
+        "alpha at {alpha:?}, husky at {behind:?}"
+    );
+    // 5. The nearest doorway, in the building's face.
+    assert_eq!(
+        said[4].last_word(),
+        "I reached the nearest doorway.",
+        "{said:?}"
+    );
+    let door = at(4)?;
+    assert!(
+        door.distance(Vec2::new(20.0, 4.0)) < 1.5,
+        "husky at {door:?}"
+    );
+    // 6. Following: never nearer than a safe distance, stopped near where the teammate stopped.
+    assert_eq!(said[5].last_word(), "I stopped following you.", "{said:?}");
+    let gaps = trail.between(said[5].sent_at, said[5].done_at, |t| {
+        Some(robot_in(t, "husky")?.distance(t.people.first()?.pose.position()))
+    });
+    let closest = gaps.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(closest > 1.0, "came within {closest:.2} m of the teammate");
+    let stopped = at(5)?;
+    let teammate = Vec2::new(32.0, 1.0);
+    let person = trail
+        .before(said[5].done_at)
+        .and_then(|t| t.people.first().map(|p| p.pose.position()))
+        .context("the teammate")?;
+    assert!(
+        person.distance(teammate) < 0.1,
+        "the teammate at {person:?}"
+    );
+    assert!(
+        (1.0..=3.5).contains(&stopped.distance(person)) && stopped.x > door.x + 4.0,
+        "husky stopped at {stopped:?}, the teammate at {person:?}"
+    );
+    // 7. Back to the waypoint the operator named.
+    assert_eq!(said[6].last_word(), "I reached waypoint alpha.", "{said:?}");
+    let end = e.robot_at("husky").await?;
+    assert!(
+        end.distance(alpha) < 1.5,
+        "husky at {end:?}, alpha at {alpha:?}"
+    );
+    Ok(())
+}
+
+/// Experiment 7, the fleet together: husky and ur5 are commanded by name at once, each
+/// through its own `say` process; ur5's agent is stopped in the middle of its push and
+/// leaves the fleet, telling its operator; roman, switched off until then, joins and clears
+/// the debris; husky's drive carries on through both.
+#[tokio::test(flavor = "multi_thread")]
+async fn the_fleet_together_with_one_joining_late_and_one_leaving() -> anyhow::Result<()> {
+    let e = Experiment::start(
+        "x7",
+        "fleet.toml",
+        &[("husky", "husky"), ("ur5", "husky-ur5")],
+    )
+    .await?;
+    assert!(
+        !e.roster().contains(&"roman".to_string()),
+        "roman is switched off at the start"
+    );
+    e.wait_for("cone", 1).await?;
+    e.wait_for("barrel", 1).await?;
+    let said = tokio::task::block_in_place(|| e.play("fleet.txt"))?;
+    assert_eq!(said.len(), 3, "{said:?}");
+    let (husky, ur5, roman) = (&said[0], &said[1], &said[2]);
+    // ur5 left mid-mission: its operator heard its agent end the push, and the push was not
+    // done; it is off the roster, and a command to it is refused at once.
+    assert_eq!(
+        ur5.last_word(),
+        "The robot agent is shutting down.",
+        "{said:?}"
+    );
+    assert_eq!(ur5.code, Some(1), "{said:?}");
+    assert!(
+        !ur5.words().iter().any(|w| w.starts_with("I pushed")),
+        "{said:?}"
+    );
+    assert!(!e.roster().contains(&"ur5".to_string()));
+    let refused = e.say("ur5, report")?;
+    assert!(
+        refused.last_word().contains("ur5 is out of contact"),
+        "{refused:?}"
+    );
+    // roman joined after the start and did its task.
+    assert_eq!(roman.code, Some(0), "{said:?}");
+    assert_eq!(roman.last_word(), "I cleared the debris.", "{said:?}");
+    let debris = e.object_at("debris-1").await?;
+    let in_passage = (5.0..=7.0).contains(&debris.x) && (8.2..=11.8).contains(&debris.y);
+    assert!(
+        !in_passage,
+        "the debris is still in the passage at {debris:?}"
+    );
+    // husky was driving while ur5 left, and reached its cone.
+    assert!(husky.done_at > ur5.done_at, "{said:?}");
+    assert_eq!(husky.code, Some(0), "{said:?}");
+    assert_eq!(husky.last_word(), "I reached the cone.", "{said:?}");
+    let cone = e.object_at("cone-1").await?;
+    let at = e.robot_at("husky").await?;
+    assert!(
+        at.distance(cone) < 2.0,
+        "husky at {at:?}, the cone at {cone:?}"
     );
     Ok(())
 }
