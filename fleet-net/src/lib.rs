@@ -7,6 +7,8 @@
 //! - [`wire`]: typed helpers over the `schemas` codec: publish a message, decode a sample,
 //!   answer a query, send a query and wait for one typed reply, all with clear errors.
 //! - [`shutdown`]: the shutdown signal services take as an argument, and Ctrl-C/SIGTERM wiring.
+//! - [`timing`]: stage timings (grounding, generation, planning) as tracing events, and a
+//!   layer that collects them.
 //! - [`presence`]: what every service declares: its liveliness token and a health queryable
 //!   reporting its counters.
 //! - [`logging`]: tracing set-up from `RUST_LOG`.
@@ -22,6 +24,7 @@ pub mod logging;
 pub mod mirror;
 pub mod presence;
 pub mod shutdown;
+pub mod timing;
 pub mod wire;
 pub mod world_feed;
 

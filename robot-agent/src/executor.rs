@@ -86,8 +86,26 @@ impl Executor {
         event
     }
 
-    /// Takes a command; returns the acknowledgement and the events it causes.
+    /// Takes a command; returns the acknowledgement and the events it causes. The time it
+    /// takes is mission planning's (a command is planned into a tree as it is taken).
     pub fn command(
+        &mut self,
+        board: &mut Board,
+        domain: &AgentDomain,
+        command_id: Uuid,
+        body: CommandBody,
+    ) -> (AckOutcome, Vec<MissionEvent>) {
+        let started = std::time::Instant::now();
+        let taken = self.take(board, domain, command_id, body);
+        fleet_net::timing::record(
+            fleet_net::timing::Stage::Planning,
+            "mission",
+            started.elapsed(),
+        );
+        taken
+    }
+
+    fn take(
         &mut self,
         board: &mut Board,
         domain: &AgentDomain,

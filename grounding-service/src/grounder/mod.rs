@@ -330,6 +330,23 @@ impl ParseGrounder {
         word: &str,
         table: Option<&mut LookupTable>,
     ) -> Vec<Candidate> {
+        let started = Instant::now();
+        let out = self.candidate_phrases(world, ordered, word, table);
+        fleet_net::timing::record(
+            fleet_net::timing::Stage::Generation,
+            "question",
+            started.elapsed(),
+        );
+        out
+    }
+
+    fn candidate_phrases(
+        &self,
+        world: &GroundingWorld,
+        ordered: &[usize],
+        word: &str,
+        table: Option<&mut LookupTable>,
+    ) -> Vec<Candidate> {
         let mut out = describe(world, ordered, word);
         if let Some(speaking) = &self.speaking {
             let found = speaking

@@ -448,6 +448,17 @@ impl Drive {
     }
 
     fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
+        let started = Instant::now();
+        let planned = self.plan_path(input, pose);
+        fleet_net::timing::record(
+            fleet_net::timing::Stage::Planning,
+            "path",
+            started.elapsed(),
+        );
+        planned
+    }
+
+    fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
         let objects = input.objects();
         let (goal_point, ignore, stop_short, reach) = match &self.target {
             Target::Point { point, .. } => (*point, None, 0.0, None),
