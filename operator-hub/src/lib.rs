@@ -12,6 +12,10 @@
 //! - [`json`]: the JSON forms of replies, events, states and the roster, for `say --json`
 //!   and the hub's text interface.
 //! - [`demo`]: `operator-hub demo`, the fleet in one process playing a command script.
+//! - [`player`]: a scenario's fleet in this process, and script lines played through it
+//!   (`demo`, `experiments`); [`transcript`]: where their words go.
+//! - [`experiments`]: `operator-hub experiments`, the paper's experiments in turn, and
+//!   `docs/experiments.md` from them.
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.
@@ -30,13 +34,16 @@ pub mod console;
 pub mod corrections;
 pub mod demo;
 pub mod embedded;
+pub mod experiments;
 pub mod hub;
 pub mod json;
 pub mod load;
 pub mod places;
+pub mod player;
 pub mod recording;
 pub mod roster;
 pub mod script;
 pub mod text_api;
+pub mod transcript;
 pub mod web;
 pub mod world_cli;

@@ -9,6 +9,7 @@ use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, SayOptions};
 use operator_hub::demo::DemoOptions;
 use operator_hub::embedded::Services;
+use operator_hub::experiments::ExperimentsOptions;
 use operator_hub::web::WebArgs;
 use operator_hub::{acl, load, recording, roster, world_cli};
 use sim_fleet::Scenario;
@@ -98,6 +99,25 @@ enum Command {
         /// Do not answer world-model queries from the recording (a live world model does).
         #[arg(long)]
         no_world: bool,
+    },
+    /// Run the paper's experiments one after another, each on a fresh fleet in this process,
+    /// printing each transcript; with --report, write docs/experiments.md: transcripts and
+    /// each stage's timings (grounding, generation, planning, execution) beside the paper's.
+    Experiments {
+        /// The experiments: scene, script and the paper's numbers for each.
+        #[arg(long, default_value = "scenarios/experiments.toml")]
+        list: PathBuf,
+        /// Only these experiments (by id; repeatable).
+        #[arg(long = "only", value_name = "ID")]
+        only: Vec<String>,
+        /// Simulated seconds per wall-clock second.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Write the markdown report here.
+        #[arg(long, value_name = "FILE")]
+        report: Option<PathBuf>,
+        #[command(flatten)]
+        operator: OperatorArgs,
     },
     /// Summarise a recording: channels, counts, time span, robots, utterances and groundings.
     Inspect {
@@ -191,7 +211,15 @@ fn main() {
         // The transcript is the output; logs stay available with RUST_LOG.
         fleet_net::logging::set_default_level("warn,zenoh=error");
     }
-    fleet_net::logging::init();
+    let timings = fleet_net::timing::Collector::default();
+    if matches!(cli.command, Command::Experiments { .. }) {
+        if std::env::var_os("RUST_LOG").is_none() {
+            fleet_net::logging::set_default_level("warn,zenoh=error");
+        }
+        fleet_net::logging::init_collecting(Some(timings.clone()));
+    } else {
+        fleet_net::logging::init();
+    }
     let runtime = match tokio::runtime::Runtime::new() {
         Ok(rt) => rt,
         Err(e) => {
@@ -199,7 +227,7 @@ fn main() {
             std::process::exit(1);
         }
     };
-    let code = match runtime.block_on(run(cli)) {
+    let code = match runtime.block_on(run(cli, timings)) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -210,7 +238,7 @@ fn main() {
     std::process::exit(code);
 }
 
-async fn run(cli: Cli) -> anyhow::Result<i32> {
+async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<i32> {
     let keys = cli.net.keys();
     match cli.command {
         Command::Demo {
@@ -395,6 +423,24 @@ async fn run(cli: Cli) -> anyhow::Result<i32> {
             );
             let _ = session.close().await;
             Ok(0)
+        }
+        Command::Experiments {
+            list,
+            only,
+            speed,
+            report,
+            operator,
+        } => {
+            operator_hub::experiments::run(ExperimentsOptions {
+                net: cli.net.clone(),
+                list,
+                only,
+                speed,
+                say: operator.options(None, false)?,
+                report,
+                timings,
+            })
+            .await
         }
         Command::Inspect { file, json } => {
             let summary = recording::replay::inspect(&file)?;
