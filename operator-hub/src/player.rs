@@ -174,6 +174,8 @@ pub struct Player {
     echo: bool,
     running: Vec<tokio::task::JoinHandle<anyhow::Result<Outcome>>>,
     all_ok: bool,
+    /// Exchanges so far: each one's words are marked with its number.
+    exchanges: usize,
 }
 
 impl Player {
@@ -183,6 +185,7 @@ impl Player {
             echo,
             running: Vec::new(),
             all_ok: true,
+            exchanges: 0,
         }
     }
 
@@ -218,7 +221,8 @@ impl Player {
             fleet.keys.clone(),
             self.options.clone(),
         );
-        let mut to = out.clone();
+        let mut to = out.for_exchange(self.exchanges);
+        self.exchanges += 1;
         let said = async move { console::say(&session, &keys, &options, &text, &mut to).await };
         if background {
             // Runs beside the next lines; its replies come as they come.

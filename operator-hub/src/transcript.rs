@@ -6,12 +6,20 @@ use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-/// A line of a transcript and when it was written.
-pub type Line = (Instant, String);
+/// A line of a transcript.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Line {
+    /// When it was written.
+    pub at: Instant,
+    /// Which exchange wrote it (see [`Out::for_exchange`]).
+    pub exchange: Option<usize>,
+    pub text: String,
+}
 
 #[derive(Debug, Clone, Default)]
 pub struct Out {
     captured: Option<Arc<Mutex<Vec<Line>>>>,
+    exchange: Option<usize>,
     /// Bytes of a line not finished yet (this clone's own).
     pending: Vec<u8>,
 }
@@ -26,6 +34,16 @@ impl Out {
     pub fn capture() -> Out {
         Out {
             captured: Some(Arc::default()),
+            exchange: None,
+            pending: Vec::new(),
+        }
+    }
+
+    /// A writer into the same transcript whose lines are marked as exchange `n`'s.
+    pub fn for_exchange(&self, n: usize) -> Out {
+        Out {
+            captured: self.captured.clone(),
+            exchange: Some(n),
             pending: Vec::new(),
         }
     }
@@ -55,7 +73,11 @@ impl Write for Out {
             let line: Vec<u8> = self.pending.drain(..=end).collect();
             let text = String::from_utf8_lossy(&line[..end]).into_owned();
             if let Ok(mut lines) = captured.lock() {
-                lines.push((Instant::now(), text));
+                lines.push(Line {
+                    at: Instant::now(),
+                    exchange: self.exchange,
+                    text,
+                });
             }
         }
         Ok(buf.len())
@@ -76,11 +98,21 @@ mod tests {
     #[test]
     fn clones_share_whole_lines() {
         let mut a = Out::capture();
-        let mut b = a.clone();
+        let mut b = a.for_exchange(1);
         let _ = write!(a, "husky: On ");
         b.line("ur5: On it.");
         let _ = writeln!(a, "it.");
-        let lines: Vec<String> = a.lines().into_iter().map(|(_, l)| l).collect();
-        assert_eq!(lines, ["ur5: On it.", "husky: On it."]);
+        let lines: Vec<(Option<usize>, String)> = a
+            .lines()
+            .into_iter()
+            .map(|l| (l.exchange, l.text))
+            .collect();
+        assert_eq!(
+            lines,
+            [
+                (Some(1), "ur5: On it.".into()),
+                (None, "husky: On it.".into())
+            ]
+        );
     }
 }

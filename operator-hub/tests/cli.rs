@@ -120,3 +120,43 @@ fn the_demo_runs_a_piped_script() {
     );
     assert!(!text.contains("comment"), "{text}");
 }
+
+/// `experiments` runs the experiments it is given and writes the report: the transcript, a
+/// timing per stage, the paper's number beside ours; an unknown id is refused by name.
+#[test]
+fn experiments_writes_a_report_of_the_runs() {
+    let dir = std::env::temp_dir().join(format!("hub-cli-exp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let report = dir.join("experiments.md");
+    let out = hub()
+        .args(["experiments", "--only", "disambiguation-2", "--speed", "3"])
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(&report).expect("report");
+    for expected in [
+        "husky asks: Did you mean the left cone or the right cone?",
+        "husky: I reached the left cone. [succeeded]",
+        "| grounding | 2 utterances: mean ",
+        "| generation | 1 question: ",
+        "0.16 s and 0.17 s (ADCG, two trials)",
+        "| execution | navigate to the left cone: ",
+    ] {
+        assert!(md.contains(expected), "no {expected:?} in\n{md}");
+    }
+    let out = hub()
+        .args(["experiments", "--only", "no-such"])
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no experiment [\"no-such\"]"), "{err}");
+}

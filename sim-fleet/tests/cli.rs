@@ -47,7 +47,8 @@ fn every_shipped_scenario_loads() {
     let mut count = 0;
     for entry in std::fs::read_dir(&dir).expect("scenarios/") {
         let path = entry.expect("entry").path();
-        if path.extension().is_some_and(|e| e == "toml") {
+        // experiments.toml lists the experiments (scene and script each); it is no scene.
+        if path.extension().is_some_and(|e| e == "toml") && !path.ends_with("experiments.toml") {
             sim_fleet::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
             count += 1;
         }

@@ -118,8 +118,8 @@ pub async fn run(options: ExperimentsOptions) -> anyhow::Result<i32> {
             experiment.id, experiment.section, experiment.title
         );
         let run = run_one(&options, base, experiment).await?;
-        for (_, line) in &run.transcript {
-            println!("{line}");
+        for line in &run.transcript {
+            println!("{}", line.text);
         }
         println!("{}\n", if run.ok { "ok" } else { "FAILED" });
         runs.push(run);

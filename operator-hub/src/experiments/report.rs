@@ -92,8 +92,8 @@ pub fn markdown(runs: &[Run], speed: f64) -> String {
             }
         );
         let _ = writeln!(md, "```text");
-        for (at, line) in &run.transcript {
-            let _ = writeln!(md, "[{:6.1} s] {line}", since(run.started, *at));
+        for line in &run.transcript {
+            let _ = writeln!(md, "[{:6.1} s] {}", since(run.started, line.at), line.text);
         }
         let _ = writeln!(md, "```\n");
         let paper = |p: &Option<String>| p.clone().unwrap_or_else(|| "not reported".into());
@@ -209,32 +209,29 @@ fn counted(one: &str, many: &str, times: &[Duration]) -> String {
 }
 
 /// From each command's dispatch ("husky (understood): …") to its robot's final word
-/// ("husky: … [succeeded]"), paired per robot in order.
+/// ("husky: … [succeeded]"), within each exchange, in the order they ended.
 fn executions(run: &Run) -> String {
-    let mut open: BTreeMap<&str, Vec<(Instant, &str)>> = BTreeMap::new();
+    let mut open: BTreeMap<usize, (Instant, &str)> = BTreeMap::new();
     let mut done = Vec::new();
-    for (at, line) in &run.transcript {
-        if let Some((robot, summary)) = line.split_once(" (understood): ") {
-            open.entry(robot).or_default().push((*at, summary));
-            continue;
-        }
-        let Some((robot, rest)) = line.split_once(": ") else {
+    for line in &run.transcript {
+        let Some(exchange) = line.exchange else {
             continue;
         };
-        let Some(status) = rest
+        if let Some((_, summary)) = line.text.split_once(" (understood): ") {
+            open.insert(exchange, (line.at, summary));
+            continue;
+        }
+        let Some((_, status)) = line
+            .text
             .strip_suffix(']')
             .and_then(|r| r.rsplit_once(" ["))
-            .map(|(_, s)| s)
         else {
             continue;
         };
-        if let Some(queue) = open.get_mut(robot)
-            && !queue.is_empty()
-        {
-            let (sent, summary) = queue.remove(0);
+        if let Some((sent, summary)) = open.remove(&exchange) {
             done.push(format!(
                 "{summary}: {} ({status})",
-                human(at.saturating_duration_since(sent))
+                human(line.at.saturating_duration_since(sent))
             ));
         }
     }
@@ -245,10 +242,12 @@ fn executions(run: &Run) -> String {
     }
 }
 
-/// A duration as people read it: "0.35 ms", "2.50 ms", "12 ms", "3.2 s".
+/// A duration as people read it: "40 µs", "0.35 ms", "2.50 ms", "12 ms", "3.2 s".
 pub fn human(d: Duration) -> String {
     let ms = d.as_secs_f64() * 1000.0;
-    if ms < 10.0 {
+    if ms < 0.1 {
+        format!("{:.0} µs", ms * 1000.0)
+    } else if ms < 10.0 {
         format!("{ms:.2} ms")
     } else if ms < 1000.0 {
         format!("{ms:.0} ms")
@@ -262,7 +261,7 @@ mod tests {
     use super::*;
     use crate::experiments::{Experiment, PaperTimes};
 
-    fn run(transcript: &[(u64, &str)], timings: Vec<Timing>) -> Run {
+    fn run(transcript: &[(u64, Option<usize>, &str)], timings: Vec<Timing>) -> Run {
         let start = Instant::now();
         Run {
             experiment: Experiment {
@@ -275,7 +274,11 @@ mod tests {
             },
             transcript: transcript
                 .iter()
-                .map(|(ms, l)| (start + Duration::from_millis(*ms), l.to_string()))
+                .map(|(ms, exchange, text)| crate::transcript::Line {
+                    at: start + Duration::from_millis(*ms),
+                    exchange: *exchange,
+                    text: text.to_string(),
+                })
                 .collect(),
             started: start,
             timings,
@@ -297,11 +300,28 @@ mod tests {
         let t0 = Instant::now() + Duration::from_secs(1);
         let r = run(
             &[
-                (0, "> husky, drive to the cone &"),
-                (100, "husky (understood): navigate to the cone"),
-                (150, "ur5 (understood): push the barrel"),
-                (5100, "husky: I reached the cone. [succeeded]"),
-                (6150, "ur5: The robot agent is shutting down. [canceled]"),
+                (0, None, "> husky, go to waypoint alpha &"),
+                (
+                    100,
+                    Some(0),
+                    "husky (understood): navigate to waypoint alpha",
+                ),
+                (
+                    100,
+                    Some(0),
+                    "husky: On it: I will navigate to waypoint alpha.",
+                ),
+                (150, Some(1), "husky (understood): carry on covertly"),
+                (
+                    1150,
+                    Some(1),
+                    "husky: I will carry on covertly. [succeeded]",
+                ),
+                (
+                    6100,
+                    Some(0),
+                    "husky: I reached waypoint alpha. [succeeded]",
+                ),
             ],
             vec![
                 timing(Stage::Generation, "question", t0, 30),
@@ -325,7 +345,7 @@ mod tests {
         );
         assert_eq!(
             t.execution,
-            "navigate to the cone: 5.0 s (succeeded); push the barrel: 6.0 s (canceled)"
+            "carry on covertly: 1.0 s (succeeded); navigate to waypoint alpha: 6.0 s (succeeded)"
         );
     }
 }
