@@ -620,12 +620,22 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
         behind.distance(start) > barrel.distance(start) && behind.distance(barrel) < 2.0,
         "husky at {behind:?} is not behind the barrel at {barrel:?}"
     );
-    // What it reports depends on where it ends up facing; that it reports is the point.
+    // The report names what is surely in the camera's view (the crate, when it ends up facing
+    // it), and nothing that is not.
     assert_eq!(said[1].code, Some(0), "the report: {said:?}");
-    assert!(
-        said[1].last_word().starts_with("I "),
-        "the report: {said:?}"
-    );
+    let report = said[1].last_word();
+    let view = trail.before(said[1].done_at).context("a truth")?;
+    for class in ["cone", "barrel", "crate"] {
+        let named = report.contains(class);
+        assert!(
+            in_view(&view, "husky", class, 0.1) == 0 || named,
+            "{report:?} misses the {class} in view"
+        );
+        assert!(
+            in_view(&view, "husky", class, -0.1) > 0 || !named,
+            "{report:?} names a {class} out of view"
+        );
+    }
     assert_eq!(
         said[3].last_word(),
         "I will carry on covertly, to the same goal.",
