@@ -237,17 +237,34 @@ async fn place(
     // down on the base itself, keep a hand's width between them.
     let size = known.world.get(g.object).map_or(0.25, extent);
     let at = clear_of_base(pose, at, config.radius + size + 0.15);
-    if let Err(why) = arm(
-        session,
-        config,
-        ArmCommand::Place {
-            target: pose.to_local(at),
-        },
-    )
-    .await
-    {
-        return failed("set down", g, why);
+    // Where it was to go may have been taken by something the world model did not hold when
+    // the place was chosen: then beside it, as far from the base, a little further round.
+    let mut placed = None;
+    for (i, spot) in set_down_spots(pose.position(), at).into_iter().enumerate() {
+        let reply = arm_reply(
+            session,
+            config,
+            ArmCommand::Place {
+                target: pose.to_local(spot),
+            },
+        )
+        .await;
+        match reply {
+            Ok(r) if r.outcome == ArmOutcome::Blocked => continue,
+            Ok(r) if r.outcome == ArmOutcome::Done => {
+                if i > 0 {
+                    tracing::info!(robot = %config.robot, object = %g.phrase, ?spot, "set down beside the chosen place, which was taken");
+                }
+                placed = Some(spot);
+                break;
+            }
+            Ok(r) => return failed("set down", g, in_words(r.outcome, "set down")),
+            Err(why) => return failed("set down", g, why),
+        }
     }
+    let Some(at) = placed else {
+        return failed("set down", g, in_words(ArmOutcome::Blocked, "set down"));
+    };
     set_payload(payload, None);
     let Some(mut object) = known.world.get(g.object).cloned() else {
         return (ActionOutcome::Succeeded, String::new());
@@ -279,34 +296,66 @@ fn clear_of_base(pose: Pose2, at: Vec2, min: f64) -> Vec2 {
     Vec2::new(from.x + ux * min, from.y + uy * min)
 }
 
-/// Sends `command` to the arm driver; a failure is the reason in words.
-async fn arm(
+/// Where to try to set something down that should go to `at`: there first, then turned
+/// about the base by 20°, 40° and 60° to either side, as far from it.
+fn set_down_spots(base: Vec2, at: Vec2) -> Vec<Vec2> {
+    let (dx, dy) = (at.x - base.x, at.y - base.y);
+    [0.0f64, 20.0, -20.0, 40.0, -40.0, 60.0, -60.0]
+        .into_iter()
+        .map(|deg| {
+            let (s, c) = deg.to_radians().sin_cos();
+            Vec2::new(base.x + c * dx - s * dy, base.y + s * dx + c * dy)
+        })
+        .collect()
+}
+
+/// Sends `command` to the arm driver; what it answered, or why it did not.
+async fn arm_reply(
     session: &Session,
     config: &ManipConfig,
     command: ArmCommand,
 ) -> Result<ArmReply, String> {
-    let reply: ArmReply = wire::get(
+    wire::get(
         session,
         &config.keys.sim_arm(&config.robot),
         &command,
         ARM_TIMEOUT,
     )
     .await
-    .map_err(|e| format!("my arm does not answer ({e})"))?;
+    .map_err(|e| format!("my arm does not answer ({e})"))
+}
+
+/// Sends `command` to the arm driver; a failure is the reason in words.
+async fn arm(
+    session: &Session,
+    config: &ManipConfig,
+    command: ArmCommand,
+) -> Result<ArmReply, String> {
+    let verb = match command {
+        ArmCommand::Push { .. } | ArmCommand::Grasp { .. } => "grasp",
+        ArmCommand::Lift { .. } | ArmCommand::Place { .. } => "set down",
+    };
+    let reply = arm_reply(session, config, command).await?;
     match reply.outcome {
         ArmOutcome::Done => Ok(reply),
-        ArmOutcome::OutOfReach => Err("it is out of my arm's reach".into()),
-        ArmOutcome::NothingThere => Err("my arm found nothing there".into()),
-        ArmOutcome::NoArm => Err("I have no arm for that".into()),
+        other => Err(in_words(other, verb)),
+    }
+}
+
+/// Why the arm did not do it, in words; `verb` tells a full gripper from an empty one.
+fn in_words(outcome: ArmOutcome, verb: &str) -> String {
+    match outcome {
+        ArmOutcome::Done => "it is done".into(),
+        ArmOutcome::OutOfReach => "it is out of my arm's reach".into(),
+        ArmOutcome::NothingThere => "my arm found nothing there".into(),
+        ArmOutcome::NoArm => "I have no arm for that".into(),
         ArmOutcome::NoGrasp => {
-            Err("none of its faces fits my gripper within reach and clear of other things".into())
+            "none of its faces fits my gripper within reach and clear of other things".into()
         }
-        ArmOutcome::GripperState => Err(match command {
-            ArmCommand::Push { .. } | ArmCommand::Grasp { .. } => "my gripper is not free".into(),
-            ArmCommand::Lift { .. } | ArmCommand::Place { .. } => "I am not holding it".into(),
-        }),
-        ArmOutcome::Blocked => Err("the place to set it down is taken".into()),
-        ArmOutcome::TooHeavy => Err("it is too heavy for my arm".into()),
+        ArmOutcome::GripperState if verb == "grasp" => "my gripper is not free".into(),
+        ArmOutcome::GripperState => "I am not holding it".into(),
+        ArmOutcome::Blocked => "the place to set it down is taken".into(),
+        ArmOutcome::TooHeavy => "it is too heavy for my arm".into(),
     }
 }
 
@@ -351,5 +400,24 @@ mod tests {
         // On the base's centre: straight ahead.
         let ahead = clear_of_base(pose, Vec2::new(1.0, 1.0), 1.0);
         assert!((ahead.x - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_taken_place_is_tried_beside_as_far_from_the_base() {
+        let base = Vec2::new(1.0, 1.0);
+        let at = Vec2::new(2.0, 1.0);
+        let spots = set_down_spots(base, at);
+        assert_eq!(spots[0], at, "where it was to go, first");
+        assert_eq!(spots.len(), 7);
+        for s in &spots {
+            assert!((s.distance(base) - 1.0).abs() < 1e-9, "{s:?}");
+        }
+        // Then alternately to the left and right, further round each time.
+        assert!(spots[1].y > 1.0 && spots[2].y < 1.0);
+        assert!(spots[3].y > spots[1].y && spots[4].y < spots[2].y);
+        assert!(
+            spots.iter().all(|s| s.x > 1.0),
+            "never back towards where it came from"
+        );
     }
 }
