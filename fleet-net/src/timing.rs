@@ -46,6 +46,14 @@ pub fn record(stage: Stage, what: &str, elapsed: Duration) {
     tracing::debug!(target: TARGET, stage = stage.name(), what, us, "timed");
 }
 
+/// Runs `step`, reporting how long it took as a step of `stage`; its result.
+pub fn timed<T>(stage: Stage, what: &str, step: impl FnOnce() -> T) -> T {
+    let started = Instant::now();
+    let out = step();
+    record(stage, what, started.elapsed());
+    out
+}
+
 /// One timed step, as collected.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Timing {

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use fleet_net::timing::Stage;
+use fleet_net::timing::{self, Stage};
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
 use schemas::grounding::{CorrectionReply, CorrectionRequest, GroundRequest};
@@ -87,9 +87,7 @@ pub async fn run(
                 let world = wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await;
                 match world {
                     Ok(world) => {
-                        let started = Instant::now();
-                        let reply = config.grounder.ground(&request, &world);
-                        fleet_net::timing::record(Stage::Grounding, &request.utterance, started.elapsed());
+                        let reply = timing::timed(Stage::Grounding, &request.utterance, || config.grounder.ground(&request, &world));
                         report(config.grounder.as_ref(), &counters);
                         tracing::debug!(utterance = %request.utterance, ?reply.grounding, "grounded");
                         if let Err(e) = wire::reply(&query, &reply).await {
@@ -106,9 +104,7 @@ pub async fn run(
                 let Some(request) = wire::decode_query::<CorrectionRequest>(&query, &counters).await else { continue };
                 match wire::get::<WorldQuery, WorldSnapshot>(&session, &keys.world_query(), &WorldQuery::All, config.world_timeout).await {
                     Ok(world) => {
-                        let started = Instant::now();
-                        let text = config.grounder.correct(&request, &world);
-                        fleet_net::timing::record(Stage::Generation, "correction", started.elapsed());
+                        let text = timing::timed(Stage::Generation, "correction", || config.grounder.correct(&request, &world));
                         if let Err(e) = wire::reply(&query, &CorrectionReply { text }).await {
                             tracing::warn!("correction reply: {e}");
                         }

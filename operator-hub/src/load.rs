@@ -106,6 +106,22 @@ impl Drop for Reaped {
     }
 }
 
+/// This binary as a client of the fleet's router at `router` (the hub, the recorder); the
+/// subcommand and its flags follow.
+fn client_of(router: &str, keys: &Keys) -> anyhow::Result<Command> {
+    let mut command = Command::new(std::env::current_exe()?);
+    command.args([
+        "--fleet",
+        keys.fleet(),
+        "--mode",
+        "client",
+        "--connect",
+        router,
+        "--no-multicast-scouting",
+    ]);
+    Ok(command)
+}
+
 fn free_port() -> anyhow::Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
@@ -225,16 +241,8 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
     let _zenohd = Reaped(zenohd);
     tokio::time::sleep(Duration::from_millis(500)).await;
     let keys = net.keys();
-    let hub = Command::new(std::env::current_exe()?)
-        .args([
-            "--fleet",
-            keys.fleet(),
-            "--mode",
-            "client",
-            "--connect",
-            &router,
-        ])
-        .args(["--no-multicast-scouting", "serve"])
+    let hub = client_of(&router, &keys)?
+        .arg("serve")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -291,16 +299,8 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
 
     let recorder = match &config.record {
         Some(path) => {
-            let child = Command::new(std::env::current_exe()?)
-                .args([
-                    "--fleet",
-                    keys.fleet(),
-                    "--mode",
-                    "client",
-                    "--connect",
-                    &router,
-                ])
-                .args(["--no-multicast-scouting", "record", "--output"])
+            let child = client_of(&router, &keys)?
+                .args(["record", "--output"])
                 .arg(path)
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())

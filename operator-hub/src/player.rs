@@ -18,6 +18,11 @@ use crate::script::{self, ScriptLine};
 use crate::transcript::Out;
 use crate::web::WebArgs;
 
+/// How long robots get to come up on the hub's roster.
+const ROSTER_WAIT: Duration = Duration::from_secs(20);
+/// A few camera frames, so the world model holds what a robot sees before it is spoken to.
+const FIRST_FRAMES: Duration = Duration::from_millis(1200);
+
 /// The services of one scenario in this process, on loopback Zenoh.
 pub struct Fleet {
     pub services: Services,
@@ -76,19 +81,30 @@ impl Fleet {
     /// frames more, so the world model holds what they see before the first command.
     pub async fn ready(&self) -> anyhow::Result<()> {
         let expected = self.robots.iter().filter(|r| !r.2).count();
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+        if let Err(ready) = self.roster_until(|on| on.len() >= expected).await {
+            bail!(
+                "only {} of {expected} robots came up within {ROSTER_WAIT:?}",
+                ready.len()
+            );
+        }
+        tokio::time::sleep(FIRST_FRAMES).await;
+        Ok(())
+    }
+
+    /// Polls the roster until `done` holds for it, for up to [`ROSTER_WAIT`]; the roster
+    /// seen last, as an error if it never did.
+    async fn roster_until(&self, done: impl Fn(&[String]) -> bool) -> Result<(), Vec<String>> {
+        let deadline = tokio::time::Instant::now() + ROSTER_WAIT;
         loop {
-            let ready = self.on_roster().await.len();
-            if ready >= expected {
-                break;
+            let on = self.on_roster().await;
+            if done(&on) {
+                return Ok(());
             }
             if tokio::time::Instant::now() > deadline {
-                bail!("only {ready} of {expected} robots came up within 20 s");
+                return Err(on);
             }
             tokio::time::sleep(Duration::from_millis(200)).await;
         }
-        tokio::time::sleep(Duration::from_millis(1200)).await;
-        Ok(())
     }
 
     /// The robots the hub has on its roster with a state.
@@ -125,16 +141,18 @@ impl Fleet {
             out.line(format!("hub: {e:#}"));
             return false;
         }
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
-        while !self.on_roster().await.iter().any(|r| r == name) {
-            if tokio::time::Instant::now() > deadline {
-                out.line(format!("hub: {name} did not join the fleet within 20 s."));
-                return false;
-            }
-            tokio::time::sleep(Duration::from_millis(200)).await;
+        if self
+            .roster_until(|on| on.iter().any(|r| r == name))
+            .await
+            .is_err()
+        {
+            out.line(format!(
+                "hub: {name} did not join the fleet within {ROSTER_WAIT:?}."
+            ));
+            return false;
         }
         out.line(format!("hub: {name} joined the fleet."));
-        tokio::time::sleep(Duration::from_millis(1200)).await;
+        tokio::time::sleep(FIRST_FRAMES).await;
         true
     }
 

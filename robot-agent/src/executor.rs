@@ -95,14 +95,9 @@ impl Executor {
         command_id: Uuid,
         body: CommandBody,
     ) -> (AckOutcome, Vec<MissionEvent>) {
-        let started = std::time::Instant::now();
-        let taken = self.take(board, domain, command_id, body);
-        fleet_net::timing::record(
-            fleet_net::timing::Stage::Planning,
-            "mission",
-            started.elapsed(),
-        );
-        taken
+        fleet_net::timing::timed(fleet_net::timing::Stage::Planning, "mission", || {
+            self.take(board, domain, command_id, body)
+        })
     }
 
     fn take(

@@ -387,6 +387,36 @@ fn robot_in(truth: &GroundTruth, robot: &str) -> Option<Vec2> {
         .map(|r| r.pose.position())
 }
 
+/// Checks a report against `truth` at the time it was made: it names each of `classes` (by
+/// any of its words) that the robot's camera surely has in view and none it cannot have,
+/// with the count ("two barrels") where the count is sure.
+fn assert_report_matches_view(report: &str, truth: &GroundTruth, classes: &[(&str, &[&str])]) {
+    for (class, words) in classes {
+        let (surely, maybe) = (
+            in_view(truth, "husky", class, 0.1),
+            in_view(truth, "husky", class, -0.1),
+        );
+        let named = words.iter().any(|w| report.contains(w));
+        assert!(
+            surely == 0 || named,
+            "{report:?} misses the {class} in view"
+        );
+        assert!(
+            maybe > 0 || !named,
+            "{report:?} names a {class} out of view"
+        );
+        if surely == 1 && maybe == 1 {
+            assert!(
+                !report.contains(&format!("{class}s")),
+                "{report:?}: one {class}"
+            );
+        }
+        if surely == 2 && maybe == 2 {
+            assert!(report.contains(&format!("two {class}s")), "{report:?}: two");
+        }
+    }
+}
+
 /// How many objects of `class` the robot's camera (60°, 10 m) has in view in `truth`, with
 /// `margin` radians and metres taken off (negative: added to) its field of view and range.
 fn in_view(truth: &GroundTruth, robot: &str, class: &str, margin: f64) -> usize {
@@ -595,7 +625,8 @@ async fn sequencing_and_changing_a_running_mission() -> anyhow::Result<()> {
 async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyhow::Result<()> {
     let e = Experiment::start("x56", "reconnaissance.toml", &[("husky", "husky")]).await?;
     e.wait_for("barrel", 1).await?;
-    let roads: Vec<Vec<Vec2>> = sim_fleet::Scenario::load(&scenario("reconnaissance.toml"))?
+    let roads: Vec<Vec<Vec2>> = e
+        .scenario
         .map_knowledge()
         .into_iter()
         .filter(|o| o.object_type == "road")
@@ -625,17 +656,15 @@ async fn reconnaissance_goes_covertly_to_the_same_goal_along_the_road() -> anyho
     assert_eq!(said[1].code, Some(0), "the report: {said:?}");
     let report = said[1].last_word();
     let view = trail.before(said[1].done_at).context("a truth")?;
-    for class in ["cone", "barrel", "crate"] {
-        let named = report.contains(class);
-        assert!(
-            in_view(&view, "husky", class, 0.1) == 0 || named,
-            "{report:?} misses the {class} in view"
-        );
-        assert!(
-            in_view(&view, "husky", class, -0.1) > 0 || !named,
-            "{report:?} names a {class} out of view"
-        );
-    }
+    assert_report_matches_view(
+        &report,
+        &view,
+        &[
+            ("barrel", &["barrel"]),
+            ("cone", &["cone"]),
+            ("crate", &["crate"]),
+        ],
+    );
     assert_eq!(
         said[3].last_word(),
         "I will carry on covertly, to the same goal.",
@@ -707,34 +736,15 @@ async fn the_operator_studys_seven_commands() -> anyhow::Result<()> {
     assert_eq!(said[2].code, Some(0), "{said:?}");
     let report = said[2].last_word();
     let view = trail.before(said[2].done_at).context("a truth")?;
-    for (class, words) in [
-        ("barrel", &["barrel"][..]),
-        ("cone", &["cone"]),
-        ("person", &["person", "people"]),
-    ] {
-        let (surely, maybe) = (
-            in_view(&view, "husky", class, 0.1),
-            in_view(&view, "husky", class, -0.1),
-        );
-        let named = words.iter().any(|w| report.contains(w));
-        assert!(
-            surely == 0 || named,
-            "{report:?} misses the {class} in view"
-        );
-        assert!(
-            maybe > 0 || !named,
-            "{report:?} names a {class} out of view"
-        );
-        if surely == 1 && maybe == 1 {
-            assert!(
-                !report.contains(&format!("{class}s")),
-                "{report:?}: one {class}"
-            );
-        }
-        if surely == 2 && maybe == 2 {
-            assert!(report.contains(&format!("two {class}s")), "{report:?}: two");
-        }
-    }
+    assert_report_matches_view(
+        &report,
+        &view,
+        &[
+            ("barrel", &["barrel"]),
+            ("cone", &["cone"]),
+            ("person", &["person", "people"]),
+        ],
+    );
     // 4. The place is named: waypoint alpha is where the robot truly is.
     assert!(
         said[3]

@@ -330,14 +330,9 @@ impl ParseGrounder {
         word: &str,
         table: Option<&mut LookupTable>,
     ) -> Vec<Candidate> {
-        let started = Instant::now();
-        let out = self.candidate_phrases(world, ordered, word, table);
-        fleet_net::timing::record(
-            fleet_net::timing::Stage::Generation,
-            "question",
-            started.elapsed(),
-        );
-        out
+        fleet_net::timing::timed(fleet_net::timing::Stage::Generation, "question", || {
+            self.candidate_phrases(world, ordered, word, table)
+        })
     }
 
     fn candidate_phrases(

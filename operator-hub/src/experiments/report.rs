@@ -99,30 +99,14 @@ pub fn markdown(runs: &[Run], speed: f64) -> String {
         let paper = |p: &Option<String>| p.clone().unwrap_or_else(|| "not reported".into());
         let _ = writeln!(md, "| stage | this run | the paper |");
         let _ = writeln!(md, "|---|---|---|");
-        let _ = writeln!(
-            md,
-            "| grounding | {} | {} |",
-            t.grounding,
-            paper(&e.paper.grounding)
-        );
-        let _ = writeln!(
-            md,
-            "| generation | {} | {} |",
-            t.generation,
-            paper(&e.paper.generation)
-        );
-        let _ = writeln!(
-            md,
-            "| planning | {} | {} |",
-            t.planning,
-            paper(&e.paper.planning)
-        );
-        let _ = writeln!(
-            md,
-            "| execution | {} | {} |",
-            t.execution,
-            paper(&e.paper.execution)
-        );
+        for (stage, ours, theirs) in [
+            ("grounding", &t.grounding, &e.paper.grounding),
+            ("generation", &t.generation, &e.paper.generation),
+            ("planning", &t.planning, &e.paper.planning),
+            ("execution", &t.execution, &e.paper.execution),
+        ] {
+            let _ = writeln!(md, "| {stage} | {ours} | {} |", paper(theirs));
+        }
     }
     md
 }

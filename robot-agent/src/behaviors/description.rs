@@ -48,12 +48,10 @@ pub async fn run(
                     Incoming::Goal(goal) if goal.goal == BehaviorGoal::Describe => {
                         io.ack(&query, goal.goal_id, None).await;
                         let recent: Vec<Detections> = frames.iter().cloned().collect();
-                        let started = std::time::Instant::now();
-                        let text = describe(&recent, pose.unwrap_or_default());
-                        fleet_net::timing::record(
+                        let text = fleet_net::timing::timed(
                             fleet_net::timing::Stage::Generation,
                             "scene description",
-                            started.elapsed(),
+                            || describe(&recent, pose.unwrap_or_default()),
                         );
                         io.result(goal.goal_id, ActionOutcome::Succeeded, text).await;
                     }

@@ -448,14 +448,9 @@ impl Drive {
     }
 
     fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
-        let started = Instant::now();
-        let planned = self.plan_path(input, pose);
-        fleet_net::timing::record(
-            fleet_net::timing::Stage::Planning,
-            "path",
-            started.elapsed(),
-        );
-        planned
+        fleet_net::timing::timed(fleet_net::timing::Stage::Planning, "path", || {
+            self.plan_path(input, pose)
+        })
     }
 
     fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
