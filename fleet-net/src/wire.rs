@@ -8,6 +8,7 @@ use schemas::{DecodeError, EncodeError, Message, decode, encode};
 use zenoh::Session;
 use zenoh::bytes::ZBytes;
 use zenoh::query::Query;
+use zenoh::sample::Locality;
 
 #[derive(Debug, thiserror::Error)]
 pub enum WireError {
@@ -106,13 +107,49 @@ pub async fn subscribe(
         .map_err(zenoh_err(key))
 }
 
+/// Subscribes to `key` for publications of this session only: what a process says to
+/// itself, which nothing outside it can see or forge (the subscription is never declared
+/// on the network).
+pub async fn subscribe_local(
+    session: &Session,
+    key: &str,
+) -> Result<
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    WireError,
+> {
+    session
+        .declare_subscriber(key)
+        .allowed_origin(Locality::SessionLocal)
+        .await
+        .map_err(zenoh_err(key))
+}
+
 /// Publishes `msg` on `key`.
 pub async fn put<M: Message>(session: &Session, key: &str, msg: &M) -> Result<(), WireError> {
+    put_to(session, key, msg, Locality::Any).await
+}
+
+/// Publishes `msg` on `key` to this session's own subscribers only: it never leaves the
+/// process.
+pub async fn put_local<M: Message>(session: &Session, key: &str, msg: &M) -> Result<(), WireError> {
+    put_to(session, key, msg, Locality::SessionLocal).await
+}
+
+async fn put_to<M: Message>(
+    session: &Session,
+    key: &str,
+    msg: &M,
+    destination: Locality,
+) -> Result<(), WireError> {
     let bytes = encode(msg)?;
-    session.put(key, bytes).await.map_err(|e| WireError::Zenoh {
-        key: key.to_string(),
-        message: e.to_string(),
-    })
+    session
+        .put(key, bytes)
+        .allowed_destination(destination)
+        .await
+        .map_err(|e| WireError::Zenoh {
+            key: key.to_string(),
+            message: e.to_string(),
+        })
 }
 
 /// Decodes a received payload as `M`.
@@ -195,7 +232,28 @@ pub async fn get<Q: Message, R: Message>(
     request: &Q,
     timeout: Duration,
 ) -> Result<R, WireError> {
-    let mut all = get_all::<Q, R>(session, key, request, timeout, true).await?;
+    first(session, key, request, timeout, Locality::Any).await
+}
+
+/// Sends `request` to a queryable of this session only (a server in the same process) and
+/// returns its answer: the request never leaves the process, so no link can delay it.
+pub async fn get_local<Q: Message, R: Message>(
+    session: &Session,
+    key: &str,
+    request: &Q,
+    timeout: Duration,
+) -> Result<R, WireError> {
+    first(session, key, request, timeout, Locality::SessionLocal).await
+}
+
+async fn first<Q: Message, R: Message>(
+    session: &Session,
+    key: &str,
+    request: &Q,
+    timeout: Duration,
+    destination: Locality,
+) -> Result<R, WireError> {
+    let mut all = ask::<Q, R>(session, key, request, timeout, true, destination).await?;
     match all.pop() {
         Some((_, reply)) => reply,
         None => Err(WireError::NoReply {
@@ -216,6 +274,17 @@ pub async fn get_all<Q: Message, R: Message>(
     timeout: Duration,
     first_only: bool,
 ) -> Result<Vec<Answer<R>>, WireError> {
+    ask(session, key, request, timeout, first_only, Locality::Any).await
+}
+
+async fn ask<Q: Message, R: Message>(
+    session: &Session,
+    key: &str,
+    request: &Q,
+    timeout: Duration,
+    first_only: bool,
+    destination: Locality,
+) -> Result<Vec<Answer<R>>, WireError> {
     let zenoh_err = |e: zenoh::Error| WireError::Zenoh {
         key: key.to_string(),
         message: e.to_string(),
@@ -226,6 +295,7 @@ pub async fn get_all<Q: Message, R: Message>(
         .get(key)
         .payload(encode(request)?)
         .consolidation(zenoh::query::ConsolidationMode::None)
+        .allowed_destination(destination)
         .timeout(timeout)
         .await
         .map_err(zenoh_err)?;

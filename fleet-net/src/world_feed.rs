@@ -2,14 +2,19 @@
 //! feed applied in revision order, and resynchronisation whenever changes may have been
 //! missed: a gap in revisions, or the world model coming back into view (a cut link
 //! restored, a restarted hub), when anything may have changed meanwhile.
+//!
+//! [`SharedWorld`] is the form a service uses: a task of its own ([`WorldKeeper`]) does all of
+//! that, and readers take the newest copy without waiting. A snapshot can take seconds over a
+//! slow radio link; nothing that drives the robot may wait on it.
 
 use std::sync::Arc;
 use std::time::Duration;
 
-use crate::WireError;
 use crate::wire::{self, Counters};
+use crate::{Shutdown, WireError};
 use schemas::keys::Keys;
 use schemas::world::{WorldChange, WorldQuery, WorldSnapshot};
+use tokio::sync::watch;
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
@@ -20,47 +25,31 @@ use crate::mirror::{Applied, WorldMirror};
 /// How often a mirror without a snapshot asks for one.
 const RETRY_EVERY: Duration = Duration::from_secs(2);
 
-/// Replaces the mirror's contents with a fresh snapshot; on failure the mirror is kept and
-/// `false` returned.
-pub async fn fetch(session: &Session, keys: &Keys, mirror: &mut WorldMirror) -> bool {
+/// How long a snapshot may take to come. Over a lossy radio link with a few hundred ms of
+/// delay a snapshot of the field takes seconds; a shorter wait would never see one.
+pub const SNAPSHOT_TIMEOUT: Duration = Duration::from_secs(6);
+
+/// A fresh snapshot of the world model, or `None` (logged) if none came in time.
+async fn fetch(session: &Session, keys: &Keys) -> Option<WorldSnapshot> {
     match wire::get::<WorldQuery, WorldSnapshot>(
         session,
         &keys.world_query(),
         &WorldQuery::All,
-        Duration::from_secs(1),
+        SNAPSHOT_TIMEOUT,
     )
     .await
     {
-        Ok(snapshot) => {
-            mirror.apply_snapshot(snapshot);
-            true
-        }
+        Ok(snapshot) => Some(snapshot),
         Err(e) => {
             tracing::debug!("world snapshot: {e}");
-            false
+            None
         }
-    }
-}
-
-/// Applies one change; a gap in revisions fetches a new snapshot (`false` if that failed).
-async fn apply(
-    session: &Session,
-    keys: &Keys,
-    mirror: &mut WorldMirror,
-    change: WorldChange,
-) -> bool {
-    match mirror.apply(change) {
-        Applied::Gap { have, got } => {
-            tracing::debug!("world feed gap ({have} → {got}); resynchronising");
-            fetch(session, keys, mirror).await
-        }
-        Applied::Applied | Applied::Stale | Applied::Buffered => true,
     }
 }
 
 /// What the feed has for its mirror.
 #[derive(Debug)]
-pub enum FeedEvent {
+enum FeedEvent {
     Change(Box<WorldChange>),
     /// The world model came into view: whatever changed while it was out of view is only in
     /// a new snapshot.
@@ -71,7 +60,7 @@ pub enum FeedEvent {
 
 /// The change feed and the world model's liveliness, for one mirror. Its `next` is safe to
 /// use in `tokio::select!` (every branch it waits on is cancel-safe).
-pub struct WorldFeed {
+struct WorldFeed {
     session: Session,
     keys: Keys,
     counters: Arc<Counters>,
@@ -127,19 +116,125 @@ impl WorldFeed {
         }
     }
 
-    /// Brings `mirror` up to date with `event`.
-    pub async fn handle(&mut self, event: FeedEvent, mirror: &mut WorldMirror) {
-        let ok = match event {
-            FeedEvent::Change(change) => apply(&self.session, &self.keys, mirror, *change).await,
+    /// A change already waiting, if any (so that a burst is applied at once).
+    fn waiting_change(&self) -> Option<WorldChange> {
+        loop {
+            let sample = self.changes.try_recv().ok()??;
+            if let Some(change) = wire::decode_sample::<WorldChange>(&sample, &self.counters) {
+                return Some(change);
+            }
+        }
+    }
+
+    /// Brings the world in `world` up to date with `event`, and with every change already
+    /// waiting behind it. Readers see the result in one step; a snapshot is fetched with
+    /// nothing locked, so readers keep the copy they have meanwhile.
+    async fn update(&mut self, event: FeedEvent, world: &watch::Sender<Arc<WorldMirror>>) {
+        let resync = match event {
+            FeedEvent::Change(change) => {
+                let mut gap = false;
+                world.send_if_modified(|mirror| {
+                    let mirror = Arc::make_mut(mirror);
+                    let mut changed = false;
+                    let mut next = Some(*change);
+                    while let Some(change) = next.take() {
+                        match mirror.apply(change) {
+                            Applied::Applied => changed = true,
+                            Applied::Gap { have, got } => {
+                                tracing::debug!("world feed gap ({have} → {got}); resynchronising");
+                                gap = true;
+                                break;
+                            }
+                            Applied::Stale | Applied::Buffered => {}
+                        }
+                        next = self.waiting_change();
+                    }
+                    changed
+                });
+                gap
+            }
             FeedEvent::Rejoined => {
                 tracing::debug!("the world model is in view again; resynchronising");
-                fetch(&self.session, &self.keys, mirror).await
+                true
             }
-            FeedEvent::Retry if self.stale || !mirror.is_ready() => {
-                fetch(&self.session, &self.keys, mirror).await
-            }
-            FeedEvent::Retry => true,
+            FeedEvent::Retry => self.stale || !world.borrow().is_ready(),
         };
-        self.stale = !ok;
+        if resync {
+            let snapshot = fetch(&self.session, &self.keys).await;
+            self.stale = snapshot.is_none();
+            if let Some(snapshot) = snapshot {
+                world.send_modify(|mirror| Arc::make_mut(mirror).apply_snapshot(snapshot));
+            }
+        }
+    }
+}
+
+/// The newest copy of the world model a [`WorldKeeper`] holds. Cloning is cheap; every clone
+/// sees the same copy.
+#[derive(Debug, Clone)]
+pub struct SharedWorld {
+    world: watch::Receiver<Arc<WorldMirror>>,
+}
+
+impl SharedWorld {
+    /// Declares the change feed on `session` and returns the copy with the keeper that keeps
+    /// it: run [`WorldKeeper::run`] (on a tracked task); it stops with `shutdown`.
+    pub async fn declare(
+        session: &Session,
+        keys: &Keys,
+        counters: Arc<Counters>,
+        shutdown: Shutdown,
+    ) -> Result<(SharedWorld, WorldKeeper), WireError> {
+        let feed = WorldFeed::declare(session, keys, counters).await?;
+        let (tx, rx) = watch::channel(Arc::new(WorldMirror::default()));
+        Ok((
+            SharedWorld { world: rx },
+            WorldKeeper {
+                feed,
+                world: tx,
+                shutdown,
+            },
+        ))
+    }
+
+    /// A copy that never changes, for tests and offline tools.
+    pub fn fixed(mirror: WorldMirror) -> SharedWorld {
+        let (_, rx) = watch::channel(Arc::new(mirror));
+        SharedWorld { world: rx }
+    }
+
+    /// The newest copy, at once: it never waits on the network.
+    pub fn current(&self) -> Arc<WorldMirror> {
+        self.world.borrow().clone()
+    }
+
+    /// Waits until the copy has changed since this reader last looked; `false` once nobody
+    /// keeps it any more.
+    pub async fn changed(&mut self) -> bool {
+        self.world.changed().await.is_ok()
+    }
+}
+
+/// The task keeping a [`SharedWorld`]: the only one that waits for the world model.
+pub struct WorldKeeper {
+    feed: WorldFeed,
+    world: watch::Sender<Arc<WorldMirror>>,
+    shutdown: Shutdown,
+}
+
+impl WorldKeeper {
+    /// Keeps the copy until `shutdown` fires or the session closes.
+    pub async fn run(mut self) {
+        loop {
+            let event = tokio::select! {
+                _ = self.shutdown.wait() => break,
+                event = self.feed.next() => event,
+            };
+            let Some(event) = event else { break };
+            tokio::select! {
+                _ = self.shutdown.wait() => break,
+                () = self.feed.update(event, &self.world) => {}
+            }
+        }
     }
 }

@@ -67,7 +67,7 @@ fn goal(o: &WorldObject) -> Arg {
 fn board(lib: &Library, objects: Vec<WorldObject>) -> Board {
     let mut board = Board::new(0.5, Conditions::new(&lib.conditions).expect("compiles"));
     board.pose = Some(Pose2::new(2.0, -2.3, 0.0));
-    board.world.apply_snapshot(WorldSnapshot {
+    std::sync::Arc::make_mut(&mut board.world).apply_snapshot(WorldSnapshot {
         revision: 1,
         objects,
     });

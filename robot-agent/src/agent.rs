@@ -21,7 +21,7 @@ use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, Mis
 
 use crate::behaviors::description;
 use crate::behaviors::manipulation::{self, ManipConfig, SharedPayload};
-use crate::behaviors::navigation::{self, NavConfig, SharedPath, send_drive};
+use crate::behaviors::navigation::{self, NavConfig, NavShared, SharedPath, send_drive};
 use crate::board::{Board, GoalState, Request};
 use crate::conditions::{ConditionError, Conditions};
 use crate::covert::{CovertError, CovertWeights};
@@ -30,7 +30,7 @@ use crate::estimation::{EstimationError, PushEstimator};
 use crate::executor::Executor;
 use crate::localise::Localiser;
 use crate::perception::{self, SharedLocaliser};
-use fleet_net::world_feed::WorldFeed;
+use fleet_net::world_feed::SharedWorld;
 
 #[derive(Debug, Clone)]
 pub struct AgentConfig {
@@ -138,13 +138,18 @@ async fn send_requests(
             Request::Send(goal) => {
                 let server = goal.goal.server();
                 let key = keys.behavior_goal(&robot, server);
-                let answer = wire::get::<_, GoalAck>(&session, &key, &goal, SERVER_TIMEOUT)
+                let answer = wire::get_local::<_, GoalAck>(&session, &key, &goal, SERVER_TIMEOUT)
                     .await
-                    .map_err(|e| match e {
-                        WireError::NoReply { .. } => {
-                            format!("my {} behavior is not running on this robot", server.name())
+                    .map_err(|e| {
+                        // The operator hears the mission fail in words; the log keeps the call.
+                        tracing::warn!(goal = %goal.goal_id, server = server.name(), "behavior call failed: {e}");
+                        match e {
+                            WireError::NoReply { .. } => format!(
+                                "my {} behavior is not running on this robot",
+                                server.name()
+                            ),
+                            other => other.to_string(),
                         }
-                        other => other.to_string(),
                     });
                 if acks.send((goal.goal_id, answer)).is_err() {
                     return;
@@ -152,11 +157,15 @@ async fn send_requests(
             }
             Request::Cancel { server, goal_id } => {
                 let key = keys.behavior_cancel(&robot, server);
-                if let Err(e) =
-                    wire::get::<_, GoalAck>(&session, &key, &CancelGoal { goal_id }, SERVER_TIMEOUT)
-                        .await
+                if let Err(e) = wire::get_local::<_, GoalAck>(
+                    &session,
+                    &key,
+                    &CancelGoal { goal_id },
+                    SERVER_TIMEOUT,
+                )
+                .await
                 {
-                    tracing::warn!(%goal_id, "cancel: {e}");
+                    tracing::warn!(%goal_id, server = server.name(), "behavior call failed (cancel): {e}");
                 }
             }
         }
@@ -189,11 +198,20 @@ pub async fn run(
     let localiser: SharedLocaliser = Arc::new(Mutex::new(Localiser::new()));
     let payload: SharedPayload = Arc::default();
     let mut behaviors = tokio::task::JoinSet::new();
+    // One copy of the world model for the whole robot, kept by a task of its own: nothing
+    // that drives the robot waits for a snapshot over the uplink.
+    let (world, keeper) =
+        SharedWorld::declare(&session, &keys, counters.clone(), servers.clone()).await?;
+    behaviors.spawn(async move {
+        keeper.run().await;
+        Ok(())
+    });
     behaviors.spawn(perception::run(
         session.clone(),
         keys.clone(),
         name.clone(),
         localiser.clone(),
+        world.clone(),
         counters.clone(),
         servers.clone(),
     ));
@@ -206,9 +224,12 @@ pub async fn run(
             tick: config.tick,
             covert: config.covert.clone(),
         },
-        path.clone(),
-        localiser.clone(),
-        payload.clone(),
+        NavShared {
+            path: path.clone(),
+            localiser: localiser.clone(),
+            payload: payload.clone(),
+            world: world.clone(),
+        },
         counters.clone(),
         servers.clone(),
     ));
@@ -225,6 +246,7 @@ pub async fn run(
                 estimator: config.estimator.clone(),
             },
             payload.clone(),
+            world.clone(),
             counters.clone(),
             servers.clone(),
         ));
@@ -256,11 +278,10 @@ pub async fn run(
         .map_err(wire::zenoh_err(&cmd_key))?;
     let odom_key = keys.robot_pose(&name);
     let odometry = wire::subscribe(&session, &odom_key).await?;
-    let mut feed = WorldFeed::declare(&session, &keys, counters.clone()).await?;
     let result_key = keys.behavior_result_all(&name);
-    let results = wire::subscribe(&session, &result_key).await?;
+    let results = wire::subscribe_local(&session, &result_key).await?;
     let feedback_key = keys.behavior_feedback_all(&name);
-    let feedback = wire::subscribe(&session, &feedback_key).await?;
+    let feedback = wire::subscribe_local(&session, &feedback_key).await?;
 
     let mut twist = Twist2::default();
     let mut seen = SeenCommands::new();
@@ -286,6 +307,7 @@ pub async fn run(
                     (AckOutcome::Duplicate, vec![])
                 } else {
                     board.now = Instant::now();
+                    board.world = world.current();
                     let stop = matches!(cmd.body, CommandBody::Stop);
                     let result = executor.command(&mut board, &domain, cmd.command_id, cmd.body);
                     flush(&mut board);
@@ -311,10 +333,6 @@ pub async fn run(
                     board.battery = odom.battery;
                     twist = odom.twist;
                 }
-            }
-            event = feed.next() => {
-                let Some(event) = event else { break };
-                feed.handle(event, &mut board.world).await;
             }
             sample = results.recv_async() => {
                 let Ok(sample) = sample else { break };
@@ -343,6 +361,7 @@ pub async fn run(
             }
             _ = tick.tick() => {
                 if !executor.is_running() { continue }
+                board.world = world.current();
                 board.begin_tick(Instant::now());
                 let events = executor.tick(&mut board, &domain);
                 flush(&mut board);
@@ -360,7 +379,7 @@ pub async fn run(
                     mission: executor.last,
                     path: path.lock().map(|p| p.clone()).unwrap_or_default(),
                     unix_ms: fleet_net::unix_ms(),
-                    world_revision: board.world.revision(),
+                    world_revision: world.current().revision(),
                 };
                 if let Err(e) = wire::put(&session, &keys.robot_state(&name), &state).await {
                     tracing::debug!("state: {e}");

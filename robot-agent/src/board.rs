@@ -3,6 +3,7 @@
 //! the Lua conditions evaluated against it.
 
 use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
 use std::time::Instant;
 
 use schemas::behavior::{ActionGoal, ActionOutcome, NavMode, Server};
@@ -45,7 +46,8 @@ pub struct Board {
     pub pose: Option<Pose2>,
     pub speed: f64,
     pub battery: f32,
-    pub world: WorldMirror,
+    /// The newest copy of the world model when the tick began (never waited for).
+    pub world: Arc<WorldMirror>,
     pub mode: NavMode,
     /// The robot's footprint radius, m.
     pub radius: f64,
@@ -66,7 +68,7 @@ impl Board {
             pose: None,
             speed: 0.0,
             battery: 1.0,
-            world: WorldMirror::default(),
+            world: Arc::default(),
             mode: NavMode::Normal,
             radius,
             outbox: Vec::new(),

@@ -417,7 +417,7 @@ mod tests {
         let lib = Library::shipped().expect("loads");
         let mut board = Board::new(0.45, Conditions::new(&lib.conditions).expect("compiles"));
         board.pose = Some(Pose2::default());
-        board.world.apply_snapshot(schemas::world::WorldSnapshot {
+        std::sync::Arc::make_mut(&mut board.world).apply_snapshot(schemas::world::WorldSnapshot {
             revision: 0,
             objects: vec![],
         });

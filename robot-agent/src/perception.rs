@@ -14,8 +14,7 @@ use schemas::world::WorldObject;
 use zenoh::Session;
 
 use crate::localise::Localiser;
-use fleet_net::mirror::WorldMirror;
-use fleet_net::world_feed::WorldFeed;
+use fleet_net::world_feed::SharedWorld;
 
 /// The localiser, shared with the navigation server (which plans around the robot's own map).
 pub type SharedLocaliser = Arc<Mutex<Localiser>>;
@@ -31,6 +30,7 @@ pub async fn run(
     keys: Keys,
     robot: String,
     localiser: SharedLocaliser,
+    world: SharedWorld,
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
@@ -38,8 +38,6 @@ pub async fn run(
     let scans = wire::subscribe(&session, &keys.sim_scan(&robot)).await?;
     let camera = wire::subscribe(&session, &keys.sim_camera(&robot)).await?;
     let people = wire::subscribe(&session, &keys.sim_people(&robot)).await?;
-    let mut feed = WorldFeed::declare(&session, &keys, counters.clone()).await?;
-    let mut world = WorldMirror::default();
     // Scan matching runs on a thread of its own, on the newest scan, so the pose keeps
     // flowing at the odometry's rate however long a match takes.
     let (scan_tx, scan_rx) = std::sync::mpsc::channel::<(LaserScan, Arc<Vec<WorldObject>>)>();
@@ -77,6 +75,7 @@ pub async fn run(
             sample = scans.recv_async() => {
                 let Ok(sample) = sample else { break };
                 let Some(scan) = wire::decode_sample::<LaserScan>(&sample, &counters) else { continue };
+                let world = world.current();
                 if known.0 != world.revision() {
                     known = (world.revision(), Arc::new(world.objects()));
                 }
@@ -111,10 +110,6 @@ pub async fn run(
                 if let Err(e) = wire::put(&session, &lidar_key, &sweep).await {
                     tracing::warn!("lidar: {e}");
                 }
-            }
-            event = feed.next() => {
-                let Some(event) = event else { break };
-                feed.handle(event, &mut world).await;
             }
         }
     }

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use fleet_net::mirror::WorldMirror;
 use fleet_net::wire::{self, Counters};
-use fleet_net::world_feed::WorldFeed;
+use fleet_net::world_feed::SharedWorld;
 use fleet_net::{Shutdown, WireError};
 use schemas::keys::Keys;
 use schemas::mission::RobotState;
@@ -411,7 +411,12 @@ pub async fn feed(
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
     let counters = Arc::new(Counters::default());
-    let mut world = WorldFeed::declare(&session, &keys, counters.clone()).await?;
+    // The world's copy is kept by a task of its own, so a slow snapshot never holds up the
+    // robots' states and the conversation.
+    let keeper_stop = shutdown.child();
+    let (world, keeper) =
+        SharedWorld::declare(&session, &keys, counters.clone(), keeper_stop.clone()).await?;
+    let keeper = tokio::spawn(keeper.run());
     let states = wire::subscribe(&session, &keys.robot_state_all()).await?;
     let trees = wire::subscribe(&session, &keys.robot_tree_all()).await?;
     let cameras = wire::subscribe(&session, &keys.detections_all()).await?;
@@ -424,7 +429,6 @@ pub async fn feed(
         .history(true)
         .await
         .map_err(wire::zenoh_err(&alive_key))?;
-    let mut mirror = WorldMirror::default();
     let mut sent_revision = 0;
     let mut mirror_revision = None;
     let mut world_tick = tokio::time::interval(WORLD_EVERY);
@@ -432,11 +436,8 @@ pub async fn feed(
     loop {
         tokio::select! {
             _ = shutdown.wait() => break,
-            event = world.next() => {
-                let Some(event) = event else { break };
-                world.handle(event, &mut mirror).await;
-            }
             _ = world_tick.tick() => {
+                let mirror = world.current();
                 // A new snapshot may have replaced the mirror with older revisions: resend all.
                 if mirror.revision() < mirror_revision {
                     sent_revision = 0;
@@ -493,6 +494,10 @@ pub async fn feed(
                 }
             }
         }
+    }
+    keeper_stop.trigger();
+    if keeper.await.is_err() {
+        tracing::error!("the console's world copy stopped abnormally");
     }
     Ok(())
 }

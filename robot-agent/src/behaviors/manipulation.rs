@@ -25,7 +25,7 @@ use super::server::{Incoming, ServerIo};
 use crate::dropoff::extent;
 use crate::estimation::PushEstimator;
 use fleet_net::mirror::WorldMirror;
-use fleet_net::world_feed::WorldFeed;
+use fleet_net::world_feed::SharedWorld;
 
 /// The world-model id of the object in the gripper, shared with navigation.
 pub type SharedPayload = Arc<Mutex<Option<Uuid>>>;
@@ -53,6 +53,7 @@ pub async fn run(
     session: Session,
     config: ManipConfig,
     payload: SharedPayload,
+    world: SharedWorld,
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
@@ -67,8 +68,6 @@ pub async fn run(
     .await?;
     let pose_key = keys.robot_pose(robot);
     let poses = wire::subscribe(&session, &pose_key).await?;
-    let mut feed = WorldFeed::declare(&session, keys, counters.clone()).await?;
-    let mut world = WorldMirror::default();
     let mut pose = None;
     loop {
         tokio::select! {
@@ -82,6 +81,7 @@ pub async fn run(
                             continue;
                         }
                         io.ack(&query, g.goal_id, None).await;
+                        let world = world.current();
                         let known = Known { world: &world, pose };
                         let (outcome, text) = act(&session, &config, &payload, &known, &g.goal).await;
                         io.result(g.goal_id, outcome, text).await;
@@ -95,10 +95,6 @@ pub async fn run(
                 if let Some(odom) = wire::decode_sample::<Odometry>(&sample, &counters) {
                     pose = Some(odom.pose);
                 }
-            }
-            event = feed.next() => {
-                let Some(event) = event else { break };
-                feed.handle(event, &mut world).await;
             }
         }
     }

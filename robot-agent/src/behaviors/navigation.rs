@@ -21,8 +21,7 @@ use crate::covert::CovertWeights;
 use crate::grid::RESOLUTION;
 use crate::lattice::Lattice;
 use crate::perception::{self, SharedLocaliser};
-use fleet_net::mirror::WorldMirror;
-use fleet_net::world_feed::WorldFeed;
+use fleet_net::world_feed::SharedWorld;
 
 /// The path being followed, shared with the agent for the robot's state.
 pub type SharedPath = Arc<Mutex<Vec<Vec2>>>;
@@ -44,25 +43,39 @@ const OWN_MAP_RADIUS: f64 = 25.0;
 /// The tightest turn the global planner plans, 1/m (paper §3.3.3).
 pub const MAX_CURVATURE: f64 = 0.4;
 
+/// What the navigation server shares with the rest of the agent.
+pub struct NavShared {
+    /// The path it follows, for the robot's state.
+    pub path: SharedPath,
+    /// The perception node's localiser, whose occupancy grid it plans around.
+    pub localiser: SharedLocaliser,
+    /// What the gripper holds, which is no obstacle.
+    pub payload: SharedPayload,
+    /// The robot's copy of the world model.
+    pub world: SharedWorld,
+}
+
 pub async fn run(
     session: Session,
     config: NavConfig,
-    path: SharedPath,
-    localiser: SharedLocaliser,
-    payload: SharedPayload,
+    shared: NavShared,
     counters: Arc<Counters>,
     shutdown: Shutdown,
 ) -> Result<(), WireError> {
+    let NavShared {
+        path,
+        localiser,
+        payload,
+        world,
+    } = shared;
     let keys = &config.keys;
     let robot = config.robot.as_str();
     let io = ServerIo::declare(&session, keys, robot, Server::Navigation, counters.clone()).await?;
     let odom_key = keys.robot_pose(robot);
     let odometry = wire::subscribe(&session, &odom_key).await?;
-    let mut feed = WorldFeed::declare(&session, keys, counters.clone()).await?;
     // Built once: the motion primitives for 0.2 m cells and curvature at most 0.4 1/m.
     let lattice = Arc::new(Lattice::new(RESOLUTION, MAX_CURVATURE));
     let covert = config.covert.clone();
-    let mut world = WorldMirror::default();
     let (mut pose, mut twist) = (None, Twist2::default());
     let mut active: Option<(Uuid, Drive)> = None;
     let mut last_feedback = Instant::now();
@@ -109,15 +122,12 @@ pub async fn run(
                     twist = odom.twist;
                 }
             }
-            event = feed.next() => {
-                let Some(event) = event else { break };
-                feed.handle(event, &mut world).await;
-            }
             _ = tick.tick() => {
                 let Some((id, drive)) = active.as_mut() else { continue };
                 let occupied = pose.map(|p: schemas::common::Pose2| perception::lock(&localiser).map.occupied_near(p.position(), OWN_MAP_RADIUS)).unwrap_or_default();
                 // What the gripper carries moves with the robot: it is no obstacle.
                 let held = *payload.lock().unwrap_or_else(|p| p.into_inner());
+                let world = world.current();
                 let input = NavInput { now: Instant::now(), pose, twist, world: &world, limits: config.limits, lattice: &lattice, occupied: &occupied, covert: &covert, held };
                 let step = drive.step(&input);
                 set_path(drive.path());

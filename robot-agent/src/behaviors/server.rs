@@ -3,6 +3,11 @@
 //!
 //! A server runs one goal at a time. A new goal preempts the running one, which ends
 //! `Canceled`; cancelling an unknown or finished goal is acknowledged and changes nothing.
+//!
+//! The protocol stays inside the agent's process: the queryables take requests of the
+//! agent's own session only and the feedback and results go to its own subscribers, so
+//! nothing of it is declared on the network. No link, however slow, lies between the
+//! executor and its servers, and nobody outside the robot can send them goals.
 
 use std::sync::Arc;
 
@@ -16,6 +21,7 @@ use uuid::Uuid;
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::query::{Query, Queryable};
+use zenoh::sample::Locality;
 
 /// What arrived at a server.
 pub enum Incoming {
@@ -44,11 +50,13 @@ impl ServerIo {
         let goal_key = keys.behavior_goal(robot, server);
         let goals = session
             .declare_queryable(&goal_key)
+            .allowed_origin(Locality::SessionLocal)
             .await
             .map_err(wire::zenoh_err(&goal_key))?;
         let cancel_key = keys.behavior_cancel(robot, server);
         let cancels = session
             .declare_queryable(&cancel_key)
+            .allowed_origin(Locality::SessionLocal)
             .await
             .map_err(wire::zenoh_err(&cancel_key))?;
         Ok(Self {
@@ -95,7 +103,7 @@ impl ServerIo {
             remaining,
             text,
         };
-        if let Err(e) = wire::put(&self.session, &self.feedback_key, &fb).await {
+        if let Err(e) = wire::put_local(&self.session, &self.feedback_key, &fb).await {
             tracing::debug!(server = self.server.name(), "feedback: {e}");
         }
     }
@@ -106,7 +114,7 @@ impl ServerIo {
             outcome,
             text,
         };
-        if let Err(e) = wire::put(&self.session, &self.result_key, &result).await {
+        if let Err(e) = wire::put_local(&self.session, &self.result_key, &result).await {
             tracing::error!(server = self.server.name(), "result lost: {e}");
         }
     }
