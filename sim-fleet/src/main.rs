@@ -47,6 +47,23 @@ enum Command {
         #[arg(long, default_value = "robot-agent/data/covert-demos.json")]
         output: PathBuf,
     },
+    /// Prints the ground truth of the simulator running on `--fleet` (robots, objects and
+    /// people where they really are) as one JSON line: for tests and evaluation only.
+    Truth,
+}
+
+/// Asks the running simulator for its ground truth and prints it.
+async fn truth(net: &NetArgs) -> anyhow::Result<()> {
+    let session = fleet_net::open(net.to_config(Mode::Client)?).await?;
+    let truth: schemas::sim::GroundTruth = fleet_net::wire::get(
+        &session,
+        &net.keys().sim_truth(),
+        &schemas::sim::TruthQuery,
+        std::time::Duration::from_secs(5),
+    )
+    .await?;
+    println!("{}", serde_json::to_string(&truth)?);
+    Ok(())
 }
 
 fn demonstrate(scenario: &std::path::Path, output: &std::path::Path) -> anyhow::Result<()> {
@@ -81,6 +98,7 @@ async fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match &cli.command {
         Some(Command::Demonstrate { scenario, output }) => return demonstrate(scenario, output),
+        Some(Command::Truth) => return truth(&cli.net).await,
         Some(Command::PushData {
             count,
             seed,

@@ -58,3 +58,66 @@ fn every_shipped_scenario_loads() {
         "one-cone, two-cones, three-cones and field at least"
     );
 }
+
+#[test]
+fn truth_prints_where_everything_really_is() {
+    // A free loopback port for the simulator to route on.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let fleet = format!("truth-{}", std::process::id());
+    let scenario =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/one-cone.toml");
+    let mut simulator = sim()
+        .args(["--fleet", &fleet, "--mode", "router", "--listen", &endpoint])
+        .arg("--no-multicast-scouting")
+        .arg("--scenario")
+        .arg(&scenario)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("starts");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    let truth = loop {
+        let out = sim()
+            .args(["truth", "--fleet", &fleet, "--connect", &endpoint])
+            .arg("--no-multicast-scouting")
+            .output()
+            .expect("runs");
+        if out.status.success() {
+            break serde_json::from_slice::<serde_json::Value>(&out.stdout).expect("JSON");
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no truth: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    };
+    let _ = simulator.kill();
+    let _ = simulator.wait();
+    let robots = truth["robots"].as_array().expect("robots");
+    assert_eq!(robots[0]["name"], "husky", "{truth}");
+    assert!(robots[0]["pose"]["x"].is_number(), "{truth}");
+    assert!(
+        truth["objects"].as_array().is_some_and(|o| !o.is_empty()),
+        "{truth}"
+    );
+}
+
+#[test]
+fn truth_without_a_simulator_fails_clearly() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port();
+    let out = sim()
+        .args(["truth", "--connect", &format!("tcp/127.0.0.1:{port}")])
+        .arg("--no-multicast-scouting")
+        .output()
+        .expect("runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is the hub or router running"), "{err}");
+}

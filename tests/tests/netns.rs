@@ -1,7 +1,9 @@
 //! The fleet across real network hosts (issue 9): the router, the hub and a robot each in
-//! their own Linux network namespace, joined by a bridge, with a real `zenohd`. The robot's
-//! host runs its agent and its simulated hardware (the simulator) on its own loopback, as a
-//! robot carries its sensors; its one cable to the router can be cut.
+//! their own Linux network namespace, joined by a bridge, with a real `zenohd`. The robot is
+//! deployed as a field robot is: its own `zenohd` router on its loopback, with the fleet's
+//! router as its uplink; its agent and its simulated hardware (the simulator) are clients of
+//! that router, as a robot carries its sensors. Its one cable to the fleet can be cut or run
+//! through a lossy, slow link; what the robot's parts say to each other never crosses it.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -49,14 +51,16 @@ struct Field {
     db: std::path::PathBuf,
     /// Whether the router authenticates; operators' tools then log in as `alice`.
     auth: bool,
+    /// With an impaired cable: the file whose number is the cable's loss from then on.
+    loss_file: Option<std::path::PathBuf>,
     lab: Lab,
 }
 
 /// Where the hub's console listens on the hub's host, in an authenticated field.
 const CONSOLE: &str = "127.0.0.1:8080";
 
-/// The robot's own bus: the simulator listens on the robot's loopback; the agent reaches
-/// it there and the fleet through the router.
+/// The robot's own router, on the robot's loopback: its agent and its hardware are its
+/// clients, and it is the robot's one link to the fleet.
 const BUS: &str = "tcp/127.0.0.1:7500";
 
 fn hub_command(
@@ -75,20 +79,12 @@ fn hub_command(
     Ok(cmd)
 }
 
-fn agent_command(host: &Host, fleet: &str, router: &str) -> anyhow::Result<Command> {
-    agent_command_with(host, fleet, router, &lease())
-}
-
-fn agent_command_with(
-    host: &Host,
-    fleet: &str,
-    router: &str,
-    lease: &[String],
-) -> anyhow::Result<Command> {
+/// The robot's agent, a client of the robot's own router.
+fn agent_command(host: &Host, fleet: &str) -> anyhow::Result<Command> {
     let mut cmd = Lab::command(&host.ns, &bin("robot-agent")?);
-    cmd.args(net_flags(fleet, Some(router)))
-        .args(["--mode", "peer", "--connect", BUS])
-        .args(lease)
+    cmd.args(net_flags(fleet, Some(BUS)))
+        .args(["--mode", "client"])
+        .args(lease())
         .args(["--name", "husky", "--platform", "husky"]);
     Ok(cmd)
 }
@@ -97,6 +93,9 @@ impl Drop for Field {
     fn drop(&mut self) {
         self.procs.clear();
         let _ = std::fs::remove_file(&self.db);
+        if let Some(file) = &self.loss_file {
+            let _ = std::fs::remove_file(file);
+        }
         for suffix in ["users", "json5", "bus-users"] {
             let _ =
                 std::fs::remove_file(std::env::temp_dir().join(format!("{}.{suffix}", self.fleet)));
@@ -130,7 +129,7 @@ fn login(auth: bool, user: &str) -> Vec<String> {
     ]
 }
 
-/// On the robot's own bus the agent and its hardware check each other's logins too: a
+/// The robot's router checks the logins of the agent and the hardware on its bus: a
 /// dictionary of the two.
 fn bus_login(auth: bool, fleet: &str) -> anyhow::Result<Vec<String>> {
     if !auth {
@@ -174,14 +173,21 @@ impl Field {
         let mut lab = Lab::new(tag)?;
         let hub_host = lab.host("hub")?;
         let mut procs = Vec::new();
-        let (robot_host, lease) = match cable {
+        let fleet = unique_fleet(tag);
+        let mut loss_file = None;
+        let (robot_host, cable_lease) = match cable {
             Cable::Plain => (lab.host("robot")?, lease()),
             Cable::Impaired { loss, delay_ms } => {
                 let (host, link) = lab.host_behind_link("robot")?;
                 let (a, b) = lab.link_ends(&host);
+                let file = std::env::temp_dir().join(format!("{fleet}.loss"));
                 let mut cmd = Lab::command(&link, &bin("impair")?);
                 cmd.args(["--a", &a, "--b", &b, "--loss", &loss.to_string()])
-                    .args(["--delay-ms", &delay_ms.to_string()]);
+                    .args(["--delay-ms", &delay_ms.to_string()])
+                    .arg("--loss-file")
+                    .arg(&file)
+                    .args(["--watch", BEHAVIOR_KEYS, "--watch", HARDWARE_KEYS]);
+                loss_file = Some(file);
                 let mut link_proc = Proc::spawn("impair", cmd)?;
                 link_proc.wait_for_line("impair:", Duration::from_secs(5))?;
                 procs.push(link_proc);
@@ -190,7 +196,6 @@ impl Field {
             }
         };
         let router = format!("tcp/{}:7447", lab.core_addr());
-        let fleet = unique_fleet(tag);
 
         let mut cmd = Lab::command(&lab.core(), &zenohd);
         if auth {
@@ -219,7 +224,7 @@ impl Field {
         } else {
             cmd.args(["--listen", &router]);
         }
-        cmd.arg("--no-multicast-scouting").args(lease.clone());
+        cmd.arg("--no-multicast-scouting").args(cable_lease.clone());
         let mut router_proc = Proc::spawn_all_output("zenohd", cmd)?;
         router_proc.wait_for_line("Zenoh can be reached at", Duration::from_secs(10))?;
         procs.push(router_proc);
@@ -236,18 +241,31 @@ impl Field {
         }
         procs.push(Proc::spawn("operator-hub serve", hub)?);
 
+        // The robot's router: listens on the robot's loopback for its parts and connects to
+        // the fleet as the robot (its login), over the robot's one cable.
+        let mut cmd = Lab::command(&robot_host.ns, &zenohd);
+        cmd.args([
+            "--listen",
+            BUS,
+            "--connect",
+            &router,
+            "--no-multicast-scouting",
+        ])
+        .args(cable_lease)
+        .args(login(auth, "husky"))
+        .args(bus_login(auth, &fleet)?);
+        let mut robot_router = Proc::spawn_all_output("robot zenohd", cmd)?;
+        robot_router.wait_for_line("Zenoh can be reached at", Duration::from_secs(10))?;
+        procs.push(robot_router);
         let mut cmd = Lab::command(&robot_host.ns, &bin("sim-fleet")?);
-        cmd.args(net_flags(&fleet, Some(&router)))
-            .args(["--mode", "peer", "--listen", BUS])
-            .args(lease.clone())
+        cmd.args(net_flags(&fleet, Some(BUS)))
+            .args(["--mode", "client"])
+            .args(lease())
             .args(login(auth, "sim"))
-            .args(bus_login(auth, &fleet)?)
             .args(["--scenario", &scenario, "--speed", "2"]);
         procs.push(Proc::spawn("sim-fleet", cmd)?);
-        let mut agent = agent_command_with(&robot_host, &fleet, &router, &lease)?;
-        agent
-            .args(login(auth, "husky"))
-            .args(bus_login(auth, &fleet)?);
+        let mut agent = agent_command(&robot_host, &fleet)?;
+        agent.args(login(auth, "husky"));
         procs.push(Proc::spawn("robot-agent", agent)?);
         let mut field = Field {
             procs,
@@ -258,6 +276,7 @@ impl Field {
             scenario,
             db,
             auth,
+            loss_file,
             lab,
         };
         let up = eventually(Duration::from_secs(30), "husky on the hub's roster", || {
@@ -320,6 +339,93 @@ impl Field {
         Ok(serde_json::from_slice(&out.stdout)?)
     }
 
+    /// The simulator's ground truth, asked on the robot's own bus (so it answers while the
+    /// robot's cable is down).
+    fn truth(&self) -> anyhow::Result<serde_json::Value> {
+        let mut cmd = Lab::command(&self.robot_host.ns, &bin("sim-fleet")?);
+        cmd.arg("truth")
+            .args(net_flags(&self.fleet, Some(BUS)))
+            .args(["--mode", "client"])
+            .args(login(self.auth, "sim"));
+        let out = run_bounded(cmd, Duration::from_secs(15))?;
+        anyhow::ensure!(
+            out.status.success(),
+            "sim-fleet truth: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        Ok(serde_json::from_slice(&out.stdout)?)
+    }
+
+    /// Sets the loss of the robot's impaired cable from now on (once `impair` says so).
+    fn set_loss(&mut self, loss: f64) -> anyhow::Result<()> {
+        let file = self
+            .loss_file
+            .clone()
+            .context("the cable is not impaired")?;
+        std::fs::write(file, format!("{loss}\n"))?;
+        self.proc("impair")
+            .wait_for_line(&format!("loss now {loss}"), Duration::from_secs(5))?;
+        Ok(())
+    }
+
+    /// How many frames naming a behavior-server key and a hardware key the robot's cable has
+    /// carried so far, both ways, once `impair` has printed its next totals each way (so the
+    /// counts are at most 5 s old and every frame before this call is in them).
+    fn settled_uplink_counts(&mut self) -> anyhow::Result<(u64, u64)> {
+        let (a, b) = self.lab.link_ends(&self.robot_host);
+        for direction in [format!("{a} -> {b}: "), format!("{b} -> {a}: ")] {
+            let impair = self.proc("impair");
+            let deadline = Instant::now() + Duration::from_secs(8);
+            while !impair
+                .wait_for_line(&direction, Duration::from_secs(8))?
+                .contains(" lost")
+            {
+                anyhow::ensure!(Instant::now() < deadline, "impair printed no totals");
+            }
+        }
+        let log = self.proc("impair").log();
+        Ok((watched(&log, BEHAVIOR_KEYS), watched(&log, HARDWARE_KEYS)))
+    }
+
+    /// What the robot's parts say to each other never crossed its cable: no frame on it ever
+    /// named a behavior-server key (that protocol never leaves the agent's process), and the
+    /// frames naming a hardware key are only the robot router's declarations of the agent's
+    /// hardware subscriptions (each key once; the hardware's data, were it to cross, would be
+    /// hundreds of frames a second).
+    fn assert_robot_kept_its_traffic(&mut self) -> anyhow::Result<()> {
+        let (behavior, hardware) = self.settled_uplink_counts()?;
+        eprintln!(
+            "frames on the robot's cable naming behavior / hardware keys: {behavior} / {hardware}"
+        );
+        // With IMPAIR_DUMP=1 the cable's log shows what crossed.
+        let log = self.proc("impair").log();
+        let hits: Vec<&str> = log.lines().filter(|l| l.contains("hit")).collect();
+        let hits = hits.join("\n");
+        assert_eq!(
+            behavior, 0,
+            "behavior-server traffic crossed the robot's cable:\n{hits}"
+        );
+        assert!(
+            hardware <= HARDWARE_DECLARATIONS,
+            "hardware traffic crossed the robot's cable ({hardware} frames):\n{hits}"
+        );
+        Ok(())
+    }
+
+    /// The agent's calls to its own behavior servers all answered.
+    fn assert_no_behavior_call_failed(&mut self) {
+        let log = self.proc("robot-agent").log();
+        let failed: Vec<&str> = log
+            .lines()
+            .filter(|l| l.contains("behavior call failed"))
+            .collect();
+        assert!(
+            failed.is_empty(),
+            "the agent's own calls failed:\n{}",
+            failed.join("\n")
+        );
+    }
+
     fn proc(&mut self, name: &str) -> &mut Proc {
         self.procs
             .iter_mut()
@@ -341,6 +447,44 @@ impl Field {
         }
         text
     }
+}
+
+/// What every key of a robot's behavior servers holds: they are the robot's own business.
+const BEHAVIOR_KEYS: &str = "/behavior/";
+/// What every key of a robot's hardware (the simulated base, sensors and arm) holds.
+const HARDWARE_KEYS: &str = "/sim/";
+/// The most frames naming a hardware key the robot's cable may carry in a run: the robot
+/// router declares the agent's few hardware subscriptions upstream (odometry, scan, camera,
+/// people, the simulator's velocity subscription), each once, a segment resent after a loss
+/// counted once, with room for segments the kernel packed differently when resending.
+const HARDWARE_DECLARATIONS: u64 = 12;
+
+/// The frames holding `needle` that `impair` counted, both ways: the last count it printed
+/// for each direction.
+fn watched(log: &str, needle: &str) -> u64 {
+    let prefix = format!("impair: watch {needle:?} ");
+    let mut last = std::collections::BTreeMap::new();
+    for line in log.lines() {
+        let Some(rest) = line.split(&prefix).nth(1) else {
+            continue;
+        };
+        let Some((direction, count)) = rest.split_once(": ") else {
+            continue;
+        };
+        if let Some(n) = count.split(' ').next().and_then(|n| n.parse::<u64>().ok()) {
+            last.insert(direction.to_string(), n);
+        }
+    }
+    last.values().sum()
+}
+
+/// Husky's true position, from the simulator's ground truth.
+fn true_position(truth: &serde_json::Value) -> Option<(f64, f64)> {
+    let husky = truth["robots"]
+        .as_array()?
+        .iter()
+        .find(|r| r["name"] == "husky")?;
+    Some((husky["pose"]["x"].as_f64()?, husky["pose"]["y"].as_f64()?))
 }
 
 /// The world-model revision husky's copy holds, as the roster gives it.
@@ -496,7 +640,7 @@ fn a_killed_robot_re_registers_and_its_stale_mission_is_reported_failed() -> any
     field
         .proc("operator-hub serve")
         .wait_for_line("robot left the fleet", Duration::from_secs(5))?;
-    let agent = agent_command(&field.robot_host, &field.fleet, &field.router)?;
+    let agent = agent_command(&field.robot_host, &field.fleet)?;
     field.procs.retain(|p| p.name != "robot-agent");
     field.procs.push(Proc::spawn("robot-agent", agent)?);
     field
@@ -733,7 +877,7 @@ fn missions_complete_over_a_lossy_slow_link() -> anyhow::Result<()> {
         loss: 0.2,
         delay_ms: 200,
     };
-    let field = Field::start_full("lossy", "field.toml", false, cable)?;
+    let mut field = Field::start_full("lossy", "field.toml", false, cable)?;
     let started = Instant::now();
     let out = field.hub_cli(
         &["say", "--json", "husky, drive to waypoint alpha"],
@@ -744,11 +888,16 @@ fn missions_complete_over_a_lossy_slow_link() -> anyhow::Result<()> {
         "over the lossy link the mission took {:?}:\n{text}",
         started.elapsed()
     );
-    assert_eq!(out.status.code(), Some(0), "say:\n{text}");
+    assert_eq!(out.status.code(), Some(0), "say:\n{text}\n{}", field.logs());
     assert_eq!(
         final_event(&out)["text"],
         "I reached waypoint alpha.",
         "{text}"
+    );
+    let truth = true_position(&field.truth()?).context("husky in the truth")?;
+    assert!(
+        (truth.0 - 10.0).hypot(truth.1 + 3.0) < 1.5,
+        "husky truly at {truth:?}"
     );
     // Over this link the roster's state can be a few seconds old: wait for it to catch up.
     let mut last = None;
@@ -757,6 +906,47 @@ fn missions_complete_over_a_lossy_slow_link() -> anyhow::Result<()> {
         last.filter(|(x, y)| (x - 10.0).hypot(y + 3.0) < 1.5)
     });
     assert!(at_alpha.is_ok(), "husky last seen at {last:?}");
+    field.assert_robot_kept_its_traffic()?;
+    field.assert_no_behavior_call_failed();
+    Ok(())
+}
+
+#[test]
+fn a_mission_on_the_robot_completes_when_its_cable_degrades_after_the_command() -> anyhow::Result<()>
+{
+    // A good cable while the command goes out, then half the frames lost each way.
+    let cable = Cable::Impaired {
+        loss: 0.0,
+        delay_ms: 50,
+    };
+    let mut field = Field::start_full("degrade", "field.toml", false, cable)?;
+    // 25 m down the road: long enough to drive most of it on the bad cable.
+    let mut operator = Proc::spawn_all_output("say", field.say("husky, drive to waypoint bravo"))?;
+    operator.wait_for_line("\"dispatched\"", Duration::from_secs(30))?;
+    field.set_loss(0.5)?;
+    let degraded = Instant::now();
+    // The robot drives on by itself: it arrives, in the simulator's truth.
+    let mut last = None;
+    let arrived = eventually(Duration::from_secs(90), "husky truly at bravo", || {
+        last = field.truth().ok().as_ref().and_then(true_position);
+        last.filter(|(x, y)| (x - 25.0).hypot(*y) < 1.5)
+    });
+    if let Err(e) = arrived {
+        return Err(e.context(format!("husky truly at {last:?}\n{}", field.logs())));
+    }
+    eprintln!(
+        "husky arrived {:?} after the cable degraded",
+        degraded.elapsed()
+    );
+    // None of its own calls waited on the cable.
+    field.assert_no_behavior_call_failed();
+    field.assert_robot_kept_its_traffic()?;
+    // The cable mends; only the operator's view lagged: they hear the end.
+    field.set_loss(0.0)?;
+    let ended = operator.wait_for_line("\"final\":true", Duration::from_secs(60));
+    let log = operator.log();
+    ended.with_context(|| format!("the operator's say:\n{log}"))?;
+    assert!(log.contains("I reached waypoint bravo."), "say:\n{log}");
     Ok(())
 }
 
