@@ -4,8 +4,7 @@
 use std::time::Instant;
 
 use schemas::grounding::{
-    DialogueContext, FactSubject, GroundRequest, Grounding, PendingQuestion, RobotContext,
-    Sequencing,
+    DialogueContext, FactSubject, GroundRequest, Grounding, RobotContext, Sequencing,
 };
 use schemas::mission::{Action, Relation};
 use serde_json::{Value, json};
@@ -25,7 +24,9 @@ pub enum GroundCliError {
     NoRobot,
 }
 
-/// Grounds `utterances` in order; returns one JSON object each.
+/// Grounds `utterances` in order; returns one JSON object each. The dialogue context is
+/// kept as the hub keeps it ([`crate::dialogue::advance`]), and declared facts go into the
+/// world as the world model weighs an operator's word.
 pub fn ground_utterances(
     grounder: &ParseGrounder,
     scenario: &Scenario,
@@ -33,7 +34,7 @@ pub fn ground_utterances(
     speaker: &str,
     utterances: &[String],
 ) -> Result<Vec<Value>, GroundCliError> {
-    let world = ScenarioWorld::new(scenario);
+    let mut world = ScenarioWorld::new(scenario);
     let names: Vec<&str> = world.robots.iter().map(|r| r.0.as_str()).collect();
     let (name, pose, capabilities) = match robot {
         Some(r) => world
@@ -111,10 +112,6 @@ pub fn ground_utterances(
                         .collect(),
                 );
                 line["text"] = json!(summary);
-                context = DialogueContext {
-                    pending: None,
-                    previous_actions: actions.clone(),
-                };
             }
             Grounding::Facts { facts, summary } => {
                 line["kind"] = json!("fact");
@@ -137,6 +134,7 @@ pub fn ground_utterances(
                         .collect(),
                 );
                 line["text"] = json!(summary);
+                world.declare(facts);
             }
             Grounding::Ambiguous {
                 question,
@@ -161,15 +159,39 @@ pub fn ground_utterances(
                     "question": question,
                 });
                 line["text"] = json!(question);
-                let original = context
-                    .pending
-                    .as_ref()
-                    .map_or(utterance.clone(), |p| p.utterance.clone());
-                context.pending = Some(PendingQuestion {
-                    utterance: original,
-                    question: question.clone(),
-                    candidates: candidates.clone(),
-                });
+            }
+            Grounding::Negated { actions, text } => {
+                line["kind"] = json!("negated");
+                line["actions"] = Value::Array(
+                    actions
+                        .iter()
+                        .map(|a| action_json(&world, speaker, a))
+                        .collect(),
+                );
+                line["text"] = json!(text);
+            }
+            Grounding::Answer { text } => {
+                line["kind"] = json!("answer");
+                line["text"] = json!(text);
+            }
+            Grounding::Confirm {
+                question,
+                corrected,
+                corrections,
+            } => {
+                line["kind"] = json!("confirm");
+                line["text"] = json!(question);
+                line["corrected"] = json!(corrected);
+                line["corrections"] = Value::Array(
+                    corrections
+                        .iter()
+                        .map(|c| json!({"typed": c.typed, "read": c.read}))
+                        .collect(),
+                );
+            }
+            Grounding::Dismissed { text } => {
+                line["kind"] = json!("dismissed");
+                line["text"] = json!(text);
             }
             Grounding::NoReferent { text } => {
                 line["kind"] = json!("not_understood");
@@ -184,6 +206,7 @@ pub fn ground_utterances(
                 line["text"] = json!(text);
             }
         }
+        context = crate::dialogue::advance(&context, utterance, &reply, Some(pose.position()));
         out.push(line);
     }
     Ok(out)
@@ -201,8 +224,9 @@ fn ambiguous_action(world: &GroundingWorld, tree: &ParseTree) -> Option<(String,
 
 fn action_json(world: &ScenarioWorld, speaker: &str, a: &Action) -> Value {
     let target = |g: &schemas::mission::Goal| {
+        // The speaker is the person they are ("follow me": the commander).
         let id = world.id(g.object);
-        if g.phrase == "you" {
+        if g.phrase == "you" && id == g.object.to_string() {
             speaker.to_string()
         } else {
             id
@@ -222,6 +246,7 @@ fn action_json(world: &ScenarioWorld, speaker: &str, a: &Action) -> Value {
                 goal,
                 relation: r,
                 modifiers,
+                ..
             } => (
                 "navigate",
                 Some(goal),
@@ -243,8 +268,22 @@ fn action_json(world: &ScenarioWorld, speaker: &str, a: &Action) -> Value {
                 modifiers.iter().map(|m| m.word()).collect(),
             ),
             Action::Stop => ("stop", None, Value::Null, vec![]),
+            Action::Turn { degrees } => return json!({"action": "turn", "degrees": degrees}),
+            Action::Move { metres } => return json!({"action": "move", "metres": metres}),
         };
-    json!({"action": action, "target": goal.map(target), "relation": rel, "modifiers": modifiers})
+    let mut line = json!({"action": action, "target": goal.map(target), "relation": rel, "modifiers": modifiers});
+    if let Some(g) = goal.filter(|g| g.object.is_nil()) {
+        // A place: where it is.
+        line["target"] = Value::Null;
+        line["place"] = json!([g.position.x, g.position.y]);
+        line["phrase"] = json!(g.phrase);
+    }
+    if let Action::Navigate { avoid, .. } = a
+        && !avoid.is_empty()
+    {
+        line["avoid"] = Value::Array(avoid.iter().map(|g| json!(target(g))).collect());
+    }
+    line
 }
 
 #[cfg(test)]

@@ -1,5 +1,7 @@
-//! The hand-written test set (`data/handwritten.toml`): instructions as operators type them,
-//! each with the grounding it should get, checked through the `ground` command's output.
+//! The hand-written test sets: `data/handwritten.toml` (instructions as operators type them)
+//! and `data/operators.toml` (commands written as operators write them, by category, before
+//! the grammar that reads them), each case with the grounding it should get, checked through
+//! the `ground` command's output.
 
 use std::path::Path;
 
@@ -12,10 +14,15 @@ use crate::grounder::{ParseGrounder, Reader};
 use crate::parse::Parser;
 
 pub const DEFAULT_SET: &str = include_str!("../data/handwritten.toml");
+/// The operators' test set, by category (issue 20).
+pub const OPERATORS_SET: &str = include_str!("../data/operators.toml");
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
+    /// What the case tests ("negation", "typo", …); the set is reported by category.
+    #[serde(default)]
+    pub category: Option<String>,
     pub scenario: String,
     #[serde(default)]
     pub robot: Option<String>,
@@ -47,6 +54,7 @@ pub enum CheckError {
 /// One checked case: what was said last, what was expected, what came out.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checked {
+    pub category: Option<String>,
     pub said: String,
     pub expected: String,
     pub got: String,
@@ -54,8 +62,56 @@ pub struct Checked {
 
 impl Checked {
     pub fn ok(&self) -> bool {
-        self.expected == self.got
+        matches(&self.expected, &self.got)
     }
+}
+
+/// Whether `got` is what `expected` asks for: the same, but an answer need only contain the
+/// text after "answer ~", and a place ("@x,y") be within 0.3 m.
+pub fn matches(expected: &str, got: &str) -> bool {
+    if let Some(text) = expected.strip_prefix("answer ~ ") {
+        return got
+            .strip_prefix("answer: ")
+            .is_some_and(|g| g.to_lowercase().contains(&text.to_lowercase()));
+    }
+    let (expected, got) = (canonical_facts(expected), canonical_facts(got));
+    let (e, g): (Vec<&str>, Vec<&str>) = (expected.split(' ').collect(), got.split(' ').collect());
+    e.len() == g.len()
+        && e.iter().zip(&g).all(|(a, b)| {
+            a == b
+                || match (place(a), place(b)) {
+                    (Some(p), Some(q)) => (p.0 - q.0).hypot(p.1 - q.1) <= 0.3,
+                    _ => false,
+                }
+        })
+}
+
+/// Facts as the world model keeps them: "fact x empty true" is "fact x full false".
+fn canonical_facts(text: &str) -> String {
+    static LEXICON: std::sync::OnceLock<crate::lexicon::Lexicon> = std::sync::OnceLock::new();
+    let lexicon = LEXICON.get_or_init(crate::lexicon::Lexicon::shipped);
+    text.split("; ")
+        .map(|part| {
+            let words: Vec<&str> = part.split(' ').collect();
+            match words.as_slice() {
+                ["fact", object, property, value @ ("true" | "false")] => {
+                    let (p, holds) = lexicon.canonical(property, *value == "true");
+                    format!("fact {object} {p} {holds}")
+                }
+                _ => part.to_string(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// "@6.2,-1.2" → (6.2, -1.2); a trailing ";" of a sequence is allowed.
+fn place(token: &str) -> Option<(f64, f64)> {
+    let (x, y) = token
+        .trim_end_matches(';')
+        .strip_prefix('@')?
+        .split_once(',')?;
+    Some((x.parse().ok()?, y.parse().ok()?))
 }
 
 pub fn parse(text: &str) -> Result<Vec<Case>, CheckError> {
@@ -84,12 +140,47 @@ pub fn check(
         )?;
         let got = lines.last().map(render).unwrap_or_default();
         out.push(Checked {
+            category: case.category.clone(),
             said: case.say.last().cloned().unwrap_or_default(),
             expected: case.expect.clone(),
             got,
         });
     }
     Ok(out)
+}
+
+/// One action as `expect` writes it: "navigate barrel-left behind +quickly avoid:cone-1",
+/// "navigate @6.2,-1.2", "turn 180", "move -2.0".
+fn render_action(x: &Value) -> String {
+    let text = |v: &Value| v.as_str().unwrap_or_default().to_string();
+    let action = text(&x["action"]);
+    match action.as_str() {
+        "turn" => return format!("turn {:.0}", x["degrees"].as_f64().unwrap_or(0.0)),
+        "move" => return format!("move {:.1}", x["metres"].as_f64().unwrap_or(0.0)),
+        _ => {}
+    }
+    let mut parts = vec![action];
+    if !x["target"].is_null() {
+        parts.push(text(&x["target"]));
+    } else if let Some([px, py]) = x["place"].as_array().map(Vec::as_slice) {
+        parts.push(format!(
+            "@{:.1},{:.1}",
+            px.as_f64().unwrap_or(0.0),
+            py.as_f64().unwrap_or(0.0)
+        ));
+    }
+    if !x["relation"].is_null() {
+        parts.push(text(&x["relation"]));
+    }
+    for m in x["modifiers"].as_array().into_iter().flatten() {
+        parts.push(format!("+{}", text(m)));
+    }
+    if let Some(avoid) = x["avoid"].as_array() {
+        let mut ids: Vec<String> = avoid.iter().map(text).collect();
+        ids.sort();
+        parts.push(format!("avoid:{}", ids.join(",")));
+    }
+    parts.join(" ")
 }
 
 /// The compact form of one `ground` output line that `expect` is written in.
@@ -99,23 +190,7 @@ pub fn render(line: &Value) -> String {
         Some("command") => {
             let actions: Vec<String> = line["actions"]
                 .as_array()
-                .map(|a| {
-                    a.iter()
-                        .map(|x| {
-                            let mut parts = vec![text(&x["action"])];
-                            if !x["target"].is_null() {
-                                parts.push(text(&x["target"]));
-                            }
-                            if !x["relation"].is_null() {
-                                parts.push(text(&x["relation"]));
-                            }
-                            for m in x["modifiers"].as_array().into_iter().flatten() {
-                                parts.push(format!("+{}", text(m)));
-                            }
-                            parts.join(" ")
-                        })
-                        .collect()
-                })
+                .map(|a| a.iter().map(render_action).collect())
                 .unwrap_or_default();
             let lead = match line["sequencing"].as_str() {
                 Some("append") => "append: ",
@@ -124,21 +199,58 @@ pub fn render(line: &Value) -> String {
             };
             format!("{lead}{}", actions.join("; "))
         }
-        Some("fact") => line["facts"]
-            .as_array()
-            .and_then(|f| f.first())
-            .map(|f| {
-                let value = match &f["value"] {
-                    Value::Bool(b) => b.to_string(),
-                    v => text(v),
-                };
-                format!(
-                    "fact {} {} {value}",
-                    text(&f["object"]),
-                    text(&f["property"])
-                )
-            })
-            .unwrap_or_default(),
+        Some("negated") => {
+            // "refrain push barrel-a,barrel-b": what is not done, on what.
+            let actions = line["actions"].as_array().cloned().unwrap_or_default();
+            let Some(first) = actions.first() else {
+                return "refrain".into();
+            };
+            let mut targets: Vec<String> = actions
+                .iter()
+                .filter(|a| !a["target"].is_null())
+                .map(|a| text(&a["target"]))
+                .collect();
+            targets.sort();
+            targets.dedup();
+            let mut parts = vec!["refrain".to_string(), text(&first["action"])];
+            if !targets.is_empty() {
+                parts.push(targets.join(","));
+            }
+            if !first["relation"].is_null() {
+                parts.push(text(&first["relation"]));
+            }
+            parts.join(" ")
+        }
+        Some("answer") => format!("answer: {}", text(&line["text"])),
+        Some("confirm") => {
+            let pairs: Vec<String> = line["corrections"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|c| format!("{}->{}", text(&c["typed"]), text(&c["read"])))
+                .collect();
+            format!("confirm {}", pairs.join(","))
+        }
+        Some("dismissed") => "dismissed".into(),
+        Some("fact") => {
+            let facts: Vec<String> = line["facts"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|f| {
+                    let value = match &f["value"] {
+                        Value::Bool(b) => b.to_string(),
+                        v => text(v),
+                    };
+                    format!(
+                        "fact {} {} {value}",
+                        text(&f["object"]),
+                        text(&f["property"])
+                    )
+                })
+                .collect();
+            facts.join("; ")
+        }
         Some("ambiguous") => {
             let mut ids: Vec<String> = line["ambiguity"]["candidates"]
                 .as_array()
@@ -153,13 +265,112 @@ pub fn render(line: &Value) -> String {
             t.starts_with("I don't see")
                 || t.starts_with("I don't know a")
                 || t.starts_with("I can't see")
-        }) && line["unknown_words"].as_array().is_some_and(Vec::is_empty)
-            && line["parse"].is_string() =>
+                || t.starts_with("I see only")
+                || t.starts_with("Which way")
+                || t.starts_with("How far")
+                || t.starts_with("I don't know where")
+                || t.starts_with("None of those")
+        }) && line["unknown_words"].as_array().is_some_and(Vec::is_empty) =>
         {
             "no_referent".into()
         }
-        _ => "not_understood".into(),
+        _ => {
+            let unknown: Vec<String> = line["unknown_words"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(text)
+                .collect();
+            if unknown.is_empty() {
+                "not_understood".into()
+            } else {
+                format!("not_understood {}", unknown.join(","))
+            }
+        }
     }
+}
+
+/// What every report says about reading it: the rules the answers follow.
+const READING_NOTES: &str = "
+## How the answers are judged
+
+Each case grounds its utterances in turn against its scene's ground truth, sharing the dialogue
+context the hub keeps per operator, and checks the last answer. The rules it is held to:
+
+- **Nothing moves on a word not understood.** An utterance with a word the lexicon lacks is
+  answered `not_understood` naming the words; a word that looks mistyped is asked about
+  (`confirm drvie->drive`: I don't know “drvie”. Did you mean “drive to the cone”?) and runs
+  only on a yes. Only words that carry no meaning (please, thanks, okay, now, just, …) may be passed over.
+- **A negation is never dropped.** \"don't go to the cone\" is acknowledged and nothing moves
+  (`refrain navigate cone-1`); the cone is then kept away from in the operator's next commands
+  (`avoid:cone-1`) until they send the robot there themselves. \"not the left one\", \"except\",
+  \"that is not\" exclude.
+- **Left, right and ordinals are from the robot's viewpoint**: \"the left barrel\" is the one
+  furthest to the robot's left as it stands now; \"the second cone from the left\" counts from the
+  robot's left. Questions the robot asks always name the side an ordinal counts from.
+- **Questions are answered, never executed** (`answer ~ …` checks the words of the answer).
+";
+
+/// The report of a checked set: accuracy by category, then every wrong case.
+pub fn markdown(
+    set: &str,
+    checked: &[Checked],
+    command: &str,
+    elapsed: std::time::Duration,
+) -> String {
+    let right = checked.iter().filter(|c| c.ok()).count();
+    let mut out = format!(
+        "# Language understanding: {set}\n\nGenerated by `{command}` ({} cases in {:.1} s).\n\n\
+         | category | right | of | accuracy |\n|---|---|---|---|\n",
+        checked.len(),
+        elapsed.as_secs_f64()
+    );
+    for (category, ok, total) in by_category(checked) {
+        out.push_str(&format!(
+            "| {category} | {ok} | {total} | {:.0} % |\n",
+            100.0 * ok as f64 / total.max(1) as f64
+        ));
+    }
+    out.push_str(&format!(
+        "| **all** | **{right}** | **{}** | **{:.1} %** |\n",
+        checked.len(),
+        100.0 * right as f64 / checked.len().max(1) as f64
+    ));
+    out.push_str(READING_NOTES);
+    let wrong: Vec<&Checked> = checked.iter().filter(|c| !c.ok()).collect();
+    if !wrong.is_empty() {
+        out.push_str("\n## Wrong\n\n| category | said | expected | got |\n|---|---|---|---|\n");
+        for c in wrong {
+            out.push_str(&format!(
+                "| {} | {} | `{}` | `{}` |\n",
+                c.category.as_deref().unwrap_or(""),
+                c.said.replace('|', "\\|"),
+                c.expected,
+                c.got.replace('|', "\\|")
+            ));
+        }
+    }
+    out
+}
+
+/// Accuracy by category, in the set's order of first appearance: (category, right, total).
+pub fn by_category(checked: &[Checked]) -> Vec<(String, usize, usize)> {
+    let mut out: Vec<(String, usize, usize)> = Vec::new();
+    for c in checked {
+        let name = c.category.clone().unwrap_or_else(|| "uncategorised".into());
+        let at = match out.iter().position(|(n, _, _)| *n == name) {
+            Some(k) => k,
+            None => {
+                out.push((name, 0, 0));
+                out.len() - 1
+            }
+        };
+        out[at].2 += 1;
+        if c.ok() {
+            out[at].1 += 1;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -198,5 +409,37 @@ mod tests {
                 wrong.join("\n")
             );
         }
+    }
+
+    /// The bound docs/language.md states: with the model the fleet uses, every category of
+    /// the operators' set is at least 90 % right, and the set has 400 cases over 8 scenes.
+    #[test]
+    fn every_category_of_the_operators_set_is_nine_in_ten_right() {
+        let cases = parse(OPERATORS_SET).expect("the shipped set parses");
+        assert!(cases.len() >= 400, "{} cases", cases.len());
+        let scenes: std::collections::HashSet<&str> =
+            cases.iter().map(|c| c.scenario.as_str()).collect();
+        assert!(scenes.len() >= 8, "{} scenes", scenes.len());
+        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let checked = check(
+            &Parser::shipped().expect("grammar"),
+            &Reader::shipped(ModelKind::Adcg).expect("model"),
+            &cases,
+            &scenarios,
+        )
+        .expect("checks");
+        let categories = by_category(&checked);
+        assert!(categories.len() >= 12, "{categories:?}");
+        let weak: Vec<String> = categories
+            .iter()
+            .filter(|(_, right, all)| right * 10 < all * 9)
+            .map(|(name, right, all)| format!("{name}: {right}/{all}"))
+            .collect();
+        let wrong: Vec<String> = checked
+            .iter()
+            .filter(|c| !c.ok())
+            .map(|c| format!("{:?}: expected {:?}, got {:?}", c.said, c.expected, c.got))
+            .collect();
+        assert!(weak.is_empty(), "{weak:?}; wrong:\n{}", wrong.join("\n"));
     }
 }

@@ -1,18 +1,41 @@
-//! The lexicon data file (`data/lexicon.toml`): words and multi-word phrases, each with a
-//! part-of-speech tag (a preterminal of the grammar) and a sense (what it means).
+//! The lexicon: words and multi-word phrases, each with a part-of-speech tag (a preterminal of
+//! the grammar) and a sense (what it means), from data files.
+//!
+//! - `data/lexicon.toml`, written by hand: the fleet's own words, the grammar's function
+//!   words, the fillers that carry no meaning.
+//! - `data/lexicon-wordnet.toml`, generated from WordNet by `scripts/wordnet-lexicon`: the
+//!   other words people use for the same things ("drum", "pylon", "rubble", "head over"),
+//!   plurals and -ing forms. A hand entry is preferred where both read a span.
+//! - Any number of extra files a site adds (`--lexicon-extra`), in the same format.
+//!
+//! `data/english-words.txt` (also generated from WordNet) tells a real English word the
+//! lexicon does not know from a typing error, so "salt" is never read as "halt".
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::sync::OnceLock;
 
 use serde::Deserialize;
 
-/// The lexicon shipped with the service.
+/// The hand-written lexicon shipped with the service.
 pub const DEFAULT_LEXICON: &str = include_str!("../data/lexicon.toml");
+/// The words generated from WordNet, shipped with the service.
+pub const WORDNET_LEXICON: &str = include_str!("../data/lexicon-wordnet.toml");
+/// English words, one a line, for telling unknown words from typing errors.
+const ENGLISH_WORDS: &str = include_str!("../data/english-words.txt");
 
 #[derive(Debug, thiserror::Error)]
 #[error("lexicon {file}: {message}")]
 pub struct LexiconError {
     pub file: String,
     pub message: String,
+}
+
+/// Where an entry comes from: a hand-written reading wins over a generated one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Origin {
+    Hand,
+    Site,
+    WordNet,
 }
 
 /// One reading of a word or phrase.
@@ -24,6 +47,7 @@ pub struct Entry {
     pub tag: String,
     /// What it means, e.g. the object class `barrel`, the action `navigate`, `leftmost`.
     pub sense: String,
+    pub origin: Origin,
 }
 
 #[derive(Debug, Deserialize)]
@@ -37,9 +61,24 @@ struct File {
     tags: BTreeMap<String, BTreeMap<String, Vec<String>>>,
 }
 
+/// Tags a generated file may use for what the grammar reads under another tag: an -ing form
+/// is read as its verb ("would you mind driving", "before going to …").
+fn grammar_tag(tag: &str) -> &str {
+    match tag {
+        "VBG" => "VB",
+        other => other,
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Lexicon {
     entries: Vec<Entry>,
+    /// Entry indices by their words.
+    by_words: HashMap<Vec<String>, Vec<usize>>,
+    /// Every single word of any entry or filler, sorted, for spelling correction.
+    vocabulary: Vec<String>,
+    /// The words of `vocabulary` that only generated entries use.
+    generated_only: HashSet<String>,
     ignore: Vec<String>,
     /// Both ways round.
     antonyms: BTreeMap<String, String>,
@@ -50,12 +89,32 @@ pub struct Lexicon {
 }
 
 impl Lexicon {
+    /// The entries of one file.
     pub fn parse(file: &str, text: &str) -> Result<Lexicon, LexiconError> {
+        let mut lex = Lexicon::empty();
+        lex.add(file, text, Origin::Hand)?;
+        Ok(lex)
+    }
+
+    fn empty() -> Lexicon {
+        Lexicon {
+            entries: Vec::new(),
+            by_words: HashMap::new(),
+            vocabulary: Vec::new(),
+            generated_only: HashSet::new(),
+            ignore: Vec::new(),
+            antonyms: BTreeMap::new(),
+            canonical: BTreeMap::new(),
+            longest: 1,
+        }
+    }
+
+    /// Adds the entries of `text` (a lexicon file) to this lexicon.
+    pub fn add(&mut self, file: &str, text: &str, origin: Origin) -> Result<(), LexiconError> {
         let parsed: File = toml::from_str(text).map_err(|e| LexiconError {
             file: file.into(),
             message: e.to_string(),
         })?;
-        let mut entries = Vec::new();
         for (tag, senses) in parsed.tags {
             for (sense, phrases) in senses {
                 for phrase in phrases {
@@ -67,35 +126,83 @@ impl Lexicon {
                             message: format!("{tag}.{sense}: an empty phrase"),
                         });
                     }
-                    entries.push(Entry {
+                    self.entries.push(Entry {
                         words,
-                        tag: tag.clone(),
+                        tag: grammar_tag(&tag).to_string(),
                         sense: sense.clone(),
+                        origin,
                     });
                 }
             }
         }
-        let longest = entries.iter().map(|e| e.words.len()).max().unwrap_or(1);
-        let mut antonyms = BTreeMap::new();
-        let mut canonical = BTreeMap::new();
+        self.ignore.extend(parsed.ignore);
         for (a, b) in parsed.antonyms {
-            antonyms.insert(b.clone(), a.clone());
-            canonical.insert(b.clone(), a.clone());
-            antonyms.insert(a, b);
+            self.antonyms.insert(b.clone(), a.clone());
+            self.canonical.insert(b.clone(), a.clone());
+            self.antonyms.insert(a, b);
         }
-        Ok(Lexicon {
-            entries,
-            ignore: parsed.ignore,
-            antonyms,
-            canonical,
-            longest,
-        })
+        self.reindex();
+        Ok(())
     }
 
+    /// Adds a site's extra file (`--lexicon-extra`).
+    pub fn add_extra(&mut self, file: &str, text: &str) -> Result<(), LexiconError> {
+        self.add(file, text, Origin::Site)
+    }
+
+    fn reindex(&mut self) {
+        // One reading of a span per tag and sense: the first origin that gives it.
+        self.entries.sort_by_key(|e| e.origin);
+        let mut seen = HashSet::new();
+        self.entries
+            .retain(|e| seen.insert((e.words.clone(), e.tag.clone(), e.sense.clone())));
+        self.by_words.clear();
+        for (k, e) in self.entries.iter().enumerate() {
+            self.by_words.entry(e.words.clone()).or_default().push(k);
+        }
+        self.longest = self
+            .entries
+            .iter()
+            .map(|e| e.words.len())
+            .max()
+            .unwrap_or(1);
+        let mut vocabulary: Vec<String> = self
+            .entries
+            .iter()
+            .flat_map(|e| e.words.iter().cloned())
+            .chain(self.ignore.iter().cloned())
+            .collect();
+        vocabulary.sort();
+        vocabulary.dedup();
+        let own: HashSet<&str> = self
+            .entries
+            .iter()
+            .filter(|e| e.origin != Origin::WordNet)
+            .flat_map(|e| e.words.iter().map(String::as_str))
+            .chain(self.ignore.iter().map(String::as_str))
+            .collect();
+        self.generated_only = vocabulary
+            .iter()
+            .filter(|w| !own.contains(w.as_str()))
+            .cloned()
+            .collect();
+        self.vocabulary = vocabulary;
+    }
+
+    /// The hand-written lexicon and the words generated from WordNet.
     pub fn shipped() -> Lexicon {
-        // The shipped lexicon is checked by a unit test, so parsing it cannot fail at run time.
+        // Both shipped files are checked by a unit test, so parsing cannot fail at run time.
         #[allow(clippy::expect_used)]
-        Lexicon::parse("data/lexicon.toml", DEFAULT_LEXICON).expect("shipped lexicon parses")
+        let mut lex =
+            Lexicon::parse("data/lexicon.toml", DEFAULT_LEXICON).expect("shipped lexicon parses");
+        #[allow(clippy::expect_used)]
+        lex.add(
+            "data/lexicon-wordnet.toml",
+            WORDNET_LEXICON,
+            Origin::WordNet,
+        )
+        .expect("generated lexicon parses");
+        lex
     }
 
     /// A copy with `names` (waypoint labels, robot names) added as proper nouns.
@@ -106,13 +213,14 @@ impl Lexicon {
             if words.is_empty() {
                 continue;
             }
-            lex.longest = lex.longest.max(words.len());
             lex.entries.push(Entry {
                 sense: words.join(" "),
                 words,
                 tag: "NNP".into(),
+                origin: Origin::Site,
             });
         }
+        lex.reindex();
         lex
     }
 
@@ -124,33 +232,75 @@ impl Lexicon {
         self.longest
     }
 
-    /// Every reading of exactly these words.
+    /// Every reading of exactly these words, hand-written ones first.
     pub fn lookup(&self, words: &[String]) -> impl Iterator<Item = &Entry> {
-        self.entries.iter().filter(move |e| e.words == words)
+        self.by_words
+            .get(words)
+            .into_iter()
+            .flatten()
+            .map(|&k| &self.entries[k])
     }
 
-    /// Whether any entry starts with these words (so a longer phrase may still match).
+    /// Whether any entry reads exactly these words.
     pub fn knows(&self, words: &[String]) -> bool {
-        self.lookup(words).next().is_some()
+        self.by_words.contains_key(words)
     }
 
-    /// Every single word the lexicon knows, for spelling correction.
+    /// Which of `words` some entry (or a name in `names`) covers where they stand: a word
+    /// that only appears inside a phrase ("can" of "gas can") is covered only where the
+    /// whole phrase is said.
+    pub fn coverage(&self, words: &[String], names: &[Vec<String>]) -> Vec<bool> {
+        let longest = self
+            .longest
+            .max(names.iter().map(Vec::len).max().unwrap_or(1));
+        let mut covered = vec![false; words.len()];
+        for i in 0..words.len() {
+            for len in 1..=longest.min(words.len() - i) {
+                let span = &words[i..i + len];
+                if self.knows(span) || names.iter().any(|n| n.as_slice() == span) {
+                    covered[i..i + len].iter_mut().for_each(|c| *c = true);
+                }
+            }
+        }
+        covered
+    }
+
+    /// Which of `words` a phrase of two words or more covers where they stand.
+    pub fn phrase_coverage(&self, words: &[String], names: &[Vec<String>]) -> Vec<bool> {
+        let longest = self
+            .longest
+            .max(names.iter().map(Vec::len).max().unwrap_or(1));
+        let mut covered = vec![false; words.len()];
+        for i in 0..words.len() {
+            for len in 2..=longest.min(words.len() - i) {
+                let span = &words[i..i + len];
+                if self.knows(span) || names.iter().any(|n| n.as_slice() == span) {
+                    covered[i..i + len].iter_mut().for_each(|c| *c = true);
+                }
+            }
+        }
+        covered
+    }
+
+    /// Whether every entry `word` appears in was generated from WordNet (none hand-written).
+    pub fn only_generated(&self, word: &str) -> bool {
+        self.generated_only.contains(word)
+    }
+
+    /// Every single word the lexicon knows, sorted, for spelling correction.
     pub fn vocabulary(&self) -> impl Iterator<Item = &str> {
-        self.entries
-            .iter()
-            .flat_map(|e| e.words.iter().map(String::as_str))
-            .chain(self.ignore.iter().map(String::as_str))
+        self.vocabulary.iter().map(String::as_str)
     }
 
     /// The sense of a word read with `tag`, if any.
     pub fn sense(&self, word: &str, tag: &str) -> Option<&str> {
-        self.entries
-            .iter()
-            .find(|e| e.tag == tag && e.words.len() == 1 && e.words[0] == word)
+        self.lookup(&[word.to_string()])
+            .find(|e| e.tag == tag)
             .map(|e| e.sense.as_str())
     }
 
-    /// The first phrase naming `sense` with `tag` ("pelican-case", "NN" → "pelican case").
+    /// The first phrase naming `sense` with `tag` ("pelican-case", "NN" → "pelican case"),
+    /// a hand-written one if there is.
     pub fn word_for(&self, sense: &str, tag: &str) -> Option<String> {
         self.entries
             .iter()
@@ -182,18 +332,71 @@ impl Lexicon {
 pub fn is_class_noun(sense: &str) -> bool {
     !matches!(
         sense,
-        "left" | "right" | "middle" | "one" | "location" | "commander"
+        "left"
+            | "right"
+            | "middle"
+            | "one"
+            | "location"
+            | "commander"
+            | "mission"
+            | "thing"
+            | "place"
+            | "other"
     )
+}
+
+fn english_words() -> &'static HashSet<&'static str> {
+    static WORDS: OnceLock<HashSet<&'static str>> = OnceLock::new();
+    WORDS.get_or_init(|| ENGLISH_WORDS.lines().map(str::trim).collect())
+}
+
+/// Whether `word` is an English word (in WordNet, as itself or inflected): a word the lexicon
+/// does not know but that is no typing error, so it is never read as a known one.
+pub fn is_english_word(word: &str) -> bool {
+    let words = english_words();
+    if words.contains(word) {
+        return true;
+    }
+    // Regular inflections, as WordNet's morphy strips them.
+    const ENDINGS: &[(&str, &str)] = &[
+        ("ies", "y"),
+        ("es", ""),
+        ("es", "e"),
+        ("s", ""),
+        ("ed", ""),
+        ("ed", "e"),
+        ("ing", ""),
+        ("ing", "e"),
+        ("er", ""),
+        ("er", "e"),
+        ("est", ""),
+        ("est", "e"),
+    ];
+    ENDINGS.iter().any(|(ending, base)| {
+        // "gass" is no plural of "gas": a noun in -ss takes -es.
+        if *ending == "s" && word.ends_with("ss") {
+            return false;
+        }
+        word.strip_suffix(ending).is_some_and(|stem| {
+            stem.len() >= 2 && {
+                let base = format!("{stem}{base}");
+                words.contains(base.as_str())
+            }
+        })
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn w(s: &str) -> Vec<String> {
+        s.split(' ').map(str::to_string).collect()
+    }
+
     #[test]
     fn the_shipped_lexicon_has_words_tags_and_senses() {
         let lex = Lexicon::shipped();
-        let w = |s: &str| s.split(' ').map(str::to_string).collect::<Vec<_>>();
         let barrel: Vec<_> = lex.lookup(&w("barrel")).collect();
         assert_eq!(barrel[0].tag, "NN");
         assert_eq!(barrel[0].sense, "barrel");
@@ -208,6 +411,38 @@ mod tests {
         assert!(lex.is_ignored("please"));
         let named = lex.with_names(["alpha"]);
         assert!(named.lookup(&w("alpha")).any(|e| e.tag == "NNP"));
+    }
+
+    #[test]
+    fn a_word_inside_a_phrase_is_covered_only_with_the_phrase() {
+        let lex = Lexicon::shipped();
+        assert_eq!(
+            lex.coverage(&w("go to the gas can"), &[]),
+            [true, true, true, true, true]
+        );
+        let cov = lex.coverage(&w("go to the zork can"), &[]);
+        assert!(!cov[3], "zork");
+        let names = vec![w("waypoint zulu")];
+        assert!(lex.coverage(&w("go to waypoint zulu"), &names)[3]);
+    }
+
+    #[test]
+    fn an_extra_file_adds_to_the_shipped_words() {
+        let mut lex = Lexicon::shipped();
+        lex.add_extra(
+            "site.toml",
+            "[NN]\nfridge = [\"fridge\", \"refrigerator\"]\n",
+        )
+        .expect("parses");
+        assert_eq!(lex.sense("fridge", "NN"), Some("fridge"));
+        assert_eq!(
+            lex.sense("barrel", "NN"),
+            Some("barrel"),
+            "the shipped words stay"
+        );
+        let err = lex.add_extra("site.toml", "[NN\n").expect_err("broken");
+        assert!(err.to_string().contains("site.toml"), "{err}");
+        assert!(err.to_string().contains("line 1"), "{err}");
     }
 
     #[test]

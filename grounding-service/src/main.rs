@@ -18,9 +18,14 @@ use grounding_service::{GroundingConfig, ParseGrounder, Reader};
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Lexicon file [default: the shipped data/lexicon.toml].
+    /// Lexicon file instead of the shipped ones [default: data/lexicon.toml and
+    /// data/lexicon-wordnet.toml].
     #[arg(long, global = true)]
     lexicon: Option<PathBuf>,
+    /// A lexicon file whose words are added to the lexicon (a site's own objects): the same
+    /// format as data/lexicon.toml; may be given several times.
+    #[arg(long = "lexicon-extra", value_name = "FILE", global = true)]
+    lexicon_extra: Vec<PathBuf>,
     #[command(flatten)]
     net: NetArgs,
 }
@@ -92,11 +97,18 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
-    /// Ground the hand-written test set and report how many come out right.
+    /// Ground a hand-written test set and report how many come out right, by category.
     Check {
-        /// The set [default: the shipped data/handwritten.toml].
+        /// The set: a file, or `handwritten` (data/handwritten.toml, the default) or
+        /// `operators` (data/operators.toml, commands written as operators write them).
         #[arg(long)]
         file: Option<PathBuf>,
+        /// The shipped set to check when no --file is given.
+        #[arg(long, value_enum, default_value = "handwritten")]
+        set: Set,
+        /// Also write the accuracy by category, and every wrong case, as markdown here.
+        #[arg(long)]
+        report: Option<PathBuf>,
         /// Where the scenarios the cases name are.
         #[arg(long, default_value = "scenarios")]
         scenarios: PathBuf,
@@ -121,6 +133,12 @@ enum Command {
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Set {
+    Handwritten,
+    Operators,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum Model {
     Adcg,
     Dcg,
@@ -137,15 +155,18 @@ impl Model {
     }
 }
 
-fn load_lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
-    Ok(match path {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            Lexicon::parse(&path.display().to_string(), &text)?
-        }
+fn load_lexicon(path: &Option<PathBuf>, extra: &[PathBuf]) -> anyhow::Result<Lexicon> {
+    let read = |path: &PathBuf| {
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
+    };
+    let mut lexicon = match path {
+        Some(path) => Lexicon::parse(&path.display().to_string(), &read(path)?)?,
         None => Lexicon::shipped(),
-    })
+    };
+    for path in extra {
+        lexicon.add_extra(&path.display().to_string(), &read(path)?)?;
+    }
+    Ok(lexicon)
 }
 
 /// The shipped grammar over `lexicon`.
@@ -159,11 +180,18 @@ fn parser_with(lexicon: Lexicon) -> anyhow::Result<grounding_service::parse::Par
     Ok(grounding_service::parse::Parser::new(grammar, lexicon))
 }
 
-#[tokio::main]
-async fn main() -> anyhow::Result<()> {
+fn main() -> anyhow::Result<()> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_stack_size(grounding_service::GROUNDING_STACK_BYTES)
+        .build()?
+        .block_on(run_cli())
+}
+
+async fn run_cli() -> anyhow::Result<()> {
     fleet_net::logging::init();
     let cli = Cli::parse();
-    let lexicon = load_lexicon(&cli.lexicon)?;
+    let lexicon = load_lexicon(&cli.lexicon, &cli.lexicon_extra)?;
     let serve = Command::Serve {
         model: Model::Adcg,
         table_capacity: grounding_service::grounder::TABLE_CAPACITY,
@@ -308,21 +336,36 @@ async fn main() -> anyhow::Result<()> {
         }
         Command::Check {
             file,
+            set,
+            report,
             scenarios,
             model,
         } => {
-            let text = match &file {
-                Some(path) => std::fs::read_to_string(path)
-                    .with_context(|| format!("reading {}", path.display()))?,
-                None => grounding_service::handwritten::DEFAULT_SET.to_string(),
+            let (name, text) = match (&file, set) {
+                (Some(path), _) => (
+                    path.display().to_string(),
+                    std::fs::read_to_string(path)
+                        .with_context(|| format!("reading {}", path.display()))?,
+                ),
+                (None, Set::Handwritten) => (
+                    "data/handwritten.toml".into(),
+                    grounding_service::handwritten::DEFAULT_SET.to_string(),
+                ),
+                (None, Set::Operators) => (
+                    "data/operators.toml".into(),
+                    grounding_service::handwritten::OPERATORS_SET.to_string(),
+                ),
             };
             let cases = grounding_service::handwritten::parse(&text)?;
+            let reader = model.reader()?;
+            let started = std::time::Instant::now();
             let checked = grounding_service::handwritten::check(
                 &parser_with(lexicon)?,
-                &model.reader()?,
+                &reader,
                 &cases,
                 &scenarios,
             )?;
+            let elapsed = started.elapsed();
             let right = checked.iter().filter(|c| c.ok()).count();
             for c in checked.iter().filter(|c| !c.ok()) {
                 println!(
@@ -330,11 +373,33 @@ async fn main() -> anyhow::Result<()> {
                     c.said, c.expected, c.got
                 );
             }
+            for (category, ok, total) in grounding_service::handwritten::by_category(&checked) {
+                println!(
+                    "  {category}: {ok} of {total} ({:.0} %)",
+                    100.0 * ok as f64 / total.max(1) as f64
+                );
+            }
             println!(
-                "{right} of {} hand-written instructions grounded right ({:.1} %)",
+                "{right} of {} instructions of {name} grounded right ({:.1} %)",
                 checked.len(),
                 100.0 * right as f64 / checked.len().max(1) as f64
             );
+            if let Some(path) = report {
+                let command = format!(
+                    "cargo run --release -p grounding-service -- check --set {} --model {} --report {}",
+                    match set {
+                        Set::Handwritten => "handwritten",
+                        Set::Operators => "operators",
+                    },
+                    reader.name(),
+                    path.display()
+                );
+                let text =
+                    grounding_service::handwritten::markdown(&name, &checked, &command, elapsed);
+                std::fs::write(&path, text)
+                    .with_context(|| format!("writing {}", path.display()))?;
+                println!("report written to {}", path.display());
+            }
         }
         Command::Corpus {
             out,

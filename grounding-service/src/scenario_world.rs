@@ -105,6 +105,33 @@ impl ScenarioWorld {
         }
     }
 
+    /// Takes declared facts into the world as the world model weighs an operator's word:
+    /// four observations' worth on the side they declare (its `Trust` of operators).
+    pub fn declare(&mut self, facts: &[schemas::grounding::DeclaredFact]) {
+        for f in facts {
+            let schemas::grounding::FactSubject::Object(id) = f.subject else {
+                continue;
+            };
+            let holds = match f.value.as_str() {
+                "true" => true,
+                "false" => false,
+                _ => continue,
+            };
+            if let Some(o) = self.snapshot.objects.iter_mut().find(|o| o.id == id) {
+                let belief = o
+                    .properties
+                    .entry(f.property.clone())
+                    .or_insert_with(|| Belief::new(1.0, 1.0));
+                if holds {
+                    belief.alpha += 4.0;
+                } else {
+                    belief.beta += 4.0;
+                }
+            }
+        }
+        self.snapshot.revision += 1;
+    }
+
     /// The scenario id of a snapshot object.
     pub fn id(&self, uuid: Uuid) -> String {
         self.ids

@@ -121,6 +121,7 @@ fn request(text: &str, pending: Option<PendingQuestion>) -> GroundRequest {
         context: DialogueContext {
             pending,
             previous_actions: vec![],
+            ..DialogueContext::default()
         },
         speaker: "operator".into(),
     }
@@ -154,6 +155,7 @@ proptest! {
                 utterance: "go to the cone".into(),
                 question: question.clone(),
                 candidates: candidates.clone(),
+                corrected: None,
             };
             match g.ground(&request(&c.phrase, Some(pending)), &world).grounding {
                 Grounding::Actions { actions, .. } => match &actions[..] {
@@ -198,9 +200,15 @@ fn a_contradicted_fact_is_corrected_in_a_sentence_naming_the_thing() {
         said(2, "empty", false),
         "The right barrel is full, not empty."
     );
-    assert_eq!(
-        said(1, "dangerous", true),
-        "The middle barrel is dangerous, not safe."
+    // The middle one is also the farthest (6.5 m against 6.3 m): either phrase singles it out.
+    let middle = said(1, "dangerous", true);
+    assert!(
+        [
+            "The middle barrel is dangerous, not safe.",
+            "The far barrel is dangerous, not safe."
+        ]
+        .contains(&middle.as_str()),
+        "{middle}"
     );
     let cone = world.objects[3].id;
     assert_eq!(

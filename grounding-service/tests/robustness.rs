@@ -114,8 +114,13 @@ proptest! {
 
     #[test]
     fn sequences_of_known_words_get_an_answer(words in proptest::collection::vec(proptest::sample::select(WORDS), 0..14)) {
-        let g = grounder();
-        let reply = g.ground(&request(words.join(" ")), &world());
+        // On a thread with the stack the service's workers have.
+        let reply = std::thread::Builder::new()
+            .stack_size(grounding_service::GROUNDING_STACK_BYTES)
+            .spawn(move || grounder().ground(&request(words.join(" ")), &world()))
+            .unwrap()
+            .join()
+            .unwrap();
         if let Grounding::NotUnderstood { text, .. } = &reply.grounding {
             prop_assert!(!text.is_empty());
         }
@@ -134,11 +139,18 @@ fn empty_noise_and_huge_inputs_are_answered_clearly() {
             "{text:?}"
         );
     }
-    let noise: String = (0..10_000)
-        .map(|i| char::from(b'a' + (i * 7 % 26) as u8))
-        .collect();
-    match g.ground(&request(noise), &world()).grounding {
+    // One long word of noise is named back; past the length bound, the text is too long.
+    let noise = |n: usize| -> String {
+        (0..n)
+            .map(|i| char::from(b'a' + (i * 7 % 26) as u8))
+            .collect()
+    };
+    match g.ground(&request(noise(300)), &world()).grounding {
         Grounding::NotUnderstood { unknown_words, .. } => assert!(!unknown_words.is_empty()),
+        other => panic!("{other:?}"),
+    }
+    match g.ground(&request(noise(10_000)), &world()).grounding {
+        Grounding::NotUnderstood { text, .. } => assert!(text.contains("too long"), "{text}"),
         other => panic!("{other:?}"),
     }
     let long = "go to the cone and then ".repeat(500);

@@ -122,6 +122,13 @@ pub async fn say(
             }
             return Ok(Outcome::Succeeded);
         }
+        SayReply::Answered { text } | SayReply::Acknowledged { text } => {
+            if !options.json {
+                let who = options.robot.as_deref().unwrap_or("hub");
+                line(out, format!("{who}: {text}"));
+            }
+            return Ok(Outcome::Succeeded);
+        }
         SayReply::Refused { text } => {
             if !options.json {
                 line(out, format!("hub: {text}"));

@@ -11,7 +11,7 @@ use fleet_net::{Shutdown, WireError};
 use schemas::common::{HealthQuery, ServiceHealth};
 use schemas::grounding::{
     DeclaredFact, DialogueContext, FactSubject, GroundReply, GroundRequest, Grounding,
-    PendingQuestion, RobotContext, Sequencing,
+    RobotContext, Sequencing,
 };
 use schemas::keys::Keys;
 use schemas::mission::{
@@ -617,6 +617,14 @@ async fn handle_utterance(
             };
         }
     };
+    let robot_at = request.robot.as_ref().map(|r| r.pose.position());
+    let next = grounding_service::dialogue::advance(&request.context, &text, &reply, robot_at);
+    let remember = |state: &Shared, next: DialogueContext| {
+        let mut s = lock(state);
+        let d = s.dialogues.entry(u.operator.clone()).or_default();
+        d.context = next;
+        d.robot = Some(robot.clone());
+    };
     match reply.grounding {
         Grounding::Actions { .. } if out_of_contact.is_some() => SayReply::Refused {
             text: format!(
@@ -640,7 +648,7 @@ async fn handle_utterance(
             let command = RobotCommand {
                 command_id: Uuid::new_v4(),
                 operator: u.operator.clone(),
-                utterance: text,
+                utterance: text.clone(),
                 body,
             };
             let pushed: Vec<Uuid> = actions
@@ -660,13 +668,7 @@ async fn handle_utterance(
             }
             match deliver(session, config, &robot, &command).await {
                 Ok(()) => {
-                    let mut s = lock(state);
-                    let d = s.dialogues.entry(u.operator.clone()).or_default();
-                    d.context = DialogueContext {
-                        pending: None,
-                        previous_actions: actions.clone(),
-                    };
-                    d.robot = Some(robot.clone());
+                    remember(state, next);
                     SayReply::Dispatched {
                         command_id: command.command_id,
                         robot,
@@ -684,27 +686,33 @@ async fn handle_utterance(
             question,
             candidates,
         } => {
-            let mut s = lock(state);
-            let d = s.dialogues.entry(u.operator.clone()).or_default();
-            // An answer that is itself ambiguous keeps the original command pending.
-            let original = d
-                .context
-                .pending
-                .as_ref()
-                .map_or(text, |p| p.utterance.clone());
-            d.context.pending = Some(PendingQuestion {
-                utterance: original,
-                question: question.clone(),
-                candidates: candidates.clone(),
-            });
-            d.robot = Some(robot.clone());
+            remember(state, next);
             SayReply::Question {
                 robot,
                 text: question,
                 candidates,
             }
         }
-        Grounding::NoReferent { text } => SayReply::Refused { text },
+        Grounding::Confirm { question, .. } => {
+            remember(state, next);
+            SayReply::Question {
+                robot,
+                text: question,
+                candidates: vec![],
+            }
+        }
+        Grounding::Negated { text, .. } | Grounding::Dismissed { text } => {
+            remember(state, next);
+            SayReply::Acknowledged { text }
+        }
+        Grounding::Answer { text } => {
+            remember(state, next);
+            SayReply::Answered { text }
+        }
+        Grounding::NoReferent { text } => {
+            remember(state, next);
+            SayReply::Refused { text }
+        }
         Grounding::Facts { facts, summary } => {
             let mut said = vec![format!("Noted: {summary}.")];
             for fact in &facts {
@@ -742,10 +750,13 @@ async fn handle_utterance(
         Grounding::NotUnderstood {
             unknown_words,
             text,
-        } => SayReply::NotUnderstood {
-            unknown_words,
-            text,
-        },
+        } => {
+            remember(state, next);
+            SayReply::NotUnderstood {
+                unknown_words,
+                text,
+            }
+        }
     }
 }
 

@@ -49,6 +49,8 @@ pub fn say_reply(reply: &SayReply) -> Value {
         } => json!({"type": "not_understood", "unknown_words": unknown_words, "text": text}),
         SayReply::Noted { text } => json!({"type": "noted", "text": text}),
         SayReply::Refused { text } => json!({"type": "refused", "text": text}),
+        SayReply::Answered { text } => json!({"type": "answered", "text": text}),
+        SayReply::Acknowledged { text } => json!({"type": "acknowledged", "text": text}),
     }
 }
 

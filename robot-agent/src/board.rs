@@ -59,6 +59,10 @@ pub struct Board {
     /// Objects the mission's conditions refer to, kept in the conditions' view.
     watched: HashMap<Uuid, Goal>,
     achieved: Vec<Fact>,
+    /// What to keep away from while achieving a fact, by the fact's key.
+    avoid: HashMap<String, Vec<Goal>>,
+    /// Where the robot was when each turn or move began, by its step.
+    anchors: HashMap<String, Pose2>,
 }
 
 impl Board {
@@ -77,6 +81,8 @@ impl Board {
             conditions,
             watched: HashMap::new(),
             achieved: Vec::new(),
+            avoid: HashMap::new(),
+            anchors: HashMap::new(),
         }
     }
 
@@ -103,7 +109,56 @@ impl Board {
         self.watched.clear();
         self.goals.clear();
         self.said.clear();
+        self.avoid.clear();
+        self.anchors.clear();
+        self.conditions.view().anchors.clear();
         self.sync_achieved();
+    }
+
+    /// Keeps away from `avoid` while achieving `fact` (a navigation's goal condition).
+    pub fn keep_away(&mut self, fact: &Fact, avoid: &[Goal]) {
+        if !avoid.is_empty() {
+            self.avoid
+                .entry(fact.key())
+                .or_default()
+                .extend(avoid.iter().cloned());
+        }
+    }
+
+    /// What an action achieving `facts` keeps away from, each object once.
+    pub fn avoid_for(&self, facts: &[Fact]) -> Vec<Goal> {
+        let mut out: Vec<Goal> = Vec::new();
+        for g in facts
+            .iter()
+            .filter_map(|f| self.avoid.get(&f.key()))
+            .flatten()
+        {
+            let seen = out.iter().any(|o| {
+                if g.object.is_nil() {
+                    o.object.is_nil() && o.position == g.position
+                } else {
+                    o.object == g.object
+                }
+            });
+            if !seen {
+                out.push(g.clone());
+            }
+        }
+        out
+    }
+
+    /// Where the robot was when the turn or move of `step` began: fixed the first time it is
+    /// asked for, from the pose then (`None` while the pose is unknown). A goal sent again
+    /// for the same step, or a condition checked later, measures from the same place.
+    pub fn anchor(&mut self, step: f64) -> Option<Pose2> {
+        let key = crate::domain::format_number(step);
+        if let Some(p) = self.anchors.get(&key) {
+            return Some(*p);
+        }
+        let pose = self.pose?;
+        self.anchors.insert(key.clone(), pose);
+        self.conditions.view().anchors.insert(key, pose);
+        Some(pose)
     }
 
     fn object_view(&self, goal: &Goal) -> ObjectView {
@@ -166,7 +221,10 @@ impl Board {
             .args
             .iter()
             .filter_map(|a| match a {
-                Arg::Object(g) if !self.watched.contains_key(&g.object) => Some(g.clone()),
+                // A place has no object to watch: its conditions use its point.
+                Arg::Object(g) if !g.object.is_nil() && !self.watched.contains_key(&g.object) => {
+                    Some(g.clone())
+                }
                 _ => None,
             })
             .collect();

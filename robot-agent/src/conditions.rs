@@ -42,6 +42,8 @@ pub struct View {
     /// Keys of effects reported by finished actions (`reported(3)`).
     pub achieved: HashSet<String>,
     pub objects: HashMap<Uuid, ObjectView>,
+    /// Where each turn or move began, by its step's key (`anchor(step)`).
+    pub anchors: HashMap<String, Pose2>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -244,6 +246,22 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
                 .ok()
                 .and_then(|v| v.objects.get(&id).map(|o| (o.x, o.y)));
             Ok((at.map(|a| a.0), at.map(|a| a.1)))
+        })?,
+    )?;
+    let v = view.clone();
+    globals.set(
+        "anchor",
+        lua.create_function(move |_, step: Value| {
+            let key = match step {
+                Value::Integer(i) => i.to_string(),
+                Value::Number(n) => format_number(n),
+                _ => return Ok(Variadic::new()),
+            };
+            let pose = v.lock().ok().and_then(|v| v.anchors.get(&key).copied());
+            Ok(match pose {
+                Some(p) => Variadic::from_iter([p.x, p.y, p.yaw]),
+                None => Variadic::new(),
+            })
         })?,
     )?;
     let v = view.clone();

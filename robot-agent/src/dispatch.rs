@@ -5,14 +5,15 @@
 use std::time::Duration;
 
 use schemas::behavior::{ActionGoal, ActionOutcome, BehaviorGoal, NavMode, Server};
-use schemas::common::Vec2;
-use schemas::mission::Goal;
+use schemas::common::{Pose2, Vec2};
+use schemas::mission::{Action, Goal};
 use uuid::Uuid;
 
 use crate::board::{Board, GoalState, Request};
 use crate::bt::{Behavior, Status};
 use crate::domain::{ActionDef, Arg, BehaviorKind, Fact};
-use crate::mission::ARRIVE_CLEARANCE;
+use crate::lattice::angle_diff;
+use crate::mission::{ARRIVE_CLEARANCE, AVOID_CLEARANCE};
 
 /// How long a server may take to acknowledge a goal.
 pub const ACK_TIMEOUT: Duration = Duration::from_secs(2);
@@ -42,9 +43,22 @@ pub enum GoalSpec {
         goal: Goal,
         at: Vec2,
     },
+    /// Turn by `degrees` from the heading when the action of `step` began.
+    Turn {
+        step: f64,
+        degrees: f64,
+    },
+    /// Drive `metres` straight on from the pose when the action of `step` began.
+    Move {
+        step: f64,
+        metres: f64,
+    },
     /// The domain file's arguments do not fit the behavior.
     Invalid(String),
 }
+
+/// How long an action that measures from the robot's pose waits for a first one.
+const WAIT_FOR_POSE: Duration = Duration::from_secs(5);
 
 impl GoalSpec {
     pub fn from_def(def: &ActionDef, args: &[Arg]) -> Self {
@@ -111,10 +125,58 @@ impl GoalSpec {
                     def.name
                 )),
             },
+            BehaviorKind::Turn => match numbers.as_slice() {
+                [step, degrees] => GoalSpec::Turn {
+                    step: *step,
+                    degrees: *degrees,
+                },
+                _ => GoalSpec::Invalid(format!("{} needs a step and the degrees", def.name)),
+            },
+            BehaviorKind::Move => match numbers.as_slice() {
+                [step, metres] => GoalSpec::Move {
+                    step: *step,
+                    metres: *metres,
+                },
+                _ => GoalSpec::Invalid(format!("{} needs a step and the metres", def.name)),
+            },
         }
     }
 
-    fn goal(&self, mode: NavMode) -> Option<BehaviorGoal> {
+    /// The step whose anchor (the pose when the action began) the goal measures from.
+    fn anchored_step(&self) -> Option<f64> {
+        match self {
+            GoalSpec::Turn { step, .. } | GoalSpec::Move { step, .. } => Some(*step),
+            _ => None,
+        }
+    }
+
+    /// The goal to send: turns and moves from their anchor, navigation kept away from what
+    /// the operator said to avoid.
+    fn goal(&self, mode: NavMode, anchor: Option<Pose2>, avoid: Vec<Goal>) -> Option<BehaviorGoal> {
+        let goal = match self {
+            GoalSpec::Turn { degrees, .. } => BehaviorGoal::Turn {
+                heading: angle_diff(anchor?.yaw + degrees.to_radians(), 0.0),
+            },
+            GoalSpec::Move { metres, .. } => BehaviorGoal::Move {
+                from: anchor?,
+                metres: *metres,
+                mode,
+            },
+            _ => self.plain_goal(mode)?,
+        };
+        let navigates = matches!(self, GoalSpec::Approach { .. } | GoalSpec::DriveTo { .. });
+        Some(if navigates && !avoid.is_empty() {
+            BehaviorGoal::Avoiding {
+                goal: Box::new(goal),
+                avoid,
+                clearance: AVOID_CLEARANCE,
+            }
+        } else {
+            goal
+        })
+    }
+
+    fn plain_goal(&self, mode: NavMode) -> Option<BehaviorGoal> {
         Some(match self {
             GoalSpec::Approach { goal, clearance } => BehaviorGoal::Approach {
                 goal: goal.clone(),
@@ -140,12 +202,15 @@ impl GoalSpec {
                 goal: goal.clone(),
                 at: *at,
             },
-            GoalSpec::Invalid(_) => return None,
+            GoalSpec::Turn { .. } | GoalSpec::Move { .. } | GoalSpec::Invalid(_) => return None,
         })
     }
 
     fn uses_mode(&self) -> bool {
-        matches!(self, GoalSpec::Approach { .. } | GoalSpec::DriveTo { .. })
+        matches!(
+            self,
+            GoalSpec::Approach { .. } | GoalSpec::DriveTo { .. } | GoalSpec::Move { .. }
+        )
     }
 
     /// What the action does, in words, for failures: "reach the cone".
@@ -162,6 +227,8 @@ impl GoalSpec {
                 None => verb.replace('_', " "),
             },
             GoalSpec::Place { goal, .. } => format!("set {} down", goal.phrase),
+            GoalSpec::Turn { degrees, .. } => Action::Turn { degrees: *degrees }.summary(),
+            GoalSpec::Move { metres, .. } => Action::Move { metres: *metres }.summary(),
             GoalSpec::Invalid(why) => why.clone(),
         }
     }
@@ -182,6 +249,8 @@ pub struct Dispatch {
     speaks: bool,
     active: Option<Active>,
     failure: Option<String>,
+    /// Since when the leaf has waited for a pose to measure from.
+    waiting: Option<std::time::Instant>,
 }
 
 impl Dispatch {
@@ -200,11 +269,23 @@ impl Dispatch {
             speaks,
             active: None,
             failure: None,
+            waiting: None,
         }
     }
 
     fn send(&mut self, board: &mut Board) -> Status {
-        let Some(goal) = self.spec.goal(board.mode) else {
+        let anchor = self.spec.anchored_step().map(|step| board.anchor(step));
+        if let Some(None) = anchor {
+            // Nothing to measure from until the first pose arrives.
+            let since = *self.waiting.get_or_insert(board.now);
+            if board.now.duration_since(since) > WAIT_FOR_POSE {
+                return self.fail(board, "I do not know where I am".into());
+            }
+            return Status::Running;
+        }
+        self.waiting = None;
+        let avoid = board.avoid_for(&self.adds);
+        let Some(goal) = self.spec.goal(board.mode, anchor.flatten(), avoid) else {
             return self.fail(board, self.spec.words());
         };
         let id = Uuid::new_v4();
@@ -300,6 +381,8 @@ impl Behavior<Board> for Dispatch {
 
     fn name(&self) -> String {
         match &self.spec {
+            GoalSpec::Turn { degrees, .. } => format!("{}({degrees}°)", self.name),
+            GoalSpec::Move { metres, .. } => format!("{}({metres} m)", self.name),
             GoalSpec::Approach { goal, .. }
             | GoalSpec::DriveTo { goal, .. }
             | GoalSpec::Follow { goal, .. } => format!("{}({})", self.name, goal.phrase),

@@ -171,6 +171,10 @@ pub enum BehaviorKind {
     Manipulate,
     /// Set the held object down at the action's point (its first two numbers).
     Place,
+    /// Turn on the spot: the action's numbers are its step and the degrees to the left.
+    Turn,
+    /// Drive straight: the action's numbers are its step and the metres ahead.
+    Move,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -136,6 +136,7 @@ impl Executor {
                         self.halt(board, "Dropping my previous mission for a new one.");
                     board.reset_mission();
                     board.mode = mode_of(&m.actions).unwrap_or(NavMode::Normal);
+                    keep_away(board, &goals);
                     events.extend(self.start(command_id, &m, goals));
                     (AckOutcome::Accepted, events)
                 }
@@ -150,12 +151,14 @@ impl Executor {
                 Ok(goals) => {
                     let Some(running) = self.running.as_mut() else {
                         board.reset_mission();
+                        keep_away(board, &goals);
                         let events = self.start(command_id, &m, goals);
                         return (AckOutcome::Accepted, events);
                     };
                     if let Some(mode) = mode_of(&m.actions) {
                         board.mode = mode;
                     }
+                    keep_away(board, &goals);
                     for g in goals {
                         running.planner.append_goal(g.fact);
                         running.goals.push(GoalEntry {
@@ -372,6 +375,13 @@ fn tree_view(robot: &str, running: &Running, board: &Board, status: MissionStatu
     }
 }
 
+/// Tells the blackboard what each goal's navigation keeps away from.
+fn keep_away(board: &mut Board, goals: &[MissionGoal]) {
+    for g in goals {
+        board.keep_away(&g.fact, &g.avoid);
+    }
+}
+
 fn only_modifies(m: &MissionMsg) -> bool {
     !m.actions.is_empty() && m.actions.iter().all(|a| matches!(a, Action::Modify { .. }))
 }
@@ -410,6 +420,7 @@ mod tests {
             goal: g.clone(),
             relation: Relation::At,
             modifiers: vec![],
+            avoid: vec![],
         }
     }
 
@@ -731,6 +742,312 @@ mod tests {
         assert_eq!(
             last.text,
             "I could not push the barrel: my manipulation behavior is not running on this robot."
+        );
+    }
+
+    /// The goals as sent survive the wire.
+    fn over_the_wire(goals: &[(Uuid, BehaviorGoal)]) {
+        for (id, goal) in goals {
+            let sent = schemas::behavior::ActionGoal {
+                goal_id: *id,
+                goal: goal.clone(),
+            };
+            let bytes = schemas::encode(&sent).expect("encodes");
+            let back: schemas::behavior::ActionGoal = schemas::decode(&bytes).expect("decodes");
+            assert_eq!(back, sent);
+        }
+    }
+
+    #[test]
+    fn a_turn_is_sent_from_the_heading_it_began_at_and_told_when_it_holds() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        board.pose = Some(Pose2::new(1.0, 2.0, 0.3));
+        let a = Uuid::new_v4();
+        let (_, events) = ex.command(
+            &mut board,
+            &domain,
+            a,
+            execute(vec![Action::Turn { degrees: 180.0 }]),
+        );
+        assert_eq!(events[0].text, "On it: I will turn around.");
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        over_the_wire(&goals);
+        let [(id, BehaviorGoal::Turn { heading })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        let expected = 0.3 + std::f64::consts::PI - std::f64::consts::TAU;
+        assert!((heading - expected).abs() < 1e-9, "{heading}");
+        board.goals.insert(*id, GoalState::Accepted);
+        // Halfway round: not done, and nothing sent again.
+        board.pose = Some(Pose2::new(1.0, 2.0, 1.9));
+        assert!(tick(&mut ex, &mut board, &domain).is_empty());
+        assert!(board.outbox.is_empty());
+        // Within 5° of the heading it began at plus 180°.
+        board.pose = Some(Pose2::new(1.0, 2.0, expected + 0.07));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(
+            events
+                .iter()
+                .map(|e| (e.status, e.text.as_str()))
+                .collect::<Vec<_>>(),
+            [(MissionStatus::Succeeded, "I turned around.")]
+        );
+        let (_, cancels) = sent(&mut board);
+        assert_eq!(cancels, [*id], "the turn is stopped once the heading holds");
+
+        // Turning left then right: each from where the one before it ended.
+        let b = Uuid::new_v4();
+        board.pose = Some(Pose2::new(0.0, 0.0, 0.0));
+        ex.command(
+            &mut board,
+            &domain,
+            b,
+            execute(vec![
+                Action::Turn { degrees: 90.0 },
+                Action::Turn { degrees: -90.0 },
+            ]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        let [(_, BehaviorGoal::Turn { heading })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert!((heading - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+        board.pose = Some(Pose2::new(0.0, 0.0, 1.6));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(events[0].text, "I turned left.");
+        let (goals, _) = sent(&mut board);
+        let [(_, BehaviorGoal::Turn { heading })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert!(
+            (heading - (1.6 - std::f64::consts::FRAC_PI_2)).abs() < 1e-9,
+            "{heading}"
+        );
+        board.pose = Some(Pose2::new(0.0, 0.0, 0.05));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(
+            (events[0].status, events[0].text.as_str()),
+            (MissionStatus::Succeeded, "I turned right.")
+        );
+    }
+
+    #[test]
+    fn a_move_measures_from_where_it_began_even_when_sent_again() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let start = Pose2::new(1.0, 1.0, 0.0);
+        board.pose = Some(start);
+        ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Move { metres: 3.0 }]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        over_the_wire(&goals);
+        let [(first, BehaviorGoal::Move { from, metres, mode })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert_eq!((*from, *metres, *mode), (start, 3.0, NavMode::Normal));
+        board.goals.insert(*first, GoalState::Accepted);
+        // "Go slowly" halfway: the same move, sent again in the new mode, from the same start.
+        board.pose = Some(Pose2::new(2.5, 1.0, 0.0));
+        ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Modify {
+                modifiers: vec![Modifier::Slowly],
+            }]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        let [(_, BehaviorGoal::Move { from, metres, mode })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert_eq!((*from, *metres, *mode), (start, 3.0, NavMode::Slow));
+        // 3 m along the start heading (a little to the side is still on it).
+        board.pose = Some(Pose2::new(3.9, 1.1, 0.1));
+        let events = tick(&mut ex, &mut board, &domain);
+        let last = events.last().expect("an event");
+        assert_eq!(
+            (last.status, last.text.as_str()),
+            (MissionStatus::Succeeded, "I moved forward 3 metres.")
+        );
+
+        // Backing up faces the same way and ends behind.
+        board.pose = Some(Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
+        ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Move { metres: -2.0 }]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        sent(&mut board);
+        board.pose = Some(Pose2::new(0.0, 2.0, std::f64::consts::FRAC_PI_2));
+        assert!(
+            tick(&mut ex, &mut board, &domain).is_empty(),
+            "2 m ahead is not backing up"
+        );
+        board.pose = Some(Pose2::new(0.05, -1.9, std::f64::consts::FRAC_PI_2));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(events[0].text, "I backed up 2 metres.");
+    }
+
+    #[test]
+    fn a_move_that_meets_an_obstacle_fails_in_the_behavior_s_words() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Move { metres: 5.0 }]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        board.goals.insert(
+            goals[0].0,
+            GoalState::Done {
+                outcome: ActionOutcome::Aborted,
+                text: "I could not move forward 5 metres: something is in my way.".into(),
+            },
+        );
+        let events = tick(&mut ex, &mut board, &domain);
+        let last = events.last().expect("an event");
+        assert_eq!(
+            (last.status, last.text.as_str()),
+            (
+                MissionStatus::Failed,
+                "I could not move forward 5 metres: something is in my way."
+            )
+        );
+    }
+
+    #[test]
+    fn what_to_avoid_goes_with_its_navigation_only() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let (case, cone) = (goal("the pelican case", 10.0), goal("the cone", 5.0));
+        let barrel = goal("the barrel", -5.0);
+        let away = Action::Navigate {
+            goal: case.clone(),
+            relation: Relation::At,
+            modifiers: vec![],
+            avoid: vec![cone.clone()],
+        };
+        let (_, events) = ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![away, navigate(&barrel)]),
+        );
+        assert_eq!(
+            events[0].text,
+            "On it: I will navigate to the pelican case, keeping away from the cone, then navigate to the barrel."
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        over_the_wire(&goals);
+        let [
+            (
+                id,
+                BehaviorGoal::Avoiding {
+                    goal,
+                    avoid,
+                    clearance,
+                },
+            ),
+        ] = goals.as_slice()
+        else {
+            panic!("{goals:?}")
+        };
+        assert!(
+            matches!(goal.as_ref(), BehaviorGoal::Approach { goal, .. } if goal.object == case.object)
+        );
+        assert_eq!(avoid, &[cone]);
+        assert_eq!(*clearance, crate::mission::AVOID_CLEARANCE);
+        assert_eq!(goals[0].1.server(), schemas::behavior::Server::Navigation);
+        finish(&mut board, *id, "");
+        board.pose = Some(Pose2::new(9.8, 0.0, 0.0));
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        assert!(
+            matches!(goals.as_slice(), [(_, BehaviorGoal::Approach { goal, .. })] if goal.object == barrel.object),
+            "the next navigation keeps away from nothing: {goals:?}"
+        );
+    }
+
+    #[test]
+    fn a_place_goal_is_driven_to_at_its_point_and_never_looked_up() {
+        let (mut ex, mut board, domain) = setup(Platform::Husky);
+        let between = Goal {
+            object: Uuid::nil(),
+            phrase: "the place between the barriers".into(),
+            object_type: "place".into(),
+            position: Vec2::new(6.0, 10.0),
+        };
+        let back = Goal {
+            object: Uuid::nil(),
+            phrase: "where I started".into(),
+            object_type: "place".into(),
+            position: Vec2::new(0.0, 0.0),
+        };
+        let a = Uuid::new_v4();
+        ex.command(
+            &mut board,
+            &domain,
+            a,
+            execute(vec![
+                Action::Navigate {
+                    goal: between.clone(),
+                    relation: Relation::Behind,
+                    modifiers: vec![],
+                    avoid: vec![],
+                },
+                navigate(&back),
+            ]),
+        );
+        tick(&mut ex, &mut board, &domain);
+        let (goals, _) = sent(&mut board);
+        let [(id, BehaviorGoal::DriveTo { goal, point, .. })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert_eq!((goal, *point), (&between, between.position));
+        // Within half a metre of the point, whatever the navigation server said.
+        board.goals.insert(*id, GoalState::Accepted);
+        board.pose = Some(Pose2::new(6.3, 9.65, 0.0));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(events[0].text, "I reached the place between the barriers.");
+        // The second place is another point, though both have no object.
+        let (goals, cancels) = sent(&mut board);
+        assert_eq!(cancels, [*id]);
+        let [(_, BehaviorGoal::DriveTo { point, .. })] = goals.as_slice() else {
+            panic!("{goals:?}")
+        };
+        assert_eq!(*point, back.position);
+        assert!(tick(&mut ex, &mut board, &domain).is_empty());
+        board.pose = Some(Pose2::new(0.3, 0.3, 0.0));
+        let events = tick(&mut ex, &mut board, &domain);
+        assert_eq!(
+            (events[0].status, events[0].text.as_str()),
+            (MissionStatus::Succeeded, "I reached where I started.")
+        );
+
+        // A place is no thing to push or follow.
+        let (ack, _) = ex.command(
+            &mut board,
+            &domain,
+            Uuid::new_v4(),
+            execute(vec![Action::Follow { goal: back }]),
+        );
+        assert_eq!(
+            ack,
+            AckOutcome::Rejected {
+                reason: "I can't follow where I started: where I started is a place, not a thing"
+                    .into()
+            }
         );
     }
 }

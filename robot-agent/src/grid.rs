@@ -141,6 +141,19 @@ pub fn distance_to_object(o: &WorldObject, p: Vec2) -> f64 {
     }
 }
 
+/// The corners of a box around `o`'s footprint (its centre for objects without one).
+fn object_bounds(o: &WorldObject) -> (Vec2, Vec2) {
+    match &o.geometry {
+        Geometry::Box { length, width } => {
+            let r = length.hypot(*width) / 2.0;
+            let c = o.pose.position();
+            (Vec2::new(c.x - r, c.y - r), Vec2::new(c.x + r, c.y + r))
+        }
+        Geometry::Polygon(poly) if poly.len() >= 3 => bounds_of(poly.iter().copied()),
+        _ => (o.pose.position(), o.pose.position()),
+    }
+}
+
 /// Where to drive to reach `o` from `p`: its centre, or the nearest point of a region's
 /// outline (the inside of a building is not a place to drive to).
 pub fn approach_point(o: &WorldObject, p: Vec2) -> Vec2 {
@@ -224,6 +237,23 @@ impl Grid {
                     if self.in_bounds(n) && self.centre(n).distance(*p) <= inflation {
                         self.blocked[(n.1 * self.width + n.0) as usize] = true;
                     }
+                }
+            }
+        }
+    }
+
+    /// Blocks every cell whose centre is within `within` of `object`'s surface, or of `at`
+    /// when there is no object (what the robot keeps away from).
+    pub fn block_around(&mut self, object: Option<&WorldObject>, at: Vec2, within: f64) {
+        let (lo, hi) = object.map_or((at, at), object_bounds);
+        let c0 = self.cell(Vec2::new(lo.x - within, lo.y - within));
+        let c1 = self.cell(Vec2::new(hi.x + within, hi.y + within));
+        for cy in c0.1.max(0)..=c1.1.min(self.height - 1) {
+            for cx in c0.0.max(0)..=c1.0.min(self.width - 1) {
+                let p = self.centre((cx, cy));
+                let gap = object.map_or_else(|| at.distance(p), |o| distance_to_object(o, p));
+                if gap <= within {
+                    self.blocked[(cy * self.width + cx) as usize] = true;
                 }
             }
         }

@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 use uuid::Uuid;
 
-use crate::common::Vec2;
+use crate::common::{Pose2, Vec2};
 use crate::mission::{Goal, MissionStatus, Modifier};
 
 /// The behavior servers a robot may host; each is a key chunk under `robot/<r>/behavior/`.
@@ -98,6 +98,26 @@ pub enum BehaviorGoal {
     Manipulate { verb: String, goal: Option<Goal> },
     /// Set the held object `goal` down with its centre at `at` (map frame).
     Place { goal: Goal, at: Vec2 },
+    /// Turn on the spot until facing `heading` (map frame, radians, counter-clockwise from
+    /// the x axis), within about 5°. The heading is fixed when the action begins (the
+    /// heading then plus the angle asked for), so a goal sent again does not turn twice.
+    Turn { heading: f64 },
+    /// Drive straight along the heading of `from` (the pose when the action began) until
+    /// the robot is `metres` along it from `from`, backwards when negative; stops and aborts
+    /// if anything is in the way.
+    Move {
+        from: Pose2,
+        metres: f64,
+        mode: NavMode,
+    },
+    /// A navigation goal (`Approach` or `DriveTo`) that keeps at least `clearance` between
+    /// the robot's body and the surface of each of `avoid` (found in the world model by id,
+    /// else at its position); refused in words when the goal itself lies that near one.
+    Avoiding {
+        goal: Box<BehaviorGoal>,
+        avoid: Vec<Goal>,
+        clearance: f64,
+    },
 }
 
 impl BehaviorGoal {
@@ -106,9 +126,12 @@ impl BehaviorGoal {
             BehaviorGoal::Approach { .. }
             | BehaviorGoal::DriveTo { .. }
             | BehaviorGoal::Follow { .. }
-            | BehaviorGoal::Hold => Server::Navigation,
+            | BehaviorGoal::Hold
+            | BehaviorGoal::Turn { .. }
+            | BehaviorGoal::Move { .. } => Server::Navigation,
             BehaviorGoal::Describe => Server::Description,
             BehaviorGoal::Manipulate { .. } | BehaviorGoal::Place { .. } => Server::Manipulation,
+            BehaviorGoal::Avoiding { goal, .. } => goal.server(),
         }
     }
 }

@@ -9,7 +9,10 @@ use serde::{Serialize, de::DeserializeOwned};
 /// Version of the wire protocol. Bumped on any change that is not an appended enum variant.
 /// 3: `ServiceHealth` carries named counters; a `Belief` its last declaration; a
 /// `WorldObject` its provenance. 4: `RobotState` carries the robot's world revision.
-pub const PROTOCOL_VERSION: u16 = 4;
+/// 5: `Action::Navigate` carries what to keep away from; `DialogueContext` what was referred
+/// to, what to avoid and where the last mission began; a pending question its corrected
+/// utterance; `Grounding` and `Action` gain variants.
+pub const PROTOCOL_VERSION: u16 = 5;
 
 const HEADER_LEN: usize = 4;
 

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use uuid::Uuid;
 
-use crate::common::{Capability, Pose2};
+use crate::common::{Capability, Pose2, Vec2};
 use crate::mission::Action;
 
 /// The robot whose perspective grounds spatial words ("left", "nearest").
@@ -23,6 +23,9 @@ pub struct PendingQuestion {
     /// The question that was asked.
     pub question: String,
     pub candidates: Vec<Candidate>,
+    /// For a question whether a mistyped word was meant as another: the utterance with the
+    /// words corrected, grounded if the operator says yes.
+    pub corrected: Option<String>,
 }
 
 /// What the dialogue so far contributes to grounding the next utterance.
@@ -31,6 +34,13 @@ pub struct DialogueContext {
     pub pending: Option<PendingQuestion>,
     /// Actions of the last dispatched command, for "instead", "after that", "then".
     pub previous_actions: Vec<Action>,
+    /// What the operator's last exchange referred to, for "it", "that one", "the other one".
+    pub referents: Vec<Candidate>,
+    /// What the operator said to stay away from ("don't go near the cone"), kept for their
+    /// following commands until they send the robot there themselves.
+    pub avoid: Vec<Candidate>,
+    /// Where the robot was when its last mission began, for "go back".
+    pub mission_start: Option<Vec2>,
 }
 
 /// One object a reference could mean, with the phrase that singles it out.
@@ -107,6 +117,27 @@ pub enum Grounding {
         facts: Vec<DeclaredFact>,
         summary: String,
     },
+    /// A command the operator negated ("don't go to the cone"): acknowledged, and nothing
+    /// moves. `actions` are what must not be done; their targets become constraints.
+    Negated { actions: Vec<Action>, text: String },
+    /// A question about the world ("where is the cone?"), answered in words; nothing moves.
+    Answer { text: String },
+    /// Words that look mistyped for known ones ("drom"): asked about, not acted on.
+    /// `corrected` is the utterance as it would be read, grounded if the operator says yes.
+    Confirm {
+        question: String,
+        corrected: String,
+        corrections: Vec<Correction>,
+    },
+    /// The operator said no to a question that was pending; nothing happens.
+    Dismissed { text: String },
+}
+
+/// A word read as another, close one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Correction {
+    pub typed: String,
+    pub read: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

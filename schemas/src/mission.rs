@@ -46,6 +46,8 @@ pub enum Action {
         goal: Goal,
         relation: Relation,
         modifiers: Vec<Modifier>,
+        /// Objects to keep well away from on the way ("but stay away from the cone").
+        avoid: Vec<Goal>,
     },
     Follow {
         goal: Goal,
@@ -77,6 +79,14 @@ pub enum Action {
     },
     /// Halt and stop the base.
     Stop,
+    /// Turn on the spot by `degrees`, to the left when positive ("turn around": 180).
+    Turn {
+        degrees: f64,
+    },
+    /// Drive straight ahead by `metres`, backwards when negative ("back up 2 meters").
+    Move {
+        metres: f64,
+    },
 }
 
 impl Relation {
@@ -104,6 +114,30 @@ impl Modifier {
     }
 }
 
+/// "turn around", "turn left", "turn 45 degrees to the right".
+fn turn_words(degrees: f64) -> String {
+    let side = if degrees < 0.0 { "right" } else { "left" };
+    let amount = degrees.abs();
+    if (amount - 180.0).abs() < 1.0 {
+        "turn around".into()
+    } else if (amount - 90.0).abs() < 1.0 {
+        format!("turn {side}")
+    } else {
+        format!("turn {amount:.0} degrees to the {side}")
+    }
+}
+
+/// "2 metres", "1 metre", "2.5 metres".
+fn metres_words(metres: f64) -> String {
+    let number = if (metres - metres.round()).abs() < 0.05 {
+        format!("{metres:.0}")
+    } else {
+        format!("{metres:.1}")
+    };
+    let unit = if number == "1" { "metre" } else { "metres" };
+    format!("{number} {unit}")
+}
+
 fn modifier_words(modifiers: &[Modifier]) -> String {
     modifiers
         .iter()
@@ -120,6 +154,7 @@ impl Action {
                 goal,
                 relation,
                 modifiers,
+                avoid,
             } => {
                 let how = modifier_words(modifiers);
                 let how = if how.is_empty() {
@@ -127,7 +162,17 @@ impl Action {
                 } else {
                     format!(" {how}")
                 };
-                format!("navigate{how} {} {}", relation.preposition(), goal.phrase)
+                let away = if avoid.is_empty() {
+                    String::new()
+                } else {
+                    let phrases: Vec<&str> = avoid.iter().map(|g| g.phrase.as_str()).collect();
+                    format!(", keeping away from {}", phrases.join(" and "))
+                };
+                format!(
+                    "navigate{how} {} {}{away}",
+                    relation.preposition(),
+                    goal.phrase
+                )
             }
             Action::Follow { goal } => format!("follow {}", goal.phrase),
             Action::Report => "report what I see".into(),
@@ -139,6 +184,11 @@ impl Action {
             Action::Wait => "wait here".into(),
             Action::Modify { modifiers } => format!("carry on {}", modifier_words(modifiers)),
             Action::Stop => "stop".into(),
+            Action::Turn { degrees } => turn_words(*degrees),
+            Action::Move { metres } if *metres < 0.0 => {
+                format!("back up {}", metres_words(-metres))
+            }
+            Action::Move { metres } => format!("move forward {}", metres_words(*metres)),
         }
     }
 
@@ -150,7 +200,9 @@ impl Action {
             | Action::Inspect { .. }
             | Action::Wait
             | Action::Modify { .. }
-            | Action::Stop => Capability::Drive,
+            | Action::Stop
+            | Action::Turn { .. }
+            | Action::Move { .. } => Capability::Drive,
             Action::Report => Capability::Camera,
             Action::Clear { .. } | Action::PickUp { .. } => Capability::Grasp,
             Action::Place { .. } => Capability::Place,

@@ -44,6 +44,11 @@ pub enum SayReply {
     Refused { text: String },
     /// A declared fact, taken into the world model.
     Noted { text: String },
+    /// An answer to the operator's question ("where is the cone?"); nothing was sent.
+    Answered { text: String },
+    /// Understood and deliberately not done: a negated command ("don't go to the cone"),
+    /// kept as a constraint on the operator's next commands, or a question withdrawn.
+    Acknowledged { text: String },
 }
 
 impl SayReply {
@@ -53,7 +58,9 @@ impl SayReply {
             SayReply::Question { text, .. }
             | SayReply::NotUnderstood { text, .. }
             | SayReply::Refused { text }
-            | SayReply::Noted { text } => text,
+            | SayReply::Noted { text }
+            | SayReply::Answered { text }
+            | SayReply::Acknowledged { text } => text,
         }
     }
 }

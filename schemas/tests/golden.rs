@@ -14,7 +14,7 @@ fn drive_command_bytes() {
         twist: Twist2 { v: 1.0, w: -0.5 },
     })
     .expect("encodes");
-    let mut expected = vec![4, 0, 20, 0];
+    let mut expected = vec![5, 0, 20, 0];
     expected.extend_from_slice(&1.0f64.to_le_bytes());
     expected.extend_from_slice(&(-0.5f64).to_le_bytes());
     assert_eq!(bytes, expected);
@@ -30,7 +30,7 @@ fn odometry_bytes() {
         battery: 1.0,
     })
     .expect("encodes");
-    let mut expected = vec![4, 0, 21, 0, 0xac, 0x02];
+    let mut expected = vec![5, 0, 21, 0, 0xac, 0x02];
     expected.extend_from_slice(&[0; 40]);
     expected.push(1);
     expected.extend_from_slice(&1.0f32.to_le_bytes());
@@ -45,7 +45,7 @@ fn mission_event_and_ack_bytes() {
         outcome: AckOutcome::Duplicate,
     })
     .expect("encodes");
-    let mut expected = vec![4, 0, 41, 0, 16];
+    let mut expected = vec![5, 0, 41, 0, 16];
     expected.extend(1..=16u8);
     expected.push(1);
     assert_eq!(ack, expected);
@@ -58,7 +58,7 @@ fn mission_event_and_ack_bytes() {
         text: "no".into(),
     })
     .expect("encodes");
-    let mut expected = vec![4, 0, 42, 0, 16];
+    let mut expected = vec![5, 0, 42, 0, 16];
     expected.extend(1..=16u8);
     expected.extend_from_slice(&[1, b'h', 1, 2, 2, b'n', b'o']);
     assert_eq!(event, expected);
@@ -76,14 +76,14 @@ fn service_health_bytes() {
         }],
     })
     .expect("encodes");
-    assert_eq!(bytes, [4, 0, 102, 0, 1, b'g', 1, 0xac, 0x02, 1, 1, b'h', 3]);
+    assert_eq!(bytes, [5, 0, 102, 0, 1, b'g', 1, 0xac, 0x02, 1, 1, b'h', 3]);
 }
 
 #[test]
 fn behavior_goal_ack_and_result_bytes() {
     use schemas::behavior::{ActionOutcome, ActionResult, CancelGoal, GoalAck};
     let id = Uuid::from_u128(0x0102_0304_0506_0708_090a_0b0c_0d0e_0f10);
-    let mut expected = vec![4, 0, 45, 0, 16];
+    let mut expected = vec![5, 0, 45, 0, 16];
     expected.extend(1..=16u8);
     expected.extend_from_slice(&[1, 1, b'x']);
     let ack = encode(&GoalAck {
@@ -93,14 +93,14 @@ fn behavior_goal_ack_and_result_bytes() {
     .expect("encodes");
     assert_eq!(ack, expected);
 
-    let mut expected = vec![4, 0, 46, 0, 16];
+    let mut expected = vec![5, 0, 46, 0, 16];
     expected.extend(1..=16u8);
     assert_eq!(
         encode(&CancelGoal { goal_id: id }).expect("encodes"),
         expected
     );
 
-    let mut expected = vec![4, 0, 48, 0, 16];
+    let mut expected = vec![5, 0, 48, 0, 16];
     expected.extend(1..=16u8);
     expected.extend_from_slice(&[2, 2, b'o', b'k']);
     let result = encode(&ActionResult {
@@ -117,7 +117,7 @@ fn arm_grasp_lift_place_and_correction_bytes() {
     use schemas::common::Vec2;
     use schemas::grounding::{CorrectionReply, CorrectionRequest};
     use schemas::sim::{ArmCommand, ArmOutcome, ArmReply};
-    let mut expected = vec![4, 0, 27, 0, 1];
+    let mut expected = vec![5, 0, 27, 0, 1];
     expected.extend_from_slice(&0.5f64.to_le_bytes());
     expected.extend_from_slice(&(-0.25f64).to_le_bytes());
     let grasp = ArmCommand::Grasp {
@@ -125,7 +125,7 @@ fn arm_grasp_lift_place_and_correction_bytes() {
     };
     assert_eq!(encode(&grasp).expect("encodes"), expected);
 
-    let mut expected = vec![4, 0, 27, 0, 2];
+    let mut expected = vec![5, 0, 27, 0, 2];
     expected.extend_from_slice(&0.3f64.to_le_bytes());
     assert_eq!(
         encode(&ArmCommand::Lift { height: 0.3 }).expect("encodes"),
@@ -136,10 +136,10 @@ fn arm_grasp_lift_place_and_correction_bytes() {
         outcome: ArmOutcome::NoGrasp,
         force_torque: vec![],
     };
-    assert_eq!(encode(&reply).expect("encodes"), vec![4, 0, 28, 0, 4, 0]);
+    assert_eq!(encode(&reply).expect("encodes"), vec![5, 0, 28, 0, 4, 0]);
 
     let id = Uuid::from_u128(0x0102_0304_0506_0708_090a_0b0c_0d0e_0f10);
-    let mut expected = vec![4, 0, 62, 0, 0, 2, b'o', b'p', 16];
+    let mut expected = vec![5, 0, 62, 0, 0, 2, b'o', b'p', 16];
     expected.extend(1..=16u8);
     expected.extend_from_slice(&[4, b'f', b'u', b'l', b'l', 0]);
     let request = CorrectionRequest {
@@ -155,6 +155,40 @@ fn arm_grasp_lift_place_and_correction_bytes() {
             text: Some("x".into())
         })
         .expect("encodes"),
-        vec![4, 0, 63, 0, 1, 1, b'x']
+        vec![5, 0, 63, 0, 1, 1, b'x']
+    );
+}
+
+#[test]
+fn turn_and_move_commands_and_an_acknowledgement_bytes() {
+    use schemas::mission::{Action, CommandBody, Mission, RobotCommand};
+    use schemas::operator::SayReply;
+    let id = Uuid::from_u128(0x0102_0304_0506_0708_090a_0b0c_0d0e_0f10);
+    let command = encode(&RobotCommand {
+        command_id: id,
+        operator: "o".into(),
+        utterance: "u".into(),
+        body: CommandBody::Execute(Mission {
+            actions: vec![
+                Action::Turn { degrees: 90.0 },
+                Action::Move { metres: -2.0 },
+            ],
+        }),
+    })
+    .expect("encodes");
+    let mut expected = vec![5, 0, 40, 0, 16];
+    expected.extend(1..=16u8);
+    expected.extend_from_slice(&[1, b'o', 1, b'u', 0, 2, 11]);
+    expected.extend_from_slice(&90.0f64.to_le_bytes());
+    expected.push(12);
+    expected.extend_from_slice(&(-2.0f64).to_le_bytes());
+    assert_eq!(command, expected);
+    assert_eq!(
+        encode(&SayReply::Acknowledged { text: "ok".into() }).expect("encodes"),
+        vec![5, 0, 81, 0, 6, 2, b'o', b'k']
+    );
+    assert_eq!(
+        encode(&SayReply::Answered { text: "ok".into() }).expect("encodes"),
+        vec![5, 0, 81, 0, 5, 2, b'o', b'k']
     );
 }

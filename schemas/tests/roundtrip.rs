@@ -92,6 +92,7 @@ fn navigate() -> Action {
         goal: goal(),
         relation: Relation::At,
         modifiers: vec![Modifier::Covertly],
+        avoid: vec![],
     }
 }
 
@@ -305,7 +306,10 @@ fn mission_messages_roundtrip() {
                     goal: goal(),
                     relation: Relation::Near,
                     modifiers: vec![],
+                    avoid: vec![goal()],
                 },
+                Action::Turn { degrees: -90.0 },
+                Action::Move { metres: 2.5 },
             ],
         }),
     };
@@ -377,8 +381,12 @@ fn grounding_and_operator_messages_roundtrip() {
                 utterance: "drive to the cone".into(),
                 question: "Which cone?".into(),
                 candidates: candidates.clone(),
+                corrected: Some("drive to the cone".into()),
             }),
             previous_actions: vec![navigate()],
+            referents: candidates.clone(),
+            avoid: candidates.clone(),
+            mission_start: Some(Vec2::new(1.0, -2.0)),
         },
         speaker: "op".into(),
     });
@@ -419,6 +427,24 @@ fn grounding_and_operator_messages_roundtrip() {
             unknown_words: vec!["flarb".into()],
             text: "I don't know the word \"flarb\".".into(),
         },
+        Grounding::Negated {
+            actions: vec![navigate()],
+            text: "OK, I won't go to the cone.".into(),
+        },
+        Grounding::Answer {
+            text: "The cone is 3 m ahead.".into(),
+        },
+        Grounding::Confirm {
+            question: "I don't know \"drom\". Did you mean the drum?".into(),
+            corrected: "go to the drum".into(),
+            corrections: vec![Correction {
+                typed: "drom".into(),
+                read: "drum".into(),
+            }],
+        },
+        Grounding::Dismissed {
+            text: "OK, never mind.".into(),
+        },
     ] {
         roundtrip(GroundReply {
             grounding,
@@ -453,6 +479,12 @@ fn grounding_and_operator_messages_roundtrip() {
         },
         SayReply::Noted {
             text: "Noted.".into(),
+        },
+        SayReply::Answered {
+            text: "The cone is 3 m ahead.".into(),
+        },
+        SayReply::Acknowledged {
+            text: "OK, I won't go to the cone.".into(),
         },
     ] {
         roundtrip(reply);

@@ -480,6 +480,47 @@ async fn disambiguation_with_two_cones_asks_and_goes_to_the_answer() -> anyhow::
     Ok(())
 }
 
+/// The language the fleet must not act on blindly, through the hub as an operator meets it:
+/// a negated command is acknowledged and the robot stays where it is; a question about the
+/// world is answered with nothing sent; a mistyped word is asked about, and the command runs
+/// on "yes", to the other cone, keeping away from the one the operator ruled out.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_negation_moves_nothing_a_question_is_answered_and_a_typo_is_asked_about()
+-> anyhow::Result<()> {
+    let e = Experiment::start("lang", "two-cones.toml", &[("husky", "husky")]).await?;
+    e.wait_for("cone", 2).await?;
+    let start = e.robot_at("husky").await?;
+    let said = e.play("language.txt")?;
+    assert_eq!(said[0].code, Some(0), "{said:?}");
+    assert_eq!(said[0].replies[0]["type"], "acknowledged", "{said:?}");
+    assert_eq!(said[0].last_word(), "OK, I won't go to the left cone.");
+    assert_eq!(said[1].code, Some(0), "{said:?}");
+    assert_eq!(said[1].replies[0]["type"], "answered", "{said:?}");
+    assert!(said[1].last_word().contains("right cone"), "{said:?}");
+    let moved = e.robot_at("husky").await?.distance(start);
+    assert!(
+        moved < 0.3,
+        "moved {moved:.2} m on a negation and a question"
+    );
+    assert_eq!(said[2].code, Some(3), "{said:?}");
+    assert!(said[2].last_word().contains("\"rigth\""), "{said:?}");
+    assert_eq!(said[3].code, Some(0), "{said:?}");
+    assert!(
+        said[3]
+            .words()
+            .iter()
+            .any(|w| w.contains("keeping away from the left cone")),
+        "{said:?}"
+    );
+    let (left, right) = (e.object_at("cone-1").await?, e.object_at("cone-2").await?);
+    let husky = e.robot_at("husky").await?;
+    assert!(
+        husky.distance(right) < 2.0 && husky.distance(right) < husky.distance(left),
+        "husky at {husky:?}"
+    );
+    Ok(())
+}
+
 /// §5.2, three cones: a question naming all three; "the right one" is the rightmost cone.
 #[tokio::test(flavor = "multi_thread")]
 async fn disambiguation_with_three_cones_asks_among_three() -> anyhow::Result<()> {

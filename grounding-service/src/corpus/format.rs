@@ -53,6 +53,7 @@ impl CorpusWorld {
                     position: Vec2::new(o.x, o.y),
                     label: o.label.clone(),
                     color: o.color.clone(),
+                    subtype: None,
                     properties: o.properties.clone(),
                 })
                 .collect(),

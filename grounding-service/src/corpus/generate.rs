@@ -518,7 +518,7 @@ fn annotate(
     intent: &Intent,
 ) -> Option<Example> {
     let parsed = parser.parse(text, &gw.names());
-    if !parsed.words.unknown.is_empty() {
+    if !parsed.words.unknown.is_empty() || !parsed.words.asked.is_empty() {
         return None;
     }
     let tree = parsed.trees.first()?.simplified();
@@ -527,7 +527,7 @@ fn annotate(
         Some(Target::Thing(i)) => Some(gw.things[*i].id.clone()),
         Some(Target::Speaker) => Some(gw.speaker.clone()),
         Some(Target::Robot) => Some(gw.robot.clone()),
-        None => None,
+        Some(Target::Place { .. }) | None => None,
     };
     let got = match interp.meaning(&tree) {
         Meaning::Command {
@@ -569,7 +569,13 @@ fn annotate(
                 })
                 .collect(),
         ),
-        Meaning::Answer { .. } => return None,
+        // The corpus holds commands, facts and references only.
+        Meaning::Answer { .. }
+        | Meaning::Correction { .. }
+        | Meaning::Negated { .. }
+        | Meaning::Question(_)
+        | Meaning::Yes
+        | Meaning::No => return None,
     };
     if &got != intent {
         return None;

@@ -80,19 +80,22 @@ impl PhraseBook {
         };
         let symbols = g.len();
         let usable = |w: f64| w >= limits.min_rule_weight;
+        // Only the rules phrases are said with (not those for reading only).
+        let spoken_unary = &g.unary[..g.spoken.0.min(g.unary.len())];
+        let spoken_binary = &g.binary[..g.spoken.1.min(g.binary.len())];
         // Only what a noun phrase can be made of.
         let mut reachable = vec![false; symbols];
         reachable[np] = true;
         let mut grew = true;
         while grew {
             grew = false;
-            for &(lhs, child, w) in &g.unary {
+            for &(lhs, child, w) in spoken_unary {
                 if reachable[lhs] && usable(w) && !reachable[child] {
                     reachable[child] = true;
                     grew = true;
                 }
             }
-            for &(lhs, left, right, w) in &g.binary {
+            for &(lhs, left, right, w) in spoken_binary {
                 if reachable[lhs] && usable(w) {
                     for c in [left, right] {
                         if !reachable[c] {
@@ -130,7 +133,9 @@ impl PhraseBook {
                 rules: 0,
             });
         }
-        let unary_count = g.unary.len();
+        let unary_count = spoken_unary.len();
+        // A grammar past 128 spoken rules loses the once-per-path bound on the rest, not the
+        // height bound.
         let rule_bit = |r: usize| if r < 128 { 1u128 << r } else { 0 };
         // by_height[h][symbol]: derivations of exactly height h + 1.
         let mut by_height: Vec<Vec<Vec<Derivation>>> = vec![leaves];
@@ -138,7 +143,7 @@ impl PhraseBook {
         for h in 1..limits.height {
             let mut level: Vec<Vec<Derivation>> = vec![Vec::new(); symbols];
             let fits = |words: usize, slots: usize| words <= limits.words && slots <= limits.slots;
-            for (r, &(lhs, child, w)) in g.unary.iter().enumerate() {
+            for (r, &(lhs, child, w)) in spoken_unary.iter().enumerate() {
                 if !reachable[lhs] || !usable(w) {
                     continue;
                 }
@@ -159,7 +164,7 @@ impl PhraseBook {
                     });
                 }
             }
-            for (b, &(lhs, left, right, w)) in g.binary.iter().enumerate() {
+            for (b, &(lhs, left, right, w)) in spoken_binary.iter().enumerate() {
                 if !reachable[lhs] || !usable(w) {
                     continue;
                 }
@@ -207,7 +212,7 @@ impl PhraseBook {
                     .find(|l| matches!(l.label.as_str(), "NN" | "NNS"))
                     .and_then(|l| l.word.as_ref())
                     .is_some_and(|(w, _)| w == SLOT);
-                if !first_noun {
+                if !first_noun || !ordinal_names_its_side(&d.tree) {
                     continue;
                 }
                 let tree = d.tree.simplified();
@@ -235,6 +240,16 @@ impl PhraseBook {
     }
 }
 
+/// An ordinal counts from a side the phrase names ("the second cone from the left"): a bare
+/// "the second cone" or "the last cone" leaves the operator to guess where counting starts.
+fn ordinal_names_its_side(tree: &ParseTree) -> bool {
+    let leaves = tree.leaves();
+    !leaves.iter().any(|l| l.label == "OD")
+        || leaves
+            .iter()
+            .any(|l| l.label == "IN" && l.word.as_ref().is_some_and(|(_, sense)| sense == "from"))
+}
+
 /// Whether a word can help tell one thing from others. Pronouns, names, counts and plurals
 /// refer to someone or to sets; "of", "in" and "to" carry no relation of their own; "one",
 /// "location" and "commander" stand for something said before.
@@ -255,7 +270,19 @@ pub fn instantiate(
     landmark: &str,
 ) -> Option<ParseTree> {
     let mut slot = 0;
-    fill(parser, &skeleton.tree, head, landmark, &mut slot)
+    let tree = fill(parser, &skeleton.tree, head, landmark, &mut slot)?;
+    // "the traffic cone" read back is one noun, not an adjective and a noun: two neighbours
+    // that the lexicon knows as one phrase would not read back as this tree.
+    let leaves = tree.leaves();
+    let merges = leaves.windows(2).any(|pair| {
+        let words: Vec<String> = pair
+            .iter()
+            .filter_map(|l| l.word.as_ref())
+            .flat_map(|(w, _)| w.split(' ').map(str::to_string))
+            .collect();
+        parser.lexicon.lookup(&words).next().is_some()
+    });
+    (!merges).then_some(tree)
 }
 
 fn fill(
@@ -317,7 +344,6 @@ mod tests {
             "the left cone",
             "the nearest cone",
             "the red cone",
-            "the second cone",
             "the cone behind the barrel",
             "the cone on the left",
             "the second cone from the left",
@@ -332,6 +358,9 @@ mod tests {
             !texts.contains("the red leftmost cone"),
             "one modifier of each kind"
         );
+        for bare in ["the second cone", "the last cone", "the first cone"] {
+            assert!(!texts.contains(bare), "{bare:?}: an ordinal names its side");
+        }
         eprintln!(
             "{} skeletons of {} derivations",
             book.skeletons.len(),

@@ -411,6 +411,7 @@ mod tests {
             position: Vec2::new(x, y),
             label: None,
             color: None,
+            subtype: None,
             properties: Default::default(),
         };
         world.things.push(thing("c1", "cone", 5.0, 1.0));

@@ -4,18 +4,20 @@
 //! in; grounded symbols out. [`ParseGrounder`] parses with the CKY parser and reads meaning
 //! with a [`Reader`]: the learned ADCG or DCG model (paper §3.2.2), or the compositional
 //! interpreter the corpus is annotated with. Everything after the meaning (questions,
-//! answers against the pending question, replies in words) is shared.
+//! answers, negations, replies in words) is shared.
+//!
+//! Nothing is acted on that was not understood: an utterance with a word the lexicon does
+//! not know is refused, naming it; one with a word that looks mistyped is asked about; a
+//! negated command is acknowledged and nothing moves.
 //!
 //! - `speaking`: the phrase book and the lookup tables a learned reader keeps.
 //! - `words`: from meanings to wire goals, and the sentences of the replies.
+//! - `command`: commands, negations and facts as the wire has them.
+//! - `answers`: questions about the world, answered in words.
+//! - `dialogue`: what the dialogue lends (pending questions, "it", constraints), and the
+//!   answers to the robot's own questions.
 
-use schemas::grounding::{
-    Candidate, CorrectionRequest, DeclaredFact, FactSubject, GroundReply, GroundRequest, Grounding,
-    Sequencing as WireSequencing,
-};
-use schemas::mission::{Action, Goal, Modifier as WireModifier};
-
-use crate::lexicon::Lexicon;
+use schemas::grounding::{Candidate, CorrectionRequest, GroundReply, GroundRequest, Grounding};
 use schemas::world::WorldSnapshot;
 use uuid::Uuid;
 
@@ -26,14 +28,16 @@ use std::time::{Duration, Instant};
 
 use crate::generation::book::PhraseBook;
 use crate::generation::proactive::{Deps, LookupTable, TableStats};
+use crate::lexicon::Lexicon;
 use crate::model::loglinear::ModelError;
 use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
-use crate::semantics::interpret::{ActionMeaning, FactMeaning, Interpreter, Meaning, Target};
-use crate::semantics::symbols::{ActionKind, Sequencing};
+use crate::semantics::interpret::{Discourse, Interpreter, Meaning};
 use crate::semantics::world::GroundingWorld;
 
-/// Language grounding: the meaning of an utterance in a world, from a robot's perspective.
+mod answers;
+mod command;
+mod dialogue;
 mod speaking;
 mod words;
 
@@ -94,15 +98,19 @@ impl Reader {
         world: &GroundingWorld,
         tree: &ParseTree,
         context: Option<&[usize]>,
+        discourse: &Discourse,
         table: Option<&mut LookupTable>,
     ) -> Meaning {
         match self {
             Reader::Rules => {
                 let mut interp = Interpreter::new(world);
                 interp.context = context;
+                interp.discourse = discourse.clone();
                 interp.meaning(tree)
             }
-            Reader::Learned(model) => reading::meaning(model, world, tree, context, table),
+            Reader::Learned(model) => {
+                reading::meaning(model, world, tree, context, discourse, table)
+            }
         }
     }
 }
@@ -191,7 +199,7 @@ impl ParseGrounder {
     }
 }
 
-/// What went wrong, or the grounding.
+/// What went wrong, or the grounding; with the things the exchange referred to.
 type Outcome = Result<Grounding, Grounding>;
 
 /// The world as grounding sees it from `request`'s robot. The world model keeps one of each
@@ -237,7 +245,7 @@ impl Grounder for ParseGrounder {
 
     fn ground(&self, request: &GroundRequest, snapshot: &WorldSnapshot) -> GroundReply {
         let world = world_of(&self.parser.lexicon, request, snapshot);
-        let outcome = match &self.speaking {
+        let (outcome, referred) = match &self.speaking {
             Some(speaking) => {
                 let mut tables = speaking.lock();
                 let entry = speaking.table(&mut tables, &world);
@@ -251,7 +259,7 @@ impl Grounder for ParseGrounder {
         GroundReply {
             grounding,
             world_revision: snapshot.revision,
-            considered: vec![],
+            considered: referred.iter().map(|&i| uuid_of(&world, i)).collect(),
         }
     }
 
@@ -357,6 +365,24 @@ impl ParseGrounder {
         out
     }
 
+    /// How the robot names thing `i` so that it is told from the others of its kind.
+    fn name_of(&self, world: &GroundingWorld, i: usize, table: Option<&mut LookupTable>) -> String {
+        let class = &world.things[i].class;
+        let word = self.noun(class);
+        if let (Some(label), "waypoint") = (&world.things[i].label, class.as_str()) {
+            return format!("waypoint {label}");
+        }
+        let alike = world.of_class(class);
+        if alike.len() < 2 {
+            return format!("the {word}");
+        }
+        let ordered = world.left_to_right(&alike);
+        self.candidates(world, &ordered, &word, table)
+            .into_iter()
+            .find(|c| c.object == uuid_of(world, i))
+            .map_or_else(|| format!("the {word}"), |c| c.phrase)
+    }
+
     /// "Your location is waypoint zulu": a name for the place where the robot is (paper
     /// §5.3), which the world cannot know yet. The unknown words right after "waypoint" are
     /// read as the name of a waypoint at the robot's position; only a declaration of the
@@ -367,7 +393,7 @@ impl ParseGrounder {
         world: &GroundingWorld,
         unknown: &[String],
         table: Option<&mut LookupTable>,
-    ) -> Option<Outcome> {
+    ) -> Option<(Outcome, Vec<usize>)> {
         let tokens = crate::tokens::tokenize(&request.utterance);
         let after = tokens.iter().position(|t| {
             self.parser
@@ -395,24 +421,31 @@ impl ParseGrounder {
             position: world.viewpoint.position(),
             label: Some(name.clone()),
             color: None,
+            subtype: None,
             properties: Default::default(),
         });
-        let outcome = self.ground_in(request, &named, table);
+        let (outcome, referred) = self.ground_in(request, &named, table);
         let names_here = matches!(&outcome, Ok(Grounding::Facts { facts, .. })
         if !facts.is_empty() && facts.iter().all(|f| {
-            f.subject == FactSubject::Robot && f.property == "location" && f.value == name
+            f.subject == schemas::grounding::FactSubject::Robot && f.property == "location" && f.value == name
         }));
-        names_here.then_some(outcome)
+        names_here.then_some((outcome, referred))
     }
 
+    /// The grounding of `request` in `world`, and the things it referred to (for "it" in the
+    /// operator's next utterance).
     fn ground_in(
         &self,
         request: &GroundRequest,
         world: &GroundingWorld,
         mut table: Option<&mut LookupTable>,
-    ) -> Outcome {
+    ) -> (Outcome, Vec<usize>) {
         let names = world.names();
         let parsed = self.parser.parse(&request.utterance, &names);
+        // A question of whether a word was meant is answered before anything else.
+        if let Some(answered) = self.confirmation(request, world, &parsed, table.as_deref_mut()) {
+            return answered;
+        }
         let unknown = parsed.words.unknown.clone();
         if !unknown.is_empty()
             && let Some(outcome) = self.naming(request, world, &unknown, table.as_deref_mut())
@@ -420,258 +453,109 @@ impl ParseGrounder {
             return outcome;
         }
         if parsed.too_long {
-            return Err(Grounding::NotUnderstood {
-                unknown_words: unknown,
-                text: format!(
-                    "That is too long for me: say it in at most {} words.",
-                    crate::parse::MAX_WORDS
-                ),
-            });
-        }
-        // When nothing useful comes out, the words we had to guess at are as much at fault as
-        // the unknown ones.
-        let doubtful = {
-            let mut words = unknown.clone();
-            words.extend(
-                parsed
-                    .words
-                    .corrected
-                    .iter()
-                    .map(|(typed, _)| typed.clone()),
+            return (
+                Err(Grounding::NotUnderstood {
+                    unknown_words: vec![],
+                    text: format!(
+                        "That is too long for me: say it in at most {} words.",
+                        crate::parse::MAX_WORDS
+                    ),
+                }),
+                vec![],
             );
-            let order = crate::tokens::tokenize(&request.utterance);
-            words.sort_by_key(|w| order.iter().position(|o| o == w));
-            words
-        };
-        let Some(tree) = parsed.trees.first().map(ParseTree::simplified) else {
-            return Err(not_understood(&request.utterance, doubtful));
-        };
-        let pending: Option<Vec<usize>> = request.context.pending.as_ref().map(|p| {
-            p.candidates
-                .iter()
-                .filter_map(|c| {
-                    world
-                        .things
-                        .iter()
-                        .position(|t| t.id == c.object.to_string())
-                })
-                .collect()
-        });
-        let meaning = self
-            .reader
-            .meaning(world, &tree, pending.as_deref(), table.as_deref_mut());
-        let outcome = match meaning {
+        }
+        if !unknown.is_empty() {
+            // With a word not understood at all, a word that only looked mistyped is not
+            // worth a question of its own: both are named back, in the order said.
+            let mut named = unknown;
+            named.extend(parsed.words.asked.iter().map(|(typed, _)| typed.clone()));
+            let said = crate::tokens::tokenize(&request.utterance);
+            named.sort_by_key(|w| said.iter().position(|s| s == w).unwrap_or(usize::MAX));
+            named.dedup();
+            return (Err(not_understood(&request.utterance, named)), vec![]);
+        }
+        if !parsed.words.asked.is_empty() {
+            return (self.ask_about_typing(request, world, &parsed), vec![]);
+        }
+        if parsed.trees.is_empty() {
+            return (Err(not_understood(&request.utterance, vec![])), vec![]);
+        }
+        // The best parse; a word with several senses ("box": a box or a crate) is read in the
+        // sense the world has something for, so a parse of the same shape that differs only
+        // in senses is tried when the best one finds nothing. A parse of another shape is
+        // another reading of the sentence, and is not.
+        let best_shape = shape_of(&parsed.trees[0].simplified());
+        let mut first: Option<(Outcome, Vec<usize>)> = None;
+        for tree in parsed
+            .trees
+            .iter()
+            .map(ParseTree::simplified)
+            .filter(|t| shape_of(t) == best_shape)
+        {
+            let outcome = self.ground_tree(request, world, &tree, table.as_deref_mut());
+            let failed = matches!(
+                &outcome.0,
+                Err(Grounding::NoReferent { .. } | Grounding::NotUnderstood { .. })
+            );
+            if !failed {
+                return outcome;
+            }
+            first.get_or_insert(outcome);
+        }
+        first.unwrap_or_else(|| (Err(not_understood(&request.utterance, vec![])), vec![]))
+    }
+
+    /// One parse tree's grounding.
+    fn ground_tree(
+        &self,
+        request: &GroundRequest,
+        world: &GroundingWorld,
+        tree: &ParseTree,
+        mut table: Option<&mut LookupTable>,
+    ) -> (Outcome, Vec<usize>) {
+        let pending = dialogue::pending_candidates(request, world);
+        let discourse = dialogue::discourse(request, world);
+        let meaning = self.reader.meaning(
+            world,
+            tree,
+            pending.as_deref(),
+            &discourse,
+            table.as_deref_mut(),
+        );
+        match meaning {
             Meaning::Command {
                 actions,
                 sequencing,
-            } => self.command(world, &actions, sequencing, table.as_deref_mut()),
-            Meaning::Facts(facts) => self.facts_grounding(world, &facts, table.as_deref_mut()),
-            Meaning::Answer { referents, .. } => {
-                match (&request.context.pending, pending.as_deref()) {
-                    (Some(p), Some(candidates)) => {
-                        let chosen: Vec<usize> = referents
-                            .iter()
-                            .copied()
-                            .filter(|r| candidates.contains(r))
-                            .collect();
-                        let chosen = if chosen.is_empty()
-                            && tree
-                                .leaves()
-                                .iter()
-                                .all(|l| l.label == "DT" || l.label == "NN")
-                        {
-                            candidates.to_vec()
-                        } else {
-                            chosen
-                        };
-                        if chosen.is_empty() {
-                            return Err(Grounding::NoReferent {
-                                text: format!(
-                                    "None of those fits \"{}\". {}",
-                                    request.utterance.trim(),
-                                    p.question
-                                ),
-                            });
-                        }
-                        // Ground the original command in a world where only the chosen ones remain.
-                        let dropped: Vec<usize> = candidates
-                            .iter()
-                            .copied()
-                            .filter(|c| !chosen.contains(c))
-                            .collect();
-                        let mut narrowed = world.clone();
-                        let keep: Vec<bool> = (0..world.things.len())
-                            .map(|i| !dropped.contains(&i))
-                            .collect();
-                        let mut k = keep.iter();
-                        narrowed.things.retain(|_| *k.next().unwrap_or(&true));
-                        let original = GroundRequest {
-                            utterance: p.utterance.clone(),
-                            context: Default::default(),
-                            ..request.clone()
-                        };
-                        match self.ground_in(&original, &narrowed, None) {
-                            Ok(mut grounding) => {
-                                name_as_asked(&mut grounding, &p.candidates);
-                                Ok(grounding)
-                            }
-                            // Still several: ask again about those left, named as in the
-                            // whole world, where the operator will answer.
-                            Err(Grounding::Ambiguous {
-                                question,
-                                candidates,
-                            }) => {
-                                let left: Vec<usize> = candidates
-                                    .iter()
-                                    .filter_map(|c| {
-                                        world
-                                            .things
-                                            .iter()
-                                            .position(|t| uuid_of_thing(t) == c.object)
-                                    })
-                                    .collect();
-                                let class = left
-                                    .first()
-                                    .map(|&i| world.things[i].class.clone())
-                                    .unwrap_or_default();
-                                let word = self.noun(&class);
-                                let ordered = world.left_to_right(&left);
-                                let candidates = self.candidates(world, &ordered, &word, table);
-                                let phrases: Vec<&str> =
-                                    candidates.iter().map(|c| c.phrase.as_str()).collect();
-                                Err(Grounding::Ambiguous {
-                                    question: if question.starts_with("Did you mean") {
-                                        format!("Did you mean {}?", or_list(&phrases))
-                                    } else {
-                                        question
-                                    },
-                                    candidates,
-                                })
-                            }
-                            Err(other) => Err(other),
-                        }
-                    }
-                    _ => Err(Grounding::NotUnderstood {
-                        unknown_words: doubtful.clone(),
-                        text: format!(
-                            "I understood \"{}\", but not what to do with it.",
-                            request.utterance.trim()
-                        ),
-                    }),
-                }
-            }
-        };
-        match outcome {
-            Err(Grounding::NotUnderstood { unknown_words, .. })
-                if unknown_words.is_empty() && !doubtful.is_empty() =>
-            {
-                Err(not_understood(&request.utterance, doubtful))
-            }
-            Err(Grounding::NotUnderstood { unknown_words, .. }) if unknown_words.is_empty() => {
-                Err(not_understood(&request.utterance, vec![]))
-            }
-            other => other,
+            } => self.command(request, world, &actions, sequencing, table),
+            Meaning::Facts(facts) => self.facts_grounding(world, &facts, table),
+            Meaning::Negated { actions } => self.negated(request, world, &actions, table),
+            Meaning::Question(q) => self.answer(request, world, &q, table),
+            Meaning::Answer { referents, .. } => self.reply_to_question(
+                request,
+                world,
+                tree,
+                &referents,
+                pending.as_deref(),
+                false,
+                table,
+            ),
+            Meaning::Correction { referents, .. } => self.reply_to_question(
+                request,
+                world,
+                tree,
+                &referents,
+                pending.as_deref(),
+                true,
+                table,
+            ),
+            Meaning::Yes | Meaning::No => (
+                Err(Grounding::NotUnderstood {
+                    unknown_words: vec![],
+                    text: "I have not asked anything to answer yes or no to.".into(),
+                }),
+                vec![],
+            ),
         }
-    }
-
-    fn command(
-        &self,
-        world: &GroundingWorld,
-        actions: &[ActionMeaning],
-        sequencing: Option<Sequencing>,
-        mut table: Option<&mut LookupTable>,
-    ) -> Outcome {
-        let mut out = Vec::new();
-        let mut words = Vec::new();
-        for a in actions {
-            let Some(kind) = a.action else {
-                return Err(not_understood("", vec![]));
-            };
-            if !a.candidates.is_empty() {
-                let class = a.class.clone().unwrap_or_else(|| "one".into());
-                let word = self.noun(&class);
-                let ordered = world.left_to_right(&a.candidates);
-                let candidates = self.candidates(world, &ordered, &word, table.as_deref_mut());
-                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
-                return Err(Grounding::Ambiguous {
-                    question: format!("Did you mean {}?", or_list(&phrases)),
-                    candidates,
-                });
-            }
-            if a.unresolved
-                || (kind.needs_target() && a.target.is_none() && kind != ActionKind::Modify)
-            {
-                let text = match (&a.class, &a.phrase) {
-                    (Some(class), _) => {
-                        let word = self.noun(class);
-                        format!("I don't see {} {word}.", article(&word))
-                    }
-                    (None, Some(phrase)) => format!("I don't know {phrase}."),
-                    (None, None) => format!("What should I {}?", verb_word(kind)),
-                };
-                return Err(Grounding::NoReferent { text });
-            }
-            let goal = match &a.target {
-                Some(Target::Thing(i)) => Some(goal_of(world, *i, a.phrase.as_deref())),
-                Some(Target::Speaker) => match speaker_thing(world) {
-                    Ok(i) => Some(Goal {
-                        phrase: "you".into(),
-                        ..goal_of(world, i, None)
-                    }),
-                    Err(text) => return Err(Grounding::NoReferent { text }),
-                },
-                Some(Target::Robot) => {
-                    return Err(Grounding::NoReferent {
-                        text: "I can't go to myself.".into(),
-                    });
-                }
-                None => None,
-            };
-            let modifiers: Vec<WireModifier> =
-                a.modifiers.iter().map(|m| wire_modifier(*m)).collect();
-            let action = match (kind, goal) {
-                (ActionKind::Navigate, Some(goal)) => Action::Navigate {
-                    goal,
-                    relation: wire_relation(a.relation),
-                    modifiers,
-                },
-                (ActionKind::Follow, Some(goal)) => Action::Follow { goal },
-                (ActionKind::Push, Some(goal)) => Action::Push { goal },
-                (ActionKind::Clear, Some(goal)) => Action::Clear { goal },
-                (ActionKind::PickUp, Some(goal)) => Action::PickUp { goal },
-                (ActionKind::Place, Some(goal)) => Action::Place { goal },
-                (ActionKind::Inspect, Some(goal)) => Action::Inspect { goal },
-                (ActionKind::Report, _) => Action::Report,
-                (ActionKind::Stop, _) => Action::Stop,
-                (ActionKind::Wait, _) => Action::Wait,
-                (ActionKind::Modify, _) => Action::Modify { modifiers },
-                (_, None) => {
-                    return Err(Grounding::NoReferent {
-                        text: format!("What should I {}?", verb_word(kind)),
-                    });
-                }
-            };
-            words.push(action.summary());
-            out.push(action);
-        }
-        if out.is_empty() {
-            return Err(not_understood("", vec![]));
-        }
-        let sequencing = match sequencing {
-            Some(Sequencing::Then) => WireSequencing::Append,
-            Some(Sequencing::Instead) => WireSequencing::Replace,
-            _ => WireSequencing::New,
-        };
-        let lead = match sequencing {
-            WireSequencing::Append => "after that, ",
-            WireSequencing::Replace => "instead, ",
-            WireSequencing::New => "",
-        };
-        Ok(Grounding::Actions {
-            actions: out,
-            sequencing,
-            summary: format!("{lead}{}", words.join(", then ")),
-        })
     }
 
     fn noun(&self, class: &str) -> String {
@@ -682,66 +566,23 @@ impl ParseGrounder {
     }
 }
 
-impl ParseGrounder {
-    fn facts_grounding(
-        &self,
-        world: &GroundingWorld,
-        facts: &[FactMeaning],
-        mut table: Option<&mut LookupTable>,
-    ) -> Outcome {
-        if facts.is_empty() {
-            return Err(not_understood("", vec![]));
+/// A parse tree's bracketed labels and words, without the words' senses.
+fn shape_of(t: &ParseTree) -> String {
+    let mut out = String::new();
+    fn walk(t: &ParseTree, out: &mut String) {
+        out.push('(');
+        out.push_str(&t.label);
+        if let Some((words, _)) = &t.word {
+            out.push(' ');
+            out.push_str(words);
         }
-        let mut out = Vec::new();
-        let mut words = Vec::new();
-        for f in facts {
-            if !f.candidates.is_empty() {
-                let class = self.noun(&world.things[f.candidates[0]].class);
-                let ordered = world.left_to_right(&f.candidates);
-                let candidates = self.candidates(world, &ordered, &class, table.as_deref_mut());
-                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
-                return Err(Grounding::Ambiguous {
-                    question: format!("Which one is {}: {}?", f.property, or_list(&phrases)),
-                    candidates,
-                });
-            }
-            let (subject, who) = match f.subject {
-                Target::Thing(i) => (
-                    FactSubject::Object(uuid_of(world, i)),
-                    format!("the {}", world.things[i].class.replace('-', " ")),
-                ),
-                Target::Robot => (FactSubject::Robot, world.robot.clone()),
-                Target::Speaker => (FactSubject::Speaker, "you".into()),
-            };
-            words.push(match (f.property.as_str(), f.value.as_str()) {
-                ("location", place) => format!("{who} is at {place}"),
-                ("role", role) => format!("{who} are my {role}"),
-                (p, "false") => format!("{who} is not {p}"),
-                (p, _) => format!("{who} is {p}"),
-            });
-            // "The barrel is empty" is recorded as "full" not holding, so a push that
-            // measures "full" can confirm or contradict it.
-            let (property, value) = match f.value.as_str() {
-                "true" | "false" => {
-                    let (p, holds) = self
-                        .parser
-                        .lexicon
-                        .canonical(&f.property, f.value == "true");
-                    (p, holds.to_string())
-                }
-                _ => (f.property.clone(), f.value.clone()),
-            };
-            out.push(DeclaredFact {
-                subject,
-                property,
-                value,
-            });
+        for c in &t.children {
+            walk(c, out);
         }
-        Ok(Grounding::Facts {
-            facts: out,
-            summary: words.join("; "),
-        })
+        out.push(')');
     }
+    walk(t, &mut out);
+    out
 }
 
 /// The thing that is the speaker: the one named after them, or else the only person in the
@@ -775,7 +616,9 @@ fn speaker_thing(world: &GroundingWorld) -> Result<usize, String> {
 mod tests {
     use super::*;
     use schemas::common::Pose2;
+    use schemas::grounding::{DeclaredFact, FactSubject, Sequencing as WireSequencing};
     use schemas::grounding::{DialogueContext, PendingQuestion, RobotContext};
+    use schemas::mission::Action;
     use schemas::mission::Relation as WireRelation;
     use schemas::world::{Category, Source, WorldObject};
 
@@ -838,7 +681,7 @@ mod tests {
             "drive to the cone",
             "Go to the CONE.",
             "navigate to the traffic cone",
-            "please drvie to the cone",
+            "please go ot teh cone",
         ] {
             for g in grounders() {
                 assert_eq!(
@@ -898,6 +741,7 @@ mod tests {
                 utterance: "drive to the cone".into(),
                 question,
                 candidates,
+                corrected: None,
             });
             assert_eq!(goal_of(&g.ground(&answer, &w).grounding), right.id);
             answer.utterance = "the left cone".into();

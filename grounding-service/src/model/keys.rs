@@ -63,6 +63,10 @@ pub fn action_name(a: ActionKind) -> &'static str {
         ActionKind::Stop => "stop",
         ActionKind::Wait => "wait",
         ActionKind::Modify => "modify",
+        ActionKind::Turn => "turn",
+        ActionKind::Move => "move",
+        ActionKind::Return => "return",
+        ActionKind::Avoid => "avoid",
     }
 }
 

@@ -47,6 +47,7 @@ mod tests {
             position: Vec2::new(x, y),
             label: None,
             color: None,
+            subtype: None,
             properties: Default::default(),
         };
         GroundingWorld {

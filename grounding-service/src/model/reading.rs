@@ -2,6 +2,12 @@
 //! actions, targets, relations, manners, ambiguities and facts are the model's; only the
 //! order of the actions ("but first", "and then") and the answer to a pending question are
 //! read from the syntax, as the rule interpreter reads them.
+//!
+//! The models were trained on the corpus grammar's phrases. A phrase built by a later rule
+//! (a relative clause, a superlative after the noun, "between", a set, a negation, a
+//! question, a motion by a distance) or a verb the corpus has no action for is read by the
+//! interpreter's composition instead, which reads the same words the same way; which ones
+//! is decided here, by [`corpus_phrase`].
 
 use std::collections::BTreeSet;
 
@@ -10,7 +16,8 @@ use super::loglinear::{Model, preorder};
 use crate::generation::proactive::LookupTable;
 use crate::parse::ParseTree;
 use crate::semantics::interpret::{
-    ActionMeaning, FactMeaning, Interpreter, Meaning, Target, leaf_sense, words_of,
+    ActionMeaning, Discourse, FactMeaning, Interpreter, Meaning, Target, command_meaning,
+    leaf_sense, words_of,
 };
 use crate::semantics::symbols::{ActionKind, Symbol};
 use crate::semantics::world::GroundingWorld;
@@ -22,6 +29,7 @@ pub fn meaning(
     world: &GroundingWorld,
     tree: &ParseTree,
     context: Option<&[usize]>,
+    discourse: &Discourse,
     table: Option<&mut LookupTable>,
 ) -> Meaning {
     let inference = infer_with(model, world, tree, table);
@@ -31,7 +39,11 @@ pub fn meaning(
         world,
         nodes,
         phrases: inference.phrases,
-        interpreter: Interpreter { world, context },
+        interpreter: Interpreter {
+            world,
+            context,
+            discourse: discourse.clone(),
+        },
     };
     reading.meaning(tree)
 }
@@ -84,8 +96,8 @@ impl Reading<'_> {
             return self.meaning(rest);
         }
         match tree.label.as_str() {
-            "DECL" => Meaning::Facts(self.facts(tree)),
-            "NP" | "ANSWER" => {
+            "DECL" if corpus_phrase(tree) => Meaning::Facts(self.facts(tree)),
+            "NP" | "ANSWER" if corpus_phrase(tree) => {
                 let referents = self.objects(tree);
                 if referents.is_empty() {
                     // "the left one", "the second": a choice among the question's candidates.
@@ -96,14 +108,18 @@ impl Reading<'_> {
                     class: class_noun(tree),
                 }
             }
-            _ => {
-                let (actions, sequencing) =
-                    self.interpreter.sentence(tree, &|vp| self.verb_phrase(vp));
-                Meaning::Command {
-                    actions,
-                    sequencing,
-                }
+            "S" | "VP" => {
+                let (actions, sequencing) = self.interpreter.sentence(tree, &|vp| {
+                    if corpus_phrase(vp) {
+                        self.verb_phrase(vp)
+                    } else {
+                        self.interpreter.verb_phrase(vp)
+                    }
+                });
+                command_meaning(actions, sequencing)
             }
+            // Questions, answers to questions, declarations and references of later rules.
+            _ => self.interpreter.meaning(tree),
         }
     }
 
@@ -180,6 +196,7 @@ impl Reading<'_> {
                     property: property.clone(),
                     value: value.clone(),
                     candidates: vec![],
+                    missing: None,
                 }),
                 _ => None,
             })
@@ -222,9 +239,69 @@ impl Reading<'_> {
                 property: property.to_string(),
                 value: (!negated).to_string(),
                 candidates: candidates.clone(),
+                missing: None,
             })
             .collect()
     }
+}
+
+/// Labels of the grammar the models were trained on (as simplified trees show them).
+const CORPUS_LABELS: &[&str] = &[
+    "ROOT", "S", "SEQP", "VP", "NP_PP", "ADVP", "PRT", "PP", "NP", "DECL", "VPZ", "ADJP", "ANSWER",
+    "NNP", "SEQ", "CC", "PRP", "VB", "RP", "RB", "TO", "IN", "DT", "PRPS", "CD", "OD", "JJ", "JJS",
+    "JJR", "NN", "NNS", "VBZ", "VBP", "NEG",
+];
+
+/// Whether a phrase is one the models were trained on: the corpus grammar's labels only, and
+/// no word read with a sense the corpus never had ("it", "other", "between", "turn", a place
+/// or a thing in general).
+pub fn corpus_phrase(t: &ParseTree) -> bool {
+    if !CORPUS_LABELS.contains(&t.label.as_str()) {
+        return false;
+    }
+    let shape: Vec<&str> = t.children.iter().map(|c| c.label.as_str()).collect();
+    // A verb taking a verb phrase ("stop following me"); a noun placed by a relation the
+    // corpus does not place nouns with ("the barrel to the left of the cone", "the crate
+    // behind the cone", "in the middle").
+    if t.label == "VP" && shape.as_slice() == ["VB", "VP"] {
+        return false;
+    }
+    if t.label == "NP"
+        && let [_, pp] = t.children.as_slice()
+        && pp.label == "PP"
+        && pp.children.iter().any(|c| {
+            (c.label == "IN" && !matches!(leaf_sense(c), Some("on" | "near" | "from")))
+                || c.label == "TO"
+        })
+    {
+        return false;
+    }
+    if let Some(sense) = leaf_sense(t) {
+        let later = match t.label.as_str() {
+            "VB" => ActionKind::from_sense(sense).is_none_or(|a| {
+                matches!(
+                    a,
+                    ActionKind::Turn | ActionKind::Move | ActionKind::Return | ActionKind::Avoid
+                )
+            }),
+            "PRP" => sense == "it",
+            "JJ" => matches!(
+                sense,
+                "other" | "wooden" | "metal" | "plastic" | "cardboard" | "construction" | "traffic"
+            ),
+            "NN" => matches!(sense, "thing" | "place" | "part" | "mission" | "one"),
+            // Where the speaker is, where the dialogue went.
+            "RB" => matches!(sense, "here" | "there"),
+            "IN" => matches!(sense, "between" | "beyond" | "via" | "with"),
+            "CC" => sense != "and",
+            "RP" => sense != "up",
+            // Sets ("the two barrels", "the gray barrels") are read as each of them.
+            "NNS" | "CD" => true,
+            _ => false,
+        };
+        return !later;
+    }
+    t.children.iter().all(corpus_phrase)
 }
 
 /// The noun phrase a verb phrase acts on or goes to.

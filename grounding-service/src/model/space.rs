@@ -385,6 +385,7 @@ mod tests {
             position: Vec2::new(1.0, 0.0),
             label: (class == "waypoint").then(|| id.to_string()),
             color: None,
+            subtype: None,
             properties: Default::default(),
         };
         let mut world = GroundingWorld::default();

@@ -17,6 +17,9 @@ pub struct GrammarError {
     pub message: String,
 }
 
+/// The line after which rules are for reading only (see [`Grammar::spoken`]).
+pub const READING_ONLY: &str = "%reading-only";
+
 #[derive(Debug, Clone)]
 pub struct Grammar {
     symbols: Vec<String>,
@@ -26,6 +29,9 @@ pub struct Grammar {
     /// `lhs -> left right`, weight.
     pub binary: Vec<(Sym, Sym, Sym, f64)>,
     pub root: Sym,
+    /// How many of `unary` and `binary` come before the `%reading-only` line: the rules the
+    /// robot's own phrases are generated from. The ones after it are read, never said.
+    pub spoken: (usize, usize),
 }
 
 impl Grammar {
@@ -41,6 +47,7 @@ impl Grammar {
             unary: Vec::new(),
             binary: Vec::new(),
             root: 0,
+            spoken: (usize::MAX, usize::MAX),
         };
         let err = |line: usize, message: String| GrammarError {
             file: file.into(),
@@ -56,6 +63,10 @@ impl Grammar {
             let line = n + 1;
             let content = raw.split('#').next().unwrap_or("").trim();
             if content.is_empty() {
+                continue;
+            }
+            if content == READING_ONLY {
+                g.spoken = (g.unary.len(), g.binary.len());
                 continue;
             }
             let (lhs, rhs) = content.split_once("->").ok_or_else(|| {

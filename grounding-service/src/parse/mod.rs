@@ -18,6 +18,8 @@ pub use words::Words;
 
 /// Utterances longer than this are refused rather than parsed (CKY is cubic in length).
 pub const MAX_WORDS: usize = 40;
+/// Utterances longer than this many bytes are refused before any other work.
+pub const MAX_BYTES: usize = 600;
 
 /// The result of parsing one utterance.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,6 +65,13 @@ impl Parser {
 
     /// Parses `text`; `names` are proper nouns known in this world (waypoint labels, robots).
     pub fn parse(&self, text: &str, names: &[&str]) -> Parsed {
+        if text.len() > MAX_BYTES {
+            return Parsed {
+                words: Words::default(),
+                trees: Vec::new(),
+                too_long: true,
+            };
+        }
         let names: Vec<Vec<String>> = names
             .iter()
             .map(|n| crate::tokens::tokenize(n))

@@ -1,22 +1,32 @@
 //! Compositional interpretation of a parse tree in a world: what each noun phrase refers to,
-//! what each verb phrase asks for, what each declarative states.
+//! what each verb phrase asks for, what each declarative states, what each question asks.
 //!
 //! This is the annotator of the synthetic corpus (it labels every phrase of a generated
 //! instruction with its true symbols) and the reference the learned DCG/ADCG models are
-//! checked against; it is deterministic and knows nothing it was not told by the words.
+//! checked against; it is deterministic and knows nothing it was not told by the words and
+//! the dialogue so far. Noun phrases are read in [`super::reference`], questions in
+//! [`super::question`].
 
-use std::collections::BTreeSet;
+use schemas::common::Vec2;
 
-use super::symbols::{ActionKind, Modifier, Relation, Sequencing, Symbol};
+pub use super::annotate::{node_symbols, phrase_symbols};
+use super::question::Question;
+use super::reference::{Ref, pp_object};
+use super::symbols::{ActionKind, Modifier, Relation, Sequencing};
 use super::world::GroundingWorld;
 use crate::parse::ParseTree;
 
 /// What a command's target is.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Target {
     Thing(usize),
     Speaker,
     Robot,
+    /// A point with no object at it: "between the barriers", where the last mission began.
+    Place {
+        at: Vec2,
+        phrase: String,
+    },
 }
 
 /// One action of a command.
@@ -34,6 +44,21 @@ pub struct ActionMeaning {
     pub unresolved: bool,
     /// The words that named the target ("the leftmost barrel").
     pub phrase: Option<String>,
+    /// Said of several ("push both barrels"): the action once for each of them.
+    pub each: Vec<usize>,
+    /// Degrees to turn (left positive) or metres to drive (forward positive).
+    pub amount: Option<f64>,
+    /// Places to pass first, in order ("via waypoint alpha").
+    pub via: Vec<usize>,
+    /// Things to keep away from on the way ("without going near the gas can").
+    pub avoid: Vec<usize>,
+    /// Said under "don't", "never": not to be done.
+    pub negated: bool,
+    /// Begins a clause set against the one before ("…, go to the case instead"), where a
+    /// negation before it ends.
+    pub contrast: bool,
+    /// The target was "there": where the dialogue or the mission already goes.
+    pub there: bool,
 }
 
 /// A declared fact.
@@ -43,6 +68,9 @@ pub struct FactMeaning {
     pub property: String,
     pub value: String,
     pub candidates: Vec<usize>,
+    /// Said of more things than there are ("both cones" with one cone): how many there are,
+    /// and of what; nothing is declared.
+    pub missing: Option<(usize, String)>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -52,34 +80,43 @@ pub enum Meaning {
         sequencing: Option<Sequencing>,
     },
     Facts(Vec<FactMeaning>),
-    /// A bare reference, as an answer to a question.
+    /// A bare reference, as an answer to a question, or to repeat the last action on.
     Answer {
         referents: Vec<usize>,
         class: Option<String>,
     },
-}
-
-/// What a noun phrase refers to.
-#[derive(Debug, Clone, PartialEq)]
-enum Ref {
-    Things {
-        ids: Vec<usize>,
+    /// "no, the other one": the last command again, on another thing.
+    Correction {
+        referents: Vec<usize>,
         class: Option<String>,
     },
-    /// "the left", "the right": a side, not a thing.
-    Side(Relation),
-    Speaker,
-    Robot,
-    /// "your location".
-    RobotLocation,
-    /// "your commander".
-    Role(String),
+    /// Commands the operator negated: not to be done, and nothing else asked.
+    Negated {
+        actions: Vec<ActionMeaning>,
+    },
+    /// A question about the world.
+    Question(Question),
+    /// "yes", "no", to a question put to the operator.
+    Yes,
+    No,
+}
+
+/// What the dialogue so far lends to the next utterance.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Discourse {
+    /// What the last exchange referred to: "it", "that one", "there", "the other one".
+    pub referents: Vec<usize>,
+    /// The last command's first action and its relation, for "then the barrel".
+    pub previous: Option<(ActionKind, Option<Relation>)>,
+    /// Where the robot was when its last mission began, for "go back".
+    pub mission_start: Option<Vec2>,
 }
 
 pub struct Interpreter<'w> {
     pub world: &'w GroundingWorld,
     /// Candidates of a pending question, for answers like "the left one".
     pub context: Option<&'w [usize]>,
+    pub discourse: Discourse,
 }
 
 /// The words a phrase covers, as parsed.
@@ -105,6 +142,7 @@ impl<'w> Interpreter<'w> {
         Self {
             world,
             context: None,
+            discourse: Discourse::default(),
         }
     }
 
@@ -118,49 +156,144 @@ impl<'w> Interpreter<'w> {
             return self.meaning(rest);
         }
         match tree.label.as_str() {
+            "YES" => return Meaning::Yes,
+            "NO" => return Meaning::No,
+            _ => {}
+        }
+        if tree.label == "ROOT"
+            && let [no, rest] = tree.children.as_slice()
+            && no.label == "NO"
+        {
+            return match self.meaning(rest) {
+                Meaning::Answer { referents, class } => Meaning::Correction { referents, class },
+                other => other,
+            };
+        }
+        match tree.label.as_str() {
             "DECL" => Meaning::Facts(self.declaration(tree)),
-            "NP" | "ANSWER" => match self.np(tree, false) {
-                Ref::Things { ids, class } => Meaning::Answer {
-                    referents: ids,
-                    class,
-                },
-                Ref::Side(rel) => {
-                    let ids =
-                        self.select(self.context.map(<[usize]>::to_vec).unwrap_or_default(), rel);
-                    Meaning::Answer {
-                        referents: ids,
-                        class: None,
-                    }
-                }
-                _ => Meaning::Answer {
-                    referents: vec![],
-                    class: None,
-                },
-            },
+            "Q" => Meaning::Question(self.question(tree)),
+            // A reference, or one of a single word ("left", "the cone" printed as its noun).
+            "NP" | "ANSWER" | "JJ" | "JJS" | "JJR" | "OD" | "NN" | "NNS" | "NNP" | "PRP" => {
+                self.answer(tree)
+            }
             _ => {
                 let (actions, sequencing) = self.sentence(tree, &|vp| self.verb_phrase(vp));
-                Meaning::Command {
-                    actions,
-                    sequencing,
-                }
+                command_meaning(actions, sequencing)
             }
         }
     }
 
+    /// A bare noun phrase: which things it picks.
+    fn answer(&self, tree: &ParseTree) -> Meaning {
+        // "not the middle one, the one on the right": the second says which.
+        if let [first, second] = tree.children.as_slice()
+            && tree.label == "ANSWER"
+            && first.label == "NP"
+            && second.label == "NP"
+        {
+            // "not the middle one, …": the one it is not.
+            let out = match first.children.as_slice() {
+                [neg, rest] if neg.label == "NEG" => match self.np_in(rest, false, self.context) {
+                    Ref::Things { ids, .. } => ids,
+                    _ => vec![],
+                },
+                _ => match self.np(first, false) {
+                    Ref::Things { ids, .. } => ids,
+                    _ => vec![],
+                },
+            };
+            let pool: Vec<usize> = self
+                .context
+                .map(<[usize]>::to_vec)
+                .unwrap_or_default()
+                .into_iter()
+                .filter(|i| !out.contains(i))
+                .collect();
+            return match self.np_in(second, false, Some(&pool)) {
+                Ref::Things { ids, class, .. } => Meaning::Answer {
+                    referents: ids,
+                    class,
+                },
+                _ => Meaning::Answer {
+                    referents: vec![],
+                    class: None,
+                },
+            };
+        }
+        // "not the left one", "not left" as an answer.
+        if let [neg, rest] = tree.children.as_slice()
+            && neg.label == "NEG"
+        {
+            let pool = self.context.map(<[usize]>::to_vec).unwrap_or_default();
+            let out = match leaf_sense(rest).and_then(Relation::from_sense) {
+                Some(r) if rest.is_leaf() => self.select(pool.clone(), r),
+                _ => match self.np_in(rest, false, Some(&pool)) {
+                    Ref::Things { ids, .. } => ids,
+                    Ref::Side(side) => self.select(pool.clone(), side),
+                    _ => vec![],
+                },
+            };
+            return Meaning::Answer {
+                referents: pool.into_iter().filter(|i| !out.contains(i)).collect(),
+                class: None,
+            };
+        }
+        match self.np(tree, false) {
+            Ref::Things { ids, class, .. } => Meaning::Answer {
+                referents: ids,
+                class,
+            },
+            Ref::Side(rel) => {
+                let ids = self.select(self.context.map(<[usize]>::to_vec).unwrap_or_default(), rel);
+                Meaning::Answer {
+                    referents: ids,
+                    class: None,
+                }
+            }
+            _ => Meaning::Answer {
+                referents: vec![],
+                class: None,
+            },
+        }
+    }
+
     /// Actions of a sentence in execution order, and how the sentence relates to what came
-    /// before it. The order comes from the syntax ("but first", "and then"); what each verb
-    /// phrase asks for comes from `verb_phrase`, so a learned model can supply it.
+    /// before it. The order comes from the syntax ("but first", "and then", "before going
+    /// to …", "once you reach …"); what each verb phrase asks for comes from `verb_phrase`,
+    /// so a learned model can supply it.
     pub fn sentence(
         &self,
         t: &ParseTree,
         verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
     ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
-        if is(t, "VP") {
-            return (vec![verb_phrase(t)], None);
+        self.clause(t, verb_phrase, None)
+    }
+
+    /// One clause; `prior` is the action said just before it, which a list with the verb
+    /// left out repeats ("then the barrel").
+    fn clause(
+        &self,
+        t: &ParseTree,
+        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+        prior: Option<&ActionMeaning>,
+    ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
+        match t.label.as_str() {
+            // A verb phrase of a manner alone prints as the manner: "hurry up".
+            "VP" | "ADVP" => return (vec![verb_phrase(t)], None),
+            "ELID" => return self.elided(t, verb_phrase, prior),
+            // A list item with its verb left out, of one phrase ("then the barrel", "and then
+            // to the case").
+            "NP" | "PP" if prior.is_some() || self.discourse.previous.is_some() => {
+                let item = ParseTree::node("ELID".into(), vec![t.clone()], t.span, t.score);
+                return self.elided(&item, verb_phrase, prior);
+            }
+            _ => {}
         }
         let mut actions: Vec<ActionMeaning> = Vec::new();
         let mut sequencing = None;
         let mut pending: Option<Sequencing> = None;
+        let mut negate = false;
+        let mut subordinate: Vec<(bool, Vec<ActionMeaning>)> = Vec::new();
         for (k, c) in t.children.iter().enumerate() {
             match c.label.as_str() {
                 "SEQ" => {
@@ -171,8 +304,13 @@ impl<'w> Interpreter<'w> {
                         pending = s;
                     }
                 }
-                "VP" | "S" | "SEQP" => {
-                    let (inner, inner_seq) = self.sentence(c, verb_phrase);
+                "VP" | "S" | "SEQP" | "ELID" | "ADVP" | "NP" | "PP"
+                    if !(matches!(c.label.as_str(), "NP" | "PP")
+                        && !is(t, "SEQP")
+                        && !is(t, "S")) =>
+                {
+                    let before = actions.last().or(prior).cloned();
+                    let (mut inner, inner_seq) = self.clause(c, verb_phrase, before.as_ref());
                     let how = if is(c, "SEQP") {
                         inner_seq
                     } else {
@@ -187,6 +325,14 @@ impl<'w> Interpreter<'w> {
                     {
                         sequencing = inner_seq;
                     }
+                    // A clause set against the one before: "…, go to the case instead".
+                    if is(c, "SEQP")
+                        && (c.children.first().is_some_and(|x| is(x, "S"))
+                            || inner_seq == Some(Sequencing::Instead))
+                        && let Some(first) = inner.first_mut()
+                    {
+                        first.contrast = true;
+                    }
                     match how {
                         Some(Sequencing::First) => {
                             let mut merged = inner;
@@ -197,52 +343,356 @@ impl<'w> Interpreter<'w> {
                     }
                 }
                 "CC" => pending = Some(Sequencing::Then),
+                "NEGV" => negate = true,
+                "SUBC" => subordinate.push(self.subordinate(c, verb_phrase)),
                 _ => {}
+            }
+        }
+        if negate {
+            if actions.is_empty() {
+                // "No, don't!": whatever it is doing, it stops.
+                actions.push(ActionMeaning {
+                    action: Some(ActionKind::Stop),
+                    ..ActionMeaning::default()
+                });
+            } else {
+                for a in actions.iter_mut() {
+                    if a.contrast {
+                        break;
+                    }
+                    a.negated = true;
+                }
+            }
+        }
+        for (first, sub) in subordinate {
+            // "when you get there, report": there is where the mission goes, so after it.
+            if first && sub.len() == 1 && sub[0].there {
+                sequencing = sequencing.or(Some(Sequencing::Then));
+                continue;
+            }
+            if first {
+                let mut merged = sub;
+                merged.append(&mut actions);
+                actions = merged;
+            } else {
+                actions.extend(sub);
             }
         }
         (actions, sequencing)
     }
 
-    fn verb_phrase(&self, t: &ParseTree) -> ActionMeaning {
+    /// "before going to bravo" (its actions after the main clause's: `false`), "once you
+    /// reach the cone", "after you visit the can" (before them: `true`).
+    fn subordinate(
+        &self,
+        t: &ParseTree,
+        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+    ) -> (bool, Vec<ActionMeaning>) {
+        let first = t
+            .children
+            .iter()
+            .find(|c| is(c, "SUBJ"))
+            .and_then(|c| leaf_sense(c))
+            != Some("before");
+        let body = t
+            .children
+            .iter()
+            .find(|c| is(c, "VP") || is(c, "CL"))
+            .and_then(|c| {
+                if is(c, "CL") {
+                    c.children.iter().find(|x| is(x, "VP"))
+                } else {
+                    Some(c)
+                }
+            });
+        let actions = body.map(|vp| vec![verb_phrase(vp)]).unwrap_or_default();
+        (first, actions)
+    }
+
+    /// A list item with its verb left out: the action said before it, on this target.
+    fn elided(
+        &self,
+        t: &ParseTree,
+        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+        prior: Option<&ActionMeaning>,
+    ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
+        let Some(np) = t.children.first() else {
+            return (vec![], None);
+        };
+        let template = prior
+            .and_then(|p| p.action.map(|a| (a, p.relation)))
+            .or(self.discourse.previous);
+        let mut a = ActionMeaning {
+            action: template.map(|(a, _)| a),
+            relation: template.and_then(|(_, r)| r),
+            phrase: Some(words_of(np)),
+            ..ActionMeaning::default()
+        };
+        // "then the right one": one of the kind just said.
+        let kind = prior
+            .and_then(|p| match &p.target {
+                Some(Target::Thing(i)) => Some(self.world.things[*i].class.clone()),
+                _ => p.each.first().map(|&i| self.world.things[i].class.clone()),
+            })
+            .or_else(|| {
+                self.discourse
+                    .referents
+                    .first()
+                    .map(|&i| self.world.things[i].class.clone())
+            });
+        let pool = kind.map(|k| self.world.of_class(&k));
+        if is(np, "PP") {
+            let mut m = Motion::default();
+            self.prepositional_goal(np, &mut a, &mut m);
+        } else {
+            self.set_target(self.np_in(np, false, pool.as_deref()), &mut a);
+        }
+        let mut out = vec![a];
+        if let Some(rest) = t.children.get(1) {
+            let (more, _) = self.clause(rest, verb_phrase, out.first());
+            out.extend(more);
+        }
+        (out, None)
+    }
+
+    pub(crate) fn verb_phrase(&self, t: &ParseTree) -> ActionMeaning {
         let mut a = ActionMeaning::default();
-        self.fill_action(t, &mut a);
-        if a.action == Some(ActionKind::Navigate)
+        let mut m = Motion::default();
+        self.fill_action(t, &mut a, &mut m);
+        self.settle(a, m)
+    }
+
+    /// What a verb phrase's parts come to: a turn, a drive by a distance, a return, a goal.
+    fn settle(&self, mut a: ActionMeaning, m: Motion) -> ActionMeaning {
+        use ActionKind::*;
+        // "hurry up", "slow down": how, without a verb.
+        if a.action.is_none()
+            && !a.modifiers.is_empty()
+            && a.target.is_none()
+            && m.complement.is_none()
+        {
+            a.action = Some(Modify);
+            return a;
+        }
+        // "stop following me": stop; "keep going": what it keeps doing.
+        if let Some(inner) = m.complement {
+            if a.action == Some(Stop) {
+                return ActionMeaning {
+                    action: Some(Stop),
+                    ..ActionMeaning::default()
+                };
+            }
+            return *inner;
+        }
+        match a.action {
+            Some(Turn) => {
+                let sign = if m.side == Some(Relation::Right) {
+                    -1.0
+                } else {
+                    1.0
+                };
+                a.amount = match (m.degrees, m.around, m.side) {
+                    (Some(d), _, _) => Some(sign * d),
+                    (None, true, _) => Some(180.0),
+                    (None, false, Some(_)) => Some(sign * 90.0),
+                    _ => None,
+                };
+                a.unresolved = a.amount.is_none();
+                a.target = None;
+            }
+            Some(Move) => {
+                a.amount = Some(-m.metres.unwrap_or(1.0).abs());
+                a.target = None;
+            }
+            Some(Navigate)
+                if m.metres.is_some() || (m.forward || m.backward) && a.target.is_none() =>
+            {
+                let back = m.backward || m.particles.iter().any(|p| p == "back");
+                match m.metres {
+                    Some(d) => {
+                        a.action = Some(Move);
+                        a.amount = Some(if back { -d } else { d });
+                    }
+                    // "go forward": how far, it was not said.
+                    None => {
+                        a.action = Some(Move);
+                        a.unresolved = true;
+                    }
+                }
+                a.target = None;
+            }
+            Some(Navigate | Return)
+                if a.target.is_none()
+                    && a.candidates.is_empty()
+                    && !a.unresolved
+                    && (a.action == Some(Return) || m.particles.iter().any(|p| p == "back")) =>
+            {
+                a.action = Some(Return);
+                match self.discourse.mission_start {
+                    Some(at) => {
+                        a.action = Some(Navigate);
+                        a.target = Some(Target::Place {
+                            at,
+                            phrase: "where I started".into(),
+                        });
+                    }
+                    None => a.unresolved = true,
+                }
+            }
+            Some(Return) => a.action = Some(Navigate),
+            Some(Navigate) if m.here && a.target.is_none() => a.target = Some(Target::Speaker),
+            // "stop at the gas can", "stop between the cones": go there and stop.
+            Some(Stop) if a.target.is_some() && !matches!(a.target, Some(Target::Robot)) => {
+                a.action = Some(Navigate)
+            }
+            Some(Stop) => {
+                a.target = None;
+                a.unresolved = false;
+                a.candidates.clear();
+            }
+            // "hold your position": where it is.
+            Some(Wait) => {
+                a.target = None;
+                a.unresolved = false;
+                a.candidates.clear();
+            }
+            _ => {}
+        }
+        if m.there
             && a.target.is_none()
             && a.candidates.is_empty()
+            && a.action.is_some_and(|k| k.needs_target())
+        {
+            a.there = true;
+            if let [one] = self.discourse.referents.as_slice() {
+                a.target = Some(Target::Thing(*one));
+            }
+        }
+        if a.action == Some(Navigate)
+            && a.target.is_none()
+            && a.candidates.is_empty()
+            && a.each.is_empty()
             && !a.unresolved
+            && !a.there
             && !a.modifiers.is_empty()
         {
-            a.action = Some(ActionKind::Modify);
+            a.action = Some(Modify);
         }
         a
     }
 
-    fn fill_action(&self, t: &ParseTree, a: &mut ActionMeaning) {
+    fn fill_action(&self, t: &ParseTree, a: &mut ActionMeaning, m: &mut Motion) {
+        let mut verb_seen = false;
         for c in &t.children {
             match c.label.as_str() {
-                "VB" => a.action = leaf_sense(c).and_then(ActionKind::from_sense),
-                "RB" => a
-                    .modifiers
-                    .extend(leaf_sense(c).and_then(Modifier::from_sense)),
-                "ADVP" => {
+                "VB" => {
+                    a.action = leaf_sense(c).and_then(ActionKind::from_sense);
+                    verb_seen = true;
+                }
+                "RB" | "ADVP" => {
                     for l in c.leaves() {
-                        a.modifiers
-                            .extend(leaf_sense(l).and_then(Modifier::from_sense));
+                        match leaf_sense(l) {
+                            Some("here") => m.here = true,
+                            Some("there") => m.there = true,
+                            Some(s) => a.modifiers.extend(Modifier::from_sense(s)),
+                            None => {}
+                        }
                     }
                 }
-                "VP" | "NP_PP" => self.fill_action(c, a),
-                "NP" => {
-                    a.phrase = Some(words_of(c));
-                    self.set_target(self.np(c, false), a);
+                "PRT" => {
+                    for l in c.leaves() {
+                        if let Some(s) = leaf_sense(l) {
+                            m.particles.push(s.to_string());
+                            m.around |= s == "around";
+                        }
+                    }
                 }
-                "PP" => self.prepositional_goal(c, a),
+                "DIST" => {
+                    let leaves = c.leaves();
+                    let value = leaves
+                        .iter()
+                        .find(|l| is(l, "CD"))
+                        .and_then(|l| leaf_sense(l))
+                        .and_then(|n| n.parse::<f64>().ok());
+                    let unit = leaves
+                        .iter()
+                        .find(|l| is(l, "UNIT"))
+                        .and_then(|l| leaf_sense(l));
+                    match (value, unit) {
+                        (Some(d), Some("degree")) => m.degrees = Some(d),
+                        (Some(d), Some("foot")) => m.metres = Some(d * 0.3048),
+                        (Some(d), Some("yard")) => m.metres = Some(d * 0.9144),
+                        (Some(d), _) => m.metres = Some(d),
+                        (None, _) if leaves.iter().any(|l| is(l, "LITTLE")) => m.metres = Some(1.0),
+                        _ => {}
+                    }
+                }
+                "DIR" => match leaf_sense(c) {
+                    Some("forward") => m.forward = true,
+                    Some("backward") => m.backward = true,
+                    _ => {}
+                },
+                "VP" if verb_seen => m.complement = Some(Box::new(self.verb_phrase(c))),
+                "VP" | "NP_PP" => self.fill_action(c, a, m),
+                // A noun phrase of one word prints as the word: "turn left", "follow me".
+                "NP" | "NN" | "NNS" | "NNP" | "PRP" => match self.np(c, false) {
+                    Ref::Side(side) if a.action == Some(ActionKind::Turn) => m.side = Some(side),
+                    r => {
+                        a.phrase = Some(words_of(c));
+                        self.set_target(r, a);
+                    }
+                },
+                "PP" => self.prepositional_goal(c, a, m),
+                "WITHOUTP" => {
+                    if let Some(vp) = c.children.iter().find(|x| is(x, "VP")) {
+                        let inner = self.verb_phrase(vp);
+                        a.avoid.extend(targets_of(&inner));
+                    }
+                }
                 _ => {}
             }
         }
     }
 
-    /// "to the cone", "behind the barrel", "to the left of the case".
-    fn prepositional_goal(&self, pp: &ParseTree, a: &mut ActionMeaning) {
+    /// "to the cone", "behind the barrel", "to the left of the case", "via waypoint alpha",
+    /// "between the barriers", "past the cone".
+    pub(crate) fn prepositional_goal(&self, pp: &ParseTree, a: &mut ActionMeaning, m: &mut Motion) {
+        let prep = pp
+            .children
+            .iter()
+            .find(|c| is(c, "IN") || is(c, "BETWEEN"))
+            .and_then(|c| leaf_sense(c));
+        match prep {
+            Some("via") => {
+                if let Some(np) = pp.children.iter().find(|c| is(c, "NP")) {
+                    let mut step = ActionMeaning::default();
+                    self.set_target(self.np(np, false), &mut step);
+                    if let Some(Target::Thing(i)) = step.target {
+                        a.via.push(i);
+                    } else {
+                        a.unresolved = true;
+                    }
+                }
+                return;
+            }
+            Some("between") => {
+                if let Some(np) = pp_object(pp).as_ref() {
+                    let place = self.np_place_between(np);
+                    a.phrase = Some(format!("the place between {}", words_of(np)));
+                    match place {
+                        Some(at) => {
+                            a.target = Some(Target::Place {
+                                at,
+                                phrase: format!("the place between {}", words_of(np)),
+                            })
+                        }
+                        None => a.unresolved = true,
+                    }
+                }
+                return;
+            }
+            _ => {}
+        }
         for c in &pp.children {
             match c.label.as_str() {
                 "IN" => {
@@ -250,30 +700,101 @@ impl<'w> Interpreter<'w> {
                         a.relation = Some(rel);
                     } else if leaf_sense(c) == Some("near") {
                         a.relation = Some(Relation::Near);
+                    } else if leaf_sense(c) == Some("beyond") {
+                        a.relation = Some(Relation::Behind);
                     }
                 }
-                "NP" => {
-                    a.phrase = Some(words_of(c));
-                    self.set_target(self.np(c, false), a);
+                "NP" | "NN" | "NNS" | "NNP" | "PRP" => {
+                    // "to waypoint bravo via waypoint alpha": the goal, and a place on the way.
+                    let (core, via) = split_via(c);
+                    if let Some(via) = via {
+                        self.prepositional_goal(via, a, m);
+                    }
+                    match self.np(core, false) {
+                        // "turn to the left".
+                        Ref::Side(side) if a.action == Some(ActionKind::Turn) => {
+                            m.side = Some(side)
+                        }
+                        r => {
+                            a.phrase = Some(words_of(core));
+                            self.set_target(r, a);
+                        }
+                    }
                 }
-                "PP" => self.prepositional_goal(c, a),
+                "PP" => self.prepositional_goal(c, a, m),
                 _ => {}
             }
         }
     }
 
-    fn set_target(&self, r: Ref, a: &mut ActionMeaning) {
+    /// The midpoint of what a phrase names two of ("the barriers", "the cone and the case").
+    fn np_place_between(&self, np: &ParseTree) -> Option<Vec2> {
+        let probe = ParseTree::node(
+            "NP".into(),
+            vec![
+                ParseTree::node(
+                    "NP".into(),
+                    vec![ParseTree::leaf(
+                        "NN".into(),
+                        "spot".into(),
+                        "place".into(),
+                        (0, 0),
+                        0.0,
+                    )],
+                    (0, 0),
+                    0.0,
+                ),
+                ParseTree::node(
+                    "PP".into(),
+                    vec![
+                        ParseTree::leaf(
+                            "BETWEEN".into(),
+                            "between".into(),
+                            "between".into(),
+                            (0, 0),
+                            0.0,
+                        ),
+                        np.clone(),
+                    ],
+                    (0, 0),
+                    0.0,
+                ),
+            ],
+            (0, 0),
+            0.0,
+        );
+        match self.np(&probe, false) {
+            Ref::Place { at, .. } => Some(at),
+            _ => None,
+        }
+    }
+
+    pub(crate) fn set_target(&self, r: Ref, a: &mut ActionMeaning) {
         match r {
-            Ref::Things { ids, class } => {
+            Ref::Things {
+                ids,
+                class,
+                plural,
+                count,
+            } => {
                 a.class = class;
+                if count.is_some_and(|n| ids.len() < n) {
+                    a.unresolved = true;
+                    return;
+                }
                 match ids.as_slice() {
                     [] => a.unresolved = true,
                     [one] => a.target = Some(Target::Thing(*one)),
+                    many if plural => a.each = many.to_vec(),
                     many => a.candidates = many.to_vec(),
                 }
             }
             Ref::Speaker => a.target = Some(Target::Speaker),
             Ref::Robot => a.target = Some(Target::Robot),
+            Ref::Place { at, phrase } => {
+                a.phrase = Some(phrase.clone());
+                a.target = Some(Target::Place { at, phrase });
+            }
             _ => a.unresolved = true,
         }
     }
@@ -288,6 +809,7 @@ impl<'w> Interpreter<'w> {
         let subject = if is(subject, "PRP") {
             match leaf_sense(subject) {
                 Some("me") => Ref::Speaker,
+                Some("it") => self.np(subject, false),
                 _ => Ref::Robot,
             }
         } else {
@@ -295,469 +817,167 @@ impl<'w> Interpreter<'w> {
         };
         let negated = vpz.children.iter().any(|c| is(c, "NEG"));
         let mut facts = Vec::new();
-        let (target, candidates) = match &subject {
-            Ref::Things { ids, .. } if ids.len() == 1 => (Some(Target::Thing(ids[0])), vec![]),
-            Ref::Things { ids, .. } => (None, ids.clone()),
-            Ref::Speaker => (Some(Target::Speaker), vec![]),
-            Ref::Robot | Ref::RobotLocation => (Some(Target::Robot), vec![]),
-            _ => (None, vec![]),
-        };
-        for c in &vpz.children {
-            match c.label.as_str() {
-                "ADJP" | "JJ" => {
-                    for l in c.leaves() {
-                        if let Some(p) = leaf_sense(l) {
-                            facts.push(FactMeaning {
-                                subject: target.clone().unwrap_or(Target::Robot),
-                                property: p.to_string(),
-                                value: (!negated).to_string(),
-                                candidates: candidates.clone(),
-                            });
-                        }
-                    }
-                }
-                "NP" => match (&subject, self.np(c, false)) {
-                    (Ref::RobotLocation, Ref::Things { ids, .. }) if ids.len() == 1 => {
-                        facts.push(FactMeaning {
-                            subject: Target::Robot,
-                            property: "location".into(),
-                            value: self.world.things[ids[0]]
-                                .label
-                                .clone()
-                                .unwrap_or_else(|| self.world.things[ids[0]].id.clone()),
-                            candidates: vec![],
-                        })
-                    }
-                    (_, Ref::Role(role)) => facts.push(FactMeaning {
-                        subject: target.clone().unwrap_or(Target::Speaker),
-                        property: "role".into(),
-                        value: role,
-                        candidates: candidates.clone(),
-                    }),
-                    _ => {}
-                },
-                _ => {}
-            }
-        }
-        if target.is_none() && candidates.is_empty() {
-            return vec![];
-        }
-        facts
-    }
-
-    /// What a noun phrase refers to. `from_right` counts ordinals from the right.
-    fn np(&self, t: &ParseTree, from_right: bool) -> Ref {
-        // A noun phrase modified by a prepositional phrase: "the barrel on the left".
-        if let [inner, pp] = t.children.as_slice()
-            && is(inner, "NP")
-            && is(pp, "PP")
+        if let Ref::Things {
+            ids,
+            count: Some(n),
+            class,
+            ..
+        } = &subject
+            && ids.len() < *n
         {
-            return self.modified(inner, pp, from_right);
+            return vec![FactMeaning {
+                subject: Target::Robot,
+                property: String::new(),
+                value: String::new(),
+                candidates: vec![],
+                missing: Some((ids.len(), class.clone().unwrap_or_else(|| "thing".into()))),
+            }];
         }
-        if t.is_leaf() {
-            return self.np_leaves(&[t], from_right);
-        }
-        let leaves: Vec<&ParseTree> = t.children.iter().flat_map(|c| c.leaves()).collect();
-        self.np_leaves(&leaves, from_right)
-    }
-
-    fn np_leaves(&self, leaves: &[&ParseTree], from_right: bool) -> Ref {
-        let sense_of = |tag: &str| {
-            leaves
-                .iter()
-                .filter(|l| is(l, tag))
-                .filter_map(|l| leaf_sense(l))
-                .collect::<Vec<_>>()
+        let (targets, candidates) = match &subject {
+            Ref::Things { ids, plural, .. } if *plural && !ids.is_empty() => {
+                (ids.iter().map(|&i| Target::Thing(i)).collect(), vec![])
+            }
+            Ref::Things { ids, .. } if ids.len() == 1 => (vec![Target::Thing(ids[0])], vec![]),
+            Ref::Things { ids, .. } => (vec![], ids.clone()),
+            Ref::Speaker => (vec![Target::Speaker], vec![]),
+            Ref::Robot | Ref::RobotLocation => (vec![Target::Robot], vec![]),
+            _ => (vec![], vec![]),
         };
-        if let Some(p) = sense_of("PRP").first() {
-            return if *p == "me" { Ref::Speaker } else { Ref::Robot };
-        }
-        if let Some(name) = sense_of("NNP").first() {
-            if name.eq_ignore_ascii_case(&self.world.robot) {
-                return Ref::Robot;
-            }
-            let ids: Vec<usize> = self.world.labelled(name).into_iter().collect();
-            return Ref::Things { ids, class: None };
-        }
-        let nouns = sense_of("NN")
-            .into_iter()
-            .chain(sense_of("NNS"))
-            .collect::<Vec<_>>();
-        let your = !sense_of("PRPS").is_empty();
-        if your && nouns.contains(&"location") {
-            return Ref::RobotLocation;
-        }
-        if nouns.contains(&"commander") {
-            return Ref::Role("commander".into());
-        }
-        let class = nouns
-            .iter()
-            .find(|n| !matches!(**n, "one" | "left" | "right" | "middle" | "location"))
-            .map(|s| s.to_string());
-        if class.is_none()
-            && let Some(side) = nouns.iter().find_map(|n| Relation::from_sense(n))
-            && leaves
-                .iter()
-                .all(|l| matches!(l.label.as_str(), "DT" | "NN"))
-        {
-            return Ref::Side(side);
-        }
-        let mut ids: Vec<usize> = match &class {
-            Some(c) => self.world.of_class(c),
-            None => self.context.map(<[usize]>::to_vec).unwrap_or_default(),
+        let subjects: Vec<Option<Target>> = if targets.is_empty() {
+            vec![None]
+        } else {
+            targets.into_iter().map(Some).collect()
         };
-        // Properties and colours filter; spatial words, ordinals and counts select.
-        for l in leaves.iter().filter(|l| is(l, "JJ")) {
-            let Some(sense) = leaf_sense(l) else { continue };
-            if Relation::from_sense(sense).is_none() {
-                ids.retain(|&i| {
-                    let t = &self.world.things[i];
-                    t.color.as_deref() == Some(sense)
-                        || t.properties.get(sense).is_some_and(|p| *p > 0.5)
-                });
-            }
-        }
-        for l in leaves.iter() {
-            let Some(sense) = leaf_sense(l) else { continue };
-            match l.label.as_str() {
-                "JJ" | "JJS" | "JJR" => {
-                    if let Some(rel) = Relation::from_sense(sense) {
-                        ids = self.select(ids, rel);
-                    }
-                }
-                "NN" if class.is_some() => {
-                    if let Some(rel) = Relation::from_sense(sense) {
-                        ids = self.select(ids, rel);
-                    }
-                }
-                "OD" => {
-                    let mut ordered = self.world.left_to_right(&ids);
-                    if from_right {
-                        ordered.reverse();
-                    }
-                    ids = match sense {
-                        "last" => ordered.last().copied().into_iter().collect(),
-                        n => n
-                            .parse::<usize>()
-                            .ok()
-                            .and_then(|n| ordered.get(n.saturating_sub(1)).copied())
-                            .into_iter()
-                            .collect(),
-                    };
-                }
-                "CD" => {
-                    if let Ok(n) = sense.parse::<usize>() {
-                        ids = self.world.near_to_far(&ids).into_iter().take(n).collect();
-                    }
-                }
-                _ => {}
-            }
-        }
-        Ref::Things { ids, class }
-    }
-
-    fn modified(&self, inner: &ParseTree, pp: &ParseTree, from_right: bool) -> Ref {
-        let prep = pp
-            .children
-            .iter()
-            .find(|c| is(c, "IN"))
-            .and_then(|c| leaf_sense(c));
-        let Some(object) = pp.children.iter().find(|c| is(c, "NP")) else {
-            return self.np(inner, from_right);
-        };
-        let landmark = self.np(object, false);
-        match (prep, landmark) {
-            (Some("from"), Ref::Side(side)) => self.np(inner, side == Relation::Right),
-            (Some("on") | Some("in") | Some("at"), Ref::Side(side)) => {
-                match self.np(inner, from_right) {
-                    Ref::Things { ids, class } => Ref::Things {
-                        ids: self.select(ids, side),
-                        class,
-                    },
-                    other => other,
-                }
-            }
-            (Some(rel), Ref::Things { ids: marks, .. }) if marks.len() == 1 => {
-                match self.np(inner, from_right) {
-                    Ref::Things { ids, class } => {
-                        let relation = Relation::from_sense(rel).unwrap_or(Relation::Near);
-                        Ref::Things {
-                            ids: self.relative_to(ids, relation, marks[0]),
-                            class,
-                        }
-                    }
-                    other => other,
-                }
-            }
-            _ => self.np(inner, from_right),
-        }
-    }
-
-    /// Chooses among `ids` by an ordering word, from the robot's viewpoint.
-    pub fn select(&self, ids: Vec<usize>, rel: Relation) -> Vec<usize> {
-        if ids.len() <= 1 {
-            return ids;
-        }
-        let lr = self.world.left_to_right(&ids);
-        let nf = self.world.near_to_far(&ids);
-        let one = |i: Option<&usize>| i.copied().into_iter().collect::<Vec<_>>();
-        match rel {
-            Relation::Left | Relation::Leftmost => one(lr.first()),
-            Relation::Right | Relation::Rightmost => one(lr.last()),
-            Relation::Middle if lr.len() % 2 == 1 => one(lr.get(lr.len() / 2)),
-            Relation::Near | Relation::Nearest => one(nf.first()),
-            Relation::Far | Relation::Farthest => one(nf.last()),
-            _ => ids,
-        }
-    }
-
-    /// Those of `ids` in `rel` to the landmark, nearest to it first; the best one.
-    fn relative_to(&self, ids: Vec<usize>, rel: Relation, landmark: usize) -> Vec<usize> {
-        let w = self.world;
-        let lm = w.local(landmark);
-        let lm_pos = w.things[landmark].position;
-        let mut fits: Vec<usize> = ids
-            .into_iter()
-            .filter(|&i| i != landmark)
-            .filter(|&i| {
-                let p = w.local(i);
-                match rel {
-                    Relation::Behind => p.x > lm.x,
-                    Relation::InFrontOf => p.x < lm.x,
-                    Relation::LeftOf => p.y > lm.y,
-                    Relation::RightOf => p.y < lm.y,
-                    _ => true,
-                }
-            })
-            .collect();
-        fits.sort_by(|&a, &b| {
-            w.things[a]
-                .position
-                .distance(lm_pos)
-                .total_cmp(&w.things[b].position.distance(lm_pos))
-        });
-        fits.truncate(1);
-        fits
-    }
-}
-
-/// The symbols each phrase of `tree` expresses, in pre-order of the simplified tree: the
-/// annotation of one corpus instruction.
-pub fn phrase_symbols(interp: &Interpreter, tree: &ParseTree) -> Vec<BTreeSet<Symbol>> {
-    let mut out = Vec::new();
-    collect(interp, tree, &mut out);
-    out
-}
-
-fn collect(interp: &Interpreter, t: &ParseTree, out: &mut Vec<BTreeSet<Symbol>>) {
-    out.push(node_symbols(interp, t));
-    for c in &t.children {
-        collect(interp, c, out);
-    }
-}
-
-fn thing_ids(interp: &Interpreter, ids: &[usize]) -> impl Iterator<Item = Symbol> {
-    ids.iter()
-        .map(|&i| Symbol::Object {
-            id: interp.world.things[i].id.clone(),
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-}
-
-/// The symbols one phrase expresses on its own.
-pub fn node_symbols(interp: &Interpreter, t: &ParseTree) -> BTreeSet<Symbol> {
-    let mut s = BTreeSet::new();
-    let world = interp.world;
-    if let Some((_, sense)) = &t.word {
-        match t.label.as_str() {
-            "NN" | "NNS" => {
-                if let Some(rel) = Relation::from_sense(sense) {
-                    s.insert(Symbol::Relation { relation: rel });
-                } else if world.things.iter().any(|x| &x.class == sense)
-                    || !matches!(sense.as_str(), "one" | "location" | "commander")
-                {
-                    s.insert(Symbol::ObjectType {
-                        class: sense.clone(),
-                    });
-                    s.extend(thing_ids(interp, &world.of_class(sense)));
-                }
-            }
-            "JJ" | "JJS" | "JJR" => match Relation::from_sense(sense) {
-                Some(rel) => {
-                    s.insert(Symbol::Relation { relation: rel });
-                }
-                None => {
-                    s.insert(Symbol::Property {
-                        name: sense.clone(),
-                    });
-                }
-            },
-            "IN" => {
-                if let Some(rel) = Relation::from_sense(sense) {
-                    s.insert(Symbol::Relation { relation: rel });
-                }
-            }
-            "OD" => {
-                if let Ok(n) = sense.parse() {
-                    s.insert(Symbol::Ordinal { n });
-                }
-            }
-            "CD" => {
-                if let Ok(n) = sense.parse() {
-                    s.insert(Symbol::Count { n });
-                }
-            }
-            "VB" => {
-                if let Some(action) = ActionKind::from_sense(sense) {
-                    s.insert(Symbol::ActionType { action });
-                }
-            }
-            "RB" => {
-                if let Some(modifier) = Modifier::from_sense(sense) {
-                    s.insert(Symbol::Modifier { modifier });
-                }
-            }
-            "SEQ" => {
-                if let Some(sequencing) = Sequencing::from_sense(sense) {
-                    s.insert(Symbol::Sequence { sequencing });
-                }
-            }
-            "PRP" => {
-                s.insert(if sense == "me" {
-                    Symbol::Speaker
-                } else {
-                    Symbol::Addressee
-                });
-            }
-            "PRPS" if sense == "your" => {
-                s.insert(Symbol::Addressee);
-            }
-            "NNP" => {
-                if let Some(i) = world.labelled(sense) {
-                    s.extend(thing_ids(interp, &[i]));
-                }
-            }
-            _ => {}
-        }
-        return s;
-    }
-    match t.label.as_str() {
-        "NP" | "ANSWER" => match interp.np(t, false) {
-            Ref::Things { ids, .. } => s.extend(thing_ids(interp, &ids)),
-            Ref::Side(rel) => {
-                s.insert(Symbol::Relation { relation: rel });
-            }
-            Ref::Speaker => {
-                s.insert(Symbol::Speaker);
-            }
-            Ref::Robot | Ref::RobotLocation => {
-                s.insert(Symbol::Addressee);
-            }
-            Ref::Role(r) => {
-                s.insert(Symbol::Property { name: r });
-            }
-        },
-        "PP" => {
-            let mut a = ActionMeaning::default();
-            interp.prepositional_goal(t, &mut a);
-            if let Some(rel) = a.relation {
-                s.insert(Symbol::Relation { relation: rel });
-            }
-            match a.target {
-                Some(Target::Thing(i)) => s.extend(thing_ids(interp, &[i])),
-                Some(Target::Speaker) => {
-                    s.insert(Symbol::Speaker);
-                }
-                _ => s.extend(thing_ids(interp, &a.candidates)),
-            }
-        }
-        "VP" => {
-            let a = interp.verb_phrase(t);
-            s.extend(action_symbols(interp, &a));
-        }
-        // "put the case on the road": the thing acted on and where.
-        "NP_PP" => {
-            for c in &t.children {
-                s.extend(node_symbols(interp, c));
-            }
-        }
-        // What a predicate says: "is waypoint alpha" names the place, "is empty" the property.
-        "VPZ" => {
-            for c in &t.children {
+        for target in subjects {
+            for c in &vpz.children {
                 match c.label.as_str() {
-                    "NP" => s.extend(node_symbols(interp, c)),
                     "ADJP" | "JJ" => {
                         for l in c.leaves() {
-                            if let Some((_, p)) = &l.word {
-                                s.insert(Symbol::Property { name: p.clone() });
+                            if let Some(p) = leaf_sense(l) {
+                                facts.push(FactMeaning {
+                                    subject: target.clone().unwrap_or(Target::Robot),
+                                    property: p.to_string(),
+                                    value: (!negated).to_string(),
+                                    candidates: candidates.clone(),
+                                    missing: None,
+                                });
                             }
                         }
                     }
+                    "NP" => match (&subject, self.np(c, false)) {
+                        (Ref::RobotLocation, Ref::Things { ids, .. }) if ids.len() == 1 => facts
+                            .push(FactMeaning {
+                                subject: Target::Robot,
+                                property: "location".into(),
+                                value: self.world.things[ids[0]]
+                                    .label
+                                    .clone()
+                                    .unwrap_or_else(|| self.world.things[ids[0]].id.clone()),
+                                candidates: vec![],
+                                missing: None,
+                            }),
+                        (_, Ref::Role(role)) => facts.push(FactMeaning {
+                            subject: target.clone().unwrap_or(Target::Speaker),
+                            property: "role".into(),
+                            value: role,
+                            candidates: candidates.clone(),
+                            missing: None,
+                        }),
+                        _ => {}
+                    },
                     _ => {}
                 }
             }
-        }
-        "ADVP" => {
-            for l in t.leaves() {
-                if let Some(modifier) = l.word.as_ref().and_then(|(_, m)| Modifier::from_sense(m)) {
-                    s.insert(Symbol::Modifier { modifier });
-                }
+            if target.is_none() && candidates.is_empty() {
+                return vec![];
             }
         }
-        _ => match interp.meaning(t) {
-            Meaning::Command { actions, .. } => {
-                for a in &actions {
-                    s.extend(action_symbols(interp, a));
-                }
-            }
-            Meaning::Facts(facts) => {
-                for f in facts {
-                    let object = match f.subject {
-                        Target::Thing(i) => world.things[i].id.clone(),
-                        Target::Speaker => world.speaker.clone(),
-                        Target::Robot => world.robot.clone(),
-                    };
-                    s.insert(Symbol::Fact {
-                        object,
-                        property: f.property,
-                        value: f.value,
-                    });
-                }
-            }
-            Meaning::Answer { referents, .. } => s.extend(thing_ids(interp, &referents)),
-        },
+        facts
     }
-    s
 }
 
-fn action_symbols(interp: &Interpreter, a: &ActionMeaning) -> Vec<Symbol> {
-    let Some(action) = a.action else {
-        return vec![];
-    };
-    let mut out: Vec<Symbol> = a
-        .modifiers
-        .iter()
-        .map(|&modifier| Symbol::Modifier { modifier })
-        .collect();
-    if !a.candidates.is_empty() {
-        out.push(Symbol::Ambiguous {
-            action,
-            class: a.class.clone().unwrap_or_default(),
-        });
-        return out;
+/// A goal phrase with a place on the way after it ("waypoint bravo via waypoint alpha"): the
+/// goal, and the "via" phrase.
+fn split_via(np: &ParseTree) -> (&ParseTree, Option<&ParseTree>) {
+    if let [core, pp] = np.children.as_slice()
+        && core.label == "NP"
+        && pp.label == "PP"
+        && pp
+            .children
+            .iter()
+            .any(|c| c.label == "IN" && leaf_sense(c) == Some("via"))
+    {
+        return (core, Some(pp));
     }
-    let target = match &a.target {
-        Some(Target::Thing(i)) => Some(interp.world.things[*i].id.clone()),
-        Some(Target::Speaker) => Some(interp.world.speaker.clone()),
-        Some(Target::Robot) => Some(interp.world.robot.clone()),
-        None => None,
-    };
-    out.push(Symbol::Action {
-        action,
-        target,
-        relation: a.relation.filter(|r| r.goal_name().is_some()),
-    });
+    (np, None)
+}
+
+/// The parts of a verb phrase that are no goal: how far, which way, round about.
+#[derive(Debug, Default)]
+pub(crate) struct Motion {
+    metres: Option<f64>,
+    degrees: Option<f64>,
+    forward: bool,
+    backward: bool,
+    around: bool,
+    here: bool,
+    there: bool,
+    side: Option<Relation>,
+    particles: Vec<String>,
+    /// The verb phrase a verb takes as its object: "stop following me".
+    complement: Option<Box<ActionMeaning>>,
+}
+
+/// The things an action is on: its target, or each of several.
+pub(crate) fn targets_of(a: &ActionMeaning) -> Vec<usize> {
+    match &a.target {
+        Some(Target::Thing(i)) => vec![*i],
+        _ => {
+            let mut out = a.each.clone();
+            out.extend(a.candidates.iter().copied());
+            out
+        }
+    }
+}
+
+/// A sentence's actions as a meaning: negated altogether, or a command whose constraints
+/// ("stay away from the cone", a negated "go to the cone" before "go to the case instead")
+/// are kept on its navigations.
+pub fn command_meaning(actions: Vec<ActionMeaning>, sequencing: Option<Sequencing>) -> Meaning {
+    if !actions.is_empty() && actions.iter().all(|a| a.negated) {
+        return Meaning::Negated { actions };
+    }
+    Meaning::Command {
+        actions: settle_negations(actions),
+        sequencing,
+    }
+}
+
+/// A negated motion towards something, with a command after it ("don't go to the cone, go
+/// to the case instead"), or a constraint beside one ("but stay away from the cone"): the
+/// negated one is not done, and its target, like the constraint's, is kept away from.
+fn settle_negations(actions: Vec<ActionMeaning>) -> Vec<ActionMeaning> {
+    let avoid: Vec<usize> = actions
+        .iter()
+        .filter(|a| {
+            (a.negated && a.action.is_some_and(ActionKind::moves))
+                || a.action == Some(ActionKind::Avoid)
+        })
+        .flat_map(targets_of)
+        .collect();
+    let mut out: Vec<ActionMeaning> = actions
+        .into_iter()
+        .filter(|a| !a.negated && a.action != Some(ActionKind::Avoid))
+        .collect();
+    for a in &mut out {
+        if a.action == Some(ActionKind::Navigate) {
+            for &i in &avoid {
+                if !a.avoid.contains(&i) {
+                    a.avoid.push(i);
+                }
+            }
+        }
+    }
     out
 }
 
@@ -765,6 +985,8 @@ fn action_symbols(interp: &Interpreter, a: &ActionMeaning) -> Vec<Symbol> {
 mod tests {
     use super::*;
     use crate::parse::Parser;
+    use crate::semantics::annotate::phrase_symbols;
+    use crate::semantics::symbols::Symbol;
     use crate::semantics::world::Thing;
     use schemas::common::{Pose2, Vec2};
     use schemas::world::Category;
@@ -781,6 +1003,7 @@ mod tests {
             position: Vec2::new(x, y),
             label: (class == "waypoint").then(|| id.to_string()),
             color: None,
+            subtype: None,
             properties: Default::default(),
         }
     }
@@ -835,6 +1058,7 @@ mod tests {
                             Some(Target::Thing(i)) => Some(w.things[*i].id.clone()),
                             Some(Target::Speaker) => Some("operator".into()),
                             Some(Target::Robot) => Some("husky".into()),
+                            Some(Target::Place { phrase, .. }) => Some(phrase.clone()),
                             None => None,
                         };
                         (a.action.expect("an action"), target, a.relation)

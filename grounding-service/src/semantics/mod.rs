@@ -3,8 +3,14 @@
 //!
 //! - [`symbols`]: [`symbols::Symbol`] and its parts (relations, actions, modifiers, sequencing).
 //! - [`world`]: [`world::GroundingWorld`], things seen from the addressed robot.
-//! - [`interpret`]: [`interpret::Interpreter`], the meaning of a tree and of each phrase.
+//! - [`interpret`]: [`interpret::Interpreter`], the meaning of a tree: commands, facts,
+//!   answers, negations, questions; [`reference`] what its noun phrases refer to;
+//!   [`question`] what its questions ask.
+//! - [`annotate`]: the symbols each phrase expresses, the corpus's labels.
 
+pub mod annotate;
 pub mod interpret;
+pub mod question;
+pub mod reference;
 pub mod symbols;
 pub mod world;

@@ -75,6 +75,14 @@ pub enum ActionKind {
     Wait,
     /// Changes how the current mission is done ("go covertly").
     Modify,
+    /// Turns on the spot ("turn around", "turn left").
+    Turn,
+    /// Drives straight forward or back by a distance ("back up 2 meters").
+    Move,
+    /// Goes back to where the last mission began ("go back").
+    Return,
+    /// Not an action but a constraint: keeps away from the target ("stay away from the cone").
+    Avoid,
 }
 
 impl ActionKind {
@@ -91,6 +99,10 @@ impl ActionKind {
             "inspect" => Inspect,
             "stop" => Stop,
             "wait" => Wait,
+            "turn" => Turn,
+            "reverse" => Move,
+            "return" => Return,
+            "avoid" => Avoid,
             _ => return None,
         })
     }
@@ -99,7 +111,25 @@ impl ActionKind {
     pub fn needs_target(self) -> bool {
         !matches!(
             self,
-            ActionKind::Report | ActionKind::Stop | ActionKind::Wait | ActionKind::Modify
+            ActionKind::Report
+                | ActionKind::Stop
+                | ActionKind::Wait
+                | ActionKind::Modify
+                | ActionKind::Turn
+                | ActionKind::Move
+                | ActionKind::Return
+        )
+    }
+
+    /// Whether the robot moves when it does this.
+    pub fn moves(self) -> bool {
+        !matches!(
+            self,
+            ActionKind::Report
+                | ActionKind::Stop
+                | ActionKind::Wait
+                | ActionKind::Modify
+                | ActionKind::Avoid
         )
     }
 }

@@ -16,6 +16,8 @@ pub struct Thing {
     /// A name people use for it: waypoint and region names, robot names.
     pub label: Option<String>,
     pub color: Option<String>,
+    /// What kind of its class it is, as the world model has it ("wooden", "traffic").
+    pub subtype: Option<String>,
     /// Probability that each boolean property holds.
     pub properties: BTreeMap<String, f64>,
 }
@@ -48,6 +50,7 @@ impl GroundingWorld {
                 position: o.pose.position(),
                 label: o.label.clone(),
                 color: o.color.clone(),
+                subtype: o.subtype.clone(),
                 properties: o
                     .properties
                     .iter()

@@ -1,14 +1,20 @@
 //! What the navigation behavior does for one goal, tick by tick, without I/O: plan on the
 //! grid built from the world mirror, track the path, replan when stuck, follow a person,
-//! hold. The server in [`super::navigation`] feeds it odometry and the world, and carries out
-//! its twist.
+//! hold, turn on the spot, drive straight ahead or back. The server in [`super::navigation`]
+//! feeds it odometry and the world, and carries out its twist.
+//!
+//! A goal may keep away from objects ([`BehaviorGoal::Avoiding`]): each is found in the world
+//! copy by id (else taken at the position it was grounded at) and blocked on the planning
+//! grid out to the clearance asked for plus the robot's radius and a margin, so the path and
+//! the MPC tracking it (on the same grid's distance field) keep the robot's body that far
+//! from its surface. A goal that lies that near one is refused in words.
 
 use std::time::{Duration, Instant};
 
 use schemas::behavior::{BehaviorGoal, NavMode};
 use schemas::common::{PlatformLimits, Pose2, Twist2, Vec2};
-use schemas::mission::Goal;
-use schemas::world::Geometry;
+use schemas::mission::{Action, Goal};
+use schemas::world::{Geometry, WorldObject};
 
 use std::sync::Arc;
 
@@ -17,8 +23,8 @@ use crate::control::Tracker;
 use crate::covert::{CovertWeights, covert_costmap};
 use crate::field::DistanceField;
 use crate::grid::{Grid, approach_point, distance_to_object};
-use crate::lattice::Lattice;
-use crate::mission::{ARRIVE_AT_POINT, PLANNING_MARGIN};
+use crate::lattice::{Lattice, angle_diff};
+use crate::mission::{ARRIVE_AT_POINT, MOVE_TOLERANCE, PLANNING_MARGIN, TURN_TOLERANCE_DEG};
 use crate::mpc::{Mpc, MpcConfig};
 use crate::planner::plan;
 use fleet_net::mirror::WorldMirror;
@@ -91,6 +97,18 @@ const MAX_REPLANS: u32 = 3;
 const STILL_WITHIN: f64 = 0.3;
 const STILL_FOR: Duration = Duration::from_secs(4);
 const LOST_AFTER: Duration = Duration::from_secs(10);
+/// The slowest turn on the spot, rad/s: slower, friction would stop the base short.
+const MIN_TURN_RATE: f64 = 0.2;
+/// The slowest straight drive, m/s.
+const MIN_SPEED: f64 = 0.1;
+/// Backing up, the base goes at this fraction of its speed: it sees less behind it.
+const BACKWARD_SPEED: f64 = 0.5;
+/// Beyond the robot's radius, what lies this near the path swept by a straight move is in
+/// the way, m.
+const SWEEP_MARGIN: f64 = 0.1;
+/// Beyond the clearance asked for, the planning grid keeps this much more from an avoided
+/// object, for the grid's cells and tracking, m.
+const AVOID_MARGIN: f64 = 0.25;
 
 /// Speed factor of a navigation mode. Covert driving is slower and quieter; the learned
 /// covert planner of the navigation stack also changes the route.
@@ -120,6 +138,37 @@ enum Target {
         distance: f64,
     },
     Hold,
+    /// On the spot to a heading (map frame).
+    Turn {
+        heading: f64,
+    },
+    /// Straight along `from`'s heading to `metres` from it.
+    Move {
+        from: Pose2,
+        metres: f64,
+    },
+}
+
+/// An object the robot keeps away from, as the world copy holds it now.
+struct Zone<'a> {
+    phrase: &'a str,
+    object: Option<WorldObject>,
+    position: Vec2,
+}
+
+impl Zone<'_> {
+    /// From `p` to the object's surface (to its point, without a body).
+    fn gap(&self, p: Vec2) -> f64 {
+        self.object
+            .as_ref()
+            .map_or_else(|| self.position.distance(p), |o| distance_to_object(o, p))
+    }
+}
+
+/// "the cone", "the cone and the barrel".
+fn phrases(zones: &[&Zone<'_>]) -> String {
+    let names: Vec<&str> = zones.iter().map(|z| z.phrase).collect();
+    names.join(" and ")
 }
 
 /// Which path a progress measure was taken along: a new path starts a new measure.
@@ -180,6 +229,9 @@ pub struct Drive {
     mpc: Option<Mpc>,
     /// The world revision the path was last checked against, and when.
     checked: Option<(Option<u64>, Instant)>,
+    /// What to keep away from, and the gap to keep from its surface (robot's body), m.
+    avoid: Vec<Goal>,
+    avoid_clearance: f64,
 }
 
 /// What a plan was made for: rebuilding the grid the same way shows whether it changed.
@@ -226,6 +278,37 @@ impl Drive {
                 NavMode::Normal,
             ),
             BehaviorGoal::Hold => (Target::Hold, NavMode::Normal),
+            BehaviorGoal::Turn { heading } if heading.is_finite() => {
+                (Target::Turn { heading: *heading }, NavMode::Normal)
+            }
+            BehaviorGoal::Move { from, metres, mode }
+                if metres.is_finite() && from.x.is_finite() && from.y.is_finite() =>
+            {
+                (
+                    Target::Move {
+                        from: *from,
+                        metres: *metres,
+                    },
+                    *mode,
+                )
+            }
+            BehaviorGoal::Avoiding {
+                goal,
+                avoid,
+                clearance,
+            } if clearance.is_finite() && *clearance >= 0.0 => {
+                // Only driving to a goal keeps away from things.
+                if !matches!(
+                    goal.as_ref(),
+                    BehaviorGoal::Approach { .. } | BehaviorGoal::DriveTo { .. }
+                ) {
+                    return None;
+                }
+                let mut drive = Self::new(goal)?;
+                drive.avoid.clone_from(avoid);
+                drive.avoid_clearance = *clearance;
+                return Some(drive);
+            }
             _ => return None,
         };
         Some(Self {
@@ -241,6 +324,8 @@ impl Drive {
             field: None,
             mpc: None,
             checked: None,
+            avoid: Vec::new(),
+            avoid_clearance: 0.0,
         })
     }
 
@@ -254,7 +339,7 @@ impl Drive {
             Target::Object { goal, .. }
             | Target::Point { goal, .. }
             | Target::Follow { goal, .. } => Some(goal),
-            Target::Hold => None,
+            Target::Hold | Target::Turn { .. } | Target::Move { .. } => None,
         }
     }
 
@@ -263,9 +348,156 @@ impl Drive {
             .map_or_else(|| "here".into(), |g| g.phrase.clone())
     }
 
+    /// What the goal is, in words: "reach the cone", "turn", "back up 2 metres".
+    fn what(&self) -> String {
+        match &self.target {
+            Target::Turn { .. } => "turn".into(),
+            Target::Move { metres, .. } => Action::Move { metres: *metres }.summary(),
+            _ => format!("reach {}", self.phrase()),
+        }
+    }
+
     fn abort(&mut self, why: &str) -> Step {
         self.path = None;
-        Step::Aborted(format!("I could not reach {}: {why}.", self.phrase()))
+        Step::Aborted(format!("I could not {}: {why}.", self.what()))
+    }
+
+    /// The objects to keep away from, as the world copy holds them now. The goal itself is
+    /// never one of them.
+    fn zones<'a>(&'a self, input: &NavInput<'_>) -> Vec<Zone<'a>> {
+        let own = self.goal().map(|g| g.object).filter(|id| !id.is_nil());
+        self.avoid
+            .iter()
+            .filter(|g| g.object.is_nil() || Some(g.object) != own)
+            .map(|g| {
+                let object = (!g.object.is_nil())
+                    .then(|| input.world.get(g.object).cloned())
+                    .flatten();
+                Zone {
+                    phrase: &g.phrase,
+                    position: object.as_ref().map_or(g.position, |o| o.pose.position()),
+                    object,
+                }
+            })
+            .collect()
+    }
+
+    /// The least gap from the robot's centre to a zone's surface that a plan keeps.
+    fn zone_reach(&self, input: &NavInput<'_>) -> f64 {
+        input.radius() + self.avoid_clearance + AVOID_MARGIN
+    }
+
+    /// Whether the robot's progress on `to_go` stalled for [`STUCK_AFTER`]: it has not come
+    /// `by` nearer in that time.
+    fn stalled(&mut self, now: Instant, to_go: f64, by: f64) -> bool {
+        let (best, since, _) = *self.progress.get_or_insert((to_go, now, None));
+        if to_go < best - by {
+            self.progress = Some((to_go, now, None));
+            false
+        } else {
+            now.duration_since(since) > STUCK_AFTER
+        }
+    }
+
+    /// Turns on the spot towards `heading`, as fast as the base turns and slowing so that it
+    /// stops there.
+    fn turn(&mut self, input: &NavInput<'_>, pose: Pose2, heading: f64) -> Step {
+        let off = angle_diff(heading, pose.yaw);
+        if off.abs() <= TURN_TOLERANCE_DEG.to_radians() {
+            return Step::Succeeded(String::new());
+        }
+        if self.stalled(input.now, off.abs(), 0.05) {
+            return self.abort("I am stuck");
+        }
+        // Stopping at half the base's angular deceleration covers the remaining angle.
+        let limits = input.limits;
+        let rate = (limits.max_turn_accel * off.abs())
+            .sqrt()
+            .min(limits.max_turn_rate)
+            .max(MIN_TURN_RATE);
+        Step::Drive {
+            twist: Twist2 {
+                v: 0.0,
+                w: rate.copysign(off),
+            },
+            remaining: None,
+        }
+    }
+
+    /// Drives straight along `from`'s heading until `metres` from it along that line,
+    /// steering back onto the line, slowing so that it stops there; aborts when anything the
+    /// scans or the world model hold lies in the path still to sweep.
+    fn straight(&mut self, input: &NavInput<'_>, pose: Pose2, from: Pose2, metres: f64) -> Step {
+        let (s, c) = from.yaw.sin_cos();
+        let (dx, dy) = (pose.x - from.x, pose.y - from.y);
+        let along = c * dx + s * dy;
+        let aside = -s * dx + c * dy;
+        let left = metres - along;
+        if left.abs() <= MOVE_TOLERANCE {
+            self.path = None;
+            return Step::Succeeded(String::new());
+        }
+        let end = Vec2::new(from.x + metres * c, from.y + metres * s);
+        self.path = Some(vec![pose.position(), end]);
+        if self.in_the_way(input, pose.position(), end) {
+            tracing::info!(?pose, ?end, "something is in the way of a straight move");
+            return self.abort("something is in my way");
+        }
+        if self.stalled(input.now, left.abs(), 0.1) {
+            return self.abort("I am stuck");
+        }
+        // Backwards when the end lies behind (or the robot overshot it).
+        let dir = left.signum();
+        let top = input.limits.max_speed
+            * speed_factor(self.mode)
+            * if dir < 0.0 { BACKWARD_SPEED } else { 1.0 };
+        // Braking at half the base's deceleration stops it at the end.
+        let speed = (input.limits.max_accel * (left.abs() - 0.05).max(0.0))
+            .sqrt()
+            .min(top)
+            .max(MIN_SPEED.min(top));
+        // Heading back towards the line, by at most about 20°.
+        let off = angle_diff(pose.yaw, from.yaw);
+        let want = -dir * (1.5 * aside).atan().clamp(-0.35, 0.35);
+        let limits = input.limits;
+        let w = (2.0 * angle_diff(want, off)).clamp(-limits.max_turn_rate, limits.max_turn_rate);
+        // Far off the heading (pushed round), face along the line before driving on.
+        let v = if off.abs() > 0.6 { 0.0 } else { dir * speed };
+        Step::Drive {
+            twist: Twist2 { v, w },
+            remaining: Some(left.abs()),
+        }
+    }
+
+    /// Whether the robot's body, driving straight from `at` to `end`, would touch anything
+    /// the scans found or the world model holds (beyond a small margin).
+    fn in_the_way(&self, input: &NavInput<'_>, at: Vec2, end: Vec2) -> bool {
+        let length = at.distance(end);
+        if length < 1e-6 {
+            return false;
+        }
+        let (ux, uy) = ((end.x - at.x) / length, (end.y - at.y) / length);
+        let r = input.radius();
+        let half = r + SWEEP_MARGIN;
+        // Cells under the robot itself are its own footprint's noise, not an obstacle.
+        let scanned = input.occupied.iter().any(|q| {
+            let (qx, qy) = (q.x - at.x, q.y - at.y);
+            let ahead = qx * ux + qy * uy;
+            let aside = (qy * ux - qx * uy).abs();
+            q.distance(at) > r && ahead > 0.0 && ahead <= length + r && aside <= half
+        });
+        if scanned {
+            return true;
+        }
+        let steps = (length / 0.1).ceil() as usize;
+        input.objects().iter().filter(|o| o.is_obstacle()).any(|o| {
+            let here = distance_to_object(o, at);
+            (1..=steps).any(|i| {
+                let f = (i as f64 * 0.1).min(length);
+                let gap = distance_to_object(o, Vec2::new(at.x + f * ux, at.y + f * uy));
+                gap <= half && gap < here
+            })
+        })
     }
 
     pub fn step(&mut self, input: &NavInput<'_>) -> Step {
@@ -289,8 +521,11 @@ impl Drive {
         if !input.world.is_ready() && input.now.duration_since(started) < WAIT_FOR_WORLD {
             return idle();
         }
-        if let Target::Follow { .. } = self.target {
-            return self.follow(input, pose);
+        match self.target {
+            Target::Follow { .. } => return self.follow(input, pose),
+            Target::Turn { heading } => return self.turn(input, pose, heading),
+            Target::Move { from, metres } => return self.straight(input, pose, from, metres),
+            _ => {}
         }
         let (distance, arrived) = self.distance(input, pose);
         if arrived {
@@ -328,6 +563,11 @@ impl Drive {
         if self.path.is_none()
             && let Err(why) = self.plan(input, pose)
         {
+            if why.starts_with("I ") {
+                // Said in full already ("I can't reach … without going near …").
+                self.path = None;
+                return Step::Aborted(why);
+            }
             return self.abort(&why);
         }
         self.track(input, pose, Some(distance))
@@ -372,6 +612,7 @@ impl Drive {
         let Some((_, spec)) = &self.search else {
             return;
         };
+        let zones = self.zones(input);
         let grid = planning_grid(
             input,
             &input.objects(),
@@ -379,6 +620,8 @@ impl Drive {
             pose.position(),
             spec.goal,
             spec.stop_short,
+            &zones,
+            self.zone_reach(input),
         );
         let blocked = path
             .iter()
@@ -455,8 +698,30 @@ impl Drive {
 
     fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
         let objects = input.objects();
-        let (goal_point, ignore, stop_short, reach) = match &self.target {
-            Target::Point { point, .. } => (*point, None, 0.0, None),
+        let zones = self.zones(input);
+        let zone_reach = self.zone_reach(input);
+        // Where the robot may not stand: as near a zone as the grid blocks, and a cell more.
+        let near_zone = |p: Vec2| -> Vec<&Zone<'_>> {
+            zones
+                .iter()
+                .filter(|z| z.gap(p) < zone_reach + crate::grid::RESOLUTION)
+                .collect()
+        };
+        let cannot = |near: &[&Zone<'_>]| {
+            format!(
+                "I can't reach {} without going near {}.",
+                self.phrase(),
+                phrases(near)
+            )
+        };
+        let (goal_point, ignore, mut stop_short, reach) = match &self.target {
+            Target::Point { point, .. } => {
+                let near = near_zone(*point);
+                if !near.is_empty() {
+                    return Err(cannot(&near));
+                }
+                (*point, None, 0.0, None)
+            }
             Target::Object { goal, clearance } => {
                 let object = input.world.get(goal.object);
                 let point = object.map_or(goal.position, |o| approach_point(o, pose.position()));
@@ -474,33 +739,76 @@ impl Drive {
                     (point, Some(goal.object), extent + reach, Some(reach))
                 }
             }
-            Target::Follow { .. } | Target::Hold => return Ok(()),
+            Target::Follow { .. } | Target::Hold | Target::Turn { .. } | Target::Move { .. } => {
+                return Ok(());
+            }
         };
-        let grid = planning_grid(
-            input,
-            &objects,
-            ignore,
-            pose.position(),
-            goal_point,
-            stop_short,
-        );
-        let mut costmap = Costmap::from_grid(&grid);
-        if self.mode == NavMode::Covert {
-            // Covertly: the same goal, through the terrain the learned cost prefers.
-            costmap = covert_costmap(&costmap, &objects, input.covert);
+        // The search's goal: the goal point, or where the robot can stand at the object
+        // clear of every zone when the object's centre lies in one.
+        let mut search_goal = goal_point;
+        if let (Some(reach), Target::Object { goal, .. }) = (reach, &self.target) {
+            let near = near_zone(goal_point);
+            if !near.is_empty() {
+                let object = input.world.get(goal.object);
+                let stand = stand_points(object, goal_point, reach)
+                    .into_iter()
+                    .filter(|p| near_zone(*p).is_empty())
+                    .min_by(|a, b| {
+                        a.distance(pose.position())
+                            .total_cmp(&b.distance(pose.position()))
+                    });
+                let Some(stand) = stand else {
+                    return Err(cannot(&near));
+                };
+                search_goal = stand;
+                if object.is_none() {
+                    stop_short = 0.0;
+                }
+            }
         }
-        let mut search = AraStar::new(Arc::clone(input.lattice), costmap, goal_point)
-            .map_err(|e| e.to_string())?;
-        let solutions = search
-            .search(pose, SEARCH_BUDGET)
-            .map_err(|e| e.to_string())?;
+        let build = |zones: &[Zone<'_>]| {
+            planning_grid(
+                input,
+                &objects,
+                ignore,
+                pose.position(),
+                goal_point,
+                stop_short,
+                zones,
+                zone_reach,
+            )
+        };
+        let search_on = |grid: &Grid| -> Result<(AraStar, Vec<crate::arastar::Solution>), String> {
+            let mut costmap = Costmap::from_grid(grid);
+            if self.mode == NavMode::Covert {
+                // Covertly: the same goal, through the terrain the learned cost prefers.
+                costmap = covert_costmap(&costmap, &objects, input.covert);
+            }
+            let mut search = AraStar::new(Arc::clone(input.lattice), costmap, search_goal)
+                .map_err(|e| e.to_string())?;
+            let solutions = search
+                .search(pose, SEARCH_BUDGET)
+                .map_err(|e| e.to_string())?;
+            Ok((search, solutions))
+        };
+        let grid = build(&zones);
+        let (search, solutions) = match search_on(&grid) {
+            Ok(found) => found,
+            // Is it the zones that leave no way? Then say so.
+            Err(why) if !zones.is_empty() && search_on(&build(&[])).is_ok() => {
+                tracing::debug!(goal = %self.phrase(), %why, "no path clear of the zones");
+                let all: Vec<&Zone<'_>> = zones.iter().collect();
+                return Err(cannot(&all));
+            }
+            Err(why) => return Err(why),
+        };
         let best = solutions.last().ok_or("the search found no path")?;
         let spec = PlanSpec {
             goal: goal_point,
             ignore,
             stop_short,
             reach,
-            snapped: search.map().cell(goal_point) != search.map().cell(search.goal()),
+            snapped: search.map().cell(search_goal) != search.map().cell(search.goal()),
         };
         let mut path: Vec<Vec2> = best.path.iter().map(|p| p.position()).collect();
         end_path(&mut path, &spec, input);
@@ -568,6 +876,9 @@ impl Drive {
 /// The occupancy grid a plan is made on: the world model's obstacles and the robot's own
 /// scans, inflated by the robot's radius and margin. The goal's body is no obstacle when
 /// driving up to it, in the world model (`ignore`) nor in the scans (cells around the goal).
+/// Each zone to keep away from is blocked out to `zone_reach` from its surface; a robot that
+/// is nearer already may drive away but not come nearer.
+#[allow(clippy::too_many_arguments)]
 fn planning_grid(
     input: &NavInput<'_>,
     objects: &[schemas::world::WorldObject],
@@ -575,9 +886,17 @@ fn planning_grid(
     from: Vec2,
     goal: Vec2,
     stop_short: f64,
+    zones: &[Zone<'_>],
+    zone_reach: f64,
 ) -> Grid {
     let inflation = input.radius() + PLANNING_MARGIN;
     let mut grid = Grid::build(objects, ignore, inflation, &[from, goal]);
+    for z in zones {
+        let within = zone_reach.min(z.gap(from) - 2.0 * crate::grid::RESOLUTION);
+        if within > 0.0 {
+            grid.block_around(z.object.as_ref(), z.position, within);
+        }
+    }
     let keep_clear = ignore.map(|_| (goal, stop_short + 0.3));
     // Scanned cells near a tracked person are the person, who moves on; scanned cells
     // under the robot itself are noise of its own footprint. Neither is a wall.
@@ -648,6 +967,36 @@ fn end_path(path: &mut Vec<Vec2>, spec: &PlanSpec, input: &NavInput<'_>) {
         last.x + f * (centre.x - last.x),
         last.y + f * (centre.y - last.y),
     ));
+}
+
+/// Where the robot's centre may stand to have reached an object: `reach` from its surface
+/// (from `centre` without a body), in 32 directions around it.
+fn stand_points(object: Option<&WorldObject>, centre: Vec2, reach: f64) -> Vec<Vec2> {
+    let far = object.map_or(0.0, |o| match &o.geometry {
+        Geometry::Box { length, width } => length.hypot(*width) / 2.0,
+        _ => 0.0,
+    }) + reach
+        + 0.1;
+    (0..32)
+        .map(|k| {
+            let a = f64::from(k) * std::f64::consts::TAU / 32.0;
+            let at = |t: f64| Vec2::new(centre.x + t * a.cos(), centre.y + t * a.sin());
+            let Some(o) = object else {
+                return at(reach);
+            };
+            // The gap grows along the ray from the centre: halve the interval to `reach`.
+            let (mut lo, mut hi) = (0.0, far);
+            for _ in 0..24 {
+                let mid = 0.5 * (lo + hi);
+                if distance_to_object(o, at(mid)) < reach {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            at(lo)
+        })
+        .collect()
 }
 
 fn idle() -> Step {
@@ -773,17 +1122,31 @@ mod tests {
 
     /// Drives an ideal base (it does what it is told) with `drive` from `pose` for up to a
     /// minute of 10 Hz ticks; what the drive ended with.
-    fn drive_ideally(drive: &mut Drive, world: &WorldMirror, mut pose: Pose2) -> (Step, Pose2) {
+    fn drive_ideally(drive: &mut Drive, world: &WorldMirror, pose: Pose2) -> (Step, Pose2) {
+        let (end, poses) = drive_ideally_traced(drive, world, pose, &[]);
+        (end, poses.last().copied().unwrap_or(pose))
+    }
+
+    /// [`drive_ideally`] with `occupied` as the scans' obstacles, keeping every pose driven
+    /// through (the last is where it ended).
+    fn drive_ideally_traced(
+        drive: &mut Drive,
+        world: &WorldMirror,
+        mut pose: Pose2,
+        occupied: &[Vec2],
+    ) -> (Step, Vec<Pose2>) {
         let l = lattice();
         let start = Instant::now();
         let mut twist = Twist2::default();
+        let mut poses = vec![pose];
         for tick in 0..600 {
             let now = start + Duration::from_millis(100 * tick);
             let mut i = input(world, &l, Some(pose), now);
             i.twist = twist;
+            i.occupied = occupied;
             match drive.step(&i) {
                 Step::Drive { twist: t, .. } => twist = t,
-                done => return (done, pose),
+                done => return (done, poses),
             }
             let yaw = pose.yaw + 0.05 * twist.w;
             pose = Pose2::new(
@@ -791,8 +1154,9 @@ mod tests {
                 pose.y + 0.1 * twist.v * yaw.sin(),
                 pose.yaw + 0.1 * twist.w,
             );
+            poses.push(pose);
         }
-        (Step::Aborted("a minute went by".into()), pose)
+        (Step::Aborted("a minute went by".into()), poses)
     }
 
     #[test]
@@ -936,5 +1300,335 @@ mod tests {
             panic!("aborts")
         };
         assert!(why.contains("no odometry"), "{why}");
+    }
+
+    fn world_of(objects: Vec<WorldObject>) -> WorldMirror {
+        let mut w = WorldMirror::default();
+        w.apply_snapshot(schemas::world::WorldSnapshot {
+            revision: 0,
+            objects,
+        });
+        w
+    }
+
+    /// A 0.4 m traffic cone as the world model holds it.
+    fn cone_at(x: f64, y: f64) -> WorldObject {
+        let mut o = crate::grid::tests::barrel(x, y);
+        o.object_type = "cone".into();
+        o.geometry = Geometry::Box {
+            length: 0.4,
+            width: 0.4,
+        };
+        o
+    }
+
+    fn goal_of(o: &WorldObject, phrase: &str) -> Goal {
+        Goal {
+            object: o.id,
+            phrase: phrase.into(),
+            object_type: o.object_type.clone(),
+            position: o.pose.position(),
+        }
+    }
+
+    fn place(x: f64, y: f64) -> Goal {
+        Goal {
+            object: Uuid::nil(),
+            phrase: "the place between the barriers".into(),
+            object_type: "place".into(),
+            position: Vec2::new(x, y),
+        }
+    }
+
+    /// Along and beside the line through `from` along its heading, for `p`.
+    fn along_and_aside(from: Pose2, p: Pose2) -> (f64, f64) {
+        let (s, c) = from.yaw.sin_cos();
+        let (dx, dy) = (p.x - from.x, p.y - from.y);
+        (c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    #[test]
+    fn a_turn_on_the_spot_ends_within_5_degrees_of_its_heading() {
+        let w = world();
+        for (start, heading) in [
+            (Pose2::new(1.0, 2.0, 0.0), std::f64::consts::PI),
+            (Pose2::new(0.0, 0.0, 0.3), 0.3 + std::f64::consts::FRAC_PI_2),
+            // Right, across the ±π seam.
+            (
+                Pose2::new(0.0, 0.0, -3.0),
+                -3.0 - std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU,
+            ),
+        ] {
+            let mut drive = Drive::new(&BehaviorGoal::Turn { heading }).expect("navigation goal");
+            let (end, poses) = drive_ideally_traced(&mut drive, &w, start, &[]);
+            assert_eq!(end, Step::Succeeded(String::new()), "from {start:?}");
+            let at = *poses.last().expect("a pose");
+            let off = angle_diff(heading, at.yaw).abs().to_degrees();
+            assert!(off <= TURN_TOLERANCE_DEG, "{off:.1}° off at {at:?}");
+            assert!(
+                at.position().distance(start.position()) < 1e-9,
+                "on the spot"
+            );
+            // The short way round: never more than the angle asked for.
+            let turned: f64 = poses
+                .windows(2)
+                .map(|p| angle_diff(p[1].yaw, p[0].yaw).abs())
+                .sum();
+            let asked = angle_diff(heading, start.yaw).abs();
+            assert!(turned <= asked + 0.05, "turned {turned} for {asked}");
+        }
+    }
+
+    #[test]
+    fn a_straight_move_ends_on_its_line_forward_and_back() {
+        let w = world();
+        let from = Pose2::new(1.0, 2.0, 0.5);
+        for (start, metres) in [
+            (from, 3.0),
+            (from, -2.0),
+            // Started a little off the line and its heading: it steers back onto it.
+            (Pose2::new(0.9, 2.2, 0.6), 5.0),
+        ] {
+            let mut drive = Drive::new(&BehaviorGoal::Move {
+                from,
+                metres,
+                mode: NavMode::Normal,
+            })
+            .expect("navigation goal");
+            let (end, poses) = drive_ideally_traced(&mut drive, &w, start, &[]);
+            assert_eq!(end, Step::Succeeded(String::new()), "{metres} m");
+            let at = *poses.last().expect("a pose");
+            let (along, aside) = along_and_aside(from, at);
+            assert!(
+                (along - metres).abs() <= MOVE_TOLERANCE,
+                "{metres} m: ended {along:.2} m along"
+            );
+            assert!(
+                aside.abs() < 0.1,
+                "{metres} m: ended {aside:.2} m off the line"
+            );
+            // Never swung round: backwards is driven backwards.
+            for p in &poses {
+                assert!(
+                    angle_diff(p.yaw, from.yaw).abs() < 0.5,
+                    "{metres} m: at {p:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_straight_move_stops_for_what_is_in_its_way_and_only_for_that() {
+        let l = lattice();
+        let now = Instant::now();
+        let forward = |metres| {
+            Drive::new(&BehaviorGoal::Move {
+                from: Pose2::default(),
+                metres,
+                mode: NavMode::Normal,
+            })
+            .expect("navigation goal")
+        };
+        // A barrel in the world model 2 m ahead, and a scanned obstacle 1.5 m behind.
+        let w = world_of(vec![crate::grid::tests::barrel(2.5, 0.3)]);
+        let Step::Aborted(why) = forward(3.0).step(&input(&w, &l, Some(Pose2::default()), now))
+        else {
+            panic!("drove into the barrel")
+        };
+        assert_eq!(
+            why,
+            "I could not move forward 3 metres: something is in my way."
+        );
+        let mut i = input(&w, &l, Some(Pose2::default()), now);
+        let behind = [Vec2::new(-1.5, 0.1)];
+        i.occupied = &behind;
+        let Step::Aborted(why) = forward(-2.0).step(&i) else {
+            panic!("backed into it")
+        };
+        assert_eq!(why, "I could not back up 2 metres: something is in my way.");
+        // What is short of the barrel, behind the robot or beside its path is not in the way.
+        assert!(matches!(forward(1.0).step(&i), Step::Drive { .. }));
+        let beside = [
+            Vec2::new(1.0, 0.8),
+            Vec2::new(-0.5, 0.0),
+            Vec2::new(2.0, -0.7),
+        ];
+        let clear = world();
+        let mut i = input(&clear, &l, Some(Pose2::default()), now);
+        i.occupied = &beside;
+        assert!(matches!(forward(3.0).step(&i), Step::Drive { twist, .. } if twist.v > 0.0));
+        // Seen where the body would end up: it never sets off.
+        let mut drive = forward(3.0);
+        let (end, poses) =
+            drive_ideally_traced(&mut drive, &clear, Pose2::default(), &[Vec2::new(3.2, 0.0)]);
+        assert_eq!(
+            end,
+            Step::Aborted("I could not move forward 3 metres: something is in my way.".into())
+        );
+        assert_eq!(poses.len(), 1, "it never set off");
+    }
+
+    /// The least gap between the robot's body and `o`'s surface along `poses`.
+    fn closest(poses: &[Pose2], o: &WorldObject, radius: f64) -> f64 {
+        poses
+            .iter()
+            .map(|p| distance_to_object(o, p.position()) - radius)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn avoiding(goal: BehaviorGoal, avoid: Vec<Goal>) -> BehaviorGoal {
+        BehaviorGoal::Avoiding {
+            goal: Box::new(goal),
+            avoid,
+            clearance: crate::mission::AVOID_CLEARANCE,
+        }
+    }
+
+    #[test]
+    fn an_avoided_cone_is_kept_two_metres_away_and_the_goal_still_reached() {
+        let radius = schemas::common::Platform::Husky.limits().radius;
+        // The straight way to the case passes 0.3 m from the cone.
+        let cone = cone_at(5.0, 0.8);
+        let case = cone_at(9.0, 1.0);
+        let w = world_of(vec![cone.clone(), case.clone()]);
+        let approach = BehaviorGoal::Approach {
+            goal: goal_of(&case, "the pelican case"),
+            clearance: 0.3,
+            mode: NavMode::Normal,
+        };
+        let mut plain = Drive::new(&approach).expect("navigation goal");
+        let (end, poses) = drive_ideally_traced(&mut plain, &w, Pose2::default(), &[]);
+        assert_eq!(end, Step::Succeeded(String::new()));
+        let near = closest(&poses, &cone, radius);
+        assert!(
+            near < 1.0,
+            "without avoiding it, it passes {near:.2} m from the cone"
+        );
+
+        let mut away = Drive::new(&avoiding(approach, vec![goal_of(&cone, "the cone")]))
+            .expect("navigation goal");
+        let (end, poses) = drive_ideally_traced(&mut away, &w, Pose2::default(), &[]);
+        assert_eq!(end, Step::Succeeded(String::new()));
+        let near = closest(&poses, &cone, radius);
+        assert!(
+            near >= 2.0,
+            "avoiding it, it came {near:.2} m from the cone"
+        );
+        let at = *poses.last().expect("a pose");
+        assert!(
+            distance_to_object(&case, at.position()) <= radius + 0.3,
+            "at {at:?}"
+        );
+
+        // An avoided object the world copy does not hold is kept away from where it was
+        // grounded, and a place is driven to at its point.
+        let mut unknown = goal_of(&cone, "the cone");
+        unknown.object = Uuid::new_v4();
+        let target = place(9.0, 1.0);
+        let drive_to = BehaviorGoal::DriveTo {
+            goal: target.clone(),
+            point: target.position,
+            mode: NavMode::Normal,
+        };
+        let mut away = Drive::new(&avoiding(drive_to, vec![unknown])).expect("navigation goal");
+        let (end, poses) = drive_ideally_traced(&mut away, &world(), Pose2::default(), &[]);
+        assert_eq!(end, Step::Succeeded(String::new()));
+        let near = closest(&poses, &cone, radius);
+        assert!(
+            near >= 2.0,
+            "came {near:.2} m from where the cone was said to be"
+        );
+        let at = poses.last().expect("a pose").position();
+        assert!(at.distance(target.position) <= ARRIVE_AT_POINT, "at {at:?}");
+    }
+
+    #[test]
+    fn an_object_whose_near_side_is_too_near_what_to_avoid_is_reached_from_its_far_side() {
+        let radius = schemas::common::Platform::Husky.limits().radius;
+        let cone = cone_at(5.0, 0.0);
+        // 2.4 m beyond the cone's surface: its near side is in the zone, its far side not.
+        let case = cone_at(7.8, 0.0);
+        let w = world_of(vec![cone.clone(), case.clone()]);
+        let mut drive = Drive::new(&avoiding(
+            BehaviorGoal::Approach {
+                goal: goal_of(&case, "the pelican case"),
+                clearance: 0.3,
+                mode: NavMode::Normal,
+            },
+            vec![goal_of(&cone, "the cone")],
+        ))
+        .expect("navigation goal");
+        let (end, poses) = drive_ideally_traced(&mut drive, &w, Pose2::default(), &[]);
+        assert_eq!(end, Step::Succeeded(String::new()));
+        let near = closest(&poses, &cone, radius);
+        assert!(near >= 2.0, "came {near:.2} m from the cone");
+        let at = poses.last().expect("a pose").position();
+        assert!(at.x > 7.8, "reached from its far side: at {at:?}");
+    }
+
+    #[test]
+    fn a_goal_that_lies_near_what_to_avoid_is_refused_in_words() {
+        let cone = cone_at(6.8, 0.0);
+        let case = cone_at(6.0, 0.0);
+        let w = world_of(vec![cone.clone(), case.clone()]);
+        let l = lattice();
+        let now = Instant::now();
+        let mut drive = Drive::new(&avoiding(
+            BehaviorGoal::Approach {
+                goal: goal_of(&case, "the pelican case"),
+                clearance: 0.3,
+                mode: NavMode::Normal,
+            },
+            vec![goal_of(&cone, "the cone")],
+        ))
+        .expect("navigation goal");
+        assert_eq!(
+            drive.step(&input(&w, &l, Some(Pose2::default()), now)),
+            Step::Aborted("I can't reach the pelican case without going near the cone.".into())
+        );
+        let mut drive = Drive::new(&avoiding(
+            BehaviorGoal::DriveTo {
+                goal: place(8.0, 1.0),
+                point: Vec2::new(8.0, 1.0),
+                mode: NavMode::Normal,
+            },
+            vec![
+                goal_of(&cone, "the cone"),
+                goal_of(&case, "the pelican case"),
+            ],
+        ))
+        .expect("navigation goal");
+        assert_eq!(
+            drive.step(&input(&w, &l, Some(Pose2::default()), now)),
+            Step::Aborted(
+                "I can't reach the place between the barriers without going near the cone and the pelican case."
+                    .into()
+            )
+        );
+        // Only driving to a goal keeps away from things.
+        assert!(Drive::new(&avoiding(BehaviorGoal::Hold, vec![])).is_none());
+        assert!(Drive::new(&avoiding(BehaviorGoal::Describe, vec![])).is_none());
+    }
+
+    #[test]
+    fn a_place_goal_is_reached_at_its_point_without_an_object() {
+        let target = place(4.0, 3.0);
+        for goal in [
+            BehaviorGoal::Approach {
+                goal: target.clone(),
+                clearance: 0.3,
+                mode: NavMode::Normal,
+            },
+            BehaviorGoal::DriveTo {
+                goal: target.clone(),
+                point: target.position,
+                mode: NavMode::Normal,
+            },
+        ] {
+            let mut drive = Drive::new(&goal).expect("navigation goal");
+            let (end, pose) = drive_ideally(&mut drive, &world(), Pose2::default());
+            assert_eq!(end, Step::Succeeded(String::new()), "{goal:?}");
+            assert!(pose.position().distance(target.position) <= crate::mission::ARRIVE_AT_PLACE);
+        }
     }
 }

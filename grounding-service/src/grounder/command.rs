@@ -1,0 +1,447 @@
+//! Meanings on the wire: commands (one action for each of several, places with no object,
+//! turns and drives by a distance, what to keep away from), negated commands, declared facts.
+
+use schemas::grounding::{
+    DeclaredFact, FactSubject, GroundRequest, Grounding, Sequencing as WireSequencing,
+};
+use schemas::mission::{Action, Goal, Modifier as WireModifier};
+use uuid::Uuid;
+
+use super::dialogue::index_of;
+use super::words::*;
+use super::{Outcome, ParseGrounder, speaker_thing};
+use crate::generation::proactive::LookupTable;
+use crate::semantics::interpret::{ActionMeaning, FactMeaning, Target, targets_of};
+use crate::semantics::symbols::{ActionKind, Sequencing};
+use crate::semantics::world::GroundingWorld;
+
+/// `ids` in the order a robot would visit them: nearest first from where it is, then the
+/// nearest from there; of two as near, the one further left.
+pub(super) fn tour(world: &GroundingWorld, ids: &[usize]) -> Vec<usize> {
+    let mut left = world.left_to_right(ids);
+    let mut at = world.viewpoint.position();
+    let mut out = Vec::with_capacity(left.len());
+    while !left.is_empty() {
+        let mut best = 0;
+        for k in 1..left.len() {
+            let d = world.things[left[k]].position.distance(at);
+            let b = world.things[left[best]].position.distance(at);
+            if d < b - 0.05 {
+                best = k;
+            }
+        }
+        let next = left.remove(best);
+        at = world.things[next].position;
+        out.push(next);
+    }
+    out
+}
+
+/// A place as a goal: no object of the world model, only a point.
+fn place_goal(at: schemas::common::Vec2, phrase: &str) -> Goal {
+    Goal {
+        object: Uuid::nil(),
+        phrase: phrase.to_string(),
+        object_type: "place".into(),
+        position: at,
+    }
+}
+
+/// "go to the cone", "push the left barrel", "follow you": what not to do, in words.
+fn negated_words(kind: ActionKind, relation: Option<&str>, what: &str) -> String {
+    match kind {
+        ActionKind::Navigate => format!("go {} {what}", relation.unwrap_or("to")),
+        ActionKind::Report => "report".into(),
+        other => format!("{} {what}", verb_word(other)),
+    }
+}
+
+impl ParseGrounder {
+    /// What the operator said to keep away from, still standing, as world indices.
+    fn standing_avoid(&self, request: &GroundRequest, world: &GroundingWorld) -> Vec<usize> {
+        request
+            .context
+            .avoid
+            .iter()
+            .filter_map(|c| index_of(world, c.object))
+            .collect()
+    }
+
+    pub(super) fn command(
+        &self,
+        request: &GroundRequest,
+        world: &GroundingWorld,
+        actions: &[ActionMeaning],
+        sequencing: Option<Sequencing>,
+        mut table: Option<&mut LookupTable>,
+    ) -> (Outcome, Vec<usize>) {
+        let standing = self.standing_avoid(request, world);
+        let mut out = Vec::new();
+        let mut words = Vec::new();
+        let mut referred = Vec::new();
+        for a in actions {
+            let Some(kind) = a.action else {
+                return (Err(not_understood("", vec![])), vec![]);
+            };
+            if !a.candidates.is_empty() {
+                let class = a.class.clone().unwrap_or_else(|| "one".into());
+                let word = self.noun(&class);
+                let ordered = world.left_to_right(&a.candidates);
+                let candidates = self.candidates(world, &ordered, &word, table.as_deref_mut());
+                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+                return (
+                    Err(Grounding::Ambiguous {
+                        question: format!("Did you mean {}?", or_list(&phrases)),
+                        candidates,
+                    }),
+                    ordered,
+                );
+            }
+            // Each of several, in the order the robot would visit them.
+            let targets: Vec<(Option<Target>, Option<String>)> = if a.each.is_empty() {
+                vec![(a.target.clone(), a.phrase.clone())]
+            } else {
+                tour(world, &a.each)
+                    .into_iter()
+                    .map(|i| {
+                        (
+                            Some(Target::Thing(i)),
+                            Some(self.name_of(world, i, table.as_deref_mut())),
+                        )
+                    })
+                    .collect()
+            };
+            for (target, phrase) in targets {
+                if let Some(text) = self.missing(a, kind, target.as_ref()) {
+                    return (Err(Grounding::NoReferent { text }), referred);
+                }
+                let goal = match &target {
+                    Some(Target::Thing(i)) => {
+                        referred.push(*i);
+                        Some(goal_of(world, *i, phrase.as_deref()))
+                    }
+                    Some(Target::Speaker) => match speaker_thing(world) {
+                        Ok(i) => {
+                            referred.push(i);
+                            Some(Goal {
+                                phrase: "you".into(),
+                                ..goal_of(world, i, None)
+                            })
+                        }
+                        Err(text) => return (Err(Grounding::NoReferent { text }), referred),
+                    },
+                    Some(Target::Robot) => {
+                        return (
+                            Err(Grounding::NoReferent {
+                                text: "I can't go to myself.".into(),
+                            }),
+                            referred,
+                        );
+                    }
+                    Some(Target::Place { at, phrase }) => Some(place_goal(*at, phrase)),
+                    None => None,
+                };
+                let modifiers: Vec<WireModifier> =
+                    a.modifiers.iter().map(|m| wire_modifier(*m)).collect();
+                // Keep away from what this command and the dialogue said, but not from
+                // where the operator now sends the robot.
+                let goal_thing = match &target {
+                    Some(Target::Thing(i)) => Some(*i),
+                    _ => None,
+                };
+                let avoid: Vec<Goal> = a
+                    .avoid
+                    .iter()
+                    .chain(&standing)
+                    .copied()
+                    .filter(|i| Some(*i) != goal_thing)
+                    .fold(Vec::new(), |mut seen: Vec<usize>, i| {
+                        if !seen.contains(&i) {
+                            seen.push(i);
+                        }
+                        seen
+                    })
+                    .into_iter()
+                    .map(|i| {
+                        // Named as the operator's own words named it, where they did.
+                        let said = request
+                            .context
+                            .avoid
+                            .iter()
+                            .find(|c| index_of(world, c.object) == Some(i))
+                            .map(|c| c.phrase.as_str());
+                        goal_of(world, i, said)
+                    })
+                    .collect();
+                for &v in &a.via {
+                    referred.push(v);
+                    let step = Action::Navigate {
+                        goal: goal_of(world, v, None),
+                        relation: wire_relation(None),
+                        modifiers: modifiers.clone(),
+                        avoid: avoid.clone(),
+                    };
+                    words.push(step.summary());
+                    out.push(step);
+                }
+                let action = match (kind, goal) {
+                    (ActionKind::Navigate, Some(goal)) => Action::Navigate {
+                        goal,
+                        relation: wire_relation(a.relation),
+                        modifiers,
+                        avoid,
+                    },
+                    (ActionKind::Follow, Some(goal)) => Action::Follow { goal },
+                    (ActionKind::Push, Some(goal)) => Action::Push { goal },
+                    (ActionKind::Clear, Some(goal)) => Action::Clear { goal },
+                    (ActionKind::PickUp, Some(goal)) => Action::PickUp { goal },
+                    (ActionKind::Place, Some(goal)) => Action::Place { goal },
+                    (ActionKind::Inspect, Some(goal)) => Action::Inspect { goal },
+                    (ActionKind::Report, _) => Action::Report,
+                    (ActionKind::Stop, _) => Action::Stop,
+                    (ActionKind::Wait, _) => Action::Wait,
+                    (ActionKind::Modify, _) => Action::Modify { modifiers },
+                    (ActionKind::Turn, _) => Action::Turn {
+                        degrees: a.amount.unwrap_or(0.0),
+                    },
+                    (ActionKind::Move, _) => Action::Move {
+                        metres: a.amount.unwrap_or(0.0),
+                    },
+                    (_, None) => {
+                        return (
+                            Err(Grounding::NoReferent {
+                                text: format!("What should I {}?", verb_word(kind)),
+                            }),
+                            referred,
+                        );
+                    }
+                    (ActionKind::Return | ActionKind::Avoid, Some(_)) => continue,
+                };
+                words.push(action.summary());
+                out.push(action);
+            }
+        }
+        if out.is_empty() {
+            return (Err(not_understood("", vec![])), referred);
+        }
+        let sequencing = match sequencing {
+            Some(Sequencing::Then) => WireSequencing::Append,
+            Some(Sequencing::Instead) => WireSequencing::Replace,
+            _ => WireSequencing::New,
+        };
+        let lead = match sequencing {
+            WireSequencing::Append => "after that, ",
+            WireSequencing::Replace => "instead, ",
+            WireSequencing::New => "",
+        };
+        (
+            Ok(Grounding::Actions {
+                actions: out,
+                sequencing,
+                summary: format!("{lead}{}", words.join(", then ")),
+            }),
+            referred,
+        )
+    }
+
+    /// Why an action cannot be done as said, in words: nothing fits, or it was not said
+    /// where, which way or how far.
+    fn missing(
+        &self,
+        a: &ActionMeaning,
+        kind: ActionKind,
+        target: Option<&Target>,
+    ) -> Option<String> {
+        let no_target = target.is_none() && kind.needs_target() && kind != ActionKind::Modify;
+        if !a.unresolved && !no_target {
+            return None;
+        }
+        Some(match kind {
+            ActionKind::Turn => "Which way should I turn?".into(),
+            ActionKind::Move => "How far should I go?".into(),
+            ActionKind::Return => "I don't know where to go back to.".into(),
+            _ if a.there => "I don't know where \"there\" is.".into(),
+            _ => match (&a.class, &a.phrase) {
+                (Some(class), _) => {
+                    let word = self.noun(class);
+                    format!("I don't see {} {word}.", article(&word))
+                }
+                (None, Some(phrase)) => format!("I don't know {phrase}."),
+                (None, None) => format!("What should I {}?", verb_word(kind)),
+            },
+        })
+    }
+
+    /// A negated command: acknowledged, nothing moves; its targets become constraints the
+    /// hub keeps for the operator's next commands. "Don't move": stop.
+    pub(super) fn negated(
+        &self,
+        request: &GroundRequest,
+        world: &GroundingWorld,
+        actions: &[ActionMeaning],
+        table: Option<&mut LookupTable>,
+    ) -> (Outcome, Vec<usize>) {
+        let still = actions.iter().all(|a| {
+            a.action.is_none_or(ActionKind::moves)
+                && a.target.is_none()
+                && targets_of(a).is_empty()
+                && !a.unresolved
+        });
+        if still {
+            return self.command(
+                request,
+                world,
+                &[ActionMeaning {
+                    action: Some(ActionKind::Stop),
+                    ..ActionMeaning::default()
+                }],
+                None,
+                table,
+            );
+        }
+        let mut wire = Vec::new();
+        let mut said = Vec::new();
+        let mut referred = Vec::new();
+        for a in actions {
+            let Some(kind) = a.action else { continue };
+            let relation = a.relation.and_then(|r| r.goal_name()).map(|r| match r {
+                "in_front_of" => "in front of",
+                "left_of" => "to the left of",
+                "right_of" => "to the right of",
+                other => other,
+            });
+            let things = targets_of(a);
+            let what = match (&a.target, things.as_slice()) {
+                (Some(Target::Speaker), _) => "you".to_string(),
+                (_, [one]) => a
+                    .phrase
+                    .clone()
+                    .unwrap_or_else(|| goal_of(world, *one, None).phrase),
+                (_, [_, ..]) => {
+                    let word = self.noun(a.class.as_deref().unwrap_or("one"));
+                    format!("any {word}")
+                }
+                _ => a.phrase.clone().unwrap_or_default(),
+            };
+            said.push(negated_words(kind, relation, &what));
+            let goals: Vec<Goal> = match &a.target {
+                Some(Target::Speaker) => speaker_thing(world)
+                    .ok()
+                    .map(|i| Goal {
+                        phrase: "you".into(),
+                        ..goal_of(world, i, None)
+                    })
+                    .into_iter()
+                    .collect(),
+                Some(Target::Place { at, phrase }) => vec![place_goal(*at, phrase)],
+                _ => things.iter().map(|&i| goal_of(world, i, None)).collect(),
+            };
+            referred.extend(things.iter().copied());
+            for goal in goals {
+                wire.push(match kind {
+                    ActionKind::Follow => Action::Follow { goal },
+                    ActionKind::Push => Action::Push { goal },
+                    ActionKind::Clear => Action::Clear { goal },
+                    ActionKind::PickUp => Action::PickUp { goal },
+                    ActionKind::Place => Action::Place { goal },
+                    ActionKind::Inspect => Action::Inspect { goal },
+                    _ => Action::Navigate {
+                        goal,
+                        relation: wire_relation(a.relation),
+                        modifiers: vec![],
+                        avoid: vec![],
+                    },
+                });
+            }
+            if matches!(kind, ActionKind::Report) {
+                wire.push(Action::Report);
+            }
+        }
+        (
+            Ok(Grounding::Negated {
+                actions: wire,
+                text: format!("OK, I won't {}.", said.join(" or ")),
+            }),
+            referred,
+        )
+    }
+
+    pub(super) fn facts_grounding(
+        &self,
+        world: &GroundingWorld,
+        facts: &[FactMeaning],
+        mut table: Option<&mut LookupTable>,
+    ) -> (Outcome, Vec<usize>) {
+        if facts.is_empty() {
+            return (Err(not_understood("", vec![])), vec![]);
+        }
+        if let Some((seen, class)) = facts.iter().find_map(|f| f.missing.clone()) {
+            let word = self.noun(&class);
+            let text = match seen {
+                0 => format!("I don't see {} {word}.", article(&word)),
+                1 => format!("I see only one {word}."),
+                n => format!("I see only {n} of them."),
+            };
+            return (Err(Grounding::NoReferent { text }), vec![]);
+        }
+        let mut out = Vec::new();
+        let mut words = Vec::new();
+        let mut referred = Vec::new();
+        for f in facts {
+            if !f.candidates.is_empty() {
+                let class = self.noun(&world.things[f.candidates[0]].class);
+                let ordered = world.left_to_right(&f.candidates);
+                let candidates = self.candidates(world, &ordered, &class, table.as_deref_mut());
+                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+                return (
+                    Err(Grounding::Ambiguous {
+                        question: format!("Which one is {}: {}?", f.property, or_list(&phrases)),
+                        candidates,
+                    }),
+                    ordered,
+                );
+            }
+            let (subject, who) = match f.subject {
+                Target::Thing(i) => {
+                    referred.push(i);
+                    (
+                        FactSubject::Object(uuid_of(world, i)),
+                        format!("the {}", world.things[i].class.replace('-', " ")),
+                    )
+                }
+                Target::Robot | Target::Place { .. } => (FactSubject::Robot, world.robot.clone()),
+                Target::Speaker => (FactSubject::Speaker, "you".into()),
+            };
+            words.push(match (f.property.as_str(), f.value.as_str()) {
+                ("location", place) => format!("{who} is at {place}"),
+                ("role", role) => format!("{who} are my {role}"),
+                (p, "false") => format!("{who} is not {p}"),
+                (p, _) => format!("{who} is {p}"),
+            });
+            // "The barrel is empty" is recorded as "full" not holding, so a push that
+            // measures "full" can confirm or contradict it.
+            let (property, value) = match f.value.as_str() {
+                "true" | "false" => {
+                    let (p, holds) = self
+                        .parser
+                        .lexicon
+                        .canonical(&f.property, f.value == "true");
+                    (p, holds.to_string())
+                }
+                _ => (f.property.clone(), f.value.clone()),
+            };
+            out.push(DeclaredFact {
+                subject,
+                property,
+                value,
+            });
+        }
+        (
+            Ok(Grounding::Facts {
+                facts: out,
+                summary: words.join("; "),
+            }),
+            referred,
+        )
+    }
+}
