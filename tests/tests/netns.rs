@@ -726,20 +726,28 @@ fn a_killed_hub_restarts_with_the_world_whole_and_the_robot_carries_on() -> anyh
     )?;
     let back = restarted.elapsed();
     eprintln!("the restarted hub had the fleet back after {back:?}");
-    // The world model comes back whole: every object it had is there again.
+    // The world model comes back whole: every object it had is there again. People are the
+    // exception by design: a person unseen for `person_lost_ms` (10 s, about as long as the hub
+    // is down here) has moved on, and the first frame after the restart lets them go.
     let after = field.world()?;
-    let ids = |w: &serde_json::Value| -> std::collections::BTreeSet<String> {
+    let things = |w: &serde_json::Value| -> std::collections::BTreeSet<String> {
         w["objects"]
             .as_array()
             .map(|a| {
                 a.iter()
+                    .filter(|o| o["type"] != "person")
                     .filter_map(|o| o["id"].as_str().map(String::from))
                     .collect()
             })
             .unwrap_or_default()
     };
-    let missing: Vec<String> = ids(&before).difference(&ids(&after)).cloned().collect();
-    assert!(missing.is_empty(), "lost with the hub: {missing:?}");
+    let kept = things(&before);
+    assert!(kept.len() >= 2, "the world before the crash: {before}");
+    let missing: Vec<String> = kept.difference(&things(&after)).cloned().collect();
+    assert!(
+        missing.is_empty(),
+        "lost with the hub: {missing:?} of {before}"
+    );
     assert!(after["revision"].as_u64() >= before["revision"].as_u64());
     // The robot carried on and arrived; the operator's exchange ended with it.
     let out = operator.join().expect("the operator's thread")?;
