@@ -59,6 +59,18 @@ pub fn local_client_config(endpoints: &[String]) -> Result<zenoh::Config, WireEr
     client_config_like(&NetArgs::default(), endpoints)
 }
 
+/// A router for tests and tools on one machine: it listens on a free loopback port and scouts
+/// nothing, so it can reach no other host.
+pub fn loopback_router_config() -> Result<zenoh::Config, WireError> {
+    NetArgs {
+        mode: Some(Mode::Router),
+        listen: vec!["tcp/127.0.0.1:0".into()],
+        no_multicast_scouting: true,
+        ..NetArgs::default()
+    }
+    .to_config(Mode::Router)
+}
+
 /// A client of `endpoints` with `like`'s configuration file and `--cfg` settings (a login,
 /// a lease), for the services a process runs beside its own session. It listens nowhere.
 pub fn client_config_like(

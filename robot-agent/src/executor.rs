@@ -470,6 +470,26 @@ mod tests {
         );
     }
 
+    /// The behavior aborts the first goal sent with `text`; the mission's last event after it.
+    fn abort_first_goal(
+        ex: &mut Executor,
+        board: &mut Board,
+        domain: &AgentDomain,
+        text: &str,
+    ) -> MissionEvent {
+        tick(ex, board, domain);
+        let (goals, _) = sent(board);
+        board.goals.insert(
+            goals[0].0,
+            GoalState::Done {
+                outcome: ActionOutcome::Aborted,
+                text: text.into(),
+            },
+        );
+        let events = tick(ex, board, domain);
+        events.last().expect("an event").clone()
+    }
+
     #[test]
     fn a_navigation_is_expanded_dispatched_and_told() {
         let (mut ex, mut board, domain) = setup(Platform::Husky);
@@ -695,17 +715,12 @@ mod tests {
             b,
             execute(vec![navigate(&goal("the cone", 5.0))]),
         );
-        tick(&mut ex, &mut board, &domain);
-        let (goals, _) = sent(&mut board);
-        board.goals.insert(
-            goals[0].0,
-            GoalState::Done {
-                outcome: ActionOutcome::Aborted,
-                text: "I could not reach the cone: I am stuck.".into(),
-            },
+        let last = abort_first_goal(
+            &mut ex,
+            &mut board,
+            &domain,
+            "I could not reach the cone: I am stuck.",
         );
-        let events = tick(&mut ex, &mut board, &domain);
-        let last = events.last().expect("an event");
         assert_eq!(
             (last.status, last.text.as_str()),
             (
@@ -906,17 +921,12 @@ mod tests {
             Uuid::new_v4(),
             execute(vec![Action::Move { metres: 5.0 }]),
         );
-        tick(&mut ex, &mut board, &domain);
-        let (goals, _) = sent(&mut board);
-        board.goals.insert(
-            goals[0].0,
-            GoalState::Done {
-                outcome: ActionOutcome::Aborted,
-                text: "I could not move forward 5 metres: something is in my way.".into(),
-            },
+        let last = abort_first_goal(
+            &mut ex,
+            &mut board,
+            &domain,
+            "I could not move forward 5 metres: something is in my way.",
         );
-        let events = tick(&mut ex, &mut board, &domain);
-        let last = events.last().expect("an event");
         assert_eq!(
             (last.status, last.text.as_str()),
             (

@@ -48,14 +48,7 @@ struct Fleet {
 }
 
 async fn open_router() -> zenoh::Session {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", r#""router""#),
-        ("listen/endpoints", r#"["tcp/127.0.0.1:0"]"#),
-        ("scouting/multicast/enabled", "false"),
-    ] {
-        config.insert_json5(key, value).unwrap();
-    }
+    let config = fleet_net::loopback_router_config().unwrap();
     zenoh::open(config).await.unwrap()
 }
 

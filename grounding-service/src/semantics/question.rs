@@ -111,6 +111,8 @@ impl Interpreter<'_> {
         let labels: Vec<&str> = t.children.iter().map(|c| c.label.as_str()).collect();
         let first = labels.first().copied().unwrap_or_default();
         let child = |label: &str| t.children.iter().find(|c| is(c, label));
+        // The things (and their class) the question's noun phrase names, none without one.
+        let np_things = || child("NP").map_or((vec![], None), |np| self.things(self.np(np, false)));
         match first {
             "WRB" => Question::Where(child("QBE").map_or(Subject::Robot, |q| self.be_subject(q))),
             "HOWFAR" => {
@@ -128,8 +130,7 @@ impl Interpreter<'_> {
                 None => Question::WhatSee,
             },
             "VBZ" => {
-                let (ids, class) =
-                    child("NP").map_or((vec![], None), |np| self.things(self.np(np, false)));
+                let (ids, class) = np_things();
                 let property = child("ADJP")
                     .and_then(|a| a.leaves().first().and_then(|l| leaf_sense(l)))
                     .unwrap_or_default()
@@ -162,8 +163,7 @@ impl Interpreter<'_> {
                 Question::Exists { ids, class }
             }
             "DO" => {
-                let (ids, class) =
-                    child("NP").map_or((vec![], None), |np| self.things(self.np(np, false)));
+                let (ids, class) = np_things();
                 Question::Exists { ids, class }
             }
             "WHICH" => {
@@ -178,8 +178,7 @@ impl Interpreter<'_> {
                 Question::Which { ids, class }
             }
             "CHECKQ" => {
-                let (ids, class) =
-                    child("NP").map_or((vec![], None), |np| self.things(self.np(np, false)));
+                let (ids, class) = np_things();
                 let vpz = child("VPZ");
                 let property = vpz
                     .and_then(|v| v.children.iter().find(|c| is(c, "ADJP") || is(c, "JJ")))

@@ -798,33 +798,12 @@ impl Interpreter<'_> {
                 .map(|&m| w.things[i].position.distance(w.things[m].position))
                 .fold(f64::INFINITY, f64::min)
         };
-        let pick = ids.into_iter().min_by(|&a, &b| {
-            let (ga, gb) = (gap(a), gap(b));
-            if nearest {
-                ga.total_cmp(&gb)
-            } else {
-                gb.total_cmp(&ga)
-            }
-            .then(a.cmp(&b))
-        });
-        pick.into_iter().collect()
+        extreme_by(ids, gap, nearest)
     }
 
     fn by_distance_to(&self, ids: Vec<usize>, at: Vec2, nearest: bool) -> Vec<usize> {
         let w = self.world;
-        let pick = ids.into_iter().min_by(|&a, &b| {
-            let (da, db) = (
-                w.things[a].position.distance(at),
-                w.things[b].position.distance(at),
-            );
-            if nearest {
-                da.total_cmp(&db)
-            } else {
-                db.total_cmp(&da)
-            }
-            .then(a.cmp(&b))
-        });
-        pick.into_iter().collect()
+        extreme_by(ids, |i| w.things[i].position.distance(at), nearest)
     }
 
     /// The one of `ids` beyond `mark` from the robot: farther away, in about the same
@@ -897,4 +876,19 @@ pub(crate) fn between_distance(p: Vec2, a: Vec2, b: Vec2) -> Option<f64> {
     let foot = Vec2::new(a.x + t * dx, a.y + t * dy);
     let d = p.distance(foot);
     (d <= (0.4 * len2.sqrt()).max(1.5)).then_some(d)
+}
+
+/// The one of `ids` with the least `measure` (the greatest when not `least`), ties to the
+/// lower index so that a reading is the same on every run.
+fn extreme_by(ids: Vec<usize>, measure: impl Fn(usize) -> f64, least: bool) -> Vec<usize> {
+    let pick = ids.into_iter().min_by(|&a, &b| {
+        let (ma, mb) = (measure(a), measure(b));
+        if least {
+            ma.total_cmp(&mb)
+        } else {
+            mb.total_cmp(&ma)
+        }
+        .then(a.cmp(&b))
+    });
+    pick.into_iter().collect()
 }

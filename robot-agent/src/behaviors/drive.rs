@@ -1484,6 +1484,19 @@ mod tests {
         }
     }
 
+    /// Approach `case` (the pelican case) while keeping away from `cone`.
+    fn approach_avoiding(case: &WorldObject, cone: &WorldObject) -> Drive {
+        Drive::new(&avoiding(
+            BehaviorGoal::Approach {
+                goal: goal_of(case, "the pelican case"),
+                clearance: 0.3,
+                mode: NavMode::Normal,
+            },
+            vec![goal_of(cone, "the cone")],
+        ))
+        .expect("navigation goal")
+    }
+
     #[test]
     fn an_avoided_cone_is_kept_two_metres_away_and_the_goal_still_reached() {
         let radius = schemas::common::Platform::Husky.limits().radius;
@@ -1549,15 +1562,7 @@ mod tests {
         // 2.4 m beyond the cone's surface: its near side is in the zone, its far side not.
         let case = cone_at(7.8, 0.0);
         let w = world_of(vec![cone.clone(), case.clone()]);
-        let mut drive = Drive::new(&avoiding(
-            BehaviorGoal::Approach {
-                goal: goal_of(&case, "the pelican case"),
-                clearance: 0.3,
-                mode: NavMode::Normal,
-            },
-            vec![goal_of(&cone, "the cone")],
-        ))
-        .expect("navigation goal");
+        let mut drive = approach_avoiding(&case, &cone);
         let (end, poses) = drive_ideally_traced(&mut drive, &w, Pose2::default(), &[]);
         assert_eq!(end, Step::Succeeded(String::new()));
         let near = closest(&poses, &cone, radius);
@@ -1573,15 +1578,7 @@ mod tests {
         let w = world_of(vec![cone.clone(), case.clone()]);
         let l = lattice();
         let now = Instant::now();
-        let mut drive = Drive::new(&avoiding(
-            BehaviorGoal::Approach {
-                goal: goal_of(&case, "the pelican case"),
-                clearance: 0.3,
-                mode: NavMode::Normal,
-            },
-            vec![goal_of(&cone, "the cone")],
-        ))
-        .expect("navigation goal");
+        let mut drive = approach_avoiding(&case, &cone);
         assert_eq!(
             drive.step(&input(&w, &l, Some(Pose2::default()), now)),
             Step::Aborted("I can't reach the pelican case without going near the cone.".into())
