@@ -300,11 +300,12 @@ context the hub keeps per operator, and checks the last answer. The rules it is 
 - **Nothing moves on a word not understood.** An utterance with a word the lexicon lacks is
   answered `not_understood` naming the words; a word that looks mistyped is asked about
   (`confirm drvie->drive`: I don't know “drvie”. Did you mean “drive to the cone”?) and runs
-  only on a yes. Only words that carry no meaning (please, thanks, okay, now, just, …) may be passed over.
+  only on a yes. Only words that carry no meaning (please, thanks, okay, now, just, …) may be passed over;
+  chat shorthand (u, ur, thx) is read as the word it stands for (the lexicon's `shorthand` table).
 - **A negation is never dropped.** \"don't go to the cone\" is acknowledged and nothing moves
   (`refrain navigate cone-1`); the cone is then kept away from in the operator's next commands
-  (`avoid:cone-1`) until they send the robot there themselves. \"not the left one\", \"except\",
-  \"that is not\" exclude.
+  (`avoid:cone-1`) until they send the robot there themselves. \"avoid the barrels\" alone is
+  acknowledged the same way. \"not the left one\", \"except\", \"that is not\" exclude.
 - **Left, right and ordinals are from the robot's viewpoint**: \"the left barrel\" is the one
   furthest to the robot's left as it stands now; \"the second cone from the left\" counts from the
   robot's left. Questions the robot asks always name the side an ordinal counts from.

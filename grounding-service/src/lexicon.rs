@@ -57,6 +57,9 @@ struct File {
     /// Properties that hold exactly when the other does not: `full = "empty"`.
     #[serde(default)]
     antonyms: BTreeMap<String, String>,
+    /// Words written short, as in a chat, by the word they stand for: `u = "you"`.
+    #[serde(default)]
+    shorthand: BTreeMap<String, String>,
     #[serde(flatten)]
     tags: BTreeMap<String, BTreeMap<String, Vec<String>>>,
 }
@@ -80,6 +83,8 @@ pub struct Lexicon {
     /// The words of `vocabulary` that only generated entries use.
     generated_only: HashSet<String>,
     ignore: Vec<String>,
+    /// Chat shorthand, read as the word it stands for.
+    shorthand: BTreeMap<String, String>,
     /// Both ways round.
     antonyms: BTreeMap<String, String>,
     /// Each property the world model keeps (`full`), by its opposite (`empty`).
@@ -103,6 +108,7 @@ impl Lexicon {
             vocabulary: Vec::new(),
             generated_only: HashSet::new(),
             ignore: Vec::new(),
+            shorthand: BTreeMap::new(),
             antonyms: BTreeMap::new(),
             canonical: BTreeMap::new(),
             longest: 1,
@@ -136,6 +142,16 @@ impl Lexicon {
             }
         }
         self.ignore.extend(parsed.ignore);
+        for (short, word) in parsed.shorthand {
+            if word.split_whitespace().count() != 1 {
+                return Err(LexiconError {
+                    file: file.into(),
+                    message: format!("shorthand.{short}: {word:?} is not one word"),
+                });
+            }
+            self.shorthand
+                .insert(short.to_lowercase(), word.to_lowercase());
+        }
         for (a, b) in parsed.antonyms {
             self.antonyms.insert(b.clone(), a.clone());
             self.canonical.insert(b.clone(), a.clone());
@@ -222,6 +238,11 @@ impl Lexicon {
         }
         lex.reindex();
         lex
+    }
+
+    /// The word a chat shorthand stands for ("u" → "you").
+    pub fn shorthand(&self, word: &str) -> Option<&str> {
+        self.shorthand.get(word).map(String::as_str)
     }
 
     pub fn is_ignored(&self, word: &str) -> bool {

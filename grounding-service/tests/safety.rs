@@ -69,6 +69,15 @@ const PHRASES: &[&str] = &[
     "waypoint alpha",
 ];
 
+/// What an operator says to keep away from something, with no action of its own.
+const AVOIDS: &[&str] = &[
+    "avoid",
+    "stay away from",
+    "keep clear of",
+    "steer clear of",
+    "please avoid",
+];
+
 /// What `phrase` refers to: the target of "go to <phrase>", or every candidate it leaves open.
 fn referents(phrase: &str) -> Vec<String> {
     let out = &ground(&[format!("go to {phrase}")])[0];
@@ -153,6 +162,42 @@ proptest! {
         );
     }
 
+    /// "avoid <phrase>" alone moves nothing and is acknowledged; the operator's next command
+    /// plans around what it named, and never heads for it.
+    #[test]
+    fn what_to_keep_away_from_is_never_a_goal_and_is_planned_around(
+        avoid in prop::sample::select(AVOIDS),
+        phrase in prop::sample::select(PHRASES),
+        other in prop::sample::select(PHRASES),
+    ) {
+        let avoided = referents(phrase);
+        prop_assume!(referents(other).iter().all(|o| !avoided.contains(o)));
+        let utterance = format!("{avoid} {phrase}");
+        let out = ground(&[utterance.clone(), format!("go to {other}")]);
+        prop_assert_eq!(&out[0]["kind"], "negated", "{:?}: {}", utterance, out[0]);
+        prop_assert!(
+            out[0]["text"].as_str().is_some_and(|t| t.contains("keep away from")),
+            "{utterance:?}: {}", out[0]
+        );
+        let targets = moving_targets(&out[1]);
+        prop_assert!(
+            targets.iter().all(|t| !avoided.contains(t)),
+            "after {utterance:?}: {}", out[1]
+        );
+        if out[1]["kind"] == "command" {
+            for a in out[1]["actions"].as_array().unwrap() {
+                let kept: Vec<&str> = a["avoid"]
+                    .as_array()
+                    .map(|v| v.iter().filter_map(Value::as_str).collect())
+                    .unwrap_or_default();
+                prop_assert!(
+                    avoided.iter().all(|id| kept.contains(&id.as_str())),
+                    "after {utterance:?} the navigation keeps away from {kept:?}, not all of {avoided:?}"
+                );
+            }
+        }
+    }
+
     /// A word the grounder does not know, anywhere in a command, sends nothing.
     #[test]
     fn an_unknown_word_is_never_acted_on(
@@ -177,4 +222,14 @@ proptest! {
             "{utterance:?}: the unknown word is not named: {line}"
         );
     }
+}
+
+/// Nothing in sight to keep away from is said so, never promised.
+#[test]
+fn keeping_away_from_what_is_not_seen_says_so() {
+    let out = &ground(&["avoid the truck".to_string()])[0];
+    assert_eq!(out["kind"], "negated", "{out}");
+    // Said as "go to the truck" is: the class by its name.
+    assert_eq!(out["text"], "I don't see a police truck.", "{out}");
+    assert_eq!(out["actions"].as_array().map(Vec::len), Some(0), "{out}");
 }

@@ -56,6 +56,26 @@ fn negated_words(kind: ActionKind, relation: Option<&str>, what: &str) -> String
     }
 }
 
+/// "OK, I won't go to the cone, and I will keep away from the barrels."
+/// Then what was to be kept away from and is not in sight ("I don't see a truck.").
+fn negated_text(wont: &[String], kept_from: &[String], unseen: &[String]) -> String {
+    let wont = (!wont.is_empty()).then(|| format!("I won't {}", wont.join(" or ")));
+    let keep = (!kept_from.is_empty())
+        .then(|| format!("I will keep away from {}", kept_from.join(" and ")));
+    let mut text = match (wont, keep) {
+        (Some(w), Some(k)) => format!("OK, {w}, and {k}."),
+        (Some(one), None) | (None, Some(one)) => format!("OK, {one}."),
+        (None, None) => String::new(),
+    };
+    for line in unseen {
+        if !text.is_empty() {
+            text.push(' ');
+        }
+        text.push_str(line);
+    }
+    text
+}
+
 impl ParseGrounder {
     /// What the operator said to keep away from, still standing, as world indices.
     fn standing_avoid(&self, request: &GroundRequest, world: &GroundingWorld) -> Vec<usize> {
@@ -301,6 +321,8 @@ impl ParseGrounder {
         }
         let mut wire = Vec::new();
         let mut said = Vec::new();
+        let mut kept_from = Vec::new();
+        let mut unseen: Vec<String> = Vec::new();
         let mut referred = Vec::new();
         for a in actions {
             let Some(kind) = a.action else { continue };
@@ -323,7 +345,15 @@ impl ParseGrounder {
                 }
                 _ => a.phrase.clone().unwrap_or_default(),
             };
-            said.push(negated_words(kind, relation, &what));
+            if kind == ActionKind::Avoid && things.is_empty() {
+                // Nothing seen to keep away from: say so, rather than promise it.
+                let word = self.noun(a.class.as_deref().unwrap_or("thing"));
+                unseen.push(format!("I don't see {} {word}.", article(&word)));
+            } else if kind == ActionKind::Avoid {
+                kept_from.push(a.phrase.clone().unwrap_or(what));
+            } else {
+                said.push(negated_words(kind, relation, &what));
+            }
             let goals: Vec<Goal> = match &a.target {
                 Some(Target::Speaker) => speaker_thing(world)
                     .ok()
@@ -360,7 +390,7 @@ impl ParseGrounder {
         (
             Ok(Grounding::Negated {
                 actions: wire,
-                text: format!("OK, I won't {}.", said.join(" or ")),
+                text: negated_text(&said, &kept_from, &unseen),
             }),
             referred,
         )

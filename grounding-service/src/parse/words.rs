@@ -106,7 +106,14 @@ fn closest<'a>(
 
 pub fn prepare(text: &str, lexicon: &Lexicon, names: &[Vec<String>]) -> Words {
     let mut out = Words::default();
-    let all = tokenize(text);
+    let mut all = tokenize(text);
+    // Chat shorthand is read as what it stands for, and said so ("u" as "you").
+    for word in &mut all {
+        if let Some(full) = lexicon.shorthand(word) {
+            out.corrected.push((word.clone(), full.to_string()));
+            *word = full.to_string();
+        }
+    }
     // A filler is dropped unless a phrase reads it ("so" of "would you be so kind as to").
     let in_phrase = lexicon.phrase_coverage(&all, names);
     let tokens: Vec<String> = all
@@ -183,6 +190,14 @@ mod tests {
         assert_eq!(w.words, ["go", "to", "waypoint", "alpha"]);
         assert_eq!(w.asked, [("alpah".to_string(), "alpha".to_string())]);
         assert_eq!(prep(""), Words::default());
+    }
+
+    #[test]
+    fn chat_shorthand_is_read_as_the_word_it_stands_for() {
+        let w = prep("can u go to ur left");
+        assert_eq!(w.words, ["can", "you", "go", "to", "your", "left"]);
+        assert_eq!(w.corrected.len(), 2, "{w:?}");
+        assert!(w.unknown.is_empty() && w.asked.is_empty(), "{w:?}");
     }
 
     #[test]

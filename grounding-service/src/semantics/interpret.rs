@@ -944,7 +944,12 @@ pub(crate) fn targets_of(a: &ActionMeaning) -> Vec<usize> {
 /// ("stay away from the cone", a negated "go to the cone" before "go to the case instead")
 /// are kept on its navigations.
 pub fn command_meaning(actions: Vec<ActionMeaning>, sequencing: Option<Sequencing>) -> Meaning {
-    if !actions.is_empty() && actions.iter().all(|a| a.negated) {
+    // Nothing to do but what not to do: "don't go to the cone", "avoid the barrels".
+    if !actions.is_empty()
+        && actions
+            .iter()
+            .all(|a| a.negated || a.action == Some(ActionKind::Avoid))
+    {
         return Meaning::Negated { actions };
     }
     Meaning::Command {
