@@ -79,14 +79,14 @@ impl Default for NetArgs {
 impl NetArgs {
     /// Checks the fleet name can be a key chunk.
     pub fn validate(&self) -> Result<(), WireError> {
-        if schemas::keys::valid_name(&self.fleet) {
-            Ok(())
-        } else {
-            Err(WireError::Config(format!(
-                "fleet name {:?} cannot be part of a key expression (no '/', '*', '$', '?', '#', '@' or spaces)",
-                self.fleet
-            )))
-        }
+        schemas::keys::check_name(&self.fleet).map_err(|e| {
+            let shown: String = self
+                .fleet
+                .chars()
+                .take(schemas::keys::MAX_NAME_BYTES)
+                .collect();
+            WireError::Config(format!("fleet name {shown:?}: {e}"))
+        })
     }
 
     pub fn keys(&self) -> schemas::keys::Keys {

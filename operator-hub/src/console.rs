@@ -11,6 +11,7 @@ use schemas::operator::{OperatorEvent, SayReply, Utterance};
 use serde_json::json;
 use uuid::Uuid;
 use zenoh::Session;
+use zenoh::sample::SampleKind;
 
 use crate::json::status_word;
 
@@ -26,7 +27,14 @@ pub enum Outcome {
     NotUnderstood,
     /// The robot asked a question; answer it with another utterance.
     Asked,
+    /// The hub went away while the mission ran and did not come back in time: what became
+    /// of the mission is not known here.
+    HubLost,
 }
+
+/// How long `say` waits for a hub that went away mid-mission to come back (a restarted hub
+/// is back in seconds) before giving up with [`Outcome::HubLost`].
+pub const HUB_GRACE: Duration = Duration::from_secs(30);
 
 impl Outcome {
     pub fn exit_code(self) -> i32 {
@@ -35,6 +43,7 @@ impl Outcome {
             Outcome::Failed | Outcome::Canceled => 1,
             Outcome::NotUnderstood => 2,
             Outcome::Asked => 3,
+            Outcome::HubLost => 4,
         }
     }
 }
@@ -48,12 +57,24 @@ pub struct SayOptions {
     pub answer_timeout: Duration,
     /// How long a mission may run before `say` gives up waiting.
     pub mission_timeout: Duration,
+    /// How long to wait for a hub that went away mid-mission ([`HUB_GRACE`]).
+    pub hub_grace: Duration,
 }
 
 fn line(out: &mut (dyn Write + Send), text: String) {
     // A closed stdout (a pipe whose reader left) must not abort the exchange.
     let _ = writeln!(out, "{text}");
     let _ = out.flush();
+}
+
+/// What `say` prints of the hub's coming and going: the words, or with `--json` an object
+/// `{"type": "hub", "status": "gone" | "back" | "lost", "text": …}`.
+fn hub_line(json_output: bool, status: &str, text: String) -> String {
+    if json_output {
+        json!({"type": "hub", "status": status, "text": text}).to_string()
+    } else {
+        text
+    }
 }
 
 fn outcome_of(status: MissionStatus) -> Outcome {
@@ -81,12 +102,19 @@ pub async fn say(
         .declare_subscriber(keys.robot_state_all())
         .await
         .map_err(|e| anyhow::anyhow!("subscribing to robot states: {e}"))?;
+    let hub_key = keys.alive("hub", "hub");
+    let hub_alive = session
+        .liveliness()
+        .declare_subscriber(&hub_key)
+        .await
+        .map_err(|e| anyhow::anyhow!("watching the hub's liveliness: {e}"))?;
     let utterance = Utterance {
         utterance_id: Uuid::new_v4(),
         operator: options.operator.clone(),
         robot: options.robot.clone(),
         text: text.to_string(),
     };
+    utterance.check()?;
     let reply: SayReply =
         wire::get(session, &keys.hub_say(), &utterance, options.answer_timeout).await?;
     if options.json {
@@ -153,11 +181,36 @@ pub async fn say(
             }
         };
     let deadline = tokio::time::Instant::now() + options.mission_timeout;
+    // When the hub's token goes, say so at once; wait a while for it to come back (the robot
+    // carries on meanwhile, and its state can still end the wait), then give up.
+    let mut hub_gone_since: Option<tokio::time::Instant> = None;
+    let far = deadline + options.mission_timeout;
     loop {
+        let hub_deadline = hub_gone_since.map_or(far, |t| t + options.hub_grace);
         tokio::select! {
             _ = tokio::time::sleep_until(deadline) => {
                 line(out, format!("hub: no final word from {robot} within {:?}", options.mission_timeout));
                 return Ok(Outcome::Failed);
+            }
+            _ = tokio::time::sleep_until(hub_deadline) => {
+                let text = format!("the hub has been gone for {:?}; what became of the command to {robot} is not known here", options.hub_grace);
+                line(out, hub_line(options.json, "lost", text));
+                return Ok(Outcome::HubLost);
+            }
+            sample = hub_alive.recv_async() => {
+                let Ok(sample) = sample else { continue };
+                match sample.kind() {
+                    SampleKind::Delete if hub_gone_since.is_none() => {
+                        let text = format!("the hub is gone (stopped, or the link to it cut); {robot} carries on, and I wait {:?} for the hub to come back", options.hub_grace);
+                        line(out, hub_line(options.json, "gone", text));
+                        hub_gone_since = Some(tokio::time::Instant::now());
+                    }
+                    SampleKind::Put if hub_gone_since.is_some() => {
+                        line(out, hub_line(options.json, "back", "the hub is back".into()));
+                        hub_gone_since = None;
+                    }
+                    _ => {}
+                }
             }
             sample = events.recv_async() => {
                 let Ok(sample) = sample else { return Ok(Outcome::Failed) };

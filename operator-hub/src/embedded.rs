@@ -271,7 +271,8 @@ impl Services {
             users,
             operator_sessions,
             self.shutdown.clone(),
-        );
+        )
+        .allow_origins(&args.allow_origin);
         self.tasks.spawn(async move {
             (
                 "web console".to_string(),

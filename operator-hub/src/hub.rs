@@ -79,6 +79,72 @@ struct HubState {
     /// The last state of each robot that left: an operator may still tell the hub about the
     /// world as that robot last saw it ("husky, the case is heavy"), though not command it.
     departed: BTreeMap<String, RobotState>,
+    /// Utterances of each operator still being answered.
+    in_flight: HashMap<String, usize>,
+}
+
+/// Utterances one operator may have waiting for an answer at once; more are refused at once
+/// (a Stop never is: it waits on nothing), so no operator can queue work that holds up others.
+pub const MAX_IN_FLIGHT_PER_OPERATOR: usize = 4;
+
+/// What a console's Stop sends, and what an operator types to stop a robot at once. Said
+/// alone (after the robot's name), it goes straight to the robot, without grounding.
+const STOP_WORDS: &[&str] = &[
+    "stop",
+    "halt",
+    "freeze",
+    "abort",
+    "stop now",
+    "stop stop",
+    "stop right now",
+    "stop immediately",
+    "e-stop",
+    "estop",
+    "emergency stop",
+];
+
+/// Whether `text` is only a word to stop ("Stop!", "halt", "STOP NOW").
+pub fn is_plain_stop(text: &str) -> bool {
+    let words: Vec<String> = text
+        .split(|c: char| !(c.is_alphanumeric() || c == '-'))
+        .filter(|w| !w.is_empty())
+        .map(str::to_lowercase)
+        .filter(|w| w != "please")
+        .collect();
+    !words.is_empty() && STOP_WORDS.contains(&words.join(" ").as_str())
+}
+
+/// An operator's place among the utterances being answered; given back when dropped.
+struct InFlight {
+    state: Shared,
+    operator: String,
+}
+
+impl InFlight {
+    fn take(state: &Shared, operator: &str) -> Option<InFlight> {
+        let mut s = lock(state);
+        let n = s.in_flight.entry(operator.to_string()).or_default();
+        if *n >= MAX_IN_FLIGHT_PER_OPERATOR {
+            return None;
+        }
+        *n += 1;
+        Some(InFlight {
+            state: state.clone(),
+            operator: operator.to_string(),
+        })
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        let mut s = lock(&self.state);
+        if let Some(n) = s.in_flight.get_mut(&self.operator) {
+            *n = n.saturating_sub(1);
+            if *n == 0 {
+                s.in_flight.remove(&self.operator);
+            }
+        }
+    }
 }
 
 impl HubState {
@@ -248,6 +314,13 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
             sample = states.recv_async() => {
                 let Ok(sample) = sample else { break };
                 if let Some(robot_state) = wire::decode_sample::<RobotState>(&sample, &counters) {
+                    // Who a state is of comes from the key it arrived on (which the router's
+                    // ACL ties to the robot's login), never from the payload.
+                    if keys.robot_from_key(sample.key_expr().as_str()) != Some(robot_state.robot.as_str()) {
+                        counters.add("forged_states", 1);
+                        tracing::warn!(key = %sample.key_expr(), "a robot state that names another robot is ignored");
+                        continue;
+                    }
                     text_api::publish(&session, &keys.robot_state_json(&robot_state.robot), &json::robot_state(&robot_state)).await;
                     let mut s = lock(&state);
                     // A state published just before a robot was declared lost must not revive it.
@@ -260,8 +333,17 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
             sample = missions.recv_async() => {
                 let Ok(sample) = sample else { break };
                 let Some(event) = wire::decode_sample::<MissionEvent>(&sample, &counters) else { continue };
+                let from = keys.robot_from_key(sample.key_expr().as_str());
                 let (operator, pushed, robot_context) = {
                     let mut s = lock(&state);
+                    // Only the robot a command went to speaks for it, on its own key; a forged
+                    // event neither reaches the operator nor takes the real one's number.
+                    let sent_to = s.robot_of.get(&event.command_id);
+                    if from != Some(event.robot.as_str()) || sent_to.is_some_and(|r| *r != event.robot) {
+                        counters.add("forged_events", 1);
+                        tracing::warn!(key = %sample.key_expr(), "a mission event not from the robot the command went to is ignored");
+                        continue;
+                    }
                     if !s.delivered.first_time(&event) {
                         counters.add("duplicate_events", 1);
                         continue;
@@ -348,6 +430,14 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
             query = says.recv_async() => {
                 let Ok(query) = query else { break };
                 let Some(utterance) = wire::decode_query::<Utterance>(&query, &counters).await else { continue };
+                if let Err(e) = utterance.check() {
+                    counters.add("refused_utterances", 1);
+                    tracing::warn!("utterance refused: {e}");
+                    if let Err(e) = wire::reply(&query, &SayReply::Refused { text: e.to_string() }).await {
+                        tracing::warn!("say reply: {e}");
+                    }
+                    continue;
+                }
                 // Grounding and command delivery take round trips: answer each utterance in
                 // its own task so one slow robot does not hold up other operators.
                 let (session, config, state) = (session.clone(), config.clone(), state.clone());
@@ -510,7 +600,28 @@ pub fn split_addressee<'t>(text: &'t str, robots: &[String]) -> Option<(String, 
 /// (`operator/<id>/said`), so operators see each other's commands.
 async fn answer(session: &Session, config: &HubConfig, state: &Shared, u: Utterance) -> SayReply {
     let (operator, robot, text) = (u.operator.clone(), u.robot.clone(), u.text.clone());
+    let stop = is_plain_stop(&text)
+        || split_addressee(
+            &text,
+            &lock(state).alive.keys().cloned().collect::<Vec<_>>(),
+        )
+        .is_some_and(|(_, rest)| is_plain_stop(rest));
+    let place = if stop {
+        None
+    } else {
+        match InFlight::take(state, &operator) {
+            Some(place) => Some(place),
+            None => {
+                return SayReply::Refused {
+                    text: format!(
+                        "You have {MAX_IN_FLIGHT_PER_OPERATOR} commands still being answered; wait for an answer before sending more."
+                    ),
+                };
+            }
+        }
+    };
     let reply = handle_utterance(session, config, state, u).await;
+    drop(place);
     text_api::publish(
         session,
         &config.keys.operator_said(&operator),
@@ -592,6 +703,9 @@ async fn handle_utterance(
             (Some(info), _) => (info.state.as_ref().map(|st| context_of(&robot, st)), None),
         }
     };
+    if is_plain_stop(&text) && out_of_contact.is_none() {
+        return stop_now(session, config, state, &u.operator, &robot, &text).await;
+    }
     let mut context = dialogue.context.clone();
     if dialogue.robot.as_deref() != Some(robot.as_str()) {
         context.pending = None;
@@ -760,6 +874,44 @@ async fn handle_utterance(
     }
 }
 
+/// "stop", straight to the robot: no grounding, no queue, nothing to wait on but the robot's
+/// acknowledgement. A question the operator was asked is dropped with it.
+async fn stop_now(
+    session: &Session,
+    config: &HubConfig,
+    state: &Shared,
+    operator: &str,
+    robot: &str,
+    text: &str,
+) -> SayReply {
+    let command = RobotCommand {
+        command_id: Uuid::new_v4(),
+        operator: operator.to_string(),
+        utterance: text.to_string(),
+        body: CommandBody::Stop,
+    };
+    {
+        let mut s = lock(state);
+        s.commands.insert(command.command_id, operator.to_string());
+        s.robot_of.insert(command.command_id, robot.to_string());
+        if let Some(d) = s.dialogues.get_mut(operator) {
+            d.context.pending = None;
+        }
+    }
+    match deliver(session, config, robot, &command).await {
+        Ok(()) => SayReply::Dispatched {
+            command_id: command.command_id,
+            robot: robot.to_string(),
+            actions: vec![Action::Stop],
+            summary: "stop".into(),
+        },
+        Err(text) => {
+            lock(state).finish(command.command_id);
+            SayReply::Refused { text }
+        }
+    }
+}
+
 /// Takes a declared fact into the world model: a boolean property of an object is evidence
 /// for its belief (the world model weighs it by its trust in operators); other facts about
 /// the robot or the speaker are logged for the planners that use them.
@@ -831,7 +983,32 @@ async fn deliver(
 
 #[cfg(test)]
 mod tests {
-    use super::split_addressee;
+    use super::{is_plain_stop, split_addressee};
+
+    #[test]
+    fn only_a_word_to_stop_said_alone_skips_grounding() {
+        for said in [
+            "stop",
+            "Stop!",
+            "STOP NOW",
+            "halt.",
+            "please stop",
+            "e-stop",
+            "stop, stop",
+        ] {
+            assert!(is_plain_stop(said), "{said:?}");
+        }
+        // Anything more is a sentence, and grounding reads it ("don't stop" is no stop).
+        for said in [
+            "don't stop",
+            "stop at the cone",
+            "stop following me",
+            "",
+            "please",
+        ] {
+            assert!(!is_plain_stop(said), "{said:?}");
+        }
+    }
 
     #[test]
     fn a_leading_robot_name_addresses_the_robot() {

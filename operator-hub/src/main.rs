@@ -184,11 +184,13 @@ struct OperatorArgs {
 
 impl OperatorArgs {
     fn options(&self, robot: Option<String>, json: bool) -> anyhow::Result<SayOptions> {
-        if !schemas::keys::valid_name(&self.operator) {
-            bail!(
-                "operator name {:?} cannot contain spaces or any of / * $ ? # @",
-                self.operator
-            );
+        if let Err(e) = schemas::keys::check_name(&self.operator) {
+            let shown: String = self
+                .operator
+                .chars()
+                .take(schemas::keys::MAX_NAME_BYTES)
+                .collect();
+            bail!("operator name {shown:?}: {e}");
         }
         Ok(SayOptions {
             operator: self.operator.clone(),
@@ -197,6 +199,7 @@ impl OperatorArgs {
             // The hub may try a slow robot three times (2, 4 and 8 s) before it answers.
             answer_timeout: Duration::from_secs(20),
             mission_timeout: Duration::from_secs(self.timeout),
+            hub_grace: operator_hub::console::HUB_GRACE,
         })
     }
 }
@@ -367,8 +370,8 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             operators,
         } => {
             for name in robots.iter().chain(&operators).chain(&hub).chain(&sims) {
-                if !schemas::keys::valid_name(name) {
-                    bail!("{name:?} cannot be a user name: no spaces or any of / * $ ? # @");
+                if let Err(e) = schemas::keys::check_name(name) {
+                    bail!("{name:?} cannot be a user name: {e}");
                 }
             }
             let ids = acl::Identities {

@@ -5,7 +5,7 @@
 //! JSON. The key space is documented in docs/zenoh-api.md.
 
 use schemas::keys::Keys;
-use schemas::operator::Utterance;
+use schemas::operator::{MAX_UTTERANCE_BYTES, Utterance, UtteranceError};
 use serde_json::{Value, json};
 use uuid::Uuid;
 use zenoh::Session;
@@ -21,15 +21,26 @@ pub enum TextError {
     Empty,
     #[error("the key names no operator: {0}")]
     NoOperator(String),
+    #[error(transparent)]
+    Refused(#[from] UtteranceError),
 }
 
 /// The utterance a text query carries.
 pub fn utterance(keys: &Keys, query: &Query) -> Result<Utterance, TextError> {
     let key = query.key_expr().as_str();
+    // The operator is who the key says (a wildcard or a name that cannot be one is refused),
+    // never what a payload claims.
     let operator = keys
         .operator_from_key(key)
-        .ok_or_else(|| TextError::NoOperator(key.to_string()))?
+        // A key of any length may arrive: name no more of it than a reader needs.
+        .ok_or_else(|| TextError::NoOperator(key.chars().take(120).collect()))?
         .to_string();
+    // Bounded before any work on it.
+    if let Some(p) = query.payload()
+        && p.len() > MAX_UTTERANCE_BYTES
+    {
+        return Err(UtteranceError::TooLong(p.len()).into());
+    }
     let text = match query.payload() {
         Some(p) => p
             .try_to_string()
@@ -46,12 +57,14 @@ pub fn utterance(keys: &Keys, query: &Query) -> Result<Utterance, TextError> {
         .get("robot")
         .map(str::to_string)
         .filter(|r| !r.is_empty());
-    Ok(Utterance {
+    let utterance = Utterance {
         utterance_id: Uuid::new_v4(),
         operator,
         robot,
         text,
-    })
+    };
+    utterance.check()?;
+    Ok(utterance)
 }
 
 /// Answers a text query with `value` as JSON.

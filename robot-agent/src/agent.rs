@@ -84,7 +84,7 @@ pub enum ConfigError {
 pub enum AgentError {
     #[error(transparent)]
     Wire(#[from] WireError),
-    #[error("robot name {0:?} cannot be part of a key expression")]
+    #[error("robot name {0:?}: 1 to 64 bytes of ASCII letters, digits, '-' and '_'")]
     BadName(String),
     #[error(transparent)]
     Conditions(#[from] ConditionError),
@@ -179,7 +179,13 @@ pub async fn run(
     shutdown: Shutdown,
 ) -> Result<(), AgentError> {
     if !schemas::keys::valid_name(&config.name) {
-        return Err(AgentError::BadName(config.name));
+        return Err(AgentError::BadName(
+            config
+                .name
+                .chars()
+                .take(schemas::keys::MAX_NAME_BYTES)
+                .collect(),
+        ));
     }
     let keys = config.keys.clone();
     let name = config.name.clone();

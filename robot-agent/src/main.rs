@@ -196,10 +196,9 @@ async fn main() -> anyhow::Result<()> {
             )
             .exit();
     };
-    if !schemas::keys::valid_name(&name) {
-        anyhow::bail!(
-            "robot name {name:?} cannot be part of a key expression (no spaces, '/', '*', '$', '?', '#', '@')"
-        );
+    if let Err(e) = schemas::keys::check_name(&name) {
+        let shown: String = name.chars().take(schemas::keys::MAX_NAME_BYTES).collect();
+        anyhow::bail!("robot name {shown:?}: {e}");
     }
     let mut config = AgentConfig::new(name, platform, cli.net.keys())?;
     if let Some(path) = &cli.domain {

@@ -6,13 +6,43 @@
 
 use crate::behavior::Server;
 
-/// Whether `name` can be used as one key-expression chunk: non-empty, and none of
-/// `/ * $ ? # @` or whitespace.
+/// The longest fleet, robot or operator name, in bytes. Names become key-expression chunks,
+/// and Zenoh's transport cannot carry a key of tens of kilobytes: bounded where they enter.
+pub const MAX_NAME_BYTES: usize = 64;
+
+/// Why a name cannot be a fleet, robot or operator name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NameError {
+    #[error("a name cannot be empty")]
+    Empty,
+    #[error("a name is at most {MAX_NAME_BYTES} bytes, not {0}")]
+    TooLong(usize),
+    #[error("a name is ASCII letters, digits, '-' and '_' only, not {0:?}")]
+    Character(char),
+}
+
+/// Checks that `name` can be a fleet, robot or operator name: 1 to [`MAX_NAME_BYTES`] bytes
+/// of ASCII letters, digits, `-` and `_`, so it is one key-expression chunk, prints as it
+/// is (no control or direction-changing characters) and fits any key.
+pub fn check_name(name: &str) -> Result<(), NameError> {
+    if name.is_empty() {
+        return Err(NameError::Empty);
+    }
+    if name.len() > MAX_NAME_BYTES {
+        return Err(NameError::TooLong(name.len()));
+    }
+    match name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_')))
+    {
+        Some(c) => Err(NameError::Character(c)),
+        None => Ok(()),
+    }
+}
+
+/// Whether `name` passes [`check_name`].
 pub fn valid_name(name: &str) -> bool {
-    !name.is_empty()
-        && name
-            .chars()
-            .all(|c| !c.is_whitespace() && !matches!(c, '/' | '*' | '$' | '?' | '#' | '@'))
+    check_name(name).is_ok()
 }
 
 /// Builds the keys of one fleet.
@@ -282,7 +312,7 @@ impl Keys {
         key.strip_prefix(&format!("fleet/{}/operator/", self.fleet))?
             .split('/')
             .next()
-            .filter(|o| !o.is_empty())
+            .filter(|o| valid_name(o))
     }
 
     /// What the robots say about an operator's commands, as JSON, one object a sample.
@@ -342,7 +372,10 @@ impl Keys {
     /// The robot name in any `fleet/<fleet>/robot/<name>/...` key.
     pub fn robot_from_key<'k>(&self, key: &'k str) -> Option<&'k str> {
         let prefix = format!("fleet/{}/robot/", self.fleet);
-        key.strip_prefix(prefix.as_str())?.split('/').next()
+        key.strip_prefix(prefix.as_str())?
+            .split('/')
+            .next()
+            .filter(|r| valid_name(r))
     }
 }
 
@@ -369,6 +402,12 @@ mod tests {
             Some("ana")
         );
         assert_eq!(k.operator_from_key("fleet/f2/operator/ana/say"), None);
+        // A wildcard or a name that cannot be one names nobody.
+        assert_eq!(k.operator_from_key("fleet/f1/operator/*/say"), None);
+        assert_eq!(k.operator_from_key("fleet/f1/operator/**"), None);
+        let long = format!("fleet/f1/operator/{}/say", "a".repeat(MAX_NAME_BYTES + 1));
+        assert_eq!(k.operator_from_key(&long), None);
+        assert_eq!(k.robot_from_key("fleet/f1/robot/*/state"), None);
         assert_eq!(k.operator_replies("ana"), "fleet/f1/operator/ana/replies");
         assert_eq!(k.operator_said("ana"), "fleet/f1/operator/ana/said");
         assert_eq!(k.operator_said_all(), "fleet/f1/operator/*/said");
@@ -404,9 +443,25 @@ mod tests {
     #[test]
     fn names_with_key_syntax_are_invalid() {
         assert!(valid_name("husky-ur5"));
+        assert!(valid_name("Op_2"));
         assert!(!valid_name(""));
         assert!(!valid_name("a/b"));
         assert!(!valid_name("a*"));
         assert!(!valid_name("two words"));
+        assert!(valid_name(&"x".repeat(MAX_NAME_BYTES)));
+        assert_eq!(
+            check_name(&"x".repeat(MAX_NAME_BYTES + 1)),
+            Err(NameError::TooLong(MAX_NAME_BYTES + 1))
+        );
+        assert_eq!(
+            check_name(&"x".repeat(70_000)),
+            Err(NameError::TooLong(70_000))
+        );
+        for bad in ["nul\0", "rtl\u{202e}", "é", "a.b", "tab\t"] {
+            assert!(
+                matches!(check_name(bad), Err(NameError::Character(_))),
+                "{bad:?}"
+            );
+        }
     }
 }

@@ -202,23 +202,17 @@ impl Scenario {
             field,
             message,
         };
-        if !schemas::keys::valid_name(&self.name) {
-            return Err(err(
-                0..0,
-                "name".into(),
-                format!("{:?} is not a valid name", self.name),
-            ));
+        if let Err(e) = schemas::keys::check_name(&self.name) {
+            return Err(err(0..0, "name".into(), format!("{:?}: {e}", self.name)));
         }
         let mut robot_names = HashSet::new();
         for (i, r) in self.robots.iter().enumerate() {
             let name = r.name.get_ref();
-            if !schemas::keys::valid_name(name) {
+            if let Err(e) = schemas::keys::check_name(name) {
                 return Err(err(
                     r.name.span(),
                     format!("robot[{i}].name"),
-                    format!(
-                        "{name:?} cannot be a robot name (no spaces, '/', '*', '$', '?', '#', '@')"
-                    ),
+                    format!("{name:?} cannot be a robot name: {e}"),
                 ));
             }
             if !robot_names.insert(name.clone()) {
@@ -254,6 +248,56 @@ impl Scenario {
         }
         for (i, p) in self.people.iter().enumerate() {
             check_id(&p.id, format!("person[{i}].id"))?;
+        }
+        // Every coordinate is a finite number: a NaN or an infinity would load and then
+        // poison every distance computed from it.
+        let finite = |p: &PoseSpec| p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite();
+        let points = |ps: &[[f64; 2]]| ps.iter().all(|q| q[0].is_finite() && q[1].is_finite());
+        let not_finite = "every coordinate must be a finite number of metres (and yaw of radians)";
+        for (i, r) in self.robots.iter().enumerate() {
+            if !finite(r.pose.get_ref()) {
+                return Err(err(
+                    r.pose.span(),
+                    format!("robot[{i}].pose"),
+                    not_finite.into(),
+                ));
+            }
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            if !finite(&o.pose) {
+                return Err(err(
+                    o.id.span(),
+                    format!("object[{i}].pose"),
+                    not_finite.into(),
+                ));
+            }
+        }
+        for (i, w) in self.waypoints.iter().enumerate() {
+            if !finite(&w.pose) {
+                return Err(err(
+                    w.id.span(),
+                    format!("waypoint[{i}].pose"),
+                    not_finite.into(),
+                ));
+            }
+        }
+        for (i, p) in self.people.iter().enumerate() {
+            if !finite(&p.pose) || !points(&p.path) {
+                return Err(err(
+                    p.id.span(),
+                    format!("person[{i}].pose"),
+                    not_finite.into(),
+                ));
+            }
+        }
+        for (i, r) in self.regions.iter().enumerate() {
+            if !points(r.polygon.get_ref()) {
+                return Err(err(
+                    r.polygon.span(),
+                    format!("region[{i}].polygon"),
+                    not_finite.into(),
+                ));
+            }
         }
         for (i, o) in self.objects.iter().enumerate() {
             if let Some(size) = &o.size {
@@ -570,6 +614,54 @@ path = [[2.0, 3.0], [12.0, 3.0]]
             (line, "person[1].start.robot_within"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_coordinate_that_is_no_number_is_refused_where_it_is() {
+        // TOML spells them nan and inf; each pose, point and polygon is checked.
+        for (from, to, field) in [
+            (
+                "pose = { x = 0.0, y = 0.0, yaw = 0.0 }",
+                "pose = { x = nan, y = 0.0, yaw = 0.0 }",
+                "robot[0].pose",
+            ),
+            (
+                "pose = { x = 0.0, y = 0.0, yaw = 0.0 }",
+                "pose = { x = 0.0, y = 0.0, yaw = inf }",
+                "robot[0].pose",
+            ),
+            (
+                "pose = { x = 6.0, y = 1.5 }",
+                "pose = { x = 6.0, y = nan }",
+                "object[0].pose",
+            ),
+            (
+                "pose = { x = 10.0, y = -3.0, yaw = 0.0 }",
+                "pose = { x = -inf, y = -3.0, yaw = 0.0 }",
+                "waypoint[0].pose",
+            ),
+            (
+                "pose = { x = 2.0, y = 3.0, yaw = 0.0 }",
+                "pose = { x = 2.0, y = nan, yaw = 0.0 }",
+                "person[0].pose",
+            ),
+            (
+                "[[2.0, 3.0], [12.0, 3.0]]",
+                "[[2.0, 3.0], [nan, 3.0]]",
+                "person[0].pose",
+            ),
+            (
+                "[[0.0, -2.0], [40.0, -2.0]",
+                "[[0.0, -2.0], [inf, -2.0]",
+                "region[0].polygon",
+            ),
+        ] {
+            assert!(GOOD.contains(from), "{from}");
+            let bad = GOOD.replacen(from, to, 1);
+            let e = Scenario::parse("t.toml", &bad).expect_err(to);
+            assert_eq!(e.field, field, "{to}: {e}");
+            assert!(e.message.contains("finite"), "{e}");
+        }
     }
 
     #[test]

@@ -165,6 +165,7 @@ pub async fn say(
         json,
         answer_timeout: T,
         mission_timeout: Duration::from_secs(60),
+        hub_grace: operator_hub::console::HUB_GRACE,
     };
     let mut out = Vec::new();
     let outcome = tokio::time::timeout(

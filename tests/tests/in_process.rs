@@ -63,6 +63,7 @@ async fn unknown_words_and_unknown_robots_get_clear_answers() {
         json: false,
         answer_timeout: T,
         mission_timeout: T,
+        hub_grace: operator_hub::console::HUB_GRACE,
     };
     let mut out = Vec::new();
     let outcome = console::say(&f.session, &f.keys, &options, "report", &mut out)

@@ -447,6 +447,13 @@ impl ParseGrounder {
             return answered;
         }
         let unknown = parsed.words.unknown.clone();
+        // "ur5, drive to the cone": an unknown word said first, as a name is, is taken as
+        // addressing a robot this fleet does not have.
+        if let Some(name) = leading_name(&request.utterance)
+            && unknown.contains(&name)
+        {
+            return (Err(no_such_robot(request, &name)), vec![]);
+        }
         if !unknown.is_empty()
             && let Some(outcome) = self.naming(request, world, &unknown, table.as_deref_mut())
         {
@@ -513,6 +520,9 @@ impl ParseGrounder {
         tree: &ParseTree,
         mut table: Option<&mut LookupTable>,
     ) -> (Outcome, Vec<usize>) {
+        if let Some(refused) = addressed_elsewhere(request, tree) {
+            return (Err(refused), vec![]);
+        }
         let pending = dialogue::pending_candidates(request, world);
         let discourse = dialogue::discourse(request, world);
         let meaning = self.reader.meaning(
@@ -567,6 +577,45 @@ impl ParseGrounder {
 }
 
 /// A parse tree's bracketed labels and words, without the words' senses.
+/// "ur5, drive to the cone" said to husky: a name said first that is not the robot this
+/// request is for is never taken as addressing it, so another robot's command (or a slip,
+/// "alpha, report") moves nothing. The hub strips the name of a robot it addresses.
+fn addressed_elsewhere(request: &GroundRequest, tree: &ParseTree) -> Option<Grounding> {
+    let [name, _] = tree.children.as_slice() else {
+        return None;
+    };
+    if tree.label != "ROOT" || name.label != "NNP" {
+        return None;
+    }
+    let said = name.word.as_ref().map(|(words, _)| words.as_str())?;
+    let robot = request.robot.as_ref().map(|r| r.name.as_str());
+    if robot.is_some_and(|r| r.eq_ignore_ascii_case(said)) {
+        return None;
+    }
+    Some(no_such_robot(request, said))
+}
+
+/// The first word of `utterance` when a comma or colon follows it, as after a name.
+fn leading_name(utterance: &str) -> Option<String> {
+    let trimmed = utterance.trim_start();
+    let end = trimmed.find([',', ':'])?;
+    let first = &trimmed[..end];
+    (!first.is_empty() && !first.contains(char::is_whitespace)).then(|| first.to_lowercase())
+}
+
+fn no_such_robot(request: &GroundRequest, name: &str) -> Grounding {
+    Grounding::NotUnderstood {
+        unknown_words: vec![],
+        text: match request.robot.as_ref() {
+            Some(r) => format!(
+                "I don't know a robot called {name}; I am {}. Nothing was sent.",
+                r.name
+            ),
+            None => format!("I don't know a robot called {name}. Nothing was sent."),
+        },
+    }
+}
+
 fn shape_of(t: &ParseTree) -> String {
     let mut out = String::new();
     fn walk(t: &ParseTree, out: &mut String) {
@@ -691,6 +740,35 @@ mod tests {
                     g.reader().name()
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_command_addressed_to_another_name_moves_nothing() {
+        let cone = obj("cone", Category::Object, None, 6.0, 1.5);
+        let alpha = obj("waypoint", Category::Waypoint, Some("alpha"), 9.0, 0.0);
+        let w = world(vec![cone.clone(), alpha]);
+        for g in grounders() {
+            for text in [
+                "ur5, drive to the cone",
+                "alpha, go to the cone",
+                "Frobnicate: report",
+            ] {
+                match g.ground(&request(text), &w).grounding {
+                    Grounding::NotUnderstood { text: said, .. } => {
+                        assert!(said.contains("I am husky"), "{text}: {said}")
+                    }
+                    other => panic!("{text} ({}): {other:?}", g.reader().name()),
+                }
+            }
+            let mut to_roman = request("roman, drive to the cone");
+            to_roman.robot.as_mut().expect("a robot").name = "roman".into();
+            assert_eq!(goal_of(&g.ground(&to_roman, &w).grounding), cone.id);
+            // Words said first with a comma that are no name are read as ever.
+            assert_eq!(
+                goal_of(&g.ground(&request("okay, drive to the cone"), &w).grounding),
+                cone.id
+            );
         }
     }
 

@@ -18,8 +18,9 @@ pub use words::Words;
 
 /// Utterances longer than this are refused rather than parsed (CKY is cubic in length).
 pub const MAX_WORDS: usize = 40;
-/// Utterances longer than this many bytes are refused before any other work.
-pub const MAX_BYTES: usize = 600;
+/// Utterances longer than this many bytes are refused before any other work: the fleet's
+/// one bound on an utterance, which the hub and the console enforce where it enters.
+pub const MAX_BYTES: usize = schemas::operator::MAX_UTTERANCE_BYTES;
 
 /// The result of parsing one utterance.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +67,15 @@ impl Parser {
     /// Parses `text`; `names` are proper nouns known in this world (waypoint labels, robots).
     pub fn parse(&self, text: &str, names: &[&str]) -> Parsed {
         if text.len() > MAX_BYTES {
+            return Parsed {
+                words: Words::default(),
+                trees: Vec::new(),
+                too_long: true,
+            };
+        }
+        // Twice the words the parser takes, fillers and all, is too long before any
+        // spelling correction is tried on them.
+        if crate::tokens::tokenize(text).len() > 2 * MAX_WORDS {
             return Parsed {
                 words: Words::default(),
                 trees: Vec::new(),
@@ -198,5 +208,12 @@ mod tests {
         assert_eq!(noise.words.unknown, ["xq", "zzkv", "plorb"]);
         let long = "the ".repeat(3000);
         assert!(p.parse(&long, &[]).too_long);
+        // Within the byte bound but more than twice the words: refused before any word is
+        // looked at (no spelling correction, nothing named back).
+        let many = "drvie ".repeat(2 * MAX_WORDS + 1);
+        assert!(many.len() <= MAX_BYTES);
+        let parsed = p.parse(&many, &[]);
+        assert!(parsed.too_long);
+        assert_eq!(parsed.words, Words::default());
     }
 }

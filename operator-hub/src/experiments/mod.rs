@@ -150,6 +150,7 @@ async fn run_one(
         web: None,
         no_web: true,
         users: None,
+        allow_origin: Vec::new(),
     };
     let shutdown = Shutdown::new();
     let mut fleet = Fleet::start(&net, &scenario, options.speed, None, &web, shutdown).await?;

@@ -21,6 +21,10 @@ use zenoh::Session;
 
 use super::Console;
 
+/// The largest request a browser may send: an utterance of the most bytes the hub takes,
+/// escaped as JSON, with room for the rest of the object.
+pub const MAX_REQUEST_BYTES: usize = 8 * schemas::operator::MAX_UTTERANCE_BYTES;
+
 /// How long the hub may take to answer an utterance (grounding, then delivery's three tries).
 const ANSWER_TIMEOUT: Duration = Duration::from_secs(20);
 
@@ -113,6 +117,9 @@ async fn request(
             let text = req["text"].as_str().unwrap_or_default().trim();
             if text.is_empty() {
                 return Err("say something first".into());
+            }
+            if text.len() > schemas::operator::MAX_UTTERANCE_BYTES {
+                return Err(schemas::operator::UtteranceError::TooLong(text.len()).to_string());
             }
             vec![(robot, text.to_string())]
         }

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use axum::Router;
 use axum::extract::{State, WebSocketUpgrade};
-use axum::http::header;
+use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use clap::Args;
@@ -45,6 +45,11 @@ pub struct WebArgs {
     /// it anyone may sign in by name, as on a closed demo network.
     #[arg(long, value_name = "FILE")]
     pub users: Option<PathBuf>,
+    /// Another web origin whose pages may open the console's WebSocket, e.g.
+    /// `https://ops.example.org` (repeatable). Without it only the console's own page may:
+    /// a page on any other site the operator visits cannot sign in or command robots.
+    #[arg(long, value_name = "ORIGIN")]
+    pub allow_origin: Vec<String>,
 }
 
 /// Everything a browser connection needs.
@@ -57,6 +62,10 @@ pub struct Console {
     operator_sessions: Option<OperatorSessions>,
     shared: Session,
     shutdown: Shutdown,
+    /// Origins besides the console's own whose pages may open its WebSocket.
+    allowed_origins: Vec<String>,
+    /// Failed sign-ins, to slow a guesser down.
+    attempts: users::Attempts,
 }
 
 /// How to open a session that logs in as an operator.
@@ -80,20 +89,39 @@ impl Console {
             operator_sessions,
             shared: session,
             shutdown,
+            allowed_origins: Vec::new(),
+            attempts: users::Attempts::default(),
         }
+    }
+
+    /// Lets pages of `origins` (`scheme://host[:port]`) open the WebSocket too.
+    pub fn allow_origins(mut self, origins: &[String]) -> Self {
+        self.allowed_origins = origins
+            .iter()
+            .map(|o| o.trim_end_matches('/').to_ascii_lowercase())
+            .collect();
+        self
     }
 
     /// Checks a sign-in; the session to speak as this operator.
     async fn sign_in(&self, name: &str, password: &str) -> Result<Session, String> {
-        if !schemas::keys::valid_name(name) {
-            return Err(format!(
-                "{name:?} cannot be an operator name (letters, digits, '-' and '_')"
-            ));
+        if let Err(e) = schemas::keys::check_name(name) {
+            let shown: String = name.chars().take(schemas::keys::MAX_NAME_BYTES).collect();
+            return Err(format!("{shown:?} cannot be an operator name: {e}"));
         }
-        if let Some(users) = &self.users
-            && !users.check(name, password)
-        {
-            return Err("unknown operator or wrong password".into());
+        if let Some(users) = &self.users {
+            let now = std::time::Instant::now();
+            if let Err(wait) = self.attempts.check(name, now) {
+                return Err(format!(
+                    "too many failed sign-ins as {name}; try again in {} s",
+                    wait.as_secs().max(1)
+                ));
+            }
+            if !users.check(name, password) {
+                self.attempts.failed(name, now);
+                tracing::warn!(operator = %name, "console sign-in failed");
+                return Err("unknown operator or wrong password".into());
+            }
         }
         let Some(how) = &self.operator_sessions else {
             return Ok(self.shared.clone());
@@ -176,10 +204,122 @@ const INDEX: &str = include_str!("../../web/index.html");
 const SCRIPT: &str = include_str!("../../web/console.js");
 const STYLE: &str = include_str!("../../web/console.css");
 
+/// Served with every page: scripts, styles and connections from the console itself only, and
+/// never inside another site's frame (no clickjacking of the Stop button).
+const SECURITY_HEADERS: [(header::HeaderName, &str); 4] = [
+    (
+        header::CONTENT_SECURITY_POLICY,
+        "default-src 'self'; connect-src 'self'; img-src 'self' data:; frame-ancestors 'none'; base-uri 'none'; form-action 'none'",
+    ),
+    (header::X_FRAME_OPTIONS, "DENY"),
+    (header::X_CONTENT_TYPE_OPTIONS, "nosniff"),
+    (header::REFERRER_POLICY, "no-referrer"),
+];
+
 async fn asset(content_type: &'static str, body: &'static str) -> Response {
-    ([(header::CONTENT_TYPE, content_type)], body).into_response()
+    (
+        SECURITY_HEADERS,
+        [(header::CONTENT_TYPE, content_type)],
+        body,
+    )
+        .into_response()
 }
 
-async fn websocket(ws: WebSocketUpgrade, State(console): State<Arc<Console>>) -> Response {
-    ws.on_upgrade(move |socket| client::run(socket, console))
+/// Whether a WebSocket request's `Origin` may open the console: none (not a browser), the
+/// console's own (`Host`), or one allowed by `--allow-origin`. Browsers always send
+/// `Origin` on a WebSocket, so a page of another site is refused.
+pub fn origin_allowed(headers: &HeaderMap, allowed: &[String]) -> bool {
+    let Some(origin) = headers.get(header::ORIGIN) else {
+        return true;
+    };
+    let Ok(origin) = origin.to_str() else {
+        return false;
+    };
+    let origin = origin.trim_end_matches('/').to_ascii_lowercase();
+    if allowed.contains(&origin) {
+        return true;
+    }
+    let host = headers
+        .get(header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .map(str::to_ascii_lowercase);
+    let origin_host = origin
+        .strip_prefix("http://")
+        .or_else(|| origin.strip_prefix("https://"));
+    matches!((origin_host, host), (Some(o), Some(h)) if o == h)
+}
+
+async fn websocket(
+    ws: WebSocketUpgrade,
+    headers: HeaderMap,
+    State(console): State<Arc<Console>>,
+) -> Response {
+    if !origin_allowed(&headers, &console.allowed_origins) {
+        let origin = headers
+            .get(header::ORIGIN)
+            .and_then(|o| o.to_str().ok())
+            .unwrap_or("?")
+            .chars()
+            .take(200)
+            .collect::<String>();
+        tracing::warn!(%origin, "console WebSocket from another site's page refused");
+        return (
+            StatusCode::FORBIDDEN,
+            format!("pages of {origin:?} may not open this console (see --allow-origin)"),
+        )
+            .into_response();
+    }
+    // A request is a sign-in or an utterance: a frame far larger than any is refused by the
+    // WebSocket layer before it is read whole.
+    ws.max_message_size(client::MAX_REQUEST_BYTES)
+        .max_frame_size(client::MAX_REQUEST_BYTES)
+        .on_upgrade(move |socket| client::run(socket, console))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::http::HeaderValue;
+
+    fn headers(origin: Option<&str>, host: &str) -> HeaderMap {
+        let mut h = HeaderMap::new();
+        h.insert(header::HOST, HeaderValue::from_str(host).expect("a header"));
+        if let Some(o) = origin {
+            h.insert(header::ORIGIN, HeaderValue::from_str(o).expect("a header"));
+        }
+        h
+    }
+
+    #[test]
+    fn only_the_console_s_own_page_or_an_allowed_origin_opens_the_websocket() {
+        let none: Vec<String> = vec![];
+        assert!(origin_allowed(
+            &headers(Some("http://127.0.0.1:8080"), "127.0.0.1:8080"),
+            &none
+        ));
+        assert!(
+            origin_allowed(&headers(None, "127.0.0.1:8080"), &none),
+            "not a browser"
+        );
+        for other in [
+            "http://evil.example",
+            "http://127.0.0.1:8081",
+            "null",
+            "http://127.0.0.1:8080.evil.example",
+        ] {
+            assert!(
+                !origin_allowed(&headers(Some(other), "127.0.0.1:8080"), &none),
+                "{other}"
+            );
+        }
+        let allowed = vec!["https://ops.example.org".to_string()];
+        assert!(origin_allowed(
+            &headers(Some("https://ops.example.org"), "10.0.0.5:8080"),
+            &allowed
+        ));
+        assert!(!origin_allowed(
+            &headers(Some("https://evil.example"), "10.0.0.5:8080"),
+            &allowed
+        ));
+    }
 }

@@ -68,6 +68,52 @@ fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
     diff == 0
 }
 
+/// Failed sign-ins a name may have within [`FAILURE_WINDOW`] before more are refused
+/// unchecked: a guesser gets a handful of tries a minute, not thousands a second.
+pub const MAX_FAILURES: usize = 5;
+pub const FAILURE_WINDOW: std::time::Duration = std::time::Duration::from_secs(60);
+/// Names whose failures are remembered; beyond it the oldest are forgotten (names from the
+/// wire are bounded, their number is not).
+const NAMES_REMEMBERED: usize = 4096;
+
+/// Recent failed sign-ins, by the name tried.
+#[derive(Debug, Default)]
+pub struct Attempts {
+    failures: std::sync::Mutex<HashMap<String, Vec<std::time::Instant>>>,
+}
+
+impl Attempts {
+    /// `Err(wait)` while `name` has had [`MAX_FAILURES`] failures within the window.
+    pub fn check(&self, name: &str, now: std::time::Instant) -> Result<(), std::time::Duration> {
+        let mut failures = self.failures.lock().unwrap_or_else(|p| p.into_inner());
+        let Some(times) = failures.get_mut(name) else {
+            return Ok(());
+        };
+        times.retain(|t| now.duration_since(*t) < FAILURE_WINDOW);
+        match times.first() {
+            Some(oldest) if times.len() >= MAX_FAILURES => {
+                Err(FAILURE_WINDOW.saturating_sub(now.duration_since(*oldest)))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    pub fn failed(&self, name: &str, now: std::time::Instant) {
+        let mut failures = self.failures.lock().unwrap_or_else(|p| p.into_inner());
+        if failures.len() >= NAMES_REMEMBERED && !failures.contains_key(name) {
+            failures.retain(|_, times| {
+                times
+                    .last()
+                    .is_some_and(|t| now.duration_since(*t) < FAILURE_WINDOW)
+            });
+            if failures.len() >= NAMES_REMEMBERED {
+                failures.clear();
+            }
+        }
+        failures.entry(name.to_string()).or_default().push(now);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -93,5 +139,23 @@ mod tests {
             }
         );
         assert_eq!(e.to_string(), "users.txt line 2: expected user:password");
+    }
+
+    #[test]
+    fn a_name_gets_a_handful_of_wrong_passwords_a_minute() {
+        let attempts = Attempts::default();
+        let t0 = std::time::Instant::now();
+        for i in 0..MAX_FAILURES {
+            assert_eq!(attempts.check("alice", t0), Ok(()), "attempt {i}");
+            attempts.failed("alice", t0);
+        }
+        assert!(attempts.check("alice", t0).is_err());
+        assert_eq!(
+            attempts.check("bob", t0),
+            Ok(()),
+            "another name is not held up"
+        );
+        let later = t0 + FAILURE_WINDOW + std::time::Duration::from_millis(1);
+        assert_eq!(attempts.check("alice", later), Ok(()));
     }
 }
