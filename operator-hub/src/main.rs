@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
 use operator_hub::console::{self, SayOptions};
 use operator_hub::demo::DemoOptions;
@@ -204,8 +204,28 @@ impl OperatorArgs {
     }
 }
 
+/// The fleet `replay` publishes onto unless `--fleet` (or `FLEET`) names one: never the live
+/// fleet by accident, where recorded poses would fight the robots' own.
+const REPLAY_FLEET: &str = "replay";
+
 fn main() {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let mut cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    let fleet_named =
+        matches.value_source("fleet") != Some(clap::parser::ValueSource::DefaultValue);
+    if let Command::Replay { file, .. } = &cli.command {
+        if !fleet_named {
+            cli.net.fleet = REPLAY_FLEET.to_string();
+        }
+        eprintln!(
+            "operator-hub: replaying {} onto fleet {:?}",
+            file.display(),
+            cli.net.fleet
+        );
+    }
     let quiet = matches!(
         cli.command,
         Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. } | Command::World { .. }
@@ -309,8 +329,9 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             operator,
             text,
         } => {
-            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
+            // Checked before anything goes on the wire.
             let options = operator.options(robot, json)?;
+            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
             let outcome = console::say(
                 &session,
                 &keys,

@@ -32,6 +32,39 @@ fn a_bad_scenario_is_refused_with_line_and_field() {
 }
 
 #[test]
+fn replay_goes_onto_a_fleet_of_its_own_unless_told_and_names_are_bounded() {
+    let replay = |extra: &[&str]| {
+        let out = hub()
+            .env_remove("FLEET")
+            .args(extra)
+            .args([
+                "--connect",
+                "tcp/127.0.0.1:9",
+                "replay",
+                "/nonexistent.mcap",
+            ])
+            .output()
+            .expect("runs");
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let err = replay(&[]);
+    assert!(err.contains("onto fleet \"replay\""), "{err}");
+    let err = replay(&["--fleet", "default"]);
+    assert!(err.contains("onto fleet \"default\""), "{err}");
+    // A 70 kB operator name is refused with a bounded message, not a crash.
+    let out = hub()
+        .args(["--connect", "tcp/127.0.0.1:9", "say", "--operator"])
+        .arg("o".repeat(70_000))
+        .arg("report")
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("at most 64 bytes") && err.len() < 400, "{err}");
+}
+
+#[test]
 fn a_bad_users_file_is_refused_with_its_line() {
     let dir = std::env::temp_dir().join(format!("hub-cli-users-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");

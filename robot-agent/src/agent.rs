@@ -88,6 +88,40 @@ pub enum AgentError {
     BadName(String),
     #[error(transparent)]
     Conditions(#[from] ConditionError),
+    #[error(
+        "a robot named {0:?} is already on this fleet: two agents with one name would both run its commands; give this one another --name, or stop the other"
+    )]
+    Duplicate(String),
+}
+
+/// How long a starting agent waits for a robot of its name to leave the fleet (a predecessor
+/// killed a moment ago whose token the router is still undeclaring) before refusing.
+const DUPLICATE_WAIT: Duration = Duration::from_secs(5);
+
+/// Whether a robot named `name` is alive on the fleet now, and stays so for
+/// [`DUPLICATE_WAIT`].
+async fn name_taken(session: &Session, keys: &Keys, name: &str) -> Result<bool, WireError> {
+    let key = keys.alive("robot", name);
+    let deadline = tokio::time::Instant::now() + DUPLICATE_WAIT;
+    loop {
+        let replies = session
+            .liveliness()
+            .get(&key)
+            .timeout(Duration::from_secs(2))
+            .await
+            .map_err(wire::zenoh_err(&key))?;
+        let mut alive = false;
+        while let Ok(reply) = replies.recv_async().await {
+            alive |= reply.result().is_ok();
+        }
+        if !alive {
+            return Ok(false);
+        }
+        if tokio::time::Instant::now() >= deadline {
+            return Ok(true);
+        }
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    }
 }
 
 /// Remembers executed command ids so a retried command runs once.
@@ -189,6 +223,10 @@ pub async fn run(
     }
     let keys = config.keys.clone();
     let name = config.name.clone();
+    if name_taken(&session, &keys, &name).await? {
+        tracing::error!(robot = %name, "another agent has this robot's name; not starting");
+        return Err(AgentError::Duplicate(name));
+    }
     let capabilities = config.platform.capabilities().to_vec();
     let limits = config.platform.limits();
     let counters = Arc::new(Counters::default());

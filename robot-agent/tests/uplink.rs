@@ -101,3 +101,62 @@ async fn the_robot_s_own_servers_answer_while_the_world_model_does_not() {
         .unwrap()
         .unwrap();
 }
+
+/// A second agent with a robot's name would run its commands too: it refuses to start,
+/// saying why, and the first carries on.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_second_agent_with_the_same_name_refuses_to_start() {
+    let router = tokio::time::timeout(T, router()).await.unwrap();
+    let endpoints = fleet_net::listening_endpoints(&router).await;
+    let keys = Keys::new(format!("twin-{}", std::process::id()));
+    let open = || async {
+        tokio::time::timeout(
+            T,
+            zenoh::open(fleet_net::local_client_config(&endpoints).unwrap()),
+        )
+        .await
+        .unwrap()
+        .unwrap()
+    };
+    let (first, second) = (open().await, open().await);
+    let shutdown = Shutdown::new();
+    let config = AgentConfig::new("husky", Platform::Husky, keys.clone()).unwrap();
+    let agent = tokio::spawn(robot_agent::run(
+        first.clone(),
+        config.clone(),
+        shutdown.clone(),
+    ));
+    // The first is on the fleet once its token is.
+    let alive = keys.alive("robot", "husky");
+    let deadline = Instant::now() + T;
+    loop {
+        let replies = router.liveliness().get(&alive).await.unwrap();
+        if replies.recv_async().await.is_ok_and(|r| r.result().is_ok()) {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the first agent never joined");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let twin = tokio::time::timeout(
+        Duration::from_secs(15),
+        robot_agent::run(second.clone(), config, Shutdown::new()),
+    )
+    .await
+    .expect("the second agent gives up within seconds");
+    match twin {
+        Err(e @ robot_agent::AgentError::Duplicate(_)) => {
+            assert!(e.to_string().contains("already on this fleet"), "{e}")
+        }
+        other => panic!("the second agent: {other:?}"),
+    }
+    assert!(!agent.is_finished(), "the first agent carries on");
+    shutdown.trigger();
+    tokio::time::timeout(T, agent)
+        .await
+        .expect("the agent stops")
+        .unwrap()
+        .unwrap();
+    for s in [first, second, router] {
+        tokio::time::timeout(T, s.close()).await.unwrap().unwrap();
+    }
+}
