@@ -1,7 +1,8 @@
 //! The hand-written test sets: `data/handwritten.toml` (instructions as operators type them)
 //! and `data/operators.toml` (commands written as operators write them, by category, before
-//! the grammar that reads them), each case with the grounding it should get, checked through
-//! the `ground` command's output.
+//! the grammar that reads them), and `data/constructs.toml` (a case or two per construct, all
+//! required right), each case with the grounding it should get, checked through the `ground`
+//! command's output.
 
 use std::path::Path;
 
@@ -16,6 +17,8 @@ use crate::parse::Parser;
 pub const DEFAULT_SET: &str = include_str!("../data/handwritten.toml");
 /// The operators' test set, by category (issue 20).
 pub const OPERATORS_SET: &str = include_str!("../data/operators.toml");
+/// A case or two per construct grounding must understand; every one must be right.
+pub const CONSTRUCTS_SET: &str = include_str!("../data/constructs.toml");
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -442,5 +445,39 @@ mod tests {
             .map(|c| format!("{:?}: expected {:?}, got {:?}", c.said, c.expected, c.got))
             .collect();
         assert!(weak.is_empty(), "{weak:?}; wrong:\n{}", wrong.join("\n"));
+    }
+
+    /// Each construct of issue 20's list by name, under the model the fleet uses live: one
+    /// that stops working fails this test with its name.
+    #[test]
+    fn every_construct_is_understood_under_the_live_model() {
+        let cases = parse(CONSTRUCTS_SET).expect("the shipped set parses");
+        assert!(cases.len() >= 35, "{} cases", cases.len());
+        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let checked = check(
+            &Parser::shipped().expect("grammar"),
+            &Reader::shipped(ModelKind::Adcg).expect("model"),
+            &cases,
+            &scenarios,
+        )
+        .expect("checks");
+        let wrong: Vec<String> = checked
+            .iter()
+            .filter(|c| !c.ok())
+            .map(|c| {
+                format!(
+                    "{}: {:?}: expected {:?}, got {:?}",
+                    c.category.as_deref().unwrap_or("?"),
+                    c.said,
+                    c.expected,
+                    c.got
+                )
+            })
+            .collect();
+        assert!(
+            wrong.is_empty(),
+            "constructs not understood:\n{}",
+            wrong.join("\n")
+        );
     }
 }

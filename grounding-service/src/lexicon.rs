@@ -60,6 +60,9 @@ struct File {
     /// Words written short, as in a chat, by the word they stand for: `u = "you"`.
     #[serde(default)]
     shorthand: BTreeMap<String, String>,
+    /// Words with which a speaker corrects themselves mid-sentence ("no wait", "I mean").
+    #[serde(default)]
+    repair: Vec<String>,
     #[serde(flatten)]
     tags: BTreeMap<String, BTreeMap<String, Vec<String>>>,
 }
@@ -71,6 +74,16 @@ fn grammar_tag(tag: &str) -> &str {
         "VBG" => "VB",
         other => other,
     }
+}
+
+/// A sentence the speaker corrected mid-way: what came before the marker, what after.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Repair<'t> {
+    pub before: &'t str,
+    pub after: &'t str,
+    /// The marker has no other reading ("sorry", "I mean", "actually"), unlike "no" or
+    /// "wait": the correction is read first, not only when the sentence does not read.
+    pub only_a_marker: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -85,6 +98,8 @@ pub struct Lexicon {
     ignore: Vec<String>,
     /// Chat shorthand, read as the word it stands for.
     shorthand: BTreeMap<String, String>,
+    /// Self-repair markers, as words, longest first.
+    repair: Vec<Vec<String>>,
     /// Both ways round.
     antonyms: BTreeMap<String, String>,
     /// Each property the world model keeps (`full`), by its opposite (`empty`).
@@ -109,6 +124,7 @@ impl Lexicon {
             generated_only: HashSet::new(),
             ignore: Vec::new(),
             shorthand: BTreeMap::new(),
+            repair: Vec::new(),
             antonyms: BTreeMap::new(),
             canonical: BTreeMap::new(),
             longest: 1,
@@ -152,6 +168,17 @@ impl Lexicon {
             self.shorthand
                 .insert(short.to_lowercase(), word.to_lowercase());
         }
+        for marker in parsed.repair {
+            let words = crate::tokens::tokenize(&marker);
+            if words.is_empty() {
+                return Err(LexiconError {
+                    file: file.into(),
+                    message: format!("repair: {marker:?} has no words"),
+                });
+            }
+            self.repair.push(words);
+        }
+        self.repair.sort_by_key(|w| std::cmp::Reverse(w.len()));
         for (a, b) in parsed.antonyms {
             self.antonyms.insert(b.clone(), a.clone());
             self.canonical.insert(b.clone(), a.clone());
@@ -238,6 +265,55 @@ impl Lexicon {
         }
         lex.reindex();
         lex
+    }
+
+    /// Where the speaker corrects themselves: "go to the cone, no wait, the barrel" →
+    /// `("go to the cone", "the barrel")`. Only a marker after a pause mark (`,` `;` `-` `...`)
+    /// counts, so "wait there" or "no matter" inside a sentence are read as ever; the last
+    /// one wins.
+    pub fn split_repair<'t>(&self, text: &'t str) -> Option<Repair<'t>> {
+        let mut best: Option<(usize, usize, bool)> = None;
+        for (at, c) in text.char_indices() {
+            if !matches!(c, ',' | ';' | '-' | '.' | '\u{2014}' | '\u{2013}') || at == 0 {
+                continue;
+            }
+            let after = &text[at + c.len_utf8()..];
+            let rest = after.trim_start_matches(|c: char| c.is_whitespace() || ".,-".contains(c));
+            let words = crate::tokens::tokenize(rest);
+            let Some(marker) = self.repair.iter().find(|m| words.starts_with(m)) else {
+                continue;
+            };
+            // Past the marker's words, in `rest`: skip as many words as the marker has.
+            let mut end = text.len() - rest.len();
+            for _ in 0..marker.len() {
+                let tail = &text[end..];
+                let skip = tail
+                    .find(|c: char| c.is_whitespace() || ",;.".contains(c))
+                    .unwrap_or(tail.len());
+                end += skip;
+                let tail = &text[end..];
+                end += tail.len()
+                    - tail
+                        .trim_start_matches(|c: char| c.is_whitespace() || ",;.-".contains(c))
+                        .len();
+            }
+            if end < text.len() && best.is_none_or(|(b, _, _)| at > b) {
+                // "sorry", "I mean": a word the lexicon does not read otherwise; "no wait" is
+                // all words with readings of their own.
+                let only_a_marker = marker.iter().any(|w| {
+                    self.is_ignored(w) || self.lookup(std::slice::from_ref(w)).next().is_none()
+                });
+                best = Some((at, end, only_a_marker));
+            }
+        }
+        let (at, end, only_a_marker) = best?;
+        let pause = |c: char| c.is_whitespace() || ",;.-\u{2014}\u{2013}".contains(c);
+        let (before, after) = (text[..at].trim_end_matches(pause), text[end..].trim());
+        (!before.is_empty() && !after.is_empty()).then_some(Repair {
+            before,
+            after,
+            only_a_marker,
+        })
     }
 
     /// The word a chat shorthand stands for ("u" → "you").
@@ -469,5 +545,31 @@ mod tests {
     #[test]
     fn empty_phrases_are_refused() {
         assert!(Lexicon::parse("x", "[NN]\nbarrel = [\"\"]\n").is_err());
+    }
+
+    #[test]
+    fn a_correction_after_a_pause_is_split_where_it_is() {
+        let lex = Lexicon::shipped();
+        fn split<'t>(lex: &Lexicon, t: &'t str) -> Option<(&'t str, &'t str, bool)> {
+            lex.split_repair(t)
+                .map(|r| (r.before, r.after, r.only_a_marker))
+        }
+        assert_eq!(
+            split(&lex, "go to the cone, no wait, the barrel"),
+            Some(("go to the cone", "the barrel", false))
+        );
+        assert_eq!(
+            split(&lex, "go behind the cone... I mean the drum"),
+            Some(("go behind the cone", "the drum", true))
+        );
+        assert_eq!(
+            split(&lex, "go to the cone - sorry, push it"),
+            Some(("go to the cone", "push it", true))
+        );
+        // No pause before it, nothing after it, or nothing before it: no correction.
+        assert_eq!(split(&lex, "go to the cone no wait the barrel"), None);
+        assert_eq!(split(&lex, "go to the cone, sorry"), None);
+        assert_eq!(split(&lex, "sorry, go to the cone"), None);
+        assert_eq!(split(&lex, "move 2.5 meters"), None);
     }
 }

@@ -136,6 +136,8 @@ enum Command {
 enum Set {
     Handwritten,
     Operators,
+    /// data/constructs.toml: a case or two per construct, every one required right.
+    Constructs,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -355,6 +357,10 @@ async fn run_cli() -> anyhow::Result<()> {
                     "data/operators.toml".into(),
                     grounding_service::handwritten::OPERATORS_SET.to_string(),
                 ),
+                (None, Set::Constructs) => (
+                    "data/constructs.toml".into(),
+                    grounding_service::handwritten::CONSTRUCTS_SET.to_string(),
+                ),
             };
             let cases = grounding_service::handwritten::parse(&text)?;
             let reader = model.reader()?;
@@ -390,6 +396,7 @@ async fn run_cli() -> anyhow::Result<()> {
                     match set {
                         Set::Handwritten => "handwritten",
                         Set::Operators => "operators",
+                        Set::Constructs => "constructs",
                     },
                     reader.name(),
                     path.display()

@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 
 use crate::generation::book::PhraseBook;
 use crate::generation::proactive::{Deps, LookupTable, TableStats};
-use crate::lexicon::Lexicon;
+use crate::lexicon::{Lexicon, Repair};
 use crate::model::loglinear::ModelError;
 use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
@@ -434,7 +434,65 @@ impl ParseGrounder {
 
     /// The grounding of `request` in `world`, and the things it referred to (for "it" in the
     /// operator's next utterance).
+    /// An utterance's grounding; one the speaker corrected mid-sentence ("go to the cone, no
+    /// wait, the barrel") that does not read as it stands is read as corrected.
     fn ground_in(
+        &self,
+        request: &GroundRequest,
+        world: &GroundingWorld,
+        mut table: Option<&mut LookupTable>,
+    ) -> (Outcome, Vec<usize>) {
+        let not_understood =
+            |o: &(Outcome, Vec<usize>)| matches!(o.0, Err(Grounding::NotUnderstood { .. }));
+        let repair = self.parser.lexicon.split_repair(&request.utterance);
+        let corrected = |ground: &mut dyn FnMut(&GroundRequest) -> (Outcome, Vec<usize>)| {
+            let utterance = self.self_repaired(repair?, &world.names())?;
+            let outcome = ground(&GroundRequest {
+                utterance,
+                ..request.clone()
+            });
+            (!not_understood(&outcome)).then_some(outcome)
+        };
+        if repair.is_some_and(|r| r.only_a_marker)
+            && let Some(outcome) =
+                corrected(&mut |r| self.ground_in(r, world, table.as_deref_mut()))
+        {
+            return outcome;
+        }
+        let first = self.ground_reading(request, world, table.as_deref_mut());
+        if !not_understood(&first) || repair.is_some_and(|r| r.only_a_marker) {
+            return first;
+        }
+        corrected(&mut |r| self.ground_in(r, world, table.as_deref_mut())).unwrap_or(first)
+    }
+
+    /// The utterance as the speaker corrected it: after the repair marker a whole command
+    /// replaces what came before ("go to the cone, sorry, push the barrel"); a reference
+    /// replaces the last thing named before it ("go behind the cone, I mean the barrel" →
+    /// "go behind the barrel"). `None` when there is no repair, or what came before holds a
+    /// word not understood (nothing of it is set aside).
+    fn self_repaired(&self, repair: Repair<'_>, names: &[&str]) -> Option<String> {
+        let Repair { before, after, .. } = repair;
+        let after_parsed = self.parser.parse(after, names);
+        let Some(after_tree) = after_parsed.trees.first().map(ParseTree::simplified) else {
+            // Nothing reads: grounding the words as said names what was not understood.
+            return Some(after.to_string());
+        };
+        if !is_reference(&after_tree.label) {
+            return Some(after.to_string());
+        }
+        let before_parsed = self.parser.parse(before, names);
+        if !before_parsed.words.unknown.is_empty() || !before_parsed.words.asked.is_empty() {
+            return None;
+        }
+        let tree = before_parsed.trees.first()?.simplified();
+        let (start, end) = last_noun_phrase(&tree)?;
+        let mut words = before_parsed.words.words;
+        words.splice(start..end, crate::tokens::tokenize(after));
+        Some(words.join(" "))
+    }
+
+    fn ground_reading(
         &self,
         request: &GroundRequest,
         world: &GroundingWorld,
@@ -452,7 +510,7 @@ impl ParseGrounder {
         if let Some(name) = leading_name(&request.utterance)
             && unknown.contains(&name)
         {
-            return (Err(no_such_robot(request, &name)), vec![]);
+            return (Err(no_such_robot(request, &name, true)), vec![]);
         }
         if !unknown.is_empty()
             && let Some(outcome) = self.naming(request, world, &unknown, table.as_deref_mut())
@@ -592,7 +650,33 @@ fn addressed_elsewhere(request: &GroundRequest, tree: &ParseTree) -> Option<Grou
     if robot.is_some_and(|r| r.eq_ignore_ascii_case(said)) {
         return None;
     }
-    Some(no_such_robot(request, said))
+    Some(no_such_robot(request, said, false))
+}
+
+/// Whether a tree's label is that of a reference alone ("the barrel", "the left one").
+fn is_reference(label: &str) -> bool {
+    matches!(
+        label,
+        "NP" | "ANSWER" | "NN" | "NNS" | "NNP" | "JJ" | "JJS" | "JJR" | "OD" | "PRP"
+    )
+}
+
+/// The span of the last noun phrase of `tree`, the innermost of those that end last ("the
+/// barrel" of "the cone near the barrel").
+fn last_noun_phrase(tree: &ParseTree) -> Option<(usize, usize)> {
+    let mut best: Option<(usize, usize)> = None;
+    let mut stack = vec![tree];
+    while let Some(t) = stack.pop() {
+        if t.label == "NP" {
+            let (start, end) = t.span;
+            let better = best.is_none_or(|(bs, be)| end > be || (end == be && start > bs));
+            if better {
+                best = Some((start, end));
+            }
+        }
+        stack.extend(t.children.iter());
+    }
+    best
 }
 
 /// The first word of `utterance` when a comma or colon follows it, as after a name.
@@ -603,9 +687,15 @@ fn leading_name(utterance: &str) -> Option<String> {
     (!first.is_empty() && !first.contains(char::is_whitespace)).then(|| first.to_lowercase())
 }
 
-fn no_such_robot(request: &GroundRequest, name: &str) -> Grounding {
+/// "I don't know a robot called ur5": `name` is named back as a word not understood when it
+/// is one (rather than a waypoint's name said first).
+fn no_such_robot(request: &GroundRequest, name: &str, unknown: bool) -> Grounding {
     Grounding::NotUnderstood {
-        unknown_words: vec![],
+        unknown_words: if unknown {
+            vec![name.to_string()]
+        } else {
+            vec![]
+        },
         text: match request.robot.as_ref() {
             Some(r) => format!(
                 "I don't know a robot called {name}; I am {}. Nothing was sent.",
