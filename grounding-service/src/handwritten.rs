@@ -415,6 +415,18 @@ mod tests {
         }
     }
 
+    /// `cases` checked in the shipped scenes with the model the fleet uses live.
+    fn check_live(cases: &[Case]) -> Vec<Checked> {
+        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        check(
+            &Parser::shipped().expect("grammar"),
+            &Reader::shipped(ModelKind::Adcg).expect("model"),
+            cases,
+            &scenarios,
+        )
+        .expect("checks")
+    }
+
     /// The bound docs/language.md states: with the model the fleet uses, every category of
     /// the operators' set is at least 90 % right, and the set has 400 cases over 8 scenes.
     #[test]
@@ -424,14 +436,7 @@ mod tests {
         let scenes: std::collections::HashSet<&str> =
             cases.iter().map(|c| c.scenario.as_str()).collect();
         assert!(scenes.len() >= 8, "{} scenes", scenes.len());
-        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
-        let checked = check(
-            &Parser::shipped().expect("grammar"),
-            &Reader::shipped(ModelKind::Adcg).expect("model"),
-            &cases,
-            &scenarios,
-        )
-        .expect("checks");
+        let checked = check_live(&cases);
         let categories = by_category(&checked);
         assert!(categories.len() >= 12, "{categories:?}");
         let weak: Vec<String> = categories
@@ -453,14 +458,7 @@ mod tests {
     fn every_construct_is_understood_under_the_live_model() {
         let cases = parse(CONSTRUCTS_SET).expect("the shipped set parses");
         assert!(cases.len() >= 35, "{} cases", cases.len());
-        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
-        let checked = check(
-            &Parser::shipped().expect("grammar"),
-            &Reader::shipped(ModelKind::Adcg).expect("model"),
-            &cases,
-            &scenarios,
-        )
-        .expect("checks");
+        let checked = check_live(&cases);
         let wrong: Vec<String> = checked
             .iter()
             .filter(|c| !c.ok())

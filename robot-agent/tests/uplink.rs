@@ -85,21 +85,8 @@ async fn the_robot_s_own_servers_answer_while_the_world_model_does_not() {
         "a goal from outside the robot's agent: {outside:?}"
     );
 
-    shutdown.trigger();
-    tokio::time::timeout(T, agent)
-        .await
-        .expect("the agent stops")
-        .unwrap()
-        .unwrap();
     holder.abort();
-    tokio::time::timeout(T, session.close())
-        .await
-        .unwrap()
-        .unwrap();
-    tokio::time::timeout(T, router.close())
-        .await
-        .unwrap()
-        .unwrap();
+    stop(shutdown, agent, vec![session, router]).await;
 }
 
 /// A second agent with a robot's name would run its commands too: it refuses to start,
@@ -150,13 +137,22 @@ async fn a_second_agent_with_the_same_name_refuses_to_start() {
         other => panic!("the second agent: {other:?}"),
     }
     assert!(!agent.is_finished(), "the first agent carries on");
+    stop(shutdown, agent, vec![first, second, router]).await;
+}
+
+/// Stops the agent, which must end cleanly, then closes the sessions.
+async fn stop(
+    shutdown: Shutdown,
+    agent: tokio::task::JoinHandle<Result<(), robot_agent::AgentError>>,
+    sessions: Vec<zenoh::Session>,
+) {
     shutdown.trigger();
     tokio::time::timeout(T, agent)
         .await
         .expect("the agent stops")
         .unwrap()
         .unwrap();
-    for s in [first, second, router] {
+    for s in sessions {
         tokio::time::timeout(T, s.close()).await.unwrap().unwrap();
     }
 }
