@@ -780,9 +780,19 @@ async fn handle_utterance(
                     s.pushes.insert(command.command_id, pushed);
                 }
             }
+            let replaced = if matches!(command.body, CommandBody::Append(_)) {
+                Vec::new()
+            } else {
+                others_on(state, &robot, &u.operator, command.command_id)
+            };
             match deliver(session, config, &robot, &command).await {
                 Ok(()) => {
                     remember(state, next);
+                    let said = format!(
+                        "{} gave {robot} a new command (\"{text}\"); yours ends here.",
+                        u.operator
+                    );
+                    tell_replaced(session, &config.keys, &robot, replaced, &said).await;
                     SayReply::Dispatched {
                         command_id: command.command_id,
                         robot,
@@ -898,17 +908,54 @@ async fn stop_now(
             d.context.pending = None;
         }
     }
+    let replaced = others_on(state, robot, operator, command.command_id);
     match deliver(session, config, robot, &command).await {
-        Ok(()) => SayReply::Dispatched {
-            command_id: command.command_id,
-            robot: robot.to_string(),
-            actions: vec![Action::Stop],
-            summary: "stop".into(),
-        },
+        Ok(()) => {
+            let said = format!("{operator} stopped {robot}; your command ends here.");
+            tell_replaced(session, &config.keys, robot, replaced, &said).await;
+            SayReply::Dispatched {
+                command_id: command.command_id,
+                robot: robot.to_string(),
+                actions: vec![Action::Stop],
+                summary: "stop".into(),
+            }
+        }
         Err(text) => {
             lock(state).finish(command.command_id);
             SayReply::Refused { text }
         }
+    }
+}
+
+/// The unfinished commands on `robot` of operators other than `operator` (a new command of
+/// `operator`'s, `except`, is about to replace them), with their operators.
+fn others_on(state: &Shared, robot: &str, operator: &str, except: Uuid) -> Vec<(Uuid, String)> {
+    let s = lock(state);
+    s.robot_of
+        .iter()
+        .filter(|(id, r)| r.as_str() == robot && **id != except)
+        .filter_map(|(id, _)| Some((*id, s.commands.get(id)?.clone())))
+        .filter(|(_, op)| op != operator)
+        .collect()
+}
+
+/// Tells each operator whose command another operator's replaced who did it, at once (the
+/// robot's own final word on their command follows).
+async fn tell_replaced(
+    session: &Session,
+    keys: &Keys,
+    robot: &str,
+    replaced: Vec<(Uuid, String)>,
+    said: &str,
+) {
+    for (command_id, operator) in replaced {
+        let event = OperatorEvent {
+            command_id,
+            robot: robot.to_string(),
+            status: MissionStatus::Running,
+            text: said.to_string(),
+        };
+        relay(session, keys, &operator, &event).await;
     }
 }
 

@@ -358,3 +358,37 @@ async fn say_tells_at_once_that_the_hub_is_gone_and_never_claims_success() {
         gone.elapsed()
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_operator_whose_command_another_replaced_is_told_by_whom() {
+    let hub = hub("replaced").await;
+    let events = hub
+        .client
+        .declare_subscriber(hub.keys.operator_events("alice"))
+        .await
+        .unwrap();
+    let SayReply::Dispatched { command_id, .. } = hub.say("alice", "husky, stop").await else {
+        panic!("alice's stop was not sent");
+    };
+    // bob's own earlier commands are his business; alice's is replaced by bob's.
+    assert!(matches!(
+        hub.say("bob", "husky, halt").await,
+        SayReply::Dispatched { .. }
+    ));
+    let sample = tokio::time::timeout(T, events.recv_async())
+        .await
+        .expect("alice hears of it")
+        .unwrap();
+    let event: schemas::operator::OperatorEvent =
+        schemas::decode(&sample.payload().to_bytes()).unwrap();
+    assert_eq!(event.command_id, command_id);
+    assert_eq!(event.text, "bob stopped husky; your command ends here.");
+    // The operator who replaced their own command is told nothing.
+    assert!(matches!(
+        hub.say("alice", "husky, stop").await,
+        SayReply::Dispatched { .. }
+    ));
+    let more = tokio::time::timeout(Duration::from_millis(500), events.recv_async()).await;
+    assert!(more.is_err(), "alice was told of her own command: {more:?}");
+    hub.services.stop(Duration::from_secs(2)).await;
+}
