@@ -170,11 +170,7 @@ impl ParseGrounder {
             | Question::HowFar(Subject::Things { ids, class }) => {
                 let how_far = matches!(question, Question::HowFar(_));
                 if ids.is_empty() {
-                    let word = self.noun(class.as_deref().unwrap_or("thing"));
-                    return (
-                        text_of(format!("I don't see {} {word}.", article(&word))),
-                        vec![],
-                    );
+                    return (text_of(self.unseen(class.as_deref())), vec![]);
                 }
                 let lines: Vec<String> = ids
                     .iter()
@@ -284,11 +280,7 @@ impl ParseGrounder {
                     return self.command(request, world, &[a], None, table);
                 }
                 if ids.is_empty() {
-                    let word = self.noun(class.as_deref().unwrap_or("thing"));
-                    return (
-                        text_of(format!("I don't see {} {word}.", article(&word))),
-                        vec![],
-                    );
+                    return (text_of(self.unseen(class.as_deref())), vec![]);
                 }
                 let lines: Vec<String> = ids
                     .iter()

@@ -282,10 +282,7 @@ impl ParseGrounder {
             ActionKind::Return => "I don't know where to go back to.".into(),
             _ if a.there => "I don't know where \"there\" is.".into(),
             _ => match (&a.class, &a.phrase) {
-                (Some(class), _) => {
-                    let word = self.noun(class);
-                    format!("I don't see {} {word}.", article(&word))
-                }
+                (Some(class), _) => self.unseen(Some(class)),
                 (None, Some(phrase)) => format!("I don't know {phrase}."),
                 (None, None) => format!("What should I {}?", verb_word(kind)),
             },
@@ -347,8 +344,7 @@ impl ParseGrounder {
             };
             if kind == ActionKind::Avoid && things.is_empty() {
                 // Nothing seen to keep away from: say so, rather than promise it.
-                let word = self.noun(a.class.as_deref().unwrap_or("thing"));
-                unseen.push(format!("I don't see {} {word}.", article(&word)));
+                unseen.push(self.unseen(a.class.as_deref()));
             } else if kind == ActionKind::Avoid {
                 kept_from.push(a.phrase.clone().unwrap_or(what));
             } else {

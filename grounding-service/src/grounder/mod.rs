@@ -632,6 +632,12 @@ impl ParseGrounder {
             .word_for(class, "NN")
             .unwrap_or_else(|| class.replace('-', " "))
     }
+
+    /// "I don't see a police truck." (a thing, with no class).
+    fn unseen(&self, class: Option<&str>) -> String {
+        let word = self.noun(class.unwrap_or("thing"));
+        format!("I don't see {} {word}.", words::article(&word))
+    }
 }
 
 /// A parse tree's bracketed labels and words, without the words' senses.

@@ -113,6 +113,12 @@ impl Interpreter<'_> {
         let child = |label: &str| t.children.iter().find(|c| is(c, label));
         // The things (and their class) the question's noun phrase names, none without one.
         let np_things = || child("NP").map_or((vec![], None), |np| self.things(self.np(np, false)));
+        // The property a node's first word names ("full" of "is the barrel full").
+        let property_of = |node: Option<&ParseTree>| {
+            node.and_then(|a| a.leaves().first().and_then(|l| leaf_sense(l)))
+                .unwrap_or_default()
+                .to_string()
+        };
         match first {
             "WRB" => Question::Where(child("QBE").map_or(Subject::Robot, |q| self.be_subject(q))),
             "HOWFAR" => {
@@ -131,10 +137,7 @@ impl Interpreter<'_> {
             },
             "VBZ" => {
                 let (ids, class) = np_things();
-                let property = child("ADJP")
-                    .and_then(|a| a.leaves().first().and_then(|l| leaf_sense(l)))
-                    .unwrap_or_default()
-                    .to_string();
+                let property = property_of(child("ADJP"));
                 Question::Holds {
                     ids,
                     class,
@@ -180,11 +183,9 @@ impl Interpreter<'_> {
             "CHECKQ" => {
                 let (ids, class) = np_things();
                 let vpz = child("VPZ");
-                let property = vpz
-                    .and_then(|v| v.children.iter().find(|c| is(c, "ADJP") || is(c, "JJ")))
-                    .and_then(|a| a.leaves().first().and_then(|l| leaf_sense(l)))
-                    .unwrap_or_default()
-                    .to_string();
+                let property = property_of(
+                    vpz.and_then(|v| v.children.iter().find(|c| is(c, "ADJP") || is(c, "JJ"))),
+                );
                 Question::Holds {
                     ids,
                     class,

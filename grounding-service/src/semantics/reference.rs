@@ -316,21 +316,7 @@ impl Interpreter<'_> {
                         ids = self.select(ids, rel);
                     }
                 }
-                "OD" => {
-                    let mut ordered = self.world.left_to_right(&ids);
-                    if from_right {
-                        ordered.reverse();
-                    }
-                    ids = match sense {
-                        "last" => ordered.last().copied().into_iter().collect(),
-                        n => n
-                            .parse::<usize>()
-                            .ok()
-                            .and_then(|n| ordered.get(n.saturating_sub(1)).copied())
-                            .into_iter()
-                            .collect(),
-                    };
-                }
+                "OD" => ids = self.ordinal(&ids, sense, from_right),
                 "CD" => {
                     if let Ok(n) = sense.parse::<usize>() {
                         ids = self.world.near_to_far(&ids).into_iter().take(n).collect();
@@ -677,6 +663,23 @@ impl Interpreter<'_> {
         }
     }
 
+    /// The one of `ids` an ordinal's sense ("2", "last") picks, counted from the robot's left
+    /// (or right).
+    fn ordinal(&self, ids: &[usize], sense: &str, from_right: bool) -> Vec<usize> {
+        let mut ordered = self.world.left_to_right(ids);
+        if from_right {
+            ordered.reverse();
+        }
+        let picked = match sense {
+            "last" => ordered.last(),
+            n => n
+                .parse::<usize>()
+                .ok()
+                .and_then(|n| ordered.get(n.saturating_sub(1))),
+        };
+        picked.copied().into_iter().collect()
+    }
+
     /// "the nearest of the four barrels", "one of the gray barrels", "the second of the three
     /// cones from the left".
     fn partitive(&self, part: &ParseTree, pp: &ParseTree, from_right: bool) -> Ref {
@@ -691,21 +694,7 @@ impl Interpreter<'_> {
         let ids = whole.ids();
         let word = part.leaves().into_iter().find(|l| !is(l, "DT"));
         let picked = match word.map(|w| (w.label.as_str(), leaf_sense(w).unwrap_or(""))) {
-            Some(("OD", n)) => {
-                let mut ordered = self.world.left_to_right(&ids);
-                if from_right {
-                    ordered.reverse();
-                }
-                match n {
-                    "last" => ordered.last().copied().into_iter().collect(),
-                    n => n
-                        .parse::<usize>()
-                        .ok()
-                        .and_then(|n| ordered.get(n.saturating_sub(1)).copied())
-                        .into_iter()
-                        .collect(),
-                }
-            }
+            Some(("OD", n)) => self.ordinal(&ids, n, from_right),
             // "one of them": any one will do, so the nearest.
             Some(("CD", _)) => self.select(ids, Relation::Nearest),
             Some((_, sense)) => match Relation::from_sense(sense) {
