@@ -233,3 +233,23 @@ fn keeping_away_from_what_is_not_seen_says_so() {
     assert_eq!(out["text"], "I don't see a police truck.", "{out}");
     assert_eq!(out["actions"].as_array().map(Vec::len), Some(0), "{out}");
 }
+
+/// A constraint beside an action that cannot keep away on its way ("inspect the debris but
+/// steer clear of the barrels") is said back, never dropped: nothing is sent.
+#[test]
+fn a_constraint_no_action_can_keep_is_refused_not_dropped() {
+    for said in [
+        "go check out the debris but steer clear of the barrels",
+        "follow me but stay away from the cone",
+        "push the left barrel but avoid the cone",
+    ] {
+        let out = &ground(&[said.to_string()])[0];
+        assert_eq!(out["kind"], "not_understood", "{said}: {out}");
+        assert!(
+            out["text"]
+                .as_str()
+                .is_some_and(|t| t.contains("keep away")),
+            "{said}: {out}"
+        );
+    }
+}

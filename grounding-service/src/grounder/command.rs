@@ -103,6 +103,20 @@ impl ParseGrounder {
             let Some(kind) = a.action else {
                 return (Err(not_understood("", vec![])), vec![]);
             };
+            // Only a drive keeps away from things on its way: a constraint on anything else
+            // is said back, never dropped.
+            if !a.avoid.is_empty() && kind != ActionKind::Navigate {
+                return (
+                    Err(Grounding::NotUnderstood {
+                        unknown_words: vec![],
+                        text: format!(
+                            "I can keep away from things only on my way to a place, not while I {}: tell me where to go and what to keep away from, then what to do there. Nothing was sent.",
+                            verb_word(kind)
+                        ),
+                    }),
+                    vec![],
+                );
+            }
             if !a.candidates.is_empty() {
                 let class = a.class.clone().unwrap_or_else(|| "one".into());
                 let word = self.noun(&class);

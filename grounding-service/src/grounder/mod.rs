@@ -505,10 +505,11 @@ impl ParseGrounder {
             return answered;
         }
         let unknown = parsed.words.unknown.clone();
-        // "ur5, drive to the cone": an unknown word said first, as a name is, is taken as
-        // addressing a robot this fleet does not have.
+        // "ur5, drive to the cone": an unknown word said first, as a name is, and no English
+        // word ("nah, forget it"), is taken as addressing a robot this fleet does not have.
         if let Some(name) = leading_name(&request.utterance)
             && unknown.contains(&name)
+            && !crate::lexicon::is_english_word(&name)
         {
             return (Err(no_such_robot(request, &name, true)), vec![]);
         }

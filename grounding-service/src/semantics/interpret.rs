@@ -974,8 +974,10 @@ fn settle_negations(actions: Vec<ActionMeaning>) -> Vec<ActionMeaning> {
         .into_iter()
         .filter(|a| !a.negated && a.action != Some(ActionKind::Avoid))
         .collect();
+    // On every action that takes the robot somewhere; one that cannot keep away on its way
+    // is refused by the grounder, never sent without its constraint.
     for a in &mut out {
-        if a.action == Some(ActionKind::Navigate) {
+        if a.action.is_some_and(ActionKind::moves) {
             for &i in &avoid {
                 if !a.avoid.contains(&i) {
                     a.avoid.push(i);
