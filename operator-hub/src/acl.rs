@@ -113,7 +113,7 @@ pub fn access_control(keys: &Keys, ids: &Identities) -> Value {
     }
     for op in &ids.operators {
         let asks = vec![
-            keys.hub_say(),
+            keys.hub_say(op),
             keys.hub_roster(),
             keys.hub_robots_json(),
             keys.operator_say_text(op),

@@ -115,8 +115,13 @@ pub async fn say(
         text: text.to_string(),
     };
     utterance.check()?;
-    let reply: SayReply =
-        wire::get(session, &keys.hub_say(), &utterance, options.answer_timeout).await?;
+    let reply: SayReply = wire::get(
+        session,
+        &keys.hub_say(&options.operator),
+        &utterance,
+        options.answer_timeout,
+    )
+    .await?;
     if options.json {
         line(out, crate::json::say_reply(&reply).to_string());
     }

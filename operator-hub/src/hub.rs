@@ -244,7 +244,7 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
     let inconsistency_key = keys.world_inconsistencies();
     let inconsistencies = wire::subscribe(&session, &inconsistency_key).await?;
     let corrections = Arc::new(Corrections::default());
-    let say_key = keys.hub_say();
+    let say_key = keys.hub_say_all();
     let says = session
         .declare_queryable(&say_key)
         .await
@@ -430,10 +430,16 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
             query = says.recv_async() => {
                 let Ok(query) = query else { break };
                 let Some(utterance) = wire::decode_query::<Utterance>(&query, &counters).await else { continue };
-                if let Err(e) = utterance.check() {
-                    counters.add("refused_utterances", 1);
-                    tracing::warn!("utterance refused: {e}");
-                    if let Err(e) = wire::reply(&query, &SayReply::Refused { text: e.to_string() }).await {
+                let refusal = match utterance.check() {
+                    Err(e) => Some(("refused_utterances", e.to_string())),
+                    Ok(()) => speaks_for_its_key(&keys, query.key_expr().as_str(), &utterance)
+                        .err()
+                        .map(|e| ("forged_utterances", e.to_string())),
+                };
+                if let Some((counter, text)) = refusal {
+                    counters.add(counter, 1);
+                    tracing::warn!("utterance refused: {text}");
+                    if let Err(e) = wire::reply(&query, &SayReply::Refused { text }).await {
                         tracing::warn!("say reply: {e}");
                     }
                     continue;
@@ -449,6 +455,39 @@ pub async fn run(session: Session, config: HubConfig, shutdown: Shutdown) -> Res
                 });
             }
         }
+    }
+    Ok(())
+}
+
+/// Why a `hub/say` query is not taken as its payload's operator's.
+#[derive(Debug, thiserror::Error)]
+enum SpeakerError {
+    #[error("the key {0:?} names no operator")]
+    NoOperator(String),
+    #[error(
+        "this utterance says it is {claimed:?}'s but came on {key_operator:?}'s key; nothing was sent"
+    )]
+    NotTheKeys {
+        claimed: String,
+        key_operator: String,
+    },
+}
+
+/// Who speaks is who the key says (the router's ACL ties `hub/say/<operator>` to that
+/// operator's login), and the payload must agree; a wildcard names nobody.
+fn speaks_for_its_key(keys: &Keys, key: &str, utterance: &Utterance) -> Result<(), SpeakerError> {
+    let key_operator = keys
+        .operator_from_say_key(key)
+        .ok_or_else(|| SpeakerError::NoOperator(key.chars().take(120).collect()))?;
+    if key_operator != utterance.operator {
+        return Err(SpeakerError::NotTheKeys {
+            claimed: utterance
+                .operator
+                .chars()
+                .take(schemas::keys::MAX_NAME_BYTES)
+                .collect(),
+            key_operator: key_operator.to_string(),
+        });
     }
     Ok(())
 }

@@ -340,7 +340,7 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
         };
         let reply: SayReply = wire::get(
             &operator,
-            &keys.hub_say(),
+            &keys.hub_say("bench"),
             &utterance,
             Duration::from_secs(10),
         )

@@ -96,13 +96,19 @@ async fn hub(tag: &str) -> Hub {
 
 impl Hub {
     async fn say(&self, operator: &str, text: &str) -> SayReply {
+        self.say_as(operator, operator, text).await
+    }
+
+    /// An utterance on `key_operator`'s key whose payload claims to be `claimed`'s.
+    async fn say_as(&self, key_operator: &str, claimed: &str, text: &str) -> SayReply {
         let u = Utterance {
             utterance_id: Uuid::new_v4(),
-            operator: operator.into(),
+            operator: claimed.into(),
             robot: None,
             text: text.into(),
         };
-        wire::get::<Utterance, SayReply>(&self.client, &self.keys.hub_say(), &u, T)
+        let key = self.keys.hub_say(key_operator);
+        wire::get::<Utterance, SayReply>(&self.client, &key, &u, T)
             .await
             .unwrap()
     }
@@ -164,7 +170,7 @@ async fn a_stop_reaches_the_robot_while_grounding_is_stalled_and_the_queue_full(
     // One operator fills their share of the hub with commands grounding never answers.
     let mut waiting = tokio::task::JoinSet::new();
     for _ in 0..operator_hub::hub::MAX_IN_FLIGHT_PER_OPERATOR {
-        let (client, key) = (hub.client.clone(), hub.keys.hub_say());
+        let (client, key) = (hub.client.clone(), hub.keys.hub_say("mallory"));
         waiting.spawn(async move {
             let u = Utterance {
                 utterance_id: Uuid::new_v4(),
@@ -218,7 +224,7 @@ async fn names_and_sizes_are_bounded_where_they_enter() {
     let hub = hub("bounds").await;
     // A 70 kB operator name, which as a key chunk would break Zenoh's transport.
     let long = "o".repeat(70_000);
-    let text = refused(&hub.say(&long, "husky, stop").await).to_string();
+    let text = refused(&hub.say_as("alice", &long, "husky, stop").await).to_string();
     assert!(
         text.contains(&format!("at most {MAX_NAME_BYTES} bytes")),
         "{text}"
@@ -229,7 +235,7 @@ async fn names_and_sizes_are_bounded_where_they_enter() {
         text.len()
     );
     for name in ["nul\0", "rtl\u{202e}x", "*"] {
-        refused(&hub.say(name, "husky, stop").await);
+        refused(&hub.say_as("alice", name, "husky, stop").await);
     }
     // A 10 MB utterance is refused before any work, at once.
     let started = Instant::now();
@@ -261,6 +267,46 @@ async fn names_and_sizes_are_bounded_where_they_enter() {
         SayReply::Dispatched { .. }
     ));
     hub.services.stop(Duration::from_secs(2)).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_utterance_speaks_only_for_the_operator_of_its_key() {
+    let hub = hub("speaker").await;
+    // On alice's key (which the router's ACL gives alice's login alone), claiming to be bob.
+    let text = refused(&hub.say_as("alice", "bob", "husky, stop").await).to_string();
+    assert!(
+        text.contains("\"bob\"") && text.contains("\"alice\""),
+        "{text}"
+    );
+    // A wildcard key names no operator, and its answer goes to nobody's keys.
+    let replies = hub
+        .client
+        .get(hub.keys.hub_say_all())
+        .payload(
+            schemas::codec::encode(&Utterance {
+                utterance_id: Uuid::new_v4(),
+                operator: "alice".into(),
+                robot: None,
+                text: "husky, stop".into(),
+            })
+            .unwrap(),
+        )
+        .timeout(T)
+        .await
+        .unwrap();
+    let mut answered = 0;
+    while let Ok(reply) = replies.recv_async().await {
+        let bytes = reply.result().unwrap().payload().to_bytes();
+        let reply: SayReply = schemas::codec::decode(&bytes).unwrap();
+        refused(&reply);
+        answered += 1;
+    }
+    assert_eq!(answered, 1);
+    assert_eq!(hub.stops(), 0, "no forged stop reached the robot");
+    assert!(matches!(
+        hub.say("bob", "husky, stop").await,
+        SayReply::Dispatched { .. }
+    ));
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

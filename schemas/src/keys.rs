@@ -282,9 +282,22 @@ impl Keys {
 
     // Hub and operators.
 
-    /// Operator utterances to the hub (`Utterance` → `SayReply`).
-    pub fn hub_say(&self) -> String {
-        format!("fleet/{}/hub/say", self.fleet)
+    /// One operator's utterances to the hub (`Utterance` → `SayReply`). The operator is
+    /// the last chunk: the router's ACL lets each operator login query its own key only, and
+    /// the hub believes the key, never the payload's `operator`.
+    pub fn hub_say(&self, operator: &str) -> String {
+        format!("fleet/{}/hub/say/{operator}", self.fleet)
+    }
+
+    /// Every operator's `hub/say` key: the hub's queryable.
+    pub fn hub_say_all(&self) -> String {
+        self.hub_say("*")
+    }
+
+    /// The operator a `hub/say/<operator>` key speaks for, if it names one.
+    pub fn operator_from_say_key<'k>(&self, key: &'k str) -> Option<&'k str> {
+        key.strip_prefix(&format!("fleet/{}/hub/say/", self.fleet))
+            .filter(|o| valid_name(o))
     }
 
     /// The hub's roster (`RosterQuery` → `Roster`).
@@ -408,6 +421,12 @@ mod tests {
         let long = format!("fleet/f1/operator/{}/say", "a".repeat(MAX_NAME_BYTES + 1));
         assert_eq!(k.operator_from_key(&long), None);
         assert_eq!(k.robot_from_key("fleet/f1/robot/*/state"), None);
+        assert_eq!(k.hub_say("ana"), "fleet/f1/hub/say/ana");
+        assert_eq!(k.hub_say_all(), "fleet/f1/hub/say/*");
+        assert_eq!(k.operator_from_say_key("fleet/f1/hub/say/ana"), Some("ana"));
+        assert_eq!(k.operator_from_say_key("fleet/f1/hub/say/*"), None);
+        assert_eq!(k.operator_from_say_key("fleet/f1/hub/say/ana/x"), None);
+        assert_eq!(k.operator_from_say_key("fleet/f2/hub/say/ana"), None);
         assert_eq!(k.operator_replies("ana"), "fleet/f1/operator/ana/replies");
         assert_eq!(k.operator_said("ana"), "fleet/f1/operator/ana/said");
         assert_eq!(k.operator_said_all(), "fleet/f1/operator/*/said");

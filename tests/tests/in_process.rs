@@ -86,7 +86,7 @@ async fn unknown_words_and_unknown_robots_get_clear_answers() {
 async fn malformed_payloads_get_an_error_reply_and_are_counted() {
     let f = fleet("garbage", "one-cone.toml").await;
     for (key, role, name) in [
-        (f.keys.hub_say(), "hub", "hub"),
+        (f.keys.hub_say("op"), "hub", "hub"),
         (f.keys.world_query(), "world", "world-model"),
         (f.keys.robot_cmd("husky"), "robot", "husky"),
     ] {
@@ -486,7 +486,7 @@ async fn a_flood_of_malformed_messages_leaves_the_hub_responsive() {
         f.keys.world_inconsistencies(),
     ];
     let queries = [
-        f.keys.hub_say(),
+        f.keys.hub_say("flood"),
         f.keys.hub_roster(),
         f.keys.operator_say_text("flood"),
     ];

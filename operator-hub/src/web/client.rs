@@ -133,7 +133,7 @@ async fn request(
         other => return Err(format!("unknown request {other:?}")),
     };
     for (robot, text) in says {
-        let (hub_say, out) = (console.keys.hub_say(), out.clone());
+        let (hub_say, out) = (console.keys.hub_say(&op.name), out.clone());
         let op = op.clone();
         tokio::spawn(async move {
             let utterance = Utterance {
