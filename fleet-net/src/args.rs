@@ -60,6 +60,10 @@ pub struct NetArgs {
     /// --cfg 'transport/link/tx/lease:2000'.
     #[arg(long = "cfg", value_name = "KEY:VALUE", global = true)]
     pub cfg: Vec<String>,
+    /// Listen beyond loopback with no logins or access control: anyone who reaches this
+    /// process may command the robots. Without it such a configuration is refused.
+    #[arg(long, global = true)]
+    pub insecure: bool,
 }
 
 impl Default for NetArgs {
@@ -72,6 +76,7 @@ impl Default for NetArgs {
             no_multicast_scouting: false,
             config: None,
             cfg: Vec::new(),
+            insecure: false,
         }
     }
 }
@@ -149,6 +154,7 @@ impl NetArgs {
                 .ok_or_else(|| WireError::Config(format!("--cfg {pair:?}: expected KEY:VALUE")))?;
             insert(&mut config, key, value)?;
         }
+        crate::exposure::Exposure::of(&config).check(self.insecure)?;
         Ok(config)
     }
 }

@@ -4,6 +4,8 @@
 //! - [`args`]: [`NetArgs`], the one set of network flags every binary flattens into its CLI
 //!   (`--fleet --mode --connect --listen --no-multicast-scouting --config --cfg`), and its
 //!   conversion into a [`zenoh::Config`].
+//! - [`exposure`]: whether a configuration listens beyond loopback and checks who connects;
+//!   such a session is refused without logins and access control unless `--insecure`.
 //! - [`wire`]: typed helpers over the `schemas` codec: publish a message, decode a sample,
 //!   answer a query, send a query and wait for one typed reply, all with clear errors.
 //! - [`shutdown`]: the shutdown signal services take as an argument, and Ctrl-C/SIGTERM wiring.
@@ -20,6 +22,7 @@
 //! [`open`] and hands it over, so several services can share a process or run apart.
 
 pub mod args;
+pub mod exposure;
 pub mod logging;
 pub mod mirror;
 pub mod presence;
@@ -84,6 +87,8 @@ pub fn client_config_like(
         no_multicast_scouting: true,
         config: like.config.clone(),
         cfg: like.cfg.clone(),
+        // Whatever the file listens on is cleared below; the operator's choice carries over.
+        insecure: like.insecure,
         ..NetArgs::default()
     };
     let mut config = args.to_config(Mode::Client)?;

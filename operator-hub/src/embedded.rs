@@ -201,7 +201,8 @@ impl Services {
     ) -> anyhow::Result<(zenoh::Session, Services)> {
         let mut net = net.clone();
         let mode = net.mode.unwrap_or(Mode::Router);
-        if mode == Mode::Router && net.listen.is_empty() {
+        // A configuration file's own listeners (say, `router-config`'s) stand as they are.
+        if mode == Mode::Router && net.listen.is_empty() && net.config.is_none() {
             net.listen
                 .push(fleet_net::args::DEFAULT_HUB_ENDPOINT.to_string());
         }

@@ -64,6 +64,99 @@ fn replay_goes_onto_a_fleet_of_its_own_unless_told_and_names_are_bounded() {
     assert!(err.contains("at most 64 bytes") && err.len() < 400, "{err}");
 }
 
+/// `command`'s output if it exits within `limit` (it is killed otherwise).
+fn output_within(mut command: Command, limit: Duration) -> Option<std::process::Output> {
+    let child = command
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    let pid = child.id();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(out) => Some(out.expect("waited")),
+        Err(_) => {
+            let _ = Command::new("kill").arg("-9").arg(pid.to_string()).status();
+            None
+        }
+    }
+}
+
+#[test]
+fn serving_beyond_loopback_needs_logins_and_access_control_or_insecure() {
+    let mut refusing = hub();
+    refusing.args(["--listen", "tcp/0.0.0.0:0", "serve", "--no-web"]);
+    let refused = output_within(refusing, Duration::from_secs(30)).expect("refused at once");
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("tcp/0.0.0.0:0") && err.contains("no logins") && err.contains("--insecure"),
+        "{err}"
+    );
+    // router-config's configuration (logins and access control) is accepted as it is, on
+    // the addresses it names, and so is an explicit --insecure.
+    let dir = std::env::temp_dir().join(format!("hub-cli-exposed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let users = dir.join("users");
+    std::fs::write(&users, "hub:hub-secret\nalice:alice-secret\n").expect("write");
+    let config = hub()
+        .args([
+            "router-config",
+            "--endpoint",
+            "tcp/0.0.0.0:0",
+            "--dictionary",
+        ])
+        .arg(&users)
+        .args(["--operator", "alice"])
+        .output()
+        .expect("runs");
+    assert!(config.status.success());
+    let file = dir.join("fleet.json5");
+    std::fs::write(&file, &config.stdout).expect("write");
+    let with_file = [
+        "--config",
+        file.to_str().expect("utf-8 path"),
+        "--cfg",
+        "transport/auth/usrpwd/user:\"hub\"",
+        "--cfg",
+        "transport/auth/usrpwd/password:\"hub-secret\"",
+    ];
+    for flags in [
+        &with_file[..],
+        &["--insecure", "--listen", "tcp/0.0.0.0:0"][..],
+    ] {
+        let mut child = hub()
+            .args(flags)
+            .args(["serve", "--no-web"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starts");
+        let stderr = child.stderr.take().expect("stderr");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if line.contains("listening on") {
+                    let _ = tx.send(line);
+                }
+            }
+        });
+        let listening = rx.recv_timeout(Duration::from_secs(60));
+        let _ = child.kill();
+        let _ = child.wait();
+        let line = listening.unwrap_or_else(|_| panic!("{flags:?}: serve did not start"));
+        assert!(line.contains("listening on tcp/"), "{flags:?}: {line}");
+        assert!(!line.contains("127.0.0.1"), "{flags:?}: {line}");
+    }
+}
+
 #[test]
 fn a_bad_users_file_is_refused_with_its_line() {
     let dir = std::env::temp_dir().join(format!("hub-cli-users-{}", std::process::id()));
