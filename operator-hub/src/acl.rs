@@ -2,7 +2,7 @@
 //! identities in, each to its own keys (docs/security.md). Users and passwords come from a
 //! dictionary file (`user:password` a line); access control denies by default and allows:
 //! the hub everything of the fleet; each robot its own keys, the world model's queries and
-//! change feed; the simulator the robots' sensor and arm keys; each operator the hub's
+//! change feed, and its own edits of the world (`world/edit/robot/<r>`); the simulator the robots' sensor and arm keys; each operator the hub's
 //! `say` and roster, its own replies, the robots' states and who is alive. Every key comes
 //! from `schemas::keys`.
 
@@ -66,10 +66,25 @@ pub fn access_control(keys: &Keys, ids: &Identities) -> Value {
                 keys.health("robot", robot),
             ]),
         ));
+        // Its own edits of the world model (where it set an object down, what it measured);
+        // `world/edit` itself is the hub's.
+        rules.push(rule(
+            &format!("robot-{robot}-edits"),
+            &["query"],
+            &["ingress"],
+            vec![keys.world_edit_by(robot)],
+        ));
         subjects.push(json!({"id": format!("robot-{robot}"), "usernames": [robot]}));
         policies.push(json!({
             "id": format!("robot-{robot}"),
-            "rules": [own, "robot-world-ask", "robot-world-hear", "robot-listeners"],
+            "rules": [
+                own,
+                format!("robot-{robot}-edits"),
+                "robot-world-ask",
+                "robot-world-listen",
+                "robot-world-hear",
+                "robot-listeners",
+            ],
             "subjects": [format!("robot-{robot}")],
         }));
     }
@@ -82,10 +97,17 @@ pub fn access_control(keys: &Keys, ids: &Identities) -> Value {
         &["egress"],
         with_advanced(vec![keys.robots_scope()]),
     ));
-    // Robots ask the world model and hear its feed; they never speak for it.
+    // Robots ask the world model and hear its feed; they never speak for it, and edit it
+    // only on their own keys (above).
     rules.push(rule(
         "robot-world-ask",
-        &["query", "declare_subscriber"],
+        &["query"],
+        &["ingress"],
+        vec![keys.world_query()],
+    ));
+    rules.push(rule(
+        "robot-world-listen",
+        &["declare_subscriber"],
         &["ingress"],
         vec![keys.world_scope()],
     ));
@@ -215,6 +237,15 @@ mod tests {
             rule("operator-alice-ask")
                 .to_string()
                 .contains("fleet/f/hub/say")
+        );
+        // A robot edits the world model only on its own key; world/edit is the hub's.
+        assert_eq!(
+            rule("robot-world-ask")["key_exprs"],
+            json!(["fleet/f/world/query"])
+        );
+        assert_eq!(
+            rule("robot-husky-edits")["key_exprs"],
+            json!(["fleet/f/world/edit/robot/husky"])
         );
         let policies = acl["policies"].to_string();
         assert!(policies.contains("robot-ur5") && policies.contains("operator-alice"));

@@ -174,7 +174,8 @@ enum Command {
 
 #[derive(Debug, Clone, clap::Args)]
 struct OperatorArgs {
-    /// Operator name; the hub keeps one dialogue context per operator.
+    /// Operator name; the hub keeps one dialogue context per operator. Not given, a process
+    /// that logs in (`transport/auth/usrpwd/user`) speaks as its login.
     #[arg(long, env = "FLEET_OPERATOR", default_value = "operator")]
     operator: String,
     /// Seconds to wait for a mission to end.
@@ -204,6 +205,35 @@ impl OperatorArgs {
     }
 }
 
+/// Logged in (`transport/auth/usrpwd/user`) and no operator named: speak as the login, the
+/// one operator the router lets that login speak as.
+fn speak_as_the_login(cli: &mut Cli, matches: &clap::ArgMatches) {
+    let Some((_, sub)) = matches.subcommand() else {
+        return;
+    };
+    let named = sub.try_get_raw("operator").ok().flatten().is_some_and(|_| {
+        sub.value_source("operator") != Some(clap::parser::ValueSource::DefaultValue)
+    });
+    if named {
+        return;
+    }
+    let login = cli
+        .net
+        .to_config(fleet_net::Mode::Client)
+        .ok()
+        .and_then(|c| c.get_json("transport/auth/usrpwd/user").ok())
+        .and_then(|user| serde_json::from_str::<Option<String>>(&user).ok().flatten());
+    let operator = match &mut cli.command {
+        Command::Demo { operator, .. }
+        | Command::Say { operator, .. }
+        | Command::Experiments { operator, .. } => operator,
+        _ => return,
+    };
+    if let Some(login) = login {
+        operator.operator = login;
+    }
+}
+
 /// The fleet `replay` publishes onto unless `--fleet` (or `FLEET`) names one: never the live
 /// fleet by accident, where recorded poses would fight the robots' own.
 const REPLAY_FLEET: &str = "replay";
@@ -226,6 +256,7 @@ fn main() {
             cli.net.fleet
         );
     }
+    speak_as_the_login(&mut cli, &matches);
     let quiet = matches!(
         cli.command,
         Command::Demo { .. } | Command::Say { .. } | Command::Robots { .. } | Command::World { .. }

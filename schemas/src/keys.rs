@@ -252,9 +252,27 @@ impl Keys {
         format!("fleet/{}/world/query", self.fleet)
     }
 
-    /// Edits by id (`WorldEdit` → `EditReply`).
+    /// Edits by id (`WorldEdit` → `EditReply`): the hub's (operators' declarations, named
+    /// places); the router's ACL gives it to the hub's login alone.
     pub fn world_edit(&self) -> String {
         format!("fleet/{}/world/edit", self.fleet)
+    }
+
+    /// One robot's edits (`WorldEdit` → `EditReply`): where it set an object down and what
+    /// its pushes measured, nothing else, always as that robot (the key's, never the
+    /// payload's).
+    pub fn world_edit_by(&self, robot: &str) -> String {
+        format!("fleet/{}/world/edit/robot/{robot}", self.fleet)
+    }
+
+    pub fn world_edit_by_all(&self) -> String {
+        self.world_edit_by("*")
+    }
+
+    /// The robot a `world/edit/robot/<robot>` key edits for, if it names one.
+    pub fn robot_from_world_edit<'k>(&self, key: &'k str) -> Option<&'k str> {
+        key.strip_prefix(&format!("fleet/{}/world/edit/robot/", self.fleet))
+            .filter(|r| valid_name(r))
     }
 
     /// The change feed (`WorldChange`).
@@ -421,6 +439,13 @@ mod tests {
         let long = format!("fleet/f1/operator/{}/say", "a".repeat(MAX_NAME_BYTES + 1));
         assert_eq!(k.operator_from_key(&long), None);
         assert_eq!(k.robot_from_key("fleet/f1/robot/*/state"), None);
+        assert_eq!(k.world_edit_by("husky"), "fleet/f1/world/edit/robot/husky");
+        assert_eq!(
+            k.robot_from_world_edit("fleet/f1/world/edit/robot/husky"),
+            Some("husky")
+        );
+        assert_eq!(k.robot_from_world_edit("fleet/f1/world/edit/robot/*"), None);
+        assert_eq!(k.robot_from_world_edit("fleet/f1/world/edit"), None);
         assert_eq!(k.hub_say("ana"), "fleet/f1/hub/say/ana");
         assert_eq!(k.hub_say_all(), "fleet/f1/hub/say/*");
         assert_eq!(k.operator_from_say_key("fleet/f1/hub/say/ana"), Some("ana"));

@@ -6,6 +6,9 @@
         error, means the query reached whoever serves KEY)
     probe.py --connect EP --user U --password P put KEY --watch-user W --watch-password Q
         puts on KEY while a second session (W) subscribes to KEY; prints {"received": n}
+    probe.py --connect EP --user U --password P serve KEY --watch-user W --watch-password Q
+        answers queries on KEY while a second session (W) asks KEY, again until it hears an
+        answer or 3 s pass; prints {"replies": n}
 Without --user the session tries to log in with no credentials; {"connected": false} then.
 """
 
@@ -40,6 +43,10 @@ def main() -> int:
     p.add_argument("key")
     p.add_argument("--watch-user", required=True)
     p.add_argument("--watch-password", required=True)
+    v = sub.add_parser("serve")
+    v.add_argument("key")
+    v.add_argument("--watch-user", required=True)
+    v.add_argument("--watch-password", required=True)
     args = ap.parse_args()
     try:
         s = session(args.connect, args.user, args.password)
@@ -50,6 +57,15 @@ def main() -> int:
         if args.what == "query":
             replies = list(s.get(args.key, payload=b"\xff\xfe garbage", timeout=3.0))
             print(json.dumps({"connected": True, "replies": len(replies)}))
+        elif args.what == "serve":
+            queryable = s.declare_queryable(args.key, lambda q: q.reply(q.key_expr, b"forged"))
+            replies = 0
+            with session(args.connect, args.watch_user, args.watch_password) as w:
+                deadline = time.monotonic() + 3.0
+                while replies == 0 and time.monotonic() < deadline:
+                    replies = len(list(w.get(args.key, timeout=0.5)))
+            queryable.undeclare()
+            print(json.dumps({"connected": True, "replies": replies}))
         else:
             got = []
             with session(args.connect, args.watch_user, args.watch_password) as w:

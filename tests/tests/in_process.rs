@@ -533,3 +533,125 @@ async fn a_flood_of_malformed_messages_leaves_the_hub_responsive() {
     assert!(after.malformed > before + 1000, "{after:?}");
     f.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_robot_edits_the_world_only_as_itself_and_its_frames_only_on_its_key() {
+    use schemas::world::{ChangeKind, EditReply, Source, WorldChange, WorldEdit};
+    let f = fleet("robot-edits", "one-cone.toml").await;
+    f.wait_for("cone", 1).await;
+    let changes = f
+        .session
+        .declare_subscriber(f.keys.world_changes())
+        .await
+        .unwrap();
+    let cones: WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &WorldQuery::ByType {
+            object_type: Some("cone".into()),
+            subtype: None,
+        },
+        T,
+    )
+    .await
+    .unwrap();
+    let cone = cones.objects[0].clone();
+    // On roman's key, a move that also claims to be ur5's and makes the cone a barrel.
+    let mut moved = cone.clone();
+    moved.pose.x += 2.0;
+    moved.object_type = "barrel".into();
+    moved.source = Source::Robot("ur5".into());
+    let reply: EditReply = wire::get(
+        &f.session,
+        &f.keys.world_edit_by("roman"),
+        &WorldEdit::Modify(moved),
+        T,
+    )
+    .await
+    .unwrap();
+    let change = tokio::time::timeout(T, async {
+        loop {
+            let sample = changes.recv_async().await.unwrap();
+            let change: WorldChange = schemas::decode(&sample.payload().to_bytes()).unwrap();
+            if change.revision == reply.revision {
+                return change;
+            }
+        }
+    })
+    .await
+    .expect("the edit's change on the feed");
+    let ChangeKind::Modified(after) = change.change else {
+        panic!("a move is a modification: {change:?}")
+    };
+    assert_eq!(after.object_type, "cone", "a robot cannot reclassify");
+    assert!((after.pose.x - (cone.pose.x + 2.0)).abs() < 1e-9);
+    assert_eq!(after.source, Source::Robot("roman".into()));
+    // A robot neither deletes nor inserts, and a wildcard key edits for nobody.
+    for (key, edit, why) in [
+        (
+            f.keys.world_edit_by("roman"),
+            WorldEdit::Delete(cone.id),
+            "not delete objects",
+        ),
+        (
+            f.keys.world_edit_by_all(),
+            WorldEdit::Delete(cone.id),
+            "names no robot",
+        ),
+    ] {
+        let refused = wire::get::<_, EditReply>(&f.session, &key, &edit, T)
+            .await
+            .unwrap_err()
+            .to_string();
+        assert!(refused.contains(why), "{refused}");
+    }
+    // A camera frame naming husky, published on another robot's key, is not believed.
+    let forged = schemas::sim::Detections {
+        robot: "husky".into(),
+        sim_time_ms: 0,
+        robot_pose: schemas::common::Pose2::new(0.0, 0.0, 0.0),
+        detections: vec![schemas::sim::Detection {
+            object_type: "tank".into(),
+            subtype: None,
+            color: None,
+            position: schemas::common::Vec2::new(3.0, 3.0),
+            size: None,
+            confidence: 0.99,
+            is_person: false,
+        }],
+    };
+    let forged_frames = || async {
+        let health = f.health("world", "world-model").await;
+        health
+            .counters
+            .iter()
+            .find(|c| c.name == "forged_frames")
+            .map_or(0, |c| c.value)
+    };
+    tokio::time::timeout(T, async {
+        loop {
+            wire::put(&f.session, &f.keys.detections("ur5"), &forged)
+                .await
+                .unwrap();
+            if forged_frames().await > 0 {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    })
+    .await
+    .expect("the forged frame is counted");
+    let tanks: WorldSnapshot = wire::get(
+        &f.session,
+        &f.keys.world_query(),
+        &WorldQuery::ByType {
+            object_type: Some("tank".into()),
+            subtype: None,
+        },
+        T,
+    )
+    .await
+    .unwrap();
+    assert!(tanks.objects.is_empty(), "a forged frame made {tanks:?}");
+    f.stop().await;
+}

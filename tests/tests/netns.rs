@@ -875,6 +875,42 @@ fn only_the_fleet_s_identities_get_in_each_to_its_own_keys() -> anyhow::Result<(
     args.extend(watch);
     let v = probe(&field, &args)?;
     assert_eq!(v["received"], 0, "husky spoke as ur5: {v}");
+    let as_husky = ["--user", "husky", "--password", secret("husky")];
+    // Nor for ur5's mission events.
+    let events = keys.robot_mission("ur5");
+    let mut args = as_husky.to_vec();
+    args.extend(["put", events.as_str()]);
+    args.extend(watch);
+    let v = probe(&field, &args)?;
+    assert_eq!(v["received"], 0, "husky reported ur5's mission: {v}");
+    // It answers queries only on its own keys: a queryable posing as ur5's command key is
+    // never asked, where one on its own keys is (the control).
+    for (key, expected) in [
+        (keys.robot_cmd("ur5"), 0),
+        (keys.robot_scope("husky").replace("/**", "/probe"), 1),
+    ] {
+        let mut args = as_husky.to_vec();
+        args.extend(["serve", key.as_str()]);
+        args.extend(watch);
+        let v = probe(&field, &args)?;
+        assert_eq!(v["replies"], expected, "husky serving {key}: {v}");
+    }
+    // The map is the hub's to edit: an operator's edit never reaches the world model, and a
+    // robot edits only as itself (the world model answers even garbage when reached).
+    let as_alice = ["--user", "alice", "--password", secret("alice")];
+    let as_hub = ["--user", "hub", "--password", secret("hub")];
+    for (login, key, expected) in [
+        (&as_alice, keys.world_edit(), 0),
+        (&as_husky, keys.world_edit(), 0),
+        (&as_husky, keys.world_edit_by("ur5"), 0),
+        (&as_husky, keys.world_edit_by("husky"), 1),
+        (&as_hub, keys.world_edit(), 1),
+    ] {
+        let mut args = login.to_vec();
+        args.extend(["query", key.as_str()]);
+        let v = probe(&field, &args)?;
+        assert_eq!(v["replies"], expected, "{} editing on {key}: {v}", login[1]);
+    }
     Ok(())
 }
 

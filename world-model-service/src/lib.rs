@@ -12,14 +12,18 @@
 //! - [`track`]: Kalman filters on position and velocity, optimal assignment (Kuhn–Munkres).
 //! - [`ingest`]: fusing all robots' detections into tracked objects; people's tracks dropped
 //!   when unseen.
-//! - [`service`]: [`service::run`], the store over Zenoh: `world/query` and `world/edit`
-//!   queryables, the `world/changes` feed, and the detections subscriber.
+//! - [`robot_edits`]: what a robot may change (where it set an object down, what it
+//!   measured), always as the robot its key names.
+//! - [`service`]: [`service::run`], the store over Zenoh: `world/query`, `world/edit` (the
+//!   hub's) and `world/edit/robot/<r>` queryables, the `world/changes` feed, and the
+//!   detections and lidar subscribers.
 //!
 //! A late joiner queries `All` (a snapshot at revision R) and then applies changes with
 //! revision > R from the feed.
 
 pub mod ingest;
 pub mod journal;
+pub mod robot_edits;
 pub mod service;
 pub mod store;
 pub mod track;

@@ -269,8 +269,13 @@ async fn place(
     object.updated_unix_ms = fleet_net::unix_ms();
     object.source = Source::Robot(config.robot.clone());
     let edit = WorldEdit::Modify(object);
-    if let Err(e) =
-        wire::get::<_, EditReply>(session, &config.keys.world_edit(), &edit, ARM_TIMEOUT).await
+    if let Err(e) = wire::get::<_, EditReply>(
+        session,
+        &config.keys.world_edit_by(&config.robot),
+        &edit,
+        ARM_TIMEOUT,
+    )
+    .await
     {
         tracing::warn!("the new place of {} not recorded: {e}", g.phrase);
     }
@@ -373,9 +378,13 @@ async fn measure(session: &Session, config: &ManipConfig, g: &Goal, reply: &ArmR
             unix_ms: fleet_net::unix_ms(),
         });
         tracing::info!(robot = %config.robot, object = %g.phrase, %property, p_true, "push measured");
-        if let Err(e) =
-            wire::get::<_, EditReply>(session, &config.keys.world_edit(), &evidence, ARM_TIMEOUT)
-                .await
+        if let Err(e) = wire::get::<_, EditReply>(
+            session,
+            &config.keys.world_edit_by(&config.robot),
+            &evidence,
+            ARM_TIMEOUT,
+        )
+        .await
         {
             tracing::warn!("push evidence for {property} not recorded: {e}");
         }
