@@ -177,6 +177,28 @@ async fn a_recorded_mission_reads_back_validates_and_replays_in_order() -> anyho
         states >= 5,
         "a killed recording kept {states} states: {partial}"
     );
+    // The project's own reader takes what is there too, and says the file was cut.
+    let summary = Command::new(bin("operator-hub")?)
+        .args(["inspect", "--json"])
+        .arg(&killed)
+        .output()?;
+    assert!(
+        summary.status.success(),
+        "inspect refused the killed recording: {}",
+        String::from_utf8_lossy(&summary.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&summary.stdout)?;
+    let ours = summary["channels"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .find(|c| c["topic"] == format!("fleet/{fleet}/robot/husky/state"))
+        .and_then(|c| c["messages"].as_u64())
+        .unwrap_or_default();
+    assert_eq!(
+        ours, states,
+        "inspect and the streaming reader differ: {summary}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
     Ok(())
 }

@@ -24,6 +24,33 @@ fn read(path: &Path) -> Result<Vec<u8>, RecordError> {
     })
 }
 
+/// The messages of an MCAP file as far as it goes. A recorder killed mid-run leaves no
+/// summary or end magic and may stop inside a record: every message before the cut is read,
+/// and the cut is returned to be reported. A file that is no MCAP at all is refused.
+fn messages(bytes: &[u8]) -> Result<(Vec<mcap::Message<'_>>, Option<String>), RecordError> {
+    let stream =
+        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())?;
+    let mut out = Vec::new();
+    for message in stream {
+        match message {
+            Ok(m) => out.push(m),
+            Err(e) if !out.is_empty() || matches!(e, mcap::McapError::UnexpectedEof) => {
+                return Ok((out, Some(e.to_string())));
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok((out, None))
+}
+
+/// What a cut file loses, in words for the operator.
+pub fn cut_note(read: usize, cut: &str) -> String {
+    format!(
+        "the file ends mid-record ({cut}) after {read} whole messages, as a recorder killed \
+         mid-run leaves it; reading what is there"
+    )
+}
+
 /// One recorded message of the fleet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recorded {
@@ -39,9 +66,12 @@ pub struct Recorded {
 /// Every message of the fleet in `path`, in log-time order (viewer channels left out).
 pub fn read_fleet_messages(path: &Path) -> Result<Vec<Recorded>, RecordError> {
     let bytes = read(path)?;
+    let (messages, cut) = messages(&bytes)?;
+    if let Some(cut) = cut {
+        tracing::warn!("{}: {}", path.display(), cut_note(messages.len(), &cut));
+    }
     let mut out = Vec::new();
-    for message in mcap::MessageStream::new(&bytes)? {
-        let message = message?;
+    for message in messages {
         let channel = &message.channel;
         if !channel.topic.starts_with("fleet/") {
             continue;
@@ -185,8 +215,9 @@ pub fn inspect(path: &Path) -> Result<Value, RecordError> {
     let (mut first, mut last) = (u64::MAX, 0u64);
     let mut robots = std::collections::BTreeSet::new();
     let mut utterances = Vec::new();
-    for message in mcap::MessageStream::new(&bytes)? {
-        let message = message?;
+    let (messages, cut) = messages(&bytes)?;
+    let whole = messages.len();
+    for message in messages {
         let c = &message.channel;
         let entry = channels.entry(c.topic.clone()).or_insert_with(|| {
             (
@@ -232,12 +263,55 @@ pub fn inspect(path: &Path) -> Result<Value, RecordError> {
             "topic": topic, "schema": schema, "encoding": encoding, "messages": count,
         })).collect::<Vec<_>>(),
         "utterances": utterances,
+        "truncated": cut.map(|cut| cut_note(whole, &cut)),
     }))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_cut_anywhere_reads_every_whole_message_before_the_cut() {
+        let dir = std::env::temp_dir().join(format!("replay-cut-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("whole.mcap");
+        let mut writer = super::super::writer::RecordingWriter::create(&path).expect("create");
+        // Two chunks closed (as the recorder flushes each second), a third left open.
+        for i in 0..30u64 {
+            writer
+                .fleet_message(
+                    "fleet/f/robot/husky/state",
+                    i,
+                    format!("state {i}").as_bytes(),
+                )
+                .expect("write");
+            if i % 10 == 9 {
+                writer.flush().expect("flush");
+            }
+        }
+        writer.finish().expect("finish");
+        let whole = std::fs::read(&path).expect("read");
+        let (all, cut) = messages(&whole).expect("a whole file");
+        assert_eq!((all.len(), cut), (30, None));
+        // Cut as kill -9 would: no summary, and anywhere inside a record.
+        let mut seen = Vec::new();
+        for len in (16..whole.len()).step_by(37) {
+            let (read, _) = messages(&whole[..len]).expect("a cut file is read, not refused");
+            assert!(
+                read.iter()
+                    .enumerate()
+                    .all(|(i, m)| m.data.as_ref() == format!("state {i}").as_bytes()),
+                "the first messages, in order"
+            );
+            seen.push(read.len());
+        }
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+        assert!(seen.contains(&10) && seen.contains(&20), "{seen:?}");
+        // What is not MCAP at all is still refused.
+        assert!(messages(b"not an mcap file at all").is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn a_recorded_key_is_replayed_on_the_target_fleet() {
