@@ -13,6 +13,22 @@ use serde::Deserialize;
 use toml::Spanned;
 use uuid::Uuid;
 
+/// How big a scenario may be (docs/scenario.md, "Limits"). Beyond them loading is refused:
+/// a file of 10^6 objects took 15 s and 4 GB to parse, and grounding must answer within its
+/// budget for every world a scenario can make (5,000 objects: 0.2–0.4 s a command,
+/// `grounding-service ground` on a generated scenario; see the grounding tests).
+pub mod limits {
+    /// The file itself, read before any parsing.
+    pub const MAX_BYTES: u64 = 4 << 20;
+    pub const MAX_OBJECTS: usize = 5_000;
+    pub const MAX_REGIONS: usize = 1_000;
+    pub const MAX_WAYPOINTS: usize = 1_000;
+    pub const MAX_PEOPLE: usize = 500;
+    pub const MAX_ROBOTS: usize = 100;
+    /// Corners of one region's polygon, and points of one person's walk.
+    pub const MAX_POINTS: usize = 1_000;
+}
+
 /// A scenario that could not be loaded: where, which field, and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}:{line}: {field}: {message}")]
@@ -171,6 +187,20 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let file = path.display().to_string();
+        let too_big = |len: u64| ScenarioError {
+            file: file.clone(),
+            line: 0,
+            field: "(file)".into(),
+            message: format!(
+                "{len} bytes: a scenario may have at most {} bytes",
+                limits::MAX_BYTES
+            ),
+        };
+        if let Ok(meta) = std::fs::metadata(path)
+            && meta.len() > limits::MAX_BYTES
+        {
+            return Err(too_big(meta.len()));
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
             file: file.clone(),
             line: 0,
@@ -182,6 +212,18 @@ impl Scenario {
 
     /// Parses and validates scenario text; `file` is used in error messages.
     pub fn parse(file: &str, text: &str) -> Result<Scenario, ScenarioError> {
+        if text.len() as u64 > limits::MAX_BYTES {
+            return Err(ScenarioError {
+                file: file.into(),
+                line: 0,
+                field: "(file)".into(),
+                message: format!(
+                    "{} bytes: a scenario may have at most {} bytes",
+                    text.len(),
+                    limits::MAX_BYTES
+                ),
+            });
+        }
         let scenario: Scenario = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
             ScenarioError {
@@ -195,6 +237,71 @@ impl Scenario {
         Ok(scenario)
     }
 
+    /// Counts beyond [`limits`] are refused at the first element too many.
+    fn check_limits(&self, file: &str, text: &str) -> Result<(), ScenarioError> {
+        let over = |what: &str, n: usize, max: usize, span: std::ops::Range<usize>| {
+            (n > max).then(|| ScenarioError {
+                file: file.into(),
+                line: line_of(text, span.start),
+                field: format!("{what}[{max}]"),
+                message: format!("{n} {what}s: a scenario may have at most {max}"),
+            })
+        };
+        let counted = [
+            over("robot", self.robots.len(), limits::MAX_ROBOTS, {
+                self.robots
+                    .get(limits::MAX_ROBOTS)
+                    .map_or(0..0, |r| r.name.span())
+            }),
+            over("object", self.objects.len(), limits::MAX_OBJECTS, {
+                self.objects
+                    .get(limits::MAX_OBJECTS)
+                    .map_or(0..0, |o| o.id.span())
+            }),
+            over("region", self.regions.len(), limits::MAX_REGIONS, {
+                self.regions
+                    .get(limits::MAX_REGIONS)
+                    .map_or(0..0, |r| r.id.span())
+            }),
+            over("waypoint", self.waypoints.len(), limits::MAX_WAYPOINTS, {
+                self.waypoints
+                    .get(limits::MAX_WAYPOINTS)
+                    .map_or(0..0, |w| w.id.span())
+            }),
+            over("person", self.people.len(), limits::MAX_PEOPLE, {
+                self.people
+                    .get(limits::MAX_PEOPLE)
+                    .map_or(0..0, |p| p.id.span())
+            }),
+        ];
+        if let Some(e) = counted.into_iter().flatten().next() {
+            return Err(e);
+        }
+        let points = |field: String, n: usize, span: std::ops::Range<usize>| {
+            (n > limits::MAX_POINTS).then(|| ScenarioError {
+                file: file.into(),
+                line: line_of(text, span.start),
+                field,
+                message: format!("{n} points: at most {}", limits::MAX_POINTS),
+            })
+        };
+        for (i, r) in self.regions.iter().enumerate() {
+            if let Some(e) = points(
+                format!("region[{i}].polygon"),
+                r.polygon.get_ref().len(),
+                r.polygon.span(),
+            ) {
+                return Err(e);
+            }
+        }
+        for (i, p) in self.people.iter().enumerate() {
+            if let Some(e) = points(format!("person[{i}].path"), p.path.len(), p.id.span()) {
+                return Err(e);
+            }
+        }
+        Ok(())
+    }
+
     fn validate(&self, file: &str, text: &str) -> Result<(), ScenarioError> {
         let err = |span: std::ops::Range<usize>, field: String, message: String| ScenarioError {
             file: file.into(),
@@ -205,6 +312,7 @@ impl Scenario {
         if let Err(e) = schemas::keys::check_name(&self.name) {
             return Err(err(0..0, "name".into(), format!("{:?}: {e}", self.name)));
         }
+        self.check_limits(file, text)?;
         let mut robot_names = HashSet::new();
         for (i, r) in self.robots.iter().enumerate() {
             let name = r.name.get_ref();
@@ -614,6 +722,47 @@ path = [[2.0, 3.0], [12.0, 3.0]]
             (line, "person[1].start.robot_within"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_scenario_beyond_its_limits_is_refused_at_the_first_element_too_many() {
+        let with_objects = |n: usize| {
+            let mut text = String::from("name = \"big\"\n");
+            for i in 0..n {
+                text.push_str(&format!(
+                    "[[object]]\nid = \"o{i}\"\ntype = \"cone\"\npose = {{ x = {}.0, y = 0.0 }}\nknown = true\n",
+                    i + 3
+                ));
+            }
+            text
+        };
+        let at_limit = with_objects(limits::MAX_OBJECTS);
+        assert_eq!(
+            Scenario::parse("big.toml", &at_limit)
+                .expect("at the limit")
+                .objects
+                .len(),
+            limits::MAX_OBJECTS
+        );
+        let over = with_objects(limits::MAX_OBJECTS + 1);
+        let e = Scenario::parse("big.toml", &over).expect_err("one too many");
+        assert_eq!(e.field, format!("object[{}]", limits::MAX_OBJECTS));
+        assert_eq!(e.line, 3 + 5 * limits::MAX_OBJECTS, "{e}");
+        assert!(e.message.contains("at most 5000"), "{e}");
+        // The file's size is checked before any parsing.
+        let huge = "#".repeat(limits::MAX_BYTES as usize + 1);
+        let e = Scenario::parse("huge.toml", &huge).expect_err("too big");
+        assert!(e.message.contains("at most"), "{e}");
+        // A region's polygon is bounded too.
+        let corners: Vec<String> = (0..=limits::MAX_POINTS)
+            .map(|i| format!("[{i}.0, {}.0]", i % 2))
+            .collect();
+        let region = format!(
+            "name = \"r\"\n[[region]]\nid = \"road\"\ntype = \"road\"\npolygon = [{}]\n",
+            corners.join(", ")
+        );
+        let e = Scenario::parse("r.toml", &region).expect_err("too many corners");
+        assert_eq!((e.field.as_str(), e.line), ("region[0].polygon", 5), "{e}");
     }
 
     #[test]

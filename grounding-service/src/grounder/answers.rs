@@ -77,7 +77,7 @@ fn capital(s: &str) -> String {
 
 impl ParseGrounder {
     /// The plural of a class noun as the lexicon has it ("barrels", "people").
-    fn plural(&self, class: &str) -> String {
+    pub(super) fn plural(&self, class: &str) -> String {
         self.parser
             .lexicon
             .word_for(class, "NNS")

@@ -125,7 +125,7 @@ impl ParseGrounder {
                 let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
                 return (
                     Err(Grounding::Ambiguous {
-                        question: format!("Did you mean {}?", or_list(&phrases)),
+                        question: which_one(&phrases, &self.plural(&class)),
                         candidates,
                     }),
                     ordered,

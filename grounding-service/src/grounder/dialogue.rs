@@ -5,7 +5,7 @@
 use schemas::grounding::{Correction, GroundRequest, Grounding};
 use schemas::mission::{Action, Relation as WireRelation};
 
-use super::words::{name_as_asked, not_understood, or_list, uuid_of_thing};
+use super::words::{name_as_asked, not_understood, or_list, uuid_of_thing, which_one};
 use super::{Outcome, ParseGrounder};
 use crate::generation::proactive::LookupTable;
 use crate::parse::{ParseTree, Parsed};
@@ -271,8 +271,10 @@ impl ParseGrounder {
                         let phrases: Vec<&str> =
                             candidates.iter().map(|c| c.phrase.as_str()).collect();
                         Err(Grounding::Ambiguous {
-                            question: if question.starts_with("Did you mean") {
-                                format!("Did you mean {}?", or_list(&phrases))
+                            question: if question.starts_with("Did you mean")
+                                || question.starts_with("I see ")
+                            {
+                                which_one(&phrases, &self.plural(&class))
                             } else {
                                 question
                             },

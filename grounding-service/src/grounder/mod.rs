@@ -278,7 +278,7 @@ impl Grounder for ParseGrounder {
         let mut worked = false;
         for class in classes
             .chunk_by(|a, b| a == b)
-            .filter(|c| c.len() > 1)
+            .filter(|c| c.len() > 1 && c.len() <= MAX_NAMED_CANDIDATES)
             .map(|c| c[0])
         {
             if started.elapsed() >= budget {
@@ -351,6 +351,9 @@ impl ParseGrounder {
         table: Option<&mut LookupTable>,
     ) -> Vec<Candidate> {
         let mut out = describe(world, ordered, word);
+        if ordered.len() > MAX_NAMED_CANDIDATES {
+            return out;
+        }
         if let Some(speaking) = &self.speaking {
             let found = speaking
                 .describer(&self.parser)
@@ -895,6 +898,52 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn hundreds_of_look_alikes_get_a_question_within_budget_and_the_answer_resolves() {
+        // 200 cones and 200 barrels in a grid ahead: naming each cone alone would take
+        // seconds; the question asks for more instead, at once.
+        let mut objects = Vec::new();
+        for i in 0..400 {
+            let class = if i % 2 == 0 { "cone" } else { "barrel" };
+            let (x, y) = (
+                4.0 + f64::from(i / 20) * 3.0,
+                f64::from(i % 20) * 3.0 - 30.0,
+            );
+            objects.push(obj(class, Category::Object, None, x, y));
+        }
+        let w = world(objects);
+        for g in grounders() {
+            let started = std::time::Instant::now();
+            let Grounding::Ambiguous {
+                question,
+                candidates,
+            } = g.ground(&request("drive to the cone"), &w).grounding
+            else {
+                panic!("should ask")
+            };
+            assert!(
+                started.elapsed() < std::time::Duration::from_secs(2),
+                "{}: {:?}",
+                g.reader().name(),
+                started.elapsed()
+            );
+            assert!(question.starts_with("I see 200 cones."), "{question}");
+            assert_eq!(candidates.len(), 200);
+            let mut answer = request("the leftmost one");
+            answer.context.pending = Some(PendingQuestion {
+                utterance: "drive to the cone".into(),
+                question,
+                candidates: candidates.clone(),
+                corrected: None,
+            });
+            let goal = goal_of(&g.ground(&answer, &w).grounding);
+            assert!(candidates.iter().any(|c| c.object == goal));
+        }
+        assert_eq!(ordinal_word(21), "21st");
+        assert_eq!(ordinal_word(112), "112th");
+        assert_eq!(ordinal_word(43), "43rd");
     }
 
     #[test]

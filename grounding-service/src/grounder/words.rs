@@ -152,8 +152,31 @@ pub(super) fn ordinal_word(n: usize) -> String {
         3 => "third".into(),
         4 => "fourth".into(),
         5 => "fifth".into(),
-        n => format!("{n}th"),
+        n if (11..=13).contains(&(n % 100)) => format!("{n}th"),
+        n => match n % 10 {
+            1 => format!("{n}st"),
+            2 => format!("{n}nd"),
+            3 => format!("{n}rd"),
+            _ => format!("{n}th"),
+        },
     }
+}
+
+/// The most candidates a question names one by one. Beyond it a list helps nobody (and
+/// finding a phrase for each of hundreds of look-alikes would blow grounding's budget), so
+/// the question asks for more detail instead and the candidates keep positional names.
+pub(super) const MAX_NAMED_CANDIDATES: usize = 6;
+
+/// "Did you mean the left cone or the right cone?", or with many look-alikes "I see 200
+/// cones. Which one do you mean? …".
+pub(super) fn which_one(phrases: &[&str], plural: &str) -> String {
+    if phrases.len() <= MAX_NAMED_CANDIDATES {
+        return format!("Did you mean {}?", or_list(phrases));
+    }
+    format!(
+        "I see {} {plural}. Which one do you mean? Tell me more: where it is, or what it is next to.",
+        phrases.len()
+    )
 }
 
 pub(super) fn or_list(items: &[&str]) -> String {
