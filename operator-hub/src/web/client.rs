@@ -19,7 +19,8 @@ use tokio::sync::{broadcast, mpsc};
 use uuid::Uuid;
 use zenoh::Session;
 
-use super::Console;
+use super::request::{Request, RequestError};
+use super::{Console, SignInError};
 
 /// The largest request a browser may send: an utterance of the most bytes the hub takes,
 /// escaped as JSON, with room for the rest of the object.
@@ -58,7 +59,7 @@ pub async fn run(socket: WebSocket, console: Arc<Console>) {
                     match request(&console, &mut operator, t.as_str(), &out_tx).await {
                         Ok(Some(reply)) => text(&reply),
                         Ok(None) => continue,
-                        Err(why) => text(&json!({"type": "error", "text": why})),
+                        Err(why) => text(&json!({"type": "error", "text": why.to_string()})),
                     }
                 }
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
@@ -85,52 +86,47 @@ fn text(v: &Value) -> Message {
     Message::Text(v.to_string().into())
 }
 
-/// Acts on one request; an immediate answer for this browser, or `Err` with what was wrong.
+/// Why a request was not acted on, in words for the page.
+#[derive(Debug, thiserror::Error)]
+pub enum RefusedRequest {
+    #[error(transparent)]
+    Request(#[from] RequestError),
+    #[error(transparent)]
+    SignIn(#[from] SignInError),
+    #[error("sign in first")]
+    NotSignedIn,
+}
+
+/// Acts on one request; an immediate answer for this browser, or why it was refused.
 /// Utterances are answered later, through `out`, so a slow robot does not hold up the page.
 async fn request(
     console: &Console,
     operator: &mut Option<Operator>,
     raw: &str,
     out: &mpsc::Sender<Value>,
-) -> Result<Option<Value>, String> {
-    let req: Value = serde_json::from_str(raw).map_err(|e| format!("not a JSON request: {e}"))?;
-    let kind = req["type"].as_str().unwrap_or_default();
-    if kind == "sign_in" {
-        let name = req["operator"].as_str().unwrap_or_default().trim();
-        let password = req["password"].as_str().unwrap_or_default();
-        let session = console.sign_in(name, password).await?;
-        *operator = Some(Operator {
-            name: name.to_string(),
-            session,
-        });
-        return Ok(Some(json!({"type": "signed_in", "operator": name})));
-    }
-    let Some(op) = operator.clone() else {
-        return Err("sign in first".into());
-    };
-    let robot = req["robot"]
-        .as_str()
-        .filter(|r| !r.is_empty())
-        .map(str::to_string);
-    let says: Vec<(Option<String>, String)> = match kind {
-        "say" => {
-            let text = req["text"].as_str().unwrap_or_default().trim();
-            if text.is_empty() {
-                return Err("say something first".into());
-            }
-            if text.len() > schemas::operator::MAX_UTTERANCE_BYTES {
-                return Err(schemas::operator::UtteranceError::TooLong(text.len()).to_string());
-            }
-            vec![(robot, text.to_string())]
+) -> Result<Option<Value>, RefusedRequest> {
+    let says: Vec<(Option<String>, String)> = match Request::parse(raw)? {
+        Request::SignIn {
+            operator: name,
+            password,
+        } => {
+            let session = console.sign_in(&name, &password).await?;
+            let signed_in = json!({"type": "signed_in", "operator": name});
+            *operator = Some(Operator { name, session });
+            return Ok(Some(signed_in));
         }
-        "stop" => vec![(Some(robot.ok_or("stop which robot?")?), "stop".into())],
-        "stop_all" => console
+        _ if operator.is_none() => return Err(RefusedRequest::NotSignedIn),
+        Request::Say { robot, text } => vec![(robot, text)],
+        Request::Stop { robot } => vec![(Some(robot), "stop".into())],
+        Request::StopAll => console
             .view
             .alive_robots()
             .into_iter()
             .map(|r| (Some(r), "stop".to_string()))
             .collect(),
-        other => return Err(format!("unknown request {other:?}")),
+    };
+    let Some(op) = operator.clone() else {
+        return Err(RefusedRequest::NotSignedIn);
     };
     for (robot, text) in says {
         let (hub_say, out) = (console.keys.hub_say(&op.name), out.clone());

@@ -3,12 +3,14 @@
 //! - [`view`]: the fleet's live picture kept from Zenoh, and its JSON messages.
 //! - [`client`]: one browser's WebSocket: the picture pushed, the operator's requests carried
 //!   to the hub as that operator.
+//! - [`request`]: the browser's requests, parsed and bounded before anything acts on them.
 //! - [`users`]: who may sign in (the fleet's user/password dictionary).
 //!
 //! The page itself (`operator-hub/web/`: HTML, CSS, JavaScript, no framework, nothing fetched
 //! from elsewhere) is compiled into the binary.
 
 pub mod client;
+pub mod request;
 pub mod users;
 pub mod view;
 
@@ -103,24 +105,21 @@ impl Console {
         self
     }
 
-    /// Checks a sign-in; the session to speak as this operator.
-    async fn sign_in(&self, name: &str, password: &str) -> Result<Session, String> {
-        if let Err(e) = schemas::keys::check_name(name) {
-            let shown: String = name.chars().take(schemas::keys::MAX_NAME_BYTES).collect();
-            return Err(format!("{shown:?} cannot be an operator name: {e}"));
-        }
+    /// Checks a sign-in (the name already checked as a name); the session to speak as this
+    /// operator.
+    async fn sign_in(&self, name: &str, password: &str) -> Result<Session, SignInError> {
         if let Some(users) = &self.users {
             let now = std::time::Instant::now();
             if let Err(wait) = self.attempts.check(name, now) {
-                return Err(format!(
-                    "too many failed sign-ins as {name}; try again in {} s",
-                    wait.as_secs().max(1)
-                ));
+                return Err(SignInError::TooMany {
+                    name: name.to_string(),
+                    seconds: wait.as_secs().max(1),
+                });
             }
             if !users.check(name, password) {
                 self.attempts.failed(name, now);
                 tracing::warn!(operator = %name, "console sign-in failed");
-                return Err("unknown operator or wrong password".into());
+                return Err(SignInError::Wrong);
             }
         }
         let Some(how) = &self.operator_sessions else {
@@ -133,12 +132,31 @@ impl Console {
             format!("transport/auth/usrpwd/user:{}", json5_str(name)),
             format!("transport/auth/usrpwd/password:{}", json5_str(password)),
         ]);
-        let config =
-            fleet_net::client_config_like(&like, &how.endpoints).map_err(|e| e.to_string())?;
+        let config = fleet_net::client_config_like(&like, &how.endpoints)?;
         fleet_net::open(config)
             .await
-            .map_err(|e| format!("the fleet's router refused {name}: {e}"))
+            .map_err(|source| SignInError::Router {
+                name: name.to_string(),
+                source,
+            })
     }
+}
+
+/// Why a sign-in failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SignInError {
+    #[error("too many failed sign-ins as {name}; try again in {seconds} s")]
+    TooMany { name: String, seconds: u64 },
+    #[error("unknown operator or wrong password")]
+    Wrong,
+    #[error(transparent)]
+    Config(#[from] fleet_net::WireError),
+    #[error("the fleet's router refused {name}: {source}")]
+    Router {
+        name: String,
+        #[source]
+        source: fleet_net::WireError,
+    },
 }
 
 fn json5_str(s: &str) -> String {

@@ -34,6 +34,11 @@ const STATE_PERIOD: Duration = Duration::from_millis(200);
 const LINK_WINDOW: Duration = Duration::from_secs(3);
 /// Conversation lines kept for browsers that join later.
 const LOG_LINES: usize = 300;
+/// A conversation line longer than this (as JSON) is neither kept nor shown: the hub's own
+/// are far shorter (utterances are capped at 600 bytes), so only a forged one gets here.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+/// What the kept lines may add up to, so every new console's snapshot stays small.
+pub const MAX_LOG_BYTES: usize = 1024 * 1024;
 
 /// What is known of one robot.
 struct RobotView {
@@ -102,7 +107,9 @@ impl RobotView {
 struct Inner {
     objects: BTreeMap<Uuid, Value>,
     robots: BTreeMap<String, RobotView>,
-    log: VecDeque<Value>,
+    /// Lines with their size as JSON.
+    log: VecDeque<(Value, usize)>,
+    log_bytes: usize,
 }
 
 /// The live picture, shared by the feeder task and every browser connection.
@@ -142,7 +149,7 @@ impl FleetView {
         let now = Instant::now();
         let mut inner = self.lock();
         let objects: Vec<Value> = inner.objects.values().cloned().collect();
-        let log: Vec<Value> = inner.log.iter().cloned().collect();
+        let log: Vec<Value> = inner.log.iter().map(|(line, _)| line.clone()).collect();
         let mut robots = Vec::new();
         let mut trees = Vec::new();
         let mut cameras = Vec::new();
@@ -174,14 +181,27 @@ impl FleetView {
 
     /// A line of the conversation (an exchange, a robot's word), kept and sent.
     fn say(&self, line: Value) {
+        let text: Arc<str> = line.to_string().into();
+        if text.len() > MAX_LINE_BYTES {
+            tracing::warn!(
+                bytes = text.len(),
+                "a conversation line too long to keep or show is dropped"
+            );
+            return;
+        }
         {
             let mut inner = self.lock();
-            if inner.log.len() == LOG_LINES {
-                inner.log.pop_front();
+            inner.log_bytes += text.len();
+            inner.log.push_back((line, text.len()));
+            while inner.log.len() > LOG_LINES || inner.log_bytes > MAX_LOG_BYTES {
+                let Some((_, bytes)) = inner.log.pop_front() else {
+                    break;
+                };
+                inner.log_bytes -= bytes;
             }
-            inner.log.push_back(line.clone());
         }
-        self.send(&line);
+        // No browser listening is fine.
+        let _ = self.tx.send(text);
     }
 
     fn robot_state(&self, state: RobotState) {
@@ -476,7 +496,10 @@ pub async fn feed(
             }
             sample = said.recv_async() => {
                 let Ok(sample) = sample else { break };
-                if let Ok(line) = serde_json::from_slice::<Value>(&sample.payload().to_bytes()) {
+                // Whose exchange it is comes from the key, never from the payload.
+                let Some(operator) = keys.operator_from_key(sample.key_expr().as_str()) else { continue };
+                if let Ok(mut line) = serde_json::from_slice::<Value>(&sample.payload().to_bytes()) {
+                    line["operator"] = operator.into();
                     let held = words.exchange(&line);
                     view.say(line);
                     for line in held {
@@ -505,6 +528,36 @@ pub async fn feed(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_kept_conversation_is_bounded_in_lines_and_bytes() {
+        let view = FleetView::new("f");
+        let mut browser = view.subscribe();
+        // A line far longer than any the hub writes is neither kept nor shown.
+        view.say(json!({"type": "said", "text": "x".repeat(MAX_LINE_BYTES)}));
+        assert!(view.snapshot()["log"].as_array().is_some_and(Vec::is_empty));
+        assert!(browser.try_recv().is_err());
+        // Many ordinary lines: the newest LOG_LINES are kept.
+        for i in 0..LOG_LINES + 50 {
+            view.say(json!({"type": "said", "text": format!("line {i}")}));
+        }
+        let log = view.snapshot()["log"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
+        assert_eq!(log.len(), LOG_LINES);
+        assert_eq!(log[0]["text"], "line 50");
+        // Long ones: no more than MAX_LOG_BYTES in all.
+        for _ in 0..40 {
+            view.say(json!({"type": "said", "text": "y".repeat(MAX_LINE_BYTES - 100)}));
+        }
+        let snapshot = view.snapshot().to_string();
+        assert!(
+            snapshot.len() < MAX_LOG_BYTES + 4096,
+            "{} bytes",
+            snapshot.len()
+        );
+    }
 
     fn exchange(op: &str, id: &str) -> Value {
         json!({"type": "said", "operator": op, "reply": {"type": "dispatched", "command_id": id}})
