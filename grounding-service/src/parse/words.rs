@@ -13,6 +13,7 @@
 
 use crate::lexicon::{Lexicon, is_english_word};
 use crate::tokens::tokenize;
+use std::collections::HashMap;
 
 /// The words of an utterance, ready for parsing.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -75,18 +76,26 @@ fn closest<'a>(
     // Among equally close words: one of the fleet's own (hand-written or a name) before one
     // from WordNet, then one that starts alike, then the first in order.
     let mut best: Option<((usize, bool, bool), &str)> = None;
-    for (v, generated) in lexicon
+    for (v, named) in lexicon
         .vocabulary()
-        .map(|v| (v, lexicon.only_generated(v)))
-        .chain(names.iter().flatten().map(|n| (n.as_str(), false)))
+        .map(|v| (v, false))
+        .chain(names.iter().flatten().map(|n| (n.as_str(), true)))
     {
-        if v.chars().count() < 2 || v.chars().any(|c| c.is_ascii_digit()) {
+        // The edit distance is at least the difference in length (and a short word is
+        // mended only by a swap, of the same length): most of the vocabulary is ruled out
+        // before any distance is computed.
+        let v_len = v.chars().count();
+        if v_len < 2 || v_len.abs_diff(len) > limit || (len <= 3 && v_len != len) {
+            continue;
+        }
+        if v.chars().any(|c| c.is_ascii_digit()) {
             continue;
         }
         let d = strsim::damerau_levenshtein(word, v);
         if d == 0 || d > limit || (len <= 3 && !is_swap(word, v)) {
             continue;
         }
+        let generated = !named && lexicon.only_generated(v);
         let same_start = word.chars().next() == v.chars().next();
         let rank = (d, generated, !same_start);
         if best.is_none_or(|(b, bv)| (rank, v) < (b, bv)) {
@@ -103,6 +112,9 @@ fn closest<'a>(
                 .all(|e| is_function_reading(&e.tag, &e.sense)));
     Some((v, function))
 }
+
+/// The most distinct unknown words of one utterance that are looked up as typing errors.
+pub const MAX_GUESSED_WORDS: usize = 8;
 
 pub fn prepare(text: &str, lexicon: &Lexicon, names: &[Vec<String>]) -> Words {
     let mut out = Words::default();
@@ -127,12 +139,25 @@ pub fn prepare(text: &str, lexicon: &Lexicon, names: &[Vec<String>]) -> Words {
     // is still not covered where it stands is not understood ("pelican" of "pelican csae" is
     // covered once "csae" is read as "case").
     let mut read: Vec<(String, Option<(String, bool)>)> = Vec::with_capacity(tokens.len());
+    let mut guessed: HashMap<String, Option<(String, bool)>> = HashMap::new();
     for (word, covered) in tokens.into_iter().zip(covered) {
         if covered || is_number(&word) || is_english_word(&word) {
             read.push((word, None));
             continue;
         }
-        let guess = closest(&word, lexicon, names).map(|(v, function)| (v.to_string(), function));
+        // Each distinct word is looked up once, and only the first few: a sentence of more
+        // typing errors than that is not worth mending (and each lookup scans the
+        // vocabulary), so the rest are simply not understood.
+        let guess = match guessed.get(&word) {
+            Some(guess) => guess.clone(),
+            None if guessed.len() < MAX_GUESSED_WORDS => {
+                let guess =
+                    closest(&word, lexicon, names).map(|(v, function)| (v.to_string(), function));
+                guessed.insert(word.clone(), guess.clone());
+                guess
+            }
+            None => None,
+        };
         read.push((word, guess));
     }
     let words: Vec<String> = read
@@ -170,6 +195,22 @@ mod tests {
 
     fn prep(text: &str) -> Words {
         prepare(text, &Lexicon::shipped(), &[])
+    }
+
+    #[test]
+    fn only_the_first_few_distinct_unknown_words_are_looked_up() {
+        // Each lookup scans the vocabulary: a sentence of garbage must not cost one per word.
+        let typos = [
+            "drvie", "barel", "conne", "folow", "cratte", "buildng", "waypiont", "reprot",
+            "barrrel",
+        ];
+        assert!(typos.len() > MAX_GUESSED_WORDS);
+        let w = prep(&typos.join(" "));
+        assert_eq!(w.asked.len() + w.corrected.len(), MAX_GUESSED_WORDS, "{w:?}");
+        assert_eq!(w.unknown, vec![typos[MAX_GUESSED_WORDS].to_string()]);
+        // A word said again is read the same way, and costs no second lookup.
+        let again = prep("barel barel barel");
+        assert_eq!(again.asked.len(), 3, "{again:?}");
     }
 
     #[test]
