@@ -206,7 +206,11 @@ mod tests {
         ];
         assert!(typos.len() > MAX_GUESSED_WORDS);
         let w = prep(&typos.join(" "));
-        assert_eq!(w.asked.len() + w.corrected.len(), MAX_GUESSED_WORDS, "{w:?}");
+        assert_eq!(
+            w.asked.len() + w.corrected.len(),
+            MAX_GUESSED_WORDS,
+            "{w:?}"
+        );
         assert_eq!(w.unknown, vec![typos[MAX_GUESSED_WORDS].to_string()]);
         // A word said again is read the same way, and costs no second lookup.
         let again = prep("barel barel barel");
