@@ -4,8 +4,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use operator_hub::web::request::{MAX_PASSWORD_BYTES, Request};
-use schemas::keys::{MAX_NAME_BYTES, valid_name};
+use operator_hub::web::request::{MAX_PASSWORD_BYTES, MAX_REFUSAL_BYTES, Request};
+use schemas::keys::valid_name;
 use schemas::operator::MAX_UTTERANCE_BYTES;
 
 fuzz_target!(|bytes: &[u8]| {
@@ -24,9 +24,9 @@ fuzz_target!(|bytes: &[u8]| {
         Ok(Request::Stop { robot }) => assert!(valid_name(&robot)),
         Ok(Request::StopAll) => {}
         Err(e) => {
-            // What the page is told names at most a name's worth of what it sent (plus the
-            // JSON parser's own short message).
-            assert!(e.to_string().len() <= 4 * MAX_NAME_BYTES + 200, "{e}");
+            // What the page is told names at most a name's worth of what it sent, escaped
+            // (plus the JSON parser's own short message).
+            assert!(e.to_string().len() <= MAX_REFUSAL_BYTES, "{e}");
         }
     }
 });

@@ -19,14 +19,18 @@ pub enum Request {
     StopAll,
 }
 
+/// The longest refusal the page is told: an excerpt of at most a name's length in characters
+/// (up to four bytes each, escapes counted as the characters they print) and the reason.
+pub const MAX_REFUSAL_BYTES: usize = 400;
+
 /// Why a request was refused, in words for the page.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RequestError {
     #[error("not a JSON request: {0}")]
     NotJson(String),
-    #[error("unknown request {0:?}")]
+    #[error("unknown request \"{0}\"")]
     Unknown(String),
-    #[error("{shown:?} cannot be {what} name: {why}")]
+    #[error("\"{shown}\" cannot be {what} name: {why}")]
     Name {
         what: &'static str,
         shown: String,
@@ -45,11 +49,21 @@ pub enum RequestError {
 fn name(what: &'static str, raw: &str) -> Result<String, RequestError> {
     check_name(raw).map_err(|why| RequestError::Name {
         what,
-        // A name of any length may arrive: show no more of it than a reader needs.
-        shown: raw.chars().take(schemas::keys::MAX_NAME_BYTES).collect(),
+        shown: excerpt(raw),
         why,
     })?;
     Ok(raw.to_string())
+}
+
+/// What of a refused text the page is shown: escaped (control and direction characters as
+/// `\u{..}`), then cut to a name's length, so that neither its length nor its escaping can
+/// make the reply large.
+fn excerpt(raw: &str) -> String {
+    let escaped: String = raw.escape_debug().collect();
+    match escaped.char_indices().nth(schemas::keys::MAX_NAME_BYTES) {
+        Some((cut, _)) => format!("{}…", &escaped[..cut]),
+        None => escaped,
+    }
 }
 
 impl Request {
@@ -89,9 +103,7 @@ impl Request {
                 robot: robot.ok_or(RequestError::StopWhich)?,
             }),
             "stop_all" => Ok(Request::StopAll),
-            other => Err(RequestError::Unknown(
-                other.chars().take(schemas::keys::MAX_NAME_BYTES).collect(),
-            )),
+            other => Err(RequestError::Unknown(excerpt(other))),
         }
     }
 }
@@ -99,6 +111,35 @@ impl Request {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_refusal_shows_a_bounded_escaped_excerpt_of_what_was_sent() {
+        // Found by the console fuzz target: 94 DEL characters, each escaped to six.
+        let raw = format!(
+            r#"{{"type":"sign_in","operator":"         {}       "}}"#,
+            "\\u007f".repeat(94)
+        );
+        let e = Request::parse(&raw).expect_err("not a name");
+        let text = e.to_string();
+        assert!(
+            text.len() <= MAX_REFUSAL_BYTES,
+            "{} bytes: {text}",
+            text.len()
+        );
+        assert!(text.len() < 200, "64 escaped characters, not 94: {text}");
+        assert!(text.starts_with(r#""\u{7f}\u{7f}"#), "{text}");
+        assert!(text.contains('…'), "{text}");
+        let odd = format!(r#"{{"type":"{}"}}"#, "\\u202e".repeat(100));
+        let text = Request::parse(&odd).expect_err("unknown").to_string();
+        assert!(text.len() < 200 && !text.contains('\u{202e}'), "{text}");
+        let wide = format!(r#"{{"type":"{}"}}"#, "😀".repeat(100));
+        let text = Request::parse(&wide).expect_err("unknown").to_string();
+        assert!(
+            text.len() <= MAX_REFUSAL_BYTES,
+            "{} bytes: {text}",
+            text.len()
+        );
+    }
 
     #[test]
     fn requests_are_parsed_and_bounded() {
@@ -145,7 +186,10 @@ mod tests {
         let RequestError::Unknown(shown) = Request::parse(&unknown).expect_err("unknown") else {
             panic!("an unknown request")
         };
-        assert!(shown.len() <= schemas::keys::MAX_NAME_BYTES);
+        assert_eq!(
+            shown,
+            format!("{}…", "x".repeat(schemas::keys::MAX_NAME_BYTES))
+        );
         assert!(matches!(
             Request::parse("not json"),
             Err(RequestError::NotJson(_))
