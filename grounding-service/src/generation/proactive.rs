@@ -56,11 +56,11 @@ impl Deps {
                 continue;
             };
             match leaf.label.as_str() {
+                // Every thing of a class a noun names is observed from the robot
+                // (`model::geometry`): its grounding may depend on where the robot is.
                 "NN" | "NNS" => {
                     d.classes.insert(sense.clone());
-                    if matches!(sense.as_str(), "left" | "right" | "middle") {
-                        d.viewpoint = true;
-                    }
+                    d.viewpoint = true;
                 }
                 "NNP" => {
                     d.names.insert(sense.clone());
@@ -436,11 +436,12 @@ mod tests {
         );
         infer_with(&model, &world, &barrel, Some(&mut table));
         assert!(table.stats().invalidations > before.invalidations);
-        // The robot turns: "go to the cone" does not depend on where it faces.
+        // The robot turns: the cones are observed from where it faces, so "go to the cone" is
+        // grounded again.
         world.viewpoint.yaw = 1.0;
         table.observe(&world);
         let before = table.stats();
         infer_with(&model, &world, &cone, Some(&mut table));
-        assert_eq!(table.stats().hits, before.hits + 1);
+        assert!(table.stats().invalidations > before.invalidations);
     }
 }

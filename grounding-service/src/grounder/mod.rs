@@ -887,9 +887,9 @@ mod tests {
                 ("push the full barrel", full.id),
                 ("push the empty barrel", empty.id),
             ] {
-                let Grounding::Actions { actions, .. } = g.ground(&request(text), &w).grounding
-                else {
-                    panic!("{text}: not actions")
+                let grounding = g.ground(&request(text), &w).grounding;
+                let Grounding::Actions { actions, .. } = grounding else {
+                    panic!("{text} ({}): {grounding:?}", g.reader().name())
                 };
                 assert!(
                     matches!(&actions[..], [Action::Push { goal }] if goal.object == want),

@@ -1,14 +1,15 @@
-//! Features of one factor: language (the phrase's label and words) × grounding (the symbol's
-//! kind and attribute) × world (orderings, memberships, child matches), hashed into a fixed
-//! weight vector.
+//! Features of one factor: language (the phrase's label, words and children's labels) ×
+//! grounding (the symbol's kind and attribute) × world (raw observations of the referent from
+//! the robot and from a landmark, memberships, child matches), hashed into a fixed weight
+//! vector. No feature asks a rule which thing a word picks: that is in the weights.
 //!
 //! A factor's features come in two parts. The *base* features depend on the symbol only
 //! through its kind, attribute and whether a child expressed it, so a phrase's score for them
 //! is shared by many symbols (every action on every target); the DCG computes it once per
 //! phrase and kind. The *specific* features read the symbol's referent against the phrase's
-//! orderings and children.
+//! words and children.
 
-use super::keys::{Referent, SymbolKeys, key, relation_name};
+use super::keys::{Referent, SymbolKeys, key};
 use super::view::NodeView;
 use crate::semantics::symbols::{ActionKind, Symbol};
 
@@ -39,12 +40,12 @@ const MATCH_UNION: u64 = key("match+union");
 const LEX: u64 = key("lex");
 const LEAF_MATCH: u64 = key("leafmatch");
 const OBJ: u64 = key("obj");
-const OBJ_ALL: u64 = key("obj-all");
-const SEL: u64 = key("sel");
-const ORD: u64 = key("ord");
-const CNT: u64 = key("cnt");
-const LANDMARK: u64 = key("lm");
-const NO_SELECTOR: u64 = key("nosel");
+const OBJ_CHILDREN: u64 = key("obj-children");
+const WORD_PLACE: u64 = key("word×place");
+const PAIR_PLACE: u64 = key("pair×place");
+const WORD_LANDMARK: u64 = key("word×landmark");
+const ATTRIBUTE: u64 = key("attribute");
+const OUTSIDE: u64 = key("outside");
 const LEAF_CLASS: u64 = key("leafcls");
 const ACT: u64 = key("act");
 const ACT_KIND: u64 = key("act-kind");
@@ -88,49 +89,7 @@ pub fn specific_features(
             let Referent::Thing(o) = k.referent else {
                 return;
             };
-            let named = v.named.contains(&o);
-            let unique = named && v.named.len() == 1;
-            out.push(hash(&[OBJ, label, b(in_union), b(named), b(unique)]));
-            out.push(hash(&[
-                OBJ_ALL,
-                label,
-                b(v.named_all.contains(&o)),
-                b(!v.properties.is_empty()),
-            ]));
-            let mut any_selector = false;
-            for (r, picked) in &v.selected {
-                any_selector = true;
-                out.push(hash(&[
-                    SEL,
-                    label,
-                    key(relation_name(*r)),
-                    b(picked.contains(&o)),
-                ]));
-            }
-            if let Some(p) = v.ordinal_pick {
-                any_selector = true;
-                out.push(hash(&[ORD, label, b(p == o)]));
-            }
-            if !v.count_pick.is_empty() {
-                any_selector = true;
-                out.push(hash(&[CNT, label, b(v.count_pick.contains(&o))]));
-            }
-            if let Some((r, picked)) = v.landmark_pick {
-                any_selector = true;
-                out.push(hash(&[
-                    LANDMARK,
-                    label,
-                    key(relation_name(r)),
-                    b(picked == Some(o)),
-                ]));
-            }
-            out.push(hash(&[
-                NO_SELECTOR,
-                label,
-                b(any_selector),
-                b(named),
-                b(in_union),
-            ]));
+            object_features(v, o, in_union, out);
             if let Some((sense, _)) = v.keys.sense {
                 out.push(hash(&[
                     LEAF_CLASS,
@@ -148,6 +107,7 @@ pub fn specific_features(
                 b(action_ok),
                 b(target_ok),
                 b(relation_ok),
+                v.child_objects.len().min(3) as u64,
             ]));
             out.push(hash(&[ACT_KIND, label, k.attr, b(target.is_some())]));
         }
@@ -157,9 +117,53 @@ pub fn specific_features(
         }
         Symbol::Fact { .. } => {
             let [subject, stated, value_ok] = fact_flags(v, k);
-            out.push(hash(&[FACT, label, b(subject), b(stated), b(value_ok)]));
+            out.push(hash(&[
+                FACT,
+                label,
+                b(subject),
+                b(stated),
+                b(value_ok),
+                v.first_child_objects.len().min(3) as u64,
+            ]));
         }
         _ => {}
+    }
+}
+
+/// An object's features: whether a child expressed it and its class is the one named, and
+/// each of the phrase's words crossed with each observation of it (see `geometry`).
+fn object_features(v: &NodeView, o: usize, in_union: bool, out: &mut Vec<u32>) {
+    let label = v.keys.label;
+    let candidate = v.candidate(o);
+    out.push(hash(&[
+        OBJ,
+        label,
+        b(in_union),
+        b(v.named_all.contains(&o)),
+        b(candidate.is_some()),
+    ]));
+    out.push(hash(&[OBJ_CHILDREN, label, v.keys.children, b(in_union)]));
+    let Some(c) = candidate else {
+        for &w in &v.keys.modifiers {
+            out.push(hash(&[OUTSIDE, label, w]));
+        }
+        return;
+    };
+    for &g in &c.placement.intrinsic {
+        for &w in &v.keys.modifiers {
+            out.push(hash(&[WORD_PLACE, label, w, g]));
+        }
+        for &p in &v.keys.pairs {
+            out.push(hash(&[PAIR_PLACE, label, p, g]));
+        }
+    }
+    for &g in &c.placement.landmark {
+        for &w in &v.keys.landmark_words {
+            out.push(hash(&[WORD_LANDMARK, label, w, g]));
+        }
+    }
+    for &a in &c.attributes {
+        out.push(hash(&[ATTRIBUTE, label, a]));
     }
 }
 
@@ -187,11 +191,13 @@ pub(crate) fn action_fits(v: &NodeView, action: ActionKind) -> bool {
     }
 }
 
-/// Whether an action's target is the one thing (or person) the children expressed.
+/// Whether an action's target is among the things (or the person) the children expressed.
+/// How many they expressed is a feature of its own (`ACT`): the weights learn that one
+/// thing expressed is a target and several are a question.
 pub(crate) fn target_fits(v: &NodeView, target: Referent) -> bool {
     match target {
         Referent::Speaker => v.speaker_in_children,
-        Referent::Thing(i) => v.child_objects.len() == 1 && v.child_objects[0] == i,
+        Referent::Thing(i) => v.child_objects.contains(&i),
         Referent::None => v.child_objects.is_empty() && !v.speaker_in_children,
         Referent::Robot | Referent::Unknown => false,
     }
@@ -224,7 +230,7 @@ fn fact_flags(v: &NodeView, k: &SymbolKeys) -> [bool; 3] {
 /// Whether a fact is about what the declarative's subject expressed.
 pub(crate) fn subject_fits(v: &NodeView, subject: Referent) -> bool {
     match subject {
-        Referent::Thing(i) => v.first_child_objects.len() == 1 && v.first_child_objects[0] == i,
+        Referent::Thing(i) => v.first_child_objects.contains(&i),
         Referent::Robot => v.keys.addressee_in_union,
         Referent::Speaker => v.speaker_in_children,
         Referent::None | Referent::Unknown => false,

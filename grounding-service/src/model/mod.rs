@@ -6,8 +6,11 @@
 //! and children already expressed.
 //!
 //! - [`view`]: what a factor sees of a phrase.
+//! - [`geometry`]: raw observations of the things a phrase may mean, from the robot and from
+//!   a landmark.
 //! - [`keys`]: integer keys of the strings features are made of.
-//! - [`features`]: hashed language × grounding × world features.
+//! - [`features`]: hashed language × grounding × world features: words crossed with
+//!   observations, so that what a word means is learned.
 //! - [`space`]: the complete and the adaptive symbol spaces.
 //! - [`loglinear`]: the weights, training by L-BFGS, model files.
 //! - [`infer`]: beam inference and its search-space counts; `complete`: the DCG's complete
@@ -16,6 +19,7 @@
 
 mod complete;
 pub mod features;
+pub mod geometry;
 pub mod infer;
 pub mod keys;
 pub mod loglinear;

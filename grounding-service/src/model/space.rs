@@ -266,12 +266,10 @@ pub fn adaptive(world: &GroundingWorld, v: &NodeView) -> Vec<Symbol> {
     }
     for p in word_symbols() {
         let named = match &p {
-            Symbol::Relation { relation } => {
-                v.relations.contains(relation)
-                    || v.words
-                        .iter()
-                        .any(|(_, w)| Relation::from_sense(w) == Some(*relation))
-            }
+            Symbol::Relation { relation } => v
+                .words
+                .iter()
+                .any(|(_, w)| Relation::from_sense(w) == Some(*relation)),
             Symbol::Property { name } => word_of(name),
             Symbol::Ordinal { n } | Symbol::Count { n } => word_of(&n.to_string()),
             Symbol::ActionType { action } => v

@@ -1,14 +1,16 @@
-//! What a factor sees of one phrase: its words, what its children expressed, and orderings of
-//! the world's things that those words may refer to. Shared by training and inference.
+//! What a factor sees of one phrase: its words, what its children expressed, and raw
+//! observations of the things its words may refer to (`geometry`). Nothing here decides what
+//! a word means: no ordering word picks a thing; features cross words with observations and
+//! the weights decide. Shared by training and inference.
 
 use std::collections::BTreeSet;
 
 use crate::lexicon::is_class_noun;
 use crate::parse::ParseTree;
-use crate::semantics::interpret::Interpreter;
 use crate::semantics::symbols::{ActionKind, Relation, Symbol};
 use crate::semantics::world::GroundingWorld;
 
+use super::geometry::{Placement, placements};
 use super::keys::{SymbolKeys, fingerprint, key, plain_key, variant_bit};
 
 /// One phrase, with its children's groundings fixed.
@@ -24,19 +26,11 @@ pub struct NodeView<'a> {
     pub child_objects: Vec<usize>,
     /// Objects the first child expressed (a declarative's subject).
     pub first_child_objects: Vec<usize>,
-    /// Objects of the class the phrase's head noun names, filtered by its property words.
-    pub named: Vec<usize>,
-    /// `named` before the property filter.
+    /// Objects of the class the phrase's head noun names (or the things its names label).
     pub named_all: Vec<usize>,
-    /// Ordering words of the phrase (its own and from "on the left"/"from the right").
-    pub relations: Vec<Relation>,
-    /// Objects picked out by each ordering word from `named`.
-    pub selected: Vec<(Relation, Vec<usize>)>,
-    pub ordinal_pick: Option<usize>,
-    pub count_pick: Vec<usize>,
-    /// A landmark relation from a PP child: the relation and the object it picks from `named`.
-    pub landmark_pick: Option<(Relation, Option<usize>)>,
-    pub properties: Vec<&'a str>,
+    /// The things observed for this phrase (sorted world indices): those its head noun
+    /// names, or else those its children expressed; with what is observed of each.
+    pub candidates: Vec<Candidate>,
     pub negated: bool,
     pub actions: Vec<ActionKind>,
     pub goal_relation: Option<Relation>,
@@ -51,6 +45,15 @@ pub struct NodeView<'a> {
     pub keys: ViewKeys,
 }
 
+/// One thing a phrase may refer to, as observed.
+pub struct Candidate {
+    pub index: usize,
+    pub placement: Placement,
+    /// Per adjective of the phrase: whether the thing's colour or belief matches it (for that
+    /// word, and for any word), the word with the thing's colour, and with its belief.
+    pub attributes: Vec<u64>,
+}
+
 /// A phrase's strings as keys, computed once per phrase for every factor to share.
 pub struct ViewKeys {
     pub label: u64,
@@ -61,6 +64,20 @@ pub struct ViewKeys {
     pub words: Vec<u64>,
     /// The same without underscores.
     pub word_plain: Vec<u64>,
+    /// The children's labels, in order.
+    pub children: u64,
+    /// Words crossed with what is observed of a candidate from the robot: the senses of the
+    /// head noun phrase and of a prepositional phrase that names no landmark ("on the left",
+    /// "from the right"), but for determiners, possessives, names and class nouns, which
+    /// order nothing (a name or class picks its things by matching them); a key of its own
+    /// when no word is left ("the barrel", "waypoint alpha").
+    pub modifiers: Vec<u64>,
+    /// Pairs of the modifiers ("second" with "right"), and all of them together when there
+    /// are more than two ("second", "from", "right"), crossed with the same.
+    pub pairs: Vec<u64>,
+    /// Words crossed with where a candidate lies from the landmark: the senses of the
+    /// prepositional phrase that names it, its preposition first.
+    pub landmark_words: Vec<u64>,
     /// Keys of the ids of the objects the children expressed.
     pub union_objects: Vec<u64>,
     /// Keys of the predicate's senses.
@@ -78,44 +95,38 @@ pub struct ViewKeys {
     pub says_commander: bool,
 }
 
+/// The most landmarks a phrase's candidates are placed from.
+const MAX_LANDMARKS: usize = 32;
+
+/// The key of a modifier list that is empty: "the barrel".
+const BARE: u64 = key("bare");
+
+fn pair_key(a: u64, b: u64) -> u64 {
+    (a.rotate_left(23) ^ b).wrapping_mul(0x2545_f491_4f6c_dd1d)
+}
+
 impl<'a> NodeView<'a> {
     pub fn new(
         world: &GroundingWorld,
         node: &'a ParseTree,
         children: &[&BTreeSet<Symbol>],
     ) -> Self {
-        let leaves = node.leaves();
-        let words: Vec<(&str, &str)> = leaves
-            .iter()
-            .filter_map(|l| l.word.as_ref().map(|(_, s)| (l.label.as_str(), s.as_str())))
-            .collect();
+        let words = senses(node);
         let mut union = BTreeSet::new();
         for c in children {
             union.extend(c.iter().cloned());
         }
-        let index = |id: &str| world.things.iter().position(|t| t.id == id);
-        let objects_of = |g: &BTreeSet<Symbol>| {
-            g.iter()
-                .filter_map(|s| {
-                    if let Symbol::Object { id } = s {
-                        index(id)
-                    } else {
-                        None
-                    }
-                })
-                .collect::<Vec<usize>>()
+        let child_objects: Vec<usize> = objects_of(world, &union);
+        let first_child_objects = children
+            .first()
+            .map(|g| objects_of(world, g))
+            .unwrap_or_default();
+        // The head noun phrase: the first NP child of "NP PP", else the whole phrase.
+        let pp = match node.children.as_slice() {
+            [np, pp] if np.label == "NP" && pp.label == "PP" => Some((np, pp)),
+            _ => None,
         };
-        let child_objects: Vec<usize> = objects_of(&union);
-        let first_child_objects = children.first().map(|g| objects_of(g)).unwrap_or_default();
-        // The head noun: of the first NP child for "NP PP", else the phrase's first class noun.
-        let head_words: Vec<(&str, &str)> = match node.children.as_slice() {
-            [np, pp] if np.label == "NP" && pp.label == "PP" => np
-                .leaves()
-                .iter()
-                .filter_map(|l| l.word.as_ref().map(|(_, s)| (l.label.as_str(), s.as_str())))
-                .collect(),
-            _ => words.clone(),
-        };
+        let head_words: Vec<(&str, &str)> = pp.map_or_else(|| words.clone(), |(np, _)| senses(np));
         let class = head_words
             .iter()
             .find(|(t, s)| matches!(*t, "NN" | "NNS") && is_class_noun(s))
@@ -129,104 +140,32 @@ impl<'a> NodeView<'a> {
             Some(c) if c != "waypoint" => world.of_class(c),
             _ => names,
         };
-        let properties: Vec<&str> = head_words
-            .iter()
-            .filter(|(t, s)| *t == "JJ" && Relation::from_sense(s).is_none())
-            .map(|(_, s)| *s)
-            .collect();
-        let named: Vec<usize> = named_all
-            .iter()
-            .copied()
-            .filter(|&i| {
-                let t = &world.things[i];
-                properties.iter().all(|p| {
-                    t.color.as_deref() == Some(*p) || t.properties.get(*p).is_some_and(|v| *v > 0.5)
-                })
-            })
-            .collect();
-        let mut relations: Vec<Relation> = head_words
-            .iter()
-            .filter(|(t, _)| matches!(*t, "JJ" | "JJS" | "JJR") || (*t == "NN" && class.is_some()))
-            .filter_map(|(_, s)| Relation::from_sense(s))
-            .collect();
-        let interp = Interpreter::new(world);
-        let mut from_right = false;
-        let mut landmark_pick = None;
-        if let [_, pp] = node.children.as_slice()
-            && pp.label == "PP"
-            && node.label == "NP"
-        {
-            let prep = pp
-                .children
-                .iter()
-                .find(|c| c.label == "IN")
-                .and_then(|c| c.word.as_ref())
-                .map(|(_, s)| s.as_str());
-            let pp_words: Vec<&str> = pp
-                .leaves()
-                .iter()
-                .filter_map(|l| l.word.as_ref().map(|(_, s)| s.as_str()))
-                .collect();
-            let side = pp_words.iter().find_map(|s| match *s {
-                "left" => Some(Relation::Left),
-                "right" => Some(Relation::Right),
-                _ => None,
-            });
-            let pp_objects: Vec<usize> = children.get(1).map(|g| objects_of(g)).unwrap_or_default();
-            match (prep, side, pp_objects.as_slice()) {
-                (Some("from"), Some(Relation::Right), _) => from_right = true,
-                (Some("from"), _, _) => {}
-                (Some("on" | "in" | "at"), Some(side), _) => relations.push(side),
-                (Some(rel), _, [landmark]) => {
-                    let relation = Relation::from_sense(rel).unwrap_or(Relation::Near);
-                    let picked = relative_pick(world, &named, relation, *landmark);
-                    landmark_pick = Some((relation, picked));
-                }
-                _ => {}
-            }
-        }
-        let selected = relations
-            .iter()
-            .map(|&r| (r, interp.select(named.clone(), r)))
-            .collect();
-        let ordinal_pick = head_words
-            .iter()
-            .find(|(t, _)| *t == "OD")
-            .and_then(|(_, s)| {
-                let mut ordered = world.left_to_right(&named);
-                if from_right {
-                    ordered.reverse();
-                }
-                match *s {
-                    "last" => ordered.last().copied(),
-                    n => n
-                        .parse::<usize>()
-                        .ok()
-                        .and_then(|n| ordered.get(n.saturating_sub(1)).copied()),
-                }
-            });
-        let count_pick = head_words
-            .iter()
-            .find(|(t, _)| *t == "CD")
-            .and_then(|(_, s)| s.parse::<usize>().ok())
-            .map(|n| world.near_to_far(&named).into_iter().take(n).collect())
-            .unwrap_or_default();
-        // The verb's action, or that of a verb phrase nested inside ("go carefully" + "to the
-        // cone"); a nested "go carefully" alone reads as a change of manner, still a navigation.
-        let mut actions: Vec<ActionKind> = union
-            .iter()
-            .filter_map(|s| match s {
-                Symbol::ActionType { action } => Some(*action),
-                Symbol::Action {
-                    action: ActionKind::Modify,
-                    ..
-                } => Some(ActionKind::Navigate),
-                Symbol::Action { action, .. } => Some(*action),
-                _ => None,
-            })
-            .collect();
-        actions.sort();
-        actions.dedup();
+        // A prepositional phrase either names a landmark ("near the cone") or, naming none,
+        // modifies the head as its adjectives do ("on the left", "from the right").
+        let (pp_words, landmarks) = match pp {
+            Some((_, pp)) => (
+                senses(pp),
+                children
+                    .get(1)
+                    .map(|g| objects_of(world, g))
+                    .unwrap_or_default(),
+            ),
+            None => (Vec::new(), Vec::new()),
+        };
+        let compared = if named_all.is_empty() {
+            child_objects.clone()
+        } else {
+            named_all.clone()
+        };
+        // Placing each candidate from each landmark costs their product: beyond a few
+        // dozen landmarks ("near the cones" in a field of cones), none is observed.
+        let landmarks = if landmarks.len() <= MAX_LANDMARKS {
+            landmarks
+        } else {
+            Vec::new()
+        };
+        let candidates = observe(world, &compared, &head_words, &landmarks);
+        let actions = actions_of(&union);
         let goal_relation = union.iter().find_map(|s| match s {
             Symbol::Relation { relation } if relation.goal_name().is_some() => Some(*relation),
             _ => None,
@@ -245,12 +184,45 @@ impl<'a> NodeView<'a> {
             .find(|(t, _)| matches!(*t, "NN" | "NNS" | "NNP"))
             .or_else(|| words.iter().find(|(t, _)| *t == "VB"))
             .map_or("-", |(_, s)| *s);
+        let content: Vec<u64> = head_words
+            .iter()
+            .chain(if landmarks.is_empty() {
+                &pp_words[..]
+            } else {
+                &[]
+            })
+            .filter(|(t, s)| {
+                !matches!(*t, "DT" | "PRPS" | "NNP")
+                    && !(matches!(*t, "NN" | "NNS") && is_class_noun(s))
+            })
+            .map(|(_, s)| key(s))
+            .collect();
         let keys = ViewKeys {
             label: key(&node.label),
             head: key(head),
             sense: node.word.as_ref().map(|(_, s)| (key(s), plain_key(s))),
             words: words.iter().map(|(_, w)| key(w)).collect(),
             word_plain: words.iter().map(|(_, w)| plain_key(w)).collect(),
+            children: node
+                .children
+                .iter()
+                .fold(key("children"), |h, c| pair_key(h, key(&c.label))),
+            modifiers: if content.is_empty() {
+                vec![BARE]
+            } else {
+                content.clone()
+            },
+            pairs: content
+                .iter()
+                .enumerate()
+                .flat_map(|(i, &a)| content[i + 1..].iter().map(move |&b| pair_key(a, b)))
+                .chain((content.len() > 2).then(|| content.iter().fold(BARE, |h, &w| pair_key(h, w))))
+                .collect(),
+            landmark_words: if landmarks.is_empty() {
+                Vec::new()
+            } else {
+                pp_words.iter().map(|(_, s)| key(s)).collect()
+            },
             union_objects: child_objects
                 .iter()
                 .map(|&i| key(&world.things[i].id))
@@ -291,18 +263,131 @@ impl<'a> NodeView<'a> {
             union,
             child_objects,
             first_child_objects,
-            named,
             named_all,
-            relations,
-            selected,
-            ordinal_pick,
-            count_pick,
-            landmark_pick,
-            properties,
+            candidates,
             actions,
             goal_relation,
         }
     }
+
+    /// What is observed of thing `i`, if it is among the phrase's candidates.
+    pub fn candidate(&self, i: usize) -> Option<&Candidate> {
+        self.candidates
+            .binary_search_by_key(&i, |c| c.index)
+            .ok()
+            .map(|k| &self.candidates[k])
+    }
+}
+
+/// `(tag, sense)` of every word under `node`.
+fn senses(node: &ParseTree) -> Vec<(&str, &str)> {
+    node.leaves()
+        .iter()
+        .filter_map(|l| l.word.as_ref().map(|(_, s)| (l.label.as_str(), s.as_str())))
+        .collect()
+}
+
+fn objects_of(world: &GroundingWorld, g: &BTreeSet<Symbol>) -> Vec<usize> {
+    g.iter()
+        .filter_map(|s| match s {
+            Symbol::Object { id } => world.things.iter().position(|t| t.id == *id),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The verb's action, or that of a verb phrase nested inside ("go carefully" + "to the
+/// cone"); a nested "go carefully" alone reads as a change of manner, still a navigation.
+fn actions_of(union: &BTreeSet<Symbol>) -> Vec<ActionKind> {
+    let mut actions: Vec<ActionKind> = union
+        .iter()
+        .filter_map(|s| match s {
+            Symbol::ActionType { action } => Some(*action),
+            Symbol::Action {
+                action: ActionKind::Modify,
+                ..
+            } => Some(ActionKind::Navigate),
+            Symbol::Action { action, .. } => Some(*action),
+            _ => None,
+        })
+        .collect();
+    actions.sort();
+    actions.dedup();
+    actions
+}
+
+/// Observations of the things in `compared`. A descriptive word is an adjective some of them
+/// carry as a colour or a property belief; things are compared with those of their class that
+/// agree with them on every such word.
+fn observe(
+    world: &GroundingWorld,
+    compared: &[usize],
+    head_words: &[(&str, &str)],
+    landmarks: &[usize],
+) -> Vec<Candidate> {
+    let mut compared = compared.to_vec();
+    compared.sort_unstable();
+    compared.dedup();
+    let carries = |i: usize, word: &str| {
+        let t = &world.things[i];
+        t.color.as_deref() == Some(word) || t.properties.contains_key(word)
+    };
+    let describing: Vec<&str> = head_words
+        .iter()
+        .filter(|(t, _)| *t == "JJ")
+        .map(|(_, s)| *s)
+        .filter(|w| compared.iter().any(|&i| carries(i, w)))
+        .collect();
+    let matches = |i: usize, word: &str| {
+        let t = &world.things[i];
+        t.color.as_deref() == Some(word) || t.properties.get(word).is_some_and(|p| *p > 0.5)
+    };
+    let group: Vec<u64> = compared
+        .iter()
+        .map(|&i| {
+            describing
+                .iter()
+                .enumerate()
+                .fold(key(&world.things[i].class), |h, (bit, w)| {
+                    h ^ (u64::from(matches(i, w)) << bit)
+                })
+        })
+        .collect();
+    let adjectives: Vec<&str> = head_words
+        .iter()
+        .filter(|(t, _)| *t == "JJ")
+        .map(|(_, s)| *s)
+        .collect();
+    placements(world, &compared, &group, landmarks)
+        .into_iter()
+        .zip(&compared)
+        .map(|(placement, &index)| {
+            let t = &world.things[index];
+            let colour = key(t.color.as_deref().unwrap_or("-"));
+            let attributes = adjectives
+                .iter()
+                .flat_map(|w| {
+                    let belief = t.properties.get(*w).copied();
+                    [
+                        pair_key(key(w), u64::from(matches(index, w))),
+                        // The same for any word: that a thing is what an adjective says is
+                        // learned from every adjective, what each says from its own cases.
+                        pair_key(key("any adjective"), u64::from(matches(index, w))),
+                        pair_key(pair_key(key(w), key("colour")), colour),
+                        pair_key(
+                            pair_key(key(w), key("belief")),
+                            belief.map_or(9, |p| (p * 4.0).round() as u64),
+                        ),
+                    ]
+                })
+                .collect();
+            Candidate {
+                index,
+                placement,
+                attributes,
+            }
+        })
+        .collect()
 }
 
 impl NodeView<'_> {
@@ -317,33 +402,4 @@ impl NodeView<'_> {
             && self.keys.union_prints.binary_search(&print()).is_ok()
             && self.union.contains(s)
     }
-}
-
-fn relative_pick(
-    world: &GroundingWorld,
-    ids: &[usize],
-    rel: Relation,
-    landmark: usize,
-) -> Option<usize> {
-    let lm = world.local(landmark);
-    let lm_pos = world.things[landmark].position;
-    ids.iter()
-        .copied()
-        .filter(|&i| i != landmark)
-        .filter(|&i| {
-            let p = world.local(i);
-            match rel {
-                Relation::Behind => p.x > lm.x,
-                Relation::InFrontOf => p.x < lm.x,
-                Relation::LeftOf => p.y > lm.y,
-                Relation::RightOf => p.y < lm.y,
-                _ => true,
-            }
-        })
-        .min_by(|&a, &b| {
-            world.things[a]
-                .position
-                .distance(lm_pos)
-                .total_cmp(&world.things[b].position.distance(lm_pos))
-        })
 }
