@@ -5,8 +5,9 @@
 //!
 //! The models were trained on the corpus grammar's phrases. A phrase built by a later rule
 //! (a relative clause, a superlative after the noun, "between", a set, a negation, a
-//! question, a motion by a distance) or a verb the corpus has no action for is read by the
-//! interpreter's composition instead, which reads the same words the same way; which ones
+//! contrast "the cone, not the barrel", a question, a motion by a distance), a motion verb
+//! alone, or a verb the corpus has no action for is read by the interpreter's composition
+//! instead, which reads the same words the same way; which ones
 //! is decided here, by [`corpus_phrase`].
 
 use std::collections::BTreeSet;
@@ -32,6 +33,7 @@ pub fn meaning(
     discourse: &Discourse,
     table: Option<&mut LookupTable>,
 ) -> Meaning {
+    let tree = unaddressed(tree);
     let inference = infer_with(model, world, tree, table);
     let mut nodes = Vec::new();
     preorder(tree, &mut nodes);
@@ -46,6 +48,16 @@ pub fn meaning(
         },
     };
     reading.meaning(tree)
+}
+
+/// "husky, go to the barrel": the name addresses (the grounder has checked it is this
+/// robot's) and the rest is the utterance, grounded alone as the hub grounds it once it has
+/// stripped the name, so that a name said first changes nothing of what the words mean.
+fn unaddressed(tree: &ParseTree) -> &ParseTree {
+    match tree.children.as_slice() {
+        [name, rest] if tree.label == "ROOT" && name.label == "NNP" => rest,
+        _ => tree,
+    }
 }
 
 struct Reading<'a> {
@@ -88,13 +100,6 @@ impl Reading<'_> {
     }
 
     fn meaning(&self, tree: &ParseTree) -> Meaning {
-        // "husky, go to the barrel": the name addresses; the rest is the utterance.
-        if let [name, rest] = tree.children.as_slice()
-            && tree.label == "ROOT"
-            && name.label == "NNP"
-        {
-            return self.meaning(rest);
-        }
         match tree.label.as_str() {
             "DECL" if corpus_phrase(tree) => Meaning::Facts(self.facts(tree)),
             "NP" | "ANSWER" if corpus_phrase(tree) => {
@@ -264,6 +269,19 @@ pub fn corpus_phrase(t: &ParseTree) -> bool {
     // corpus does not place nouns with ("the barrel to the left of the cone", "the crate
     // behind the cone", "in the middle").
     if t.label == "VP" && shape.as_slice() == ["VB", "VP"] {
+        return false;
+    }
+    // A motion verb alone ("move", "go"): the corpus always says where or how, and what the
+    // bare verb means (nothing alone; "don't move" is a stop) is the interpreter's reading.
+    if t.label == "VP"
+        && let [verb] = t.children.as_slice()
+        && verb.label == "VB"
+        && leaf_sense(verb).and_then(ActionKind::from_sense) == Some(ActionKind::Navigate)
+    {
+        return false;
+    }
+    // "the cone, not the barrel": the corpus never contrasts two noun phrases.
+    if t.label == "NP" && shape.contains(&"NEG") {
         return false;
     }
     if t.label == "NP"
