@@ -288,6 +288,17 @@ fn instruction(
     let kind = rng.random_range(0..100u32);
     Some(match kind {
         0..=29 => {
+            if rng.random_bool(0.06) {
+                // The operator as a place to go: "come to me".
+                let v = *pick(rng, &["come", "drive", "go", "head", "move"]);
+                return Some((
+                    format!("{v} to me"),
+                    Intent::Command {
+                        steps: vec![(ActionKind::Navigate, Some(gw.speaker.clone()), None)],
+                        sequencing: None,
+                    },
+                ));
+            }
             let (i, r) = target(rng)?;
             (
                 format!("{} to {r}", verb(rng)),
@@ -465,8 +476,24 @@ fn instruction(
                 return None;
             }
             let (class, ids) = pick(rng, &several).clone();
+            // Now and then by a colour several of them share: "the red barrel" of two red
+            // barrels is as much a question as "the barrel".
+            let mut by_colour: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+            for &i in &ids {
+                if let Some(c) = gw.things[i].color.as_deref() {
+                    by_colour.entry(c).or_default().push(i);
+                }
+            }
+            let shared: Vec<(&str, Vec<usize>)> =
+                by_colour.into_iter().filter(|(_, v)| v.len() > 1).collect();
+            let (words, ids) = if !shared.is_empty() && rng.random_bool(0.4) {
+                let (colour, ids) = pick(rng, &shared).clone();
+                (format!("{colour} {}", word_for(class)), ids)
+            } else {
+                (word_for(class).to_string(), ids)
+            };
             (
-                format!("{} to the {}", verb(rng), word_for(class)),
+                format!("{} to the {words}", verb(rng)),
                 Intent::Ambiguous {
                     candidates: ids.iter().map(|&i| id(i)).collect(),
                 },
