@@ -162,14 +162,19 @@ fn around(
     let rank_among = |keep: &dyn Fn(Vec2) -> bool| {
         offsets
             .iter()
-            .filter(|(j, o, r)| keep(*o) && (*r < dist || (*r == dist && candidates[*j] < candidates[k])))
+            .filter(|(j, o, r)| {
+                keep(*o) && (*r < dist || (*r == dist && candidates[*j] < candidates[k]))
+            })
             .count()
     };
     let mut out = vec![
         observation(LANDMARK_ITSELF, 0),
         observation(LANDMARKS, bucket(landmarks.len() - 1)),
         observation(LANDMARK_RANK, bucket(rank_among(&|_| true))),
-        observation(DOMINANT, u64::from(d.x.abs() >= d.y.abs()) * 2 + u64::from(d.x > 0.0)),
+        observation(
+            DOMINANT,
+            u64::from(d.x.abs() >= d.y.abs()) * 2 + u64::from(d.x > 0.0),
+        ),
     ];
     // Half-planes: beyond (x > 0), before (x < 0), left (y > 0), right (y < 0).
     let planes: [(u64, fn(Vec2) -> bool); 4] = [

@@ -216,7 +216,9 @@ impl<'a> NodeView<'a> {
                 .iter()
                 .enumerate()
                 .flat_map(|(i, &a)| content[i + 1..].iter().map(move |&b| pair_key(a, b)))
-                .chain((content.len() > 2).then(|| content.iter().fold(BARE, |h, &w| pair_key(h, w))))
+                .chain(
+                    (content.len() > 2).then(|| content.iter().fold(BARE, |h, &w| pair_key(h, w))),
+                )
                 .collect(),
             landmark_words: if landmarks.is_empty() {
                 Vec::new()
