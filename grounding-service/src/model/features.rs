@@ -167,6 +167,17 @@ fn object_features(v: &NodeView, o: usize, in_union: bool, out: &mut Vec<u32>) {
     }
 }
 
+/// The weight index of the feature crossing word `sense` with observation `o` of a referent,
+/// in a phrase labelled `label`: what `model::explain` reads to show what a word means.
+pub fn word_observation_index(label: &str, sense: &str, o: &super::geometry::Observation) -> u32 {
+    let template = if o.of_landmark {
+        WORD_LANDMARK
+    } else {
+        WORD_PLACE
+    };
+    hash(&[template, key(label), key(sense), o.key])
+}
+
 /// Whether an action fits the phrase's verbs, its target the children's one referent, and
 /// its relation theirs.
 pub(crate) fn action_flags(v: &NodeView, k: &SymbolKeys, s: &Symbol) -> [bool; 3] {

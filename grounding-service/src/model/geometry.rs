@@ -22,6 +22,11 @@ const fn observation(name: u64, bucket: u64) -> u64 {
 
 /// Ranks and counts are told apart up to this many; beyond, one bucket.
 const RANK_BUCKETS: usize = 4;
+/// Two things closer than this (metres) along the robot's lateral axis, or in distance from
+/// it, are level: neither is the nearer or the more to the left, so both get the same rank.
+/// An operator could not tell them apart that way, and a rank that fell to world order would
+/// let a question call one of two equally far things "the nearest".
+const LEVEL: f64 = 0.1;
 /// Offsets normalised over the compared things, in this many bins.
 const OFFSET_BINS: f64 = 5.0;
 
@@ -40,6 +45,9 @@ const HALF_PLANE: u64 = key("half-plane");
 const DOMINANT: u64 = key("dominant-axis");
 const BETWEEN_ALONG: u64 = key("between-along");
 const BETWEEN_ASIDE: u64 = key("between-aside-rank");
+
+/// A half-plane of a landmark's frame: its number and whether an offset lies in it.
+type HalfPlane = (u64, fn(Vec2) -> bool);
 
 fn bucket(rank: usize) -> u64 {
     rank.min(RANK_BUCKETS) as u64
@@ -79,23 +87,21 @@ pub fn placements(
             .filter(|&j| group[j] == group[k])
             .collect();
         let n = peers.len();
-        // Ties fall to world order, as everywhere an ordering is read.
+        // Things level with each other share a rank (see [`LEVEL`]).
         let before = |better: &dyn Fn(usize) -> bool| peers.iter().filter(|&&j| better(j)).count();
-        let left = before(&|j| {
-            local[j].y > local[k].y || (local[j].y == local[k].y && candidates[j] < candidates[k])
-        });
-        let near = before(&|j| {
-            range[j] < range[k] || (range[j] == range[k] && candidates[j] < candidates[k])
-        });
-        let centre = (2.0 * left as f64 - (n as f64 - 1.0)).abs().round() as usize;
+        let left = before(&|j| local[j].y > local[k].y + LEVEL);
+        let right = before(&|j| local[j].y < local[k].y - LEVEL);
+        let near = before(&|j| range[j] < range[k] - LEVEL);
+        let far = before(&|j| range[j] > range[k] + LEVEL);
+        let centre = left.abs_diff(right);
         let (ys, rs): (Vec<f64>, Vec<f64>) = peers.iter().map(|&j| (local[j].y, range[j])).unzip();
         let (y_lo, y_hi) = bounds(&ys);
         let (r_lo, r_hi) = bounds(&rs);
         p.intrinsic = vec![
             observation(LEFT_RANK, bucket(left)),
-            observation(RIGHT_RANK, bucket(n - 1 - left)),
+            observation(RIGHT_RANK, bucket(right)),
             observation(NEAR_RANK, bucket(near)),
-            observation(FAR_RANK, bucket(n - 1 - near)),
+            observation(FAR_RANK, bucket(far)),
             observation(CENTRE_RANK, bucket(centre)),
             // 0 is the left edge of the group.
             observation(LATERAL, bin(y_hi - local[k].y, 0.0, y_hi - y_lo)),
@@ -162,9 +168,7 @@ fn around(
     let rank_among = |keep: &dyn Fn(Vec2) -> bool| {
         offsets
             .iter()
-            .filter(|(j, o, r)| {
-                keep(*o) && (*r < dist || (*r == dist && candidates[*j] < candidates[k]))
-            })
+            .filter(|(_, o, r)| keep(*o) && *r < dist - LEVEL)
             .count()
     };
     let mut out = vec![
@@ -177,7 +181,7 @@ fn around(
         ),
     ];
     // Half-planes: beyond (x > 0), before (x < 0), left (y > 0), right (y < 0).
-    let planes: [(u64, fn(Vec2) -> bool); 4] = [
+    let planes: [HalfPlane; 4] = [
         (0, |p| p.x > 0.0),
         (1, |p| p.x < 0.0),
         (2, |p| p.y > 0.0),
@@ -229,7 +233,7 @@ fn between(
         .filter(|&&j| candidates[j] != a && candidates[j] != b)
         .filter(|&&j| {
             let (tj, sj) = project(j);
-            (0.0..=1.0).contains(&tj) && sj < aside
+            (0.0..=1.0).contains(&tj) && sj < aside - LEVEL
         })
         .count();
     vec![
@@ -239,8 +243,181 @@ fn between(
     ]
 }
 
+/// One observation a feature can cross a word with, named for people (`model::explain`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// "2nd from the left", "beyond the landmark, 1st by distance".
+    pub name: String,
+    pub key: u64,
+    /// Observed relative to a landmark (crossed with the landmark phrase's words) rather
+    /// than among the compared things.
+    pub of_landmark: bool,
+}
+
+fn nth(rank: u64) -> String {
+    match rank {
+        0 => "1st".into(),
+        1 => "2nd".into(),
+        2 => "3rd".into(),
+        r if r as usize >= RANK_BUCKETS => format!("{}th or later", r + 1),
+        r => format!("{}th", r + 1),
+    }
+}
+
+/// Every observation [`placements`] can make, with a name.
+pub fn catalogue() -> Vec<Observation> {
+    let mut out = Vec::new();
+    let mut push = |name: String, key: u64, of_landmark: bool| {
+        out.push(Observation {
+            name,
+            key,
+            of_landmark,
+        })
+    };
+    let ranks = 0..=RANK_BUCKETS as u64;
+    for r in ranks.clone() {
+        push(
+            format!("{} from the left", nth(r)),
+            observation(LEFT_RANK, r),
+            false,
+        );
+        push(
+            format!("{} from the right", nth(r)),
+            observation(RIGHT_RANK, r),
+            false,
+        );
+        push(
+            format!("{} nearest", nth(r)),
+            observation(NEAR_RANK, r),
+            false,
+        );
+        push(
+            format!("{} farthest", nth(r)),
+            observation(FAR_RANK, r),
+            false,
+        );
+        push(
+            format!("{} from the centre", nth(r)),
+            observation(CENTRE_RANK, r),
+            false,
+        );
+        push(
+            format!("compared with {r} others"),
+            observation(COMPARED, r),
+            false,
+        );
+    }
+    for b in 0..OFFSET_BINS as u64 {
+        push(
+            format!("lateral fifth {} (1 = left edge)", b + 1),
+            observation(LATERAL, b),
+            false,
+        );
+        push(
+            format!("range fifth {} (1 = nearest)", b + 1),
+            observation(RANGE, b),
+            false,
+        );
+    }
+    push(
+        "is the landmark".into(),
+        observation(LANDMARK_ITSELF, 1),
+        true,
+    );
+    push(
+        "is not the landmark".into(),
+        observation(LANDMARK_ITSELF, 0),
+        true,
+    );
+    for r in ranks.clone() {
+        push(
+            format!("{} nearest the landmark", nth(r)),
+            observation(LANDMARK_RANK, r),
+            true,
+        );
+        push(
+            format!("{} landmarks", r + 1),
+            observation(LANDMARKS, r),
+            true,
+        );
+    }
+    let axes = [
+        "mostly beside the landmark, on the robot's side",
+        "mostly beside the landmark, beyond it",
+        "mostly on the robot's side of the landmark",
+        "mostly beyond the landmark",
+    ];
+    for (d, name) in axes.iter().enumerate() {
+        push((*name).into(), observation(DOMINANT, d as u64), true);
+    }
+    let planes = [
+        "beyond the landmark",
+        "on the robot's side of the landmark",
+        "left of the landmark",
+        "right of the landmark",
+    ];
+    for (plane, name) in planes.iter().enumerate() {
+        push(
+            format!("not {name}"),
+            observation(HALF_PLANE ^ plane as u64, 0),
+            true,
+        );
+        for r in ranks.clone() {
+            push(
+                format!("{name}, {} by distance", nth(r)),
+                observation(HALF_PLANE ^ plane as u64, 1 + r),
+                true,
+            );
+        }
+    }
+    push(
+        "before the first landmark".into(),
+        observation(BETWEEN_ALONG, 0),
+        true,
+    );
+    for b in 0..OFFSET_BINS as u64 {
+        push(
+            format!("between the landmarks, fifth {} along", b + 1),
+            observation(BETWEEN_ALONG, 1 + b),
+            true,
+        );
+    }
+    push(
+        "past the second landmark".into(),
+        observation(BETWEEN_ALONG, 6),
+        true,
+    );
+    for r in ranks {
+        push(
+            format!("{} closest to the segment between the landmarks", nth(r)),
+            observation(BETWEEN_ASIDE, r),
+            true,
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_catalogue_names_every_observation_placements_make() {
+        let names: std::collections::HashMap<u64, String> =
+            catalogue().into_iter().map(|o| (o.key, o.name)).collect();
+        let w = world(&[(2.0, 1.0), (3.0, -1.0), (5.0, 0.0), (4.0, 2.0)]);
+        let all = [0, 1, 2, 3];
+        for landmarks in [&[][..], &[2][..], &[2, 3][..]] {
+            for p in placements(&w, &all, &[0; 4], landmarks) {
+                for k in p.intrinsic.iter().chain(&p.landmark) {
+                    assert!(names.contains_key(k), "an observation without a name");
+                }
+            }
+        }
+        assert_eq!(
+            names.len(),
+            catalogue().len(),
+            "two observations share a key"
+        );
+    }
     use super::*;
     use crate::semantics::world::Thing;
     use schemas::common::Pose2;
@@ -286,10 +463,29 @@ mod tests {
         assert!(two[2].intrinsic.contains(&observation(COMPARED, 1)));
     }
 
+    /// Two things equally far away are both the nearest and both the farthest; two level
+    /// across the robot's view are both the leftmost. No world order breaks the tie.
+    #[test]
+    fn things_level_with_each_other_share_a_rank() {
+        let w = world(&[(6.0, 2.0), (6.0, -2.0), (3.0, 2.05)]);
+        let p = placements(&w, &[0, 1, 2], &[0; 3], &[]);
+        let has =
+            |k: usize, name: u64, rank: u64| p[k].intrinsic.contains(&observation(name, rank));
+        assert!(has(0, FAR_RANK, 0) && has(1, FAR_RANK, 0));
+        assert!(has(0, NEAR_RANK, 1) && has(1, NEAR_RANK, 1));
+        assert!(has(0, LEFT_RANK, 0) && has(2, LEFT_RANK, 0));
+        assert!(has(1, LEFT_RANK, 2) && has(1, RIGHT_RANK, 0));
+        // 15 cm apart is no longer level.
+        let w = world(&[(6.0, 2.0), (6.15, -2.0)]);
+        let p = placements(&w, &[0, 1], &[0; 2], &[]);
+        assert!(p[0].intrinsic.contains(&observation(NEAR_RANK, 0)));
+        assert!(p[1].intrinsic.contains(&observation(NEAR_RANK, 1)));
+    }
+
     #[test]
     fn a_landmark_frame_has_the_robot_s_axes() {
         // Landmark at (5, 0); thing 1 beyond it, thing 2 before it, thing 3 to its left.
-        let w = world(&[(5.0, 0.0), (8.0, 0.5), (2.0, -0.2), (5.5, 4.0)]);
+        let w = world(&[(5.0, 0.0), (8.0, 0.5), (2.5, -0.2), (5.5, 4.0)]);
         let p = placements(&w, &[0, 1, 2, 3], &[0; 4], &[0]);
         assert_eq!(p[0].landmark, [observation(LANDMARK_ITSELF, 1)]);
         assert!(p[1].landmark.contains(&observation(LANDMARK_RANK, 1)));

@@ -210,7 +210,8 @@ impl Run<'_> {
                 .zip(&choice)
                 .map(|(b, &k)| &b.hyps[k].grounding)
                 .collect();
-            let view = NodeView::new(self.index.world, node, &sets);
+            let mut view = NodeView::new(self.index.world, node, &sets);
+            view.swap_words(&self.model.swapped_words);
             let decision = match self.complete.take() {
                 Some(complete) => {
                     let decision = self.weigh_complete(&view, complete);

@@ -43,6 +43,9 @@ pub struct Model {
     /// How often each word occurs in the training instructions: a prior over phrases, so
     /// that generation says what people say.
     pub words: BTreeMap<String, u32>,
+    /// For the permutation test only (`eval::permute`): word keys read as other words'.
+    /// Empty in every trained or loaded model, and never saved.
+    pub swapped_words: BTreeMap<u64, u64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -114,6 +117,7 @@ impl Model {
             kind: file.kind,
             weights,
             words: file.words.into_iter().collect(),
+            swapped_words: BTreeMap::new(),
         })
     }
 }
@@ -287,6 +291,7 @@ pub fn train(
             kind,
             weights,
             words,
+            swapped_words: BTreeMap::new(),
         },
         stats,
     ))

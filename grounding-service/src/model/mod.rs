@@ -8,6 +8,7 @@
 //! - [`view`]: what a factor sees of a phrase.
 //! - [`geometry`]: raw observations of the things a phrase may mean, from the robot and from
 //!   a landmark.
+//! - [`explain`]: what a trained model learned a word means, as a weight table.
 //! - [`keys`]: integer keys of the strings features are made of.
 //! - [`features`]: hashed language × grounding × world features: words crossed with
 //!   observations, so that what a word means is learned.
@@ -18,6 +19,7 @@
 //! - [`reading`]: an utterance's meaning from the phrases' groundings.
 
 mod complete;
+pub mod explain;
 pub mod features;
 pub mod geometry;
 pub mod infer;

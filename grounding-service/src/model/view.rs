@@ -101,11 +101,37 @@ const MAX_LANDMARKS: usize = 32;
 /// The key of a modifier list that is empty: "the barrel".
 const BARE: u64 = key("bare");
 
+/// Every pair of `content`'s words in their order, and all of them together when there are
+/// more than two.
+fn pairs_of(content: &[u64]) -> Vec<u64> {
+    content
+        .iter()
+        .enumerate()
+        .flat_map(|(i, &a)| content[i + 1..].iter().map(move |&b| pair_key(a, b)))
+        .chain((content.len() > 2).then(|| content.iter().fold(BARE, |h, &w| pair_key(h, w))))
+        .collect()
+}
+
+/// The key of two modifiers together, in their order.
 fn pair_key(a: u64, b: u64) -> u64 {
     (a.rotate_left(23) ^ b).wrapping_mul(0x2545_f491_4f6c_dd1d)
 }
 
 impl<'a> NodeView<'a> {
+    /// The permutation test's swap (`eval::permute`): each word key of `swap` read as its
+    /// image wherever a word is crossed with an observation. Empty for every trained model.
+    pub fn swap_words(&mut self, swap: &std::collections::BTreeMap<u64, u64>) {
+        if swap.is_empty() {
+            return;
+        }
+        let image = |k: &u64| swap.get(k).copied().unwrap_or(*k);
+        if self.keys.modifiers != [BARE] {
+            self.keys.modifiers = self.keys.modifiers.iter().map(image).collect();
+            self.keys.pairs = pairs_of(&self.keys.modifiers);
+        }
+        self.keys.landmark_words = self.keys.landmark_words.iter().map(image).collect();
+    }
+
     pub fn new(
         world: &GroundingWorld,
         node: &'a ParseTree,
@@ -192,8 +218,11 @@ impl<'a> NodeView<'a> {
                 &[]
             })
             .filter(|(t, s)| {
-                !matches!(*t, "DT" | "PRPS" | "NNP")
-                    && !(matches!(*t, "NN" | "NNS") && is_class_noun(s))
+                // Determiners, possessives, names and class nouns say nothing about
+                // which of a class is meant.
+                let says_nothing = matches!(*t, "DT" | "PRPS" | "NNP")
+                    || (matches!(*t, "NN" | "NNS") && is_class_noun(s));
+                !says_nothing
             })
             .map(|(_, s)| key(s))
             .collect();
@@ -212,14 +241,7 @@ impl<'a> NodeView<'a> {
             } else {
                 content.clone()
             },
-            pairs: content
-                .iter()
-                .enumerate()
-                .flat_map(|(i, &a)| content[i + 1..].iter().map(move |&b| pair_key(a, b)))
-                .chain(
-                    (content.len() > 2).then(|| content.iter().fold(BARE, |h, &w| pair_key(h, w))),
-                )
-                .collect(),
+            pairs: pairs_of(&content),
             landmark_words: if landmarks.is_empty() {
                 Vec::new()
             } else {
