@@ -286,6 +286,56 @@ fn action_json(world: &ScenarioWorld, speaker: &str, a: &Action) -> Value {
     line
 }
 
+/// What the learned model grounds each phrase of `utterance` to, in pre-order, one line each
+/// ("NP the left barrel: object barrel-left"): for seeing why a command was read as it was.
+/// Empty with the rules reader or when the utterance does not parse.
+pub fn explain(
+    grounder: &ParseGrounder,
+    scenario: &Scenario,
+    robot: Option<&str>,
+    speaker: &str,
+    utterance: &str,
+) -> Vec<String> {
+    let crate::grounder::Reader::Learned(model) = grounder.reader() else {
+        return Vec::new();
+    };
+    let world = ScenarioWorld::new(scenario);
+    let Some((name, pose, _)) = robot
+        .map_or(world.robots.first(), |r| {
+            world.robots.iter().find(|x| x.0 == r)
+        })
+        .cloned()
+    else {
+        return Vec::new();
+    };
+    let gw = GroundingWorld::from_snapshot(&world.snapshot, pose, &name, speaker);
+    let Some(tree) = grounder
+        .parser()
+        .parse(utterance, &gw.names())
+        .trees
+        .first()
+        .map(ParseTree::simplified)
+    else {
+        return Vec::new();
+    };
+    let inference = crate::model::infer(model, &gw, &tree);
+    let mut nodes = Vec::new();
+    crate::model::loglinear::preorder(&tree, &mut nodes);
+    nodes
+        .iter()
+        .zip(&inference.phrases)
+        .map(|(node, symbols)| {
+            let symbols: Vec<String> = symbols.iter().map(|s| format!("{s:?}")).collect();
+            format!(
+                "{} {}: {}",
+                node.label,
+                crate::semantics::interpret::words_of(node),
+                symbols.join(", ")
+            )
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -57,6 +57,10 @@ enum Command {
         /// the compositional interpreter the corpus is annotated with.
         #[arg(long, value_enum, default_value = "adcg")]
         model: Model,
+        /// After each utterance's JSON, print what the learned model grounds each of its
+        /// phrases to (to stderr).
+        #[arg(long)]
+        explain: bool,
         /// The utterances, in order.
         #[arg(required = true, num_args = 1..)]
         utterances: Vec<String>,
@@ -85,6 +89,13 @@ enum Command {
         /// Instead of the report: print up to this many wrong groundings at the last fraction.
         #[arg(long)]
         show: Option<usize>,
+        /// Phrasings held out of training for the phrasing split (default: the shipped
+        /// data/corpus/held-out-phrasings.toml).
+        #[arg(long)]
+        phrasings: Option<PathBuf>,
+        /// Where the scenarios of the hand-written sets are.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
     },
     /// Train the DCG and ADCG models on the whole corpus and write the model files.
     Train {
@@ -116,6 +127,23 @@ enum Command {
         #[arg(long, value_enum, default_value = "adcg")]
         model: Model,
     },
+    /// What the shipped DCG and ADCG learned words mean: each word's observations with the
+    /// strongest weights (docs/language-model.md).
+    Weights {
+        /// The words (each shown under every sense the lexicon gives it).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "left,leftmost,right,closest,farthest,middle,behind,between,near"
+        )]
+        words: Vec<String>,
+        /// Observations shown per word and model.
+        #[arg(long, default_value_t = 4)]
+        top: usize,
+        /// Also write the table as markdown here.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
         /// Directory for worlds.jsonl and instructions.jsonl.
@@ -127,7 +155,7 @@ enum Command {
         #[arg(long, default_value_t = 300)]
         worlds: usize,
         /// Instructions per world.
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = 8)]
         per_world: usize,
     },
 }
@@ -169,6 +197,126 @@ fn load_lexicon(path: &Option<PathBuf>, extra: &[PathBuf]) -> anyhow::Result<Lex
         lexicon.add_extra(&path.display().to_string(), &read(path)?)?;
     }
     Ok(lexicon)
+}
+
+/// The report's sections beyond the random splits: the learning curve, the phrasing split,
+/// and the hand-written sets grounded by the shipped models and the rules.
+fn more_sections(
+    parser: &grounding_service::parse::Parser,
+    worlds: &[corpus::CorpusWorld],
+    examples: &[corpus::Example],
+    phrasings: &[grounding_service::eval::phrasing::Phrasing],
+    scenarios: &std::path::Path,
+    seed: u64,
+) -> anyhow::Result<grounding_service::report::Sections> {
+    use grounding_service::handwritten;
+    let curve =
+        grounding_service::eval::curve::learning_curve(parser, worlds, examples, seed, |p| {
+            eprintln!(
+                "learning curve: {} on {} instructions: root {:.1} %",
+                p.kind.name(),
+                p.count,
+                100.0 * p.root
+            );
+        })?;
+    let (phrasing, phrasing_trained) = grounding_service::eval::phrasing::phrasing_split(
+        parser, worlds, examples, phrasings, seed,
+    )?;
+    let permutation =
+        grounding_service::eval::permute::permutation_test(parser, worlds, examples, seed)?;
+    for row in &permutation {
+        eprintln!(
+            "permutation test: {} root {:.1} % intact, {:.1} % with {} words swapped",
+            row.kind.name(),
+            100.0 * row.intact_root,
+            100.0 * row.permuted_root,
+            row.words
+        );
+    }
+    let mut human = Vec::new();
+    for (set, text) in [
+        ("operators", handwritten::OPERATORS_SET),
+        ("handwritten", handwritten::DEFAULT_SET),
+        ("constructs", handwritten::CONSTRUCTS_SET),
+    ] {
+        let cases = handwritten::parse(text)?;
+        for model in [Model::Rules, Model::Dcg, Model::Adcg] {
+            let reader = model.reader()?;
+            let checked = handwritten::check(parser, &reader, &cases, scenarios)?;
+            human.push(grounding_service::report::HumanRow {
+                set: set.to_string(),
+                reader: reader.name().to_string(),
+                right: checked.iter().filter(|c| c.ok()).count(),
+                total: checked.len(),
+            });
+        }
+    }
+    Ok(grounding_service::report::Sections {
+        curve,
+        phrasing,
+        phrasing_trained,
+        human,
+        permutation,
+    })
+}
+
+/// Markdown tables of what the shipped models weigh most for each of `words`.
+fn weights_table(lexicon: &Lexicon, words: &[String], top: usize) -> anyhow::Result<String> {
+    use std::fmt::Write;
+    let models = [ModelKind::Dcg, ModelKind::Adcg].map(|kind| match Reader::shipped(kind) {
+        Ok(Reader::Learned(model)) => Ok(model),
+        Ok(Reader::Rules) => anyhow::bail!("{} is not a learned model", kind.name()),
+        Err(e) => Err(e.into()),
+    });
+    let [dcg, adcg] = models;
+    let (dcg, adcg) = (dcg?, adcg?);
+    let mut out = String::new();
+    for word in words {
+        let wanted: Vec<String> = word.split_whitespace().map(str::to_lowercase).collect();
+        let mut senses: Vec<&str> = lexicon
+            .entries()
+            .iter()
+            .filter(|e| e.words == wanted)
+            .map(|e| e.sense.as_str())
+            .collect();
+        senses.sort_unstable();
+        senses.dedup();
+        if senses.is_empty() {
+            anyhow::bail!("{word:?} is not in the lexicon");
+        }
+        for sense in senses {
+            let _ = writeln!(
+                out,
+                "## \"{word}\" (sense *{sense}*)\n\n| model | observation | weight |\n|---|---|---|"
+            );
+            for (name, model) in [("DCG", &dcg), ("ADCG", &adcg)] {
+                let learned = grounding_service::model::explain::learned(model, sense);
+                let shown: Vec<_> = learned
+                    .iter()
+                    .filter(|l| l.weight > 0.0)
+                    .take(top)
+                    .collect();
+                if shown.is_empty() {
+                    let _ = writeln!(out, "| {name} | (no positive weight) | |");
+                }
+                for l in shown {
+                    let _ = writeln!(
+                        out,
+                        "| {name} | {}{} | {:+.2} |",
+                        l.observation.name,
+                        if l.observation.of_landmark {
+                            " (landmark)"
+                        } else {
+                            ""
+                        },
+                        l.weight
+                    );
+                }
+            }
+            let _ = writeln!(out);
+        }
+    }
+    Ok(out)
 }
 
 /// The shipped grammar over `lexicon`.
@@ -221,18 +369,31 @@ async fn run_cli() -> anyhow::Result<()> {
             robot,
             speaker,
             model,
+            explain,
             utterances,
         } => {
             let scenario = sim_fleet::Scenario::load(&scenario)?;
+            let grounder = ParseGrounder::new(parser_with(lexicon)?, model.reader()?);
             let lines = grounding_service::ground_cli::ground_utterances(
-                &ParseGrounder::new(parser_with(lexicon)?, model.reader()?),
+                &grounder,
                 &scenario,
                 robot.as_deref(),
                 &speaker,
                 &utterances,
             )?;
-            for line in lines {
+            for (line, utterance) in lines.iter().zip(&utterances) {
                 println!("{line}");
+                if explain {
+                    for phrase in grounding_service::ground_cli::explain(
+                        &grounder,
+                        &scenario,
+                        robot.as_deref(),
+                        &speaker,
+                        utterance,
+                    ) {
+                        eprintln!("  {phrase}");
+                    }
+                }
             }
         }
         Command::Eval {
@@ -242,9 +403,18 @@ async fn run_cli() -> anyhow::Result<()> {
             seed,
             out,
             show,
+            phrasings,
+            scenarios,
         } => {
             let (worlds, examples) = corpus::format::read_dir(&dir)?;
             let parser = parser_with(lexicon)?;
+            let phrasings = match &phrasings {
+                Some(path) => grounding_service::eval::phrasing::read(path)?,
+                None => grounding_service::eval::phrasing::parse(
+                    "data/corpus/held-out-phrasings.toml",
+                    grounding_service::eval::phrasing::SHIPPED,
+                )?,
+            };
             if fractions.iter().any(|f| !(0.0 < *f && *f < 1.0)) {
                 anyhow::bail!("--fractions must lie strictly between 0 and 1");
             }
@@ -290,6 +460,8 @@ async fn run_cli() -> anyhow::Result<()> {
                 },
             )?;
             eprintln!();
+            let sections =
+                more_sections(&parser, &worlds, &examples, &phrasings, &scenarios, seed)?;
             let command =
                 format!("cargo run --release -p grounding-service -- eval --splits {splits}");
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
@@ -300,7 +472,7 @@ async fn run_cli() -> anyhow::Result<()> {
             };
             write(
                 "grounding-eval.md",
-                &grounding_service::report::markdown(&results, splits, &command),
+                &grounding_service::report::markdown(&results, &sections, splits, &command),
             )?;
             write("grounding-accuracy.svg", &accuracy_svg)?;
             write("grounding-search-space.svg", &space_svg)?;
@@ -404,6 +576,22 @@ async fn run_cli() -> anyhow::Result<()> {
                 let text =
                     grounding_service::handwritten::markdown(&name, &checked, &command, elapsed);
                 std::fs::write(&path, text)
+                    .with_context(|| format!("writing {}", path.display()))?;
+                println!("report written to {}", path.display());
+            }
+        }
+        Command::Weights { words, top, report } => {
+            let text = weights_table(&lexicon, &words, top)?;
+            print!("{text}");
+            if let Some(path) = report {
+                let command = format!(
+                    "cargo run --release -p grounding-service -- weights --top {top} --report {}",
+                    path.display()
+                );
+                let doc = format!(
+                    "# What the learned models learned words mean\n\nProduced by `{command}`. The DCG and ADCG see no rule's choice: each candidate referent is observed from the robot (its rank from the left, from the right, by distance, from the centre; its lateral and range fifth among the things it is compared with; how many those are) and, for a prepositional phrase, from its landmark (which side of it, which half-plane and rank by distance there, where along the segment between two landmarks). Every word of an object phrase is crossed with every observation (`grounding-service/src/model/geometry.rs`, `features.rs`), and L-BFGS on the annotated corpus sets the weights. Below, for each word (by its lexicon sense), the observations the shipped models weigh most in object phrases (*landmark* marks an observation relative to the phrase's landmark). A sense with no weights was not in the training corpus as a word that picks a thing out.\n\n{text}"
+                );
+                std::fs::write(&path, doc)
                     .with_context(|| format!("writing {}", path.display()))?;
                 println!("report written to {}", path.display());
             }

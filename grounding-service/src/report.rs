@@ -4,7 +4,167 @@
 use std::fmt::Write;
 
 use crate::eval::SplitResult;
+use crate::eval::curve::CurvePoint;
+use crate::eval::permute::PermutationRow;
+use crate::eval::phrasing::PhrasingResult;
 use crate::model::ModelKind;
+
+/// A hand-written set grounded by one reader.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HumanRow {
+    pub set: String,
+    pub reader: String,
+    pub right: usize,
+    pub total: usize,
+}
+
+/// The report's sections beyond the random splits.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sections {
+    pub curve: Vec<CurvePoint>,
+    pub phrasing: Vec<PhrasingResult>,
+    /// Instructions the phrasing split trained on.
+    pub phrasing_trained: usize,
+    pub human: Vec<HumanRow>,
+    pub permutation: Vec<PermutationRow>,
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1} %", 100.0 * x)
+}
+
+/// The hand-written sets, rules and the shipped models side by side.
+fn human_section(out: &mut String, rows: &[HumanRow]) {
+    let _ = writeln!(
+        out,
+        "## Hand-written sets, rules against the learned models
+
+Whole utterances grounded through the live path (`grounding-service check`: parse, ground, answer), the DCG and ADCG as shipped (trained on the whole synthetic corpus; none of these sentences is in it). *operators*: commands written as operators write them, by people who had not read the lexicon; *handwritten*: the project's own phrasing; *constructs*: one or two per construct.\n"
+    );
+    let _ = writeln!(out, "| set | rules | DCG | ADCG |\n|---|---|---|---|");
+    let mut sets: Vec<&str> = rows.iter().map(|r| r.set.as_str()).collect();
+    sets.dedup();
+    for set in sets {
+        let cell = |reader: &str| {
+            rows.iter()
+                .find(|r| r.set == set && r.reader == reader)
+                .map_or("–".to_string(), |r| {
+                    format!(
+                        "{}/{} ({:.1} %)",
+                        r.right,
+                        r.total,
+                        100.0 * r.right as f64 / r.total.max(1) as f64
+                    )
+                })
+        };
+        let _ = writeln!(
+            out,
+            "| {set} | {} | {} | {} |",
+            cell("rules"),
+            cell("dcg"),
+            cell("adcg")
+        );
+    }
+    let _ = writeln!(out);
+}
+
+/// Accuracy by training-set size.
+fn curve_section(out: &mut String, points: &[CurvePoint]) {
+    let tested = points.first().map_or(0, |p| p.tested);
+    let _ = writeln!(
+        out,
+        "## Learning curve
+
+One shuffle of the corpus; the same {tested} held-out instructions for every point; the models trained on the first *n* of the other 80 %.\n"
+    );
+    let _ = writeln!(
+        out,
+        "| training instructions | DCG root | DCG complete | ADCG root | ADCG complete |\n|---|---|---|---|---|"
+    );
+    let mut counts: Vec<usize> = points.iter().map(|p| p.count).collect();
+    counts.dedup();
+    for count in counts {
+        let at = |kind| points.iter().find(|p| p.kind == kind && p.count == count);
+        let (Some(d), Some(a)) = (at(ModelKind::Dcg), at(ModelKind::Adcg)) else {
+            continue;
+        };
+        let _ = writeln!(
+            out,
+            "| {count} | {} | {} | {} | {} |",
+            pct(d.root),
+            pct(d.complete),
+            pct(a.root),
+            pct(a.complete)
+        );
+    }
+    let _ = writeln!(out);
+}
+
+/// Accuracy on phrasings never trained on.
+fn phrasing_section(out: &mut String, results: &[PhrasingResult], trained: usize) {
+    let _ = writeln!(
+        out,
+        "## Phrasing held out
+
+The models trained on the {trained} instructions that use none of the phrasings below (`grounding-service/data/corpus/held-out-phrasings.toml`) and tested on those that use each. A word the lexicon gives the sense of a trained word (\"nearest\" and \"closest\" are both *nearest*) is reached through the lexicon; a construction (a side after the noun) has to be reached by the features. *tested*: of the held-out instructions, those today's parser reads as annotated.\n"
+    );
+    let _ = writeln!(
+        out,
+        "| held out | trained on instead | tested | DCG root | DCG complete | ADCG root | ADCG complete |\n|---|---|---|---|---|---|---|"
+    );
+    for a in results.iter().filter(|r| r.kind == ModelKind::Adcg) {
+        let Some(d) = results
+            .iter()
+            .find(|r| r.kind == ModelKind::Dcg && r.name == a.name)
+        else {
+            continue;
+        };
+        let name = if a.seen.is_empty() {
+            format!("**{}**", a.name)
+        } else {
+            a.name.clone()
+        };
+        let _ = writeln!(
+            out,
+            "| {name} | {} | {}/{} | {} | {} | {} | {} |",
+            a.seen,
+            a.tested,
+            a.held_out,
+            pct(d.root),
+            pct(d.complete),
+            pct(a.root),
+            pct(a.complete)
+        );
+    }
+    let _ = writeln!(out);
+}
+
+fn permutation_section(out: &mut String, rows: &[PermutationRow]) {
+    let _ = writeln!(
+        out,
+        "## Permutation test
+
+Each model trained on 80 % of the corpus, then tested on the held-out instructions twice: as trained, and with the meanings of the words it learned to cross with an observation swapped in a cycle (\"leftmost\" given the weights learned for another such word; `grounding-service/src/eval/permute.rs`). If the models knew the answers from anything but the words (a rule's pick, the phrase's shape), the swap would not matter. The rule reader reads no weights, so the swap cannot change it; on this corpus it is right by construction (the generator keeps only instructions the rules read as intended).\n"
+    );
+    let _ = writeln!(
+        out,
+        "| model | words swapped | tested | root intact | root swapped | complete intact | complete swapped |\n|---|---|---|---|---|---|---|"
+    );
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.kind.name(),
+            r.words,
+            r.tested,
+            pct(r.intact_root),
+            pct(r.permuted_root),
+            pct(r.intact_complete),
+            pct(r.permuted_complete)
+        );
+    }
+    let _ = writeln!(out);
+}
 
 fn mean_sd(values: &[f64]) -> (f64, f64) {
     if values.is_empty() {
@@ -87,7 +247,12 @@ pub fn bins(results: &[SplitResult], fraction: f64) -> Vec<BinRow> {
     rows
 }
 
-pub fn markdown(results: &[SplitResult], splits: usize, command: &str) -> String {
+pub fn markdown(
+    results: &[SplitResult],
+    sections: &Sections,
+    splits: usize,
+    command: &str,
+) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "# Grounding evaluation\n");
     let _ = writeln!(
@@ -116,6 +281,10 @@ pub fn markdown(results: &[SplitResult], splits: usize, command: &str) -> String
         );
     }
     let _ = writeln!(out, "\n![accuracy](grounding-accuracy.svg)\n");
+    human_section(&mut out, &sections.human);
+    curve_section(&mut out, &sections.curve);
+    phrasing_section(&mut out, &sections.phrasing, sections.phrasing_trained);
+    permutation_section(&mut out, &sections.permutation);
     let top = fractions(results).last().copied().unwrap_or(0.8);
     let _ = writeln!(
         out,

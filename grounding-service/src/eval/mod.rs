@@ -1,6 +1,14 @@
 //! The quantitative evaluation of paper §5.1: accuracy of the DCG and ADCG at several training
 //! fractions over random splits, runtime by object count (Table 4), and complete versus
 //! instantiated search-space sizes (Figure 9b).
+//!
+//! - [`curve`]: the learning curve, from 6 instructions to all.
+//! - [`phrasing`]: the phrasing-held-out split.
+//! - [`permute`]: the permutation test (the words' meanings swapped).
+
+pub mod curve;
+pub mod permute;
+pub mod phrasing;
 
 use std::collections::BTreeSet;
 use std::time::Instant;
@@ -56,7 +64,7 @@ impl SplitResult {
     }
 }
 
-fn ratio(a: usize, b: usize) -> f64 {
+pub(crate) fn ratio(a: usize, b: usize) -> f64 {
     if b == 0 { 0.0 } else { a as f64 / b as f64 }
 }
 
