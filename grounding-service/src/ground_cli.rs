@@ -14,6 +14,7 @@ use crate::grounder::{Grounder, ParseGrounder};
 use crate::parse::ParseTree;
 use crate::scenario_world::ScenarioWorld;
 use crate::semantics::interpret::{Interpreter, Meaning};
+use crate::semantics::symbols::Symbol;
 use crate::semantics::world::GroundingWorld;
 
 #[derive(Debug, thiserror::Error)]
@@ -319,13 +320,27 @@ pub fn explain(
         return Vec::new();
     };
     let inference = crate::model::infer(model, &gw, &tree);
+    // Things by their scenario ids, not the snapshot's uuids.
+    let ids: Vec<(String, String)> = world
+        .snapshot
+        .objects
+        .iter()
+        .map(|o| (o.id.to_string(), world.id(o.id)))
+        .collect();
+    let readable = |s: &Symbol| {
+        let mut text = format!("{s:?}");
+        for (uuid, id) in &ids {
+            text = text.replace(uuid, id);
+        }
+        text
+    };
     let mut nodes = Vec::new();
     crate::model::loglinear::preorder(&tree, &mut nodes);
     nodes
         .iter()
         .zip(&inference.phrases)
         .map(|(node, symbols)| {
-            let symbols: Vec<String> = symbols.iter().map(|s| format!("{s:?}")).collect();
+            let symbols: Vec<String> = symbols.iter().map(readable).collect();
             format!(
                 "{} {}: {}",
                 node.label,
