@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 
+use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -51,7 +52,7 @@ impl Default for GeneratorConfig {
         Self {
             seed: 1,
             worlds: 300,
-            per_world: 4,
+            per_world: 8,
             max_objects: 99,
         }
     }
@@ -175,11 +176,20 @@ fn word_for(class: &str) -> &'static str {
         .map_or("object", |(_, w)| w)
 }
 
+/// How often a reference by a landmark is tried before the thing's own words.
+const RELATIONAL_FIRST: f64 = 0.2;
+
 /// Ways to refer to object `i` that might single it out; the interpreter decides which do.
-fn references(rng: &mut ChaCha8Rng, gw: &GroundingWorld, i: usize) -> Vec<String> {
+/// Returns those by the thing's own words and those by a landmark ([`relational`]).
+fn references(
+    rng: &mut ChaCha8Rng,
+    parser: &Parser,
+    gw: &GroundingWorld,
+    i: usize,
+) -> (Vec<String>, Vec<String>) {
     let t = &gw.things[i];
     if t.class == "waypoint" {
-        return vec![format!("waypoint {}", t.id)];
+        return (vec![format!("waypoint {}", t.id)], Vec::new());
     }
     let w = word_for(&t.class);
     let mut refs = vec![format!("the {w}")];
@@ -211,25 +221,107 @@ fn references(rng: &mut ChaCha8Rng, gw: &GroundingWorld, i: usize) -> Vec<String
     for p in t.properties.keys() {
         refs.push(format!("the {p} {w}"));
     }
-    // A landmark of another class that is itself unique.
+    (refs, relational(rng, parser, gw, i))
+}
+
+/// Ways to refer to object `i` by a landmark: "the barrel behind the cone", "the case between
+/// the bench and the pole". Landmarks are of other classes; the interpreter decides which
+/// references single `i` out.
+fn relational(rng: &mut ChaCha8Rng, parser: &Parser, gw: &GroundingWorld, i: usize) -> Vec<String> {
+    let t = &gw.things[i];
+    let w = word_for(&t.class);
     let others: Vec<usize> = (0..gw.things.len())
         .filter(|&j| gw.things[j].class != t.class && gw.things[j].class != "waypoint")
         .collect();
-    if !others.is_empty() {
-        let j = *pick(rng, &others);
-        let lw = word_for(&gw.things[j].class);
-        for prep in [
-            "near",
-            "next to",
-            "behind",
-            "in front of",
-            "to the left of",
-            "to the right of",
-        ] {
-            refs.push(format!("the {w} {prep} the {lw}"));
+    let mut refs = Vec::new();
+    if others.is_empty() {
+        return refs;
+    }
+    // Landmarks the listener can find, of those near the thing: each named so that it is
+    // the only one ("the bench", "the nearest cone").
+    let mut near = others.clone();
+    near.sort_by(|&a, &b| {
+        let d = |j: usize| gw.things[j].position.distance(t.position);
+        d(a).total_cmp(&d(b))
+    });
+    let named: Vec<(usize, String)> = near
+        .into_iter()
+        .take(LANDMARKS_TRIED)
+        .filter_map(|j| landmark_name(parser, gw, j).map(|n| (j, n)))
+        .collect();
+    let lw = match named.as_slice() {
+        [] => format!("the {}", word_for(&gw.things[*pick(rng, &others)].class)),
+        some => pick(rng, some).1.clone(),
+    };
+    for prep in [
+        "near",
+        "next to",
+        "behind",
+        "in front of",
+        "to the left of",
+        "to the right of",
+    ] {
+        refs.push(format!("the {w} {prep} {lw}"));
+    }
+    // Two landmarks that the thing lies between (closest to the segment joining them).
+    let mut best: Option<(f64, usize, usize)> = None;
+    for (k, (a, _)) in named.iter().enumerate() {
+        for (b, _) in &named[k + 1..] {
+            let (a, b) = (*a, *b);
+            if let Some(d) = aside_of_segment(gw, i, a, b)
+                && best.is_none_or(|(bd, ..)| d < bd)
+            {
+                best = Some((d, a, b));
+            }
+        }
+    }
+    if let Some((_, a, b)) = best {
+        let name = |j: usize| named.iter().find(|(k, _)| *k == j).map(|(_, n)| n.as_str());
+        if let (Some(la), Some(lb)) = (name(a), name(b)) {
+            refs.push(format!("the {w} between {la} and {lb}"));
         }
     }
     refs
+}
+
+/// Things near a referent tried as its landmarks.
+const LANDMARKS_TRIED: usize = 8;
+
+/// A phrase that picks out thing `j` alone, by its class and at most one selector.
+fn landmark_name(parser: &Parser, gw: &GroundingWorld, j: usize) -> Option<String> {
+    let w = word_for(&gw.things[j].class);
+    // Shortest and commonest first, as people name a landmark.
+    [
+        "",
+        "nearest ",
+        "left ",
+        "right ",
+        "farthest ",
+        "leftmost ",
+        "rightmost ",
+    ]
+    .iter()
+    .map(|sel| format!("the {sel}{w}"))
+    .find(|phrase| referents(parser, gw, phrase).is_some_and(|ids| ids == [j]))
+}
+
+/// How far thing `i` lies from the segment joining things `a` and `b`, if it lies along it.
+fn aside_of_segment(gw: &GroundingWorld, i: usize, a: usize, b: usize) -> Option<f64> {
+    let (p, pa, pb) = (
+        gw.things[i].position,
+        gw.things[a].position,
+        gw.things[b].position,
+    );
+    let (ax, ay) = (pb.x - pa.x, pb.y - pa.y);
+    let length2 = ax * ax + ay * ay;
+    if length2 < 1e-9 {
+        return None;
+    }
+    let (vx, vy) = (p.x - pa.x, p.y - pa.y);
+    let t = (vx * ax + vy * ay) / length2;
+    (0.05..=0.95)
+        .contains(&t)
+        .then(|| (vx * ay - vy * ax).abs() / length2.sqrt())
 }
 
 /// Resolves `phrase` in `gw`; returns the referents.
@@ -249,12 +341,28 @@ fn unique_reference(
     gw: &GroundingWorld,
     i: usize,
 ) -> Option<String> {
-    let mut refs = references(rng, gw, i);
-    // Prefer variety: shuffle, then take the first that singles the object out.
-    for k in (1..refs.len()).rev() {
-        let j = rng.random_range(0..=k);
-        refs.swap(k, j);
+    let (mut own, mut by_landmark) = references(rng, parser, gw, i);
+    // Prefer variety: shuffle, then take the first that singles the object out. A thing's own
+    // words ("the leftmost barrel") nearly always do, so now and then a landmark is tried
+    // first: without it the corpus would hardly say "behind" or "between" of a thing.
+    let landmark_first = rng.random_bool(RELATIONAL_FIRST);
+    own.shuffle(rng);
+    by_landmark.shuffle(rng);
+    // Two landmarks are rarely both the only ones of their classes; when they are, say so
+    // more often than one reference in seven would.
+    if rng.random_bool(0.5)
+        && let Some(k) = by_landmark.iter().position(|r| r.contains(" between "))
+    {
+        let between = by_landmark.remove(k);
+        by_landmark.insert(0, between);
     }
+    let refs = if landmark_first {
+        by_landmark.into_iter().chain(own).collect::<Vec<_>>()
+    } else {
+        let mut all: Vec<String> = own.into_iter().chain(by_landmark).collect();
+        all.shuffle(rng);
+        all
+    };
     refs.into_iter()
         .find(|r| referents(parser, gw, r).is_some_and(|ids| ids == [i]))
 }

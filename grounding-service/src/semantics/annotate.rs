@@ -19,7 +19,20 @@ pub fn phrase_symbols(interp: &Interpreter, tree: &ParseTree) -> Vec<BTreeSet<Sy
 fn collect(interp: &Interpreter, t: &ParseTree, out: &mut Vec<BTreeSet<Symbol>>) {
     out.push(node_symbols(interp, t));
     for c in &t.children {
+        let at = out.len();
         collect(interp, c, out);
+        // "the backpack between the doorway and the chair": a "between" that picks a thing
+        // out expresses its two landmarks, as "near the chair" expresses its one. (A
+        // "between" that is a goal, "go between the cones", names a place, no thing.)
+        if t.label == "NP" && c.label == "PP" && c.children.iter().any(|g| g.label == "BETWEEN") {
+            out[at] = c
+                .children
+                .iter()
+                .filter(|g| g.label == "NP")
+                .flat_map(|g| node_symbols(interp, g))
+                .filter(|s| matches!(s, Symbol::Object { .. }))
+                .collect();
+        }
     }
 }
 
