@@ -498,9 +498,11 @@ async fn run_cli() -> anyhow::Result<()> {
                 std::fs::write(&path, model.to_bytes()?)
                     .with_context(|| format!("writing {}", path.display()))?;
                 println!(
-                    "{}: {} instructions, {} factors, {} L-BFGS iterations, {:.1} s -> {}",
+                    "{}: {} instructions ({} on a realigned parse, {} skipped), {} factors, {} L-BFGS iterations, {:.1} s -> {}",
                     kind.name(),
                     stats.instructions,
+                    stats.realigned,
+                    stats.parse_mismatches,
                     stats.factors,
                     stats.iterations,
                     started.elapsed().as_secs_f64(),

@@ -1,6 +1,8 @@
 //! The annotated synthetic corpus (paper §4: instructions, parse trees, worlds and the true
-//! symbols of every phrase): its file format and its generator.
+//! symbols of every phrase): its file format, its generator, and annotations carried onto a
+//! different parse.
 
+pub mod align;
 pub mod format;
 pub mod generate;
 

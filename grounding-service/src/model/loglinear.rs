@@ -14,6 +14,7 @@ use super::features::{DIMENSION, features};
 use super::keys::{SymbolKeys, WorldIndex};
 use super::space;
 use super::view::NodeView;
+use crate::corpus::align;
 use crate::corpus::{CorpusWorld, Example};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::symbols::Symbol;
@@ -165,8 +166,12 @@ impl Gradient for Pooled {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrainStats {
     pub instructions: usize,
-    /// Instructions skipped because today's parser reads them differently than the corpus.
+    /// Instructions skipped because today's parser reads them so differently from the
+    /// corpus that not even the whole sentence is one phrase of both.
     pub parse_mismatches: usize,
+    /// Instructions today's parser reads differently, trained on the phrases both readings
+    /// share (`corpus::align`).
+    pub realigned: usize,
     pub factors: usize,
     pub pooled_rows: usize,
     /// Gold symbols outside the searched space (the model can never express them).
@@ -204,29 +209,51 @@ pub fn train(
             stats.parse_mismatches += 1;
             continue;
         };
-        if tree.bracketed() != ex.parse {
-            stats.parse_mismatches += 1;
-            continue;
-        }
+        // Annotations by today's parse: all of them when it is the stored one, else those
+        // of the phrases both trees share.
+        let stored: Vec<Option<&Vec<Symbol>>> = if tree.bracketed() == ex.parse {
+            ex.phrases.iter().map(Some).collect()
+        } else {
+            match align::align(&tree, &ex.parse) {
+                Ok(alignment) if alignment.first().is_some_and(Option::is_some) => {
+                    stats.realigned += 1;
+                    alignment
+                        .iter()
+                        .map(|a| a.and_then(|i| ex.phrases.get(i)))
+                        .collect()
+                }
+                _ => {
+                    stats.parse_mismatches += 1;
+                    continue;
+                }
+            }
+        };
         stats.instructions += 1;
         let complete = if kind == ModelKind::Dcg {
             space::complete(&world)
         } else {
             Vec::new()
         };
-        let gold: Vec<BTreeSet<Symbol>> = ex
-            .phrases
+        let gold: Vec<Option<BTreeSet<Symbol>>> = stored
             .iter()
-            .map(|p| p.iter().cloned().collect())
+            .map(|p| p.map(|p| p.iter().cloned().collect()))
             .collect();
         let mut nodes = Vec::new();
         preorder(&tree, &mut nodes);
         let mut child_index = Vec::new();
         child_positions(&tree, &mut 0, &mut child_index);
         for (k, node) in nodes.iter().enumerate() {
-            let Some(truth) = gold.get(k) else { continue };
-            let children: Vec<&BTreeSet<Symbol>> =
-                child_index[k].iter().filter_map(|&c| gold.get(c)).collect();
+            let Some(Some(truth)) = gold.get(k) else {
+                continue;
+            };
+            // A phrase is weighed given its children's true groundings: all must be known.
+            let Some(children) = child_index[k]
+                .iter()
+                .map(|&c| gold.get(c).and_then(Option::as_ref))
+                .collect::<Option<Vec<&BTreeSet<Symbol>>>>()
+            else {
+                continue;
+            };
             let view = NodeView::new(&world, node, &children);
             let mut candidates: BTreeSet<Symbol> =
                 space::adaptive(&world, &view).into_iter().collect();
@@ -316,4 +343,48 @@ pub fn child_positions(t: &ParseTree, next: &mut usize, out: &mut Vec<Vec<usize>
     }
     out[me] = mine;
     me
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::corpus::format::read_dir;
+
+    /// An instruction whose stored parse differs from today's in a phrase is trained on the
+    /// phrases both share; one whose whole sentence differs is skipped and counted.
+    #[test]
+    fn a_parse_that_differs_keeps_the_phrases_both_readings_share() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
+        let (worlds, mut examples) = read_dir(&dir).expect("the shipped corpus reads");
+        examples.truncate(30);
+        let parser = Parser::shipped().expect("the shipped grammar loads");
+        let all: Vec<&Example> = examples.iter().collect();
+        let (_, intact) = train(ModelKind::Adcg, &parser, &worlds, &all, 1).expect("trains");
+        assert_eq!(intact.instructions, 30);
+        assert_eq!((intact.realigned, intact.parse_mismatches), (0, 0));
+        // Relabel the first leaf of ten ("(VB go)" -> "(XX go)") and the root of five.
+        let mut changed = examples.clone();
+        for ex in &mut changed[..10] {
+            let leaf = ex.parse[1..].find('(').map(|i| i + 1).expect("a child");
+            let end = leaf + 1 + ex.parse[leaf + 1..].find(' ').expect("a label");
+            ex.parse.replace_range(leaf + 1..end, "XX");
+        }
+        for ex in &mut changed[10..15] {
+            let end = ex.parse.find(' ').expect("a label");
+            ex.parse.replace_range(1..end, "XX");
+        }
+        let all: Vec<&Example> = changed.iter().collect();
+        let (_, stats) = train(ModelKind::Adcg, &parser, &worlds, &all, 1).expect("trains");
+        assert_eq!(stats.realigned, 10, "{stats:?}");
+        assert_eq!(stats.parse_mismatches, 5, "{stats:?}");
+        assert_eq!(stats.instructions, 25, "{stats:?}");
+        // The relabelled phrase, and the one above it, go unsupervised; the rest train.
+        let untouched: Vec<&Example> = changed[15..].iter().collect();
+        let (_, alone) = train(ModelKind::Adcg, &parser, &worlds, &untouched, 1).expect("trains");
+        assert!(
+            stats.factors < intact.factors,
+            "{stats:?} against {intact:?}"
+        );
+        assert!(stats.factors > alone.factors, "{stats:?} against {alone:?}");
+    }
 }
