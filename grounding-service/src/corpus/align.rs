@@ -6,7 +6,6 @@
 
 use thiserror::Error;
 
-use crate::model::loglinear::preorder;
 use crate::parse::ParseTree;
 
 #[derive(Debug, Error, PartialEq)]
@@ -124,13 +123,6 @@ pub fn align(tree: &ParseTree, stored: &str) -> Result<Vec<Option<usize>>, Brack
         .collect())
 }
 
-/// How many phrases `tree` has (the length [`align`] returns).
-pub fn phrase_count(tree: &ParseTree) -> usize {
-    let mut nodes = Vec::new();
-    preorder(tree, &mut nodes);
-    nodes.len()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,7 +173,9 @@ mod tests {
         let stored = "(VP (VB go) (PP (TO to) (NP (DT the) (NN barrel))) (PP (IN near) (NP (DT the) (NN cone))))";
         let alignment = align(&tree, stored).expect("aligns");
         assert_eq!(alignment.len(), mine.len());
-        assert_eq!(alignment.len(), phrase_count(&tree));
+        let mut nodes = Vec::new();
+        crate::model::loglinear::preorder(&tree, &mut nodes);
+        assert_eq!(alignment.len(), nodes.len());
         assert_eq!(
             alignment[0],
             Some(0),

@@ -2,7 +2,7 @@
 //! handful of instructions to all of them, so the report shows whether more annotated language
 //! keeps teaching the model something.
 
-use super::{MAX_TEST, ratio, split_corpus, test};
+use super::{MAX_TEST, accuracy, split_corpus};
 use crate::corpus::{CorpusWorld, Example};
 use crate::model::loglinear::ModelError;
 use crate::model::{ModelKind, train};
@@ -43,22 +43,13 @@ pub fn learning_curve(
     for count in counts {
         for kind in [ModelKind::Adcg, ModelKind::Dcg] {
             let (model, _) = train(kind, parser, worlds, &training[..count], seed)?;
-            let trials: Vec<_> = testing
-                .iter()
-                .filter_map(|ex| test(&model, parser, worlds, ex))
-                .collect();
+            let a = accuracy(&model, parser, worlds, &testing);
             let point = CurvePoint {
                 kind,
                 count,
-                tested: trials.len(),
-                root: ratio(
-                    trials.iter().filter(|t| t.root_correct).count(),
-                    trials.len(),
-                ),
-                complete: ratio(
-                    trials.iter().filter(|t| t.complete_correct).count(),
-                    trials.len(),
-                ),
+                tested: a.tested,
+                root: a.root,
+                complete: a.complete,
             };
             progress(&point);
             out.push(point);

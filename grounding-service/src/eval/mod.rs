@@ -68,6 +68,34 @@ pub(crate) fn ratio(a: usize, b: usize) -> f64 {
     if b == 0 { 0.0 } else { a as f64 / b as f64 }
 }
 
+/// How many of some instructions today's parser reads as annotated, and the share of those
+/// grounded right at the root and in every phrase.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accuracy {
+    pub tested: usize,
+    pub root: f64,
+    pub complete: f64,
+}
+
+/// `model`'s [`Accuracy`] on `examples`.
+pub fn accuracy(
+    model: &Model,
+    parser: &Parser,
+    worlds: &[CorpusWorld],
+    examples: &[&Example],
+) -> Accuracy {
+    let trials: Vec<Trial> = examples
+        .iter()
+        .filter_map(|ex| test(model, parser, worlds, ex))
+        .collect();
+    let n = trials.len();
+    Accuracy {
+        tested: n,
+        root: ratio(trials.iter().filter(|t| t.root_correct).count(), n),
+        complete: ratio(trials.iter().filter(|t| t.complete_correct).count(), n),
+    }
+}
+
 /// The corpus divided the way [`run_split`] divides it: `(training, testing)`.
 pub fn split_corpus(
     examples: &[Example],

@@ -9,7 +9,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-use super::{MAX_TEST, Trial, ratio, split_corpus, test};
+use super::{MAX_TEST, accuracy, split_corpus};
 use crate::corpus::{CorpusWorld, Example};
 use crate::lexicon::Lexicon;
 use crate::model::explain::{learned, weighs_observations};
@@ -63,25 +63,6 @@ pub fn permuted(model: &Model, senses: &[String], seed: u64) -> Model {
     }
 }
 
-/// Root and complete accuracy of `model` on `testing`.
-fn accuracy(
-    model: &Model,
-    parser: &Parser,
-    worlds: &[CorpusWorld],
-    testing: &[&Example],
-) -> (usize, f64, f64) {
-    let trials: Vec<Trial> = testing
-        .iter()
-        .filter_map(|ex| test(model, parser, worlds, ex))
-        .collect();
-    let n = trials.len();
-    (
-        n,
-        ratio(trials.iter().filter(|t| t.root_correct).count(), n),
-        ratio(trials.iter().filter(|t| t.complete_correct).count(), n),
-    )
-}
-
 /// `model` tested on `testing` intact and with its words permuted by `seed`.
 pub fn compare(
     model: &Model,
@@ -92,16 +73,16 @@ pub fn compare(
 ) -> PermutationRow {
     let senses = picking_senses(model, &parser.lexicon);
     let swapped = permuted(model, &senses, seed);
-    let (tested, intact_root, intact_complete) = accuracy(model, parser, worlds, testing);
-    let (_, permuted_root, permuted_complete) = accuracy(&swapped, parser, worlds, testing);
+    let intact = accuracy(model, parser, worlds, testing);
+    let permuted = accuracy(&swapped, parser, worlds, testing);
     PermutationRow {
         kind: model.kind,
         words: senses.len(),
-        tested,
-        intact_root,
-        permuted_root,
-        intact_complete,
-        permuted_complete,
+        tested: intact.tested,
+        intact_root: intact.root,
+        permuted_root: permuted.root,
+        intact_complete: intact.complete,
+        permuted_complete: permuted.complete,
     }
 }
 

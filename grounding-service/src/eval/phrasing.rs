@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::{Trial, ratio, test};
+use super::accuracy;
 use crate::corpus::{CorpusWorld, Example};
 use crate::model::loglinear::ModelError;
 use crate::model::{ModelKind, train};
@@ -123,24 +123,15 @@ pub fn phrasing_split(
     for kind in [ModelKind::Adcg, ModelKind::Dcg] {
         let (model, _) = train(kind, parser, worlds, &training, seed)?;
         let score = |name: &str, seen: &str, chosen: Vec<&Example>| {
-            let trials: Vec<Trial> = chosen
-                .iter()
-                .filter_map(|ex| test(&model, parser, worlds, ex))
-                .collect();
+            let a = accuracy(&model, parser, worlds, &chosen);
             PhrasingResult {
                 kind,
                 name: name.to_string(),
                 seen: seen.to_string(),
                 held_out: chosen.len(),
-                tested: trials.len(),
-                root: ratio(
-                    trials.iter().filter(|t| t.root_correct).count(),
-                    trials.len(),
-                ),
-                complete: ratio(
-                    trials.iter().filter(|t| t.complete_correct).count(),
-                    trials.len(),
-                ),
+                tested: a.tested,
+                root: a.root,
+                complete: a.complete,
             }
         };
         for p in phrasings {
