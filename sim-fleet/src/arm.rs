@@ -11,7 +11,7 @@
 use schemas::common::{Capability, Platform, Pose2, Vec2};
 use schemas::sim::{ArmCommand, ArmOutcome, ArmReply};
 
-use crate::forcetorque::PushModel;
+use crate::forcetorque::ContactStreams;
 use crate::world::{Grip, SimObject, SimRobot, SimWorld};
 
 /// How far beyond the base's footprint the arm reaches, m.
@@ -68,7 +68,7 @@ fn reply(outcome: ArmOutcome) -> ArmReply {
 /// Carries out `command` for robot `robot`.
 pub fn act(
     world: &mut SimWorld,
-    model: &mut PushModel,
+    contacts: &mut ContactStreams,
     robot: &str,
     command: &ArmCommand,
 ) -> ArmReply {
@@ -85,9 +85,9 @@ pub fn act(
         return reply(ArmOutcome::NoArm);
     }
     match command {
-        ArmCommand::Push { target } => push(world, model, index, *target),
+        ArmCommand::Push { target } => push(world, contacts, index, *target),
         ArmCommand::Grasp { target } => grasp(world, index, *target),
-        ArmCommand::Lift { .. } => lift(world, model, index),
+        ArmCommand::Lift { .. } => lift(world, contacts, index),
         ArmCommand::Place { target } => place(world, index, *target),
     }
 }
@@ -129,7 +129,7 @@ fn reachable(world: &SimWorld, r: &SimRobot, target: Vec2) -> Result<(usize, Vec
     Ok((i, size))
 }
 
-fn push(world: &SimWorld, model: &mut PushModel, index: usize, target: Vec2) -> ArmReply {
+fn push(world: &SimWorld, contacts: &mut ContactStreams, index: usize, target: Vec2) -> ArmReply {
     let r = &world.robots[index];
     let object = match reachable(world, r, target) {
         Ok((i, _)) => &world.objects[i],
@@ -140,7 +140,7 @@ fn push(world: &SimWorld, model: &mut PushModel, index: usize, target: Vec2) -> 
     tracing::debug!(robot = %r.name, object = %object.id, full, heavy, "arm pushes");
     ArmReply {
         outcome: ArmOutcome::Done,
-        force_torque: model.push(full, heavy).samples,
+        force_torque: contacts.next(&object.id).push(full, heavy).samples,
     }
 }
 
@@ -202,7 +202,7 @@ fn grasp(world: &mut SimWorld, index: usize, target: Vec2) -> ArmReply {
     reply(ArmOutcome::Done)
 }
 
-fn lift(world: &mut SimWorld, model: &mut PushModel, index: usize) -> ArmReply {
+fn lift(world: &mut SimWorld, contacts: &mut ContactStreams, index: usize) -> ArmReply {
     let Some(grip) = world.robots[index].grip.clone().filter(|g| !g.lifted) else {
         return reply(ArmOutcome::GripperState);
     };
@@ -210,6 +210,7 @@ fn lift(world: &mut SimWorld, model: &mut PushModel, index: usize) -> ArmReply {
         return reply(ArmOutcome::GripperState);
     };
     let heavy = object.truth.get("heavy").copied().unwrap_or(false);
+    let mut model = contacts.next(&object.id);
     let mass = model.mass(heavy);
     let payload = ArmSpec::of(world.robots[index].platform).payload_kg;
     let force_torque = model.lift(mass.min(payload * 1.2));
@@ -289,8 +290,8 @@ mod tests {
 
     const DEBRIS: &str = "[[object]]\nid = \"d\"\ntype = \"debris\"\npose = { x = 1.2, y = 0.0, yaw = 0.0 }\nsize = { x = 0.5, y = 0.3 }\n";
 
-    fn model() -> PushModel {
-        PushModel::new(1)
+    fn model() -> ContactStreams {
+        ContactStreams::new(1)
     }
 
     #[test]
@@ -353,7 +354,7 @@ mod tests {
              [[object]]\nid = \"wall\"\ntype = \"barrier\"\npose = {{ x = 0.0, y = -1.5, yaw = 0.0 }}\nsize = {{ x = 2.0, y = 0.4 }}\n"
         ));
         let mut m = model();
-        let grasp = |w: &mut SimWorld, m: &mut PushModel, x, y| {
+        let grasp = |w: &mut SimWorld, m: &mut ContactStreams, x, y| {
             act(
                 w,
                 m,

@@ -9,6 +9,8 @@
 //! can hold like a full one. Mass, friction, stiffness, the moment of contact and the contact
 //! height vary from barrel to barrel; the sensor adds noise and the odd spike.
 
+use std::collections::BTreeMap;
+
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -137,6 +139,49 @@ impl PushModel {
     }
 }
 
+/// The wrist sensor of one simulator run. Each contact with an object draws its noise from
+/// a stream of its own, seeded by (run seed, object, how many times it was touched before):
+/// what one barrel feels does not depend on which others were pushed first, or on a push an
+/// agent sent twice because a reply was late. A run stays reproducible from its seed.
+pub struct ContactStreams {
+    seed: u64,
+    touched: BTreeMap<String, u64>,
+}
+
+impl ContactStreams {
+    pub fn new(seed: u64) -> Self {
+        Self {
+            seed,
+            touched: BTreeMap::new(),
+        }
+    }
+
+    /// The model for the next contact with `object`.
+    pub fn next(&mut self, object: &str) -> PushModel {
+        let n = self.touched.entry(object.to_string()).or_insert(0);
+        let contact = *n;
+        *n += 1;
+        PushModel::new(stream_seed(self.seed, object, contact))
+    }
+}
+
+/// FNV-1a over the seed, the object's id and the contact's number: stable across
+/// platforms and Rust versions, unlike `std`'s hasher.
+fn stream_seed(seed: u64, object: &str, contact: u64) -> u64 {
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let bytes = seed
+        .to_le_bytes()
+        .into_iter()
+        .chain(object.bytes())
+        .chain(contact.to_le_bytes());
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(PRIME);
+    }
+    h
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,6 +201,21 @@ mod tests {
         assert!(
             (40..50).contains(&empty_slid),
             "{empty_slid} of 50 empty barrels slid"
+        );
+    }
+
+    #[test]
+    fn an_objects_pushes_do_not_depend_on_what_was_pushed_before() {
+        let alone = ContactStreams::new(9).next("right").push(true, true);
+        let mut streams = ContactStreams::new(9);
+        let _ = streams.next("left").push(false, false);
+        let _ = streams.next("left").push(false, false);
+        assert_eq!(streams.next("right").push(true, true), alone);
+        // A second contact with the same object is a new draw, and another seed another run.
+        assert_ne!(streams.next("right").push(true, true), alone);
+        assert_ne!(
+            ContactStreams::new(10).next("right").push(true, true),
+            alone
         );
     }
 

@@ -82,7 +82,7 @@ pub async fn run(session: Session, config: SimConfig, shutdown: Shutdown) -> Res
         .declare_queryable(&arm_key)
         .await
         .map_err(wire::zenoh_err(&arm_key))?;
-    let mut pushes = crate::forcetorque::PushModel::new(config.seed);
+    let mut pushes = crate::forcetorque::ContactStreams::new(config.seed);
 
     let mut sensors = Sensors::new(config.seed, CameraModel::default());
     let period = Duration::from_secs_f64(config.step_ms as f64 / 1000.0 / config.speed);
