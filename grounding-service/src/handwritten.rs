@@ -61,6 +61,9 @@ pub struct Checked {
     pub said: String,
     pub expected: String,
     pub got: String,
+    /// With a learned reader: why rules decided part of the case's utterances (empty: the
+    /// model read every phrase). Always empty for the rules themselves.
+    pub by_rules: Vec<String>,
 }
 
 impl Checked {
@@ -132,6 +135,8 @@ pub fn check(
 ) -> Result<Vec<Checked>, CheckError> {
     let grounder = ParseGrounder::new(parser.clone(), reader.clone());
     let mut out = Vec::new();
+    // Counted from here, so an earlier reading in this process does not count.
+    crate::model::reading::take_tally();
     for case in cases {
         let scenario = Scenario::load(&scenarios.join(&case.scenario))?;
         let lines = ground_utterances(
@@ -147,6 +152,10 @@ pub fn check(
             said: case.say.last().cloned().unwrap_or_default(),
             expected: case.expect.clone(),
             got,
+            by_rules: crate::model::reading::take_tally()
+                .by_rules
+                .into_keys()
+                .collect(),
         });
     }
     Ok(out)
@@ -341,6 +350,7 @@ pub fn markdown(
         100.0 * right as f64 / checked.len().max(1) as f64
     ));
     out.push_str(READING_NOTES);
+    out.push_str(&rule_share(checked));
     let wrong: Vec<&Checked> = checked.iter().filter(|c| !c.ok()).collect();
     if !wrong.is_empty() {
         out.push_str("\n## Wrong\n\n| category | said | expected | got |\n|---|---|---|---|\n");
@@ -355,6 +365,43 @@ pub fn markdown(
         }
     }
     out
+}
+
+/// What the learned model read and where rules still decided, with the count of cases per
+/// reason (a case may have several): empty for the rules' own run.
+pub fn rule_share(checked: &[Checked]) -> String {
+    let (learned, reasons) = model_share(checked);
+    if reasons.is_empty() && learned == 0 {
+        return String::new();
+    }
+    let mut out = format!(
+        "\n## What the learned model reads\n\n{learned} of {} cases were read wholly by the model \
+         (every phrase of every utterance grounded by its weights). In the others a rule decided \
+         part of the meaning, for the reasons below (cases per reason; a case may have several):\n\n\
+         | decided by a rule | cases |\n|---|---|\n",
+        checked.len()
+    );
+    for (reason, n) in reasons {
+        out.push_str(&format!("| {} | {n} |\n", reason.replace('|', "\\|")));
+    }
+    out
+}
+
+/// Cases read wholly by the model, and per reason a rule decided, how many cases.
+pub fn model_share(checked: &[Checked]) -> (usize, Vec<(String, usize)>) {
+    let mut reasons: std::collections::BTreeMap<&str, usize> = Default::default();
+    for c in checked {
+        for r in &c.by_rules {
+            *reasons.entry(r).or_default() += 1;
+        }
+    }
+    let mut reasons: Vec<(String, usize)> = reasons
+        .into_iter()
+        .map(|(r, n)| (r.to_string(), n))
+        .collect();
+    reasons.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    let learned = checked.iter().filter(|c| c.by_rules.is_empty()).count();
+    (learned, reasons)
 }
 
 /// Accuracy by category, in the set's order of first appearance: (category, right, total).

@@ -564,6 +564,16 @@ async fn run_cli() -> anyhow::Result<()> {
                 checked.len(),
                 100.0 * right as f64 / checked.len().max(1) as f64
             );
+            if let grounding_service::grounder::Reader::Learned(_) = reader {
+                let (learned, reasons) = grounding_service::handwritten::model_share(&checked);
+                println!(
+                    "{learned} of {} read wholly by the model; rules decided:",
+                    checked.len()
+                );
+                for (reason, n) in reasons {
+                    println!("  {n:4}  {reason}");
+                }
+            }
             if let Some(path) = report {
                 let command = format!(
                     "cargo run --release -p grounding-service -- check --set {} --model {} --report {}",

@@ -292,7 +292,11 @@ pub fn train(
             }
         }
     }
-    let rows: Vec<(Vec<u32>, f64, f64)> = pooled.into_iter().map(|(f, (p, n))| (f, p, n)).collect();
+    let mut rows: Vec<(Vec<u32>, f64, f64)> =
+        pooled.into_iter().map(|(f, (p, n))| (f, p, n)).collect();
+    // In a fixed order, so that the sums over rows, and so the trained weights, are the same
+    // bit for bit from one run to the next (a HashMap's order is not).
+    rows.sort_unstable_by(|a, b| a.0.cmp(&b.0));
     stats.pooled_rows = rows.len();
     let problem = Pooled { rows, l2: L2 };
     let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7);
@@ -386,5 +390,20 @@ mod tests {
             "{stats:?} against {intact:?}"
         );
         assert!(stats.factors > alone.factors, "{stats:?} against {alone:?}");
+    }
+
+    /// Two trainings on the same examples give the same weights, bit for bit.
+    #[test]
+    fn training_is_reproducible_bit_for_bit() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
+        let (worlds, mut examples) = read_dir(&dir).expect("the shipped corpus reads");
+        examples.truncate(40);
+        let parser = Parser::shipped().expect("the shipped grammar loads");
+        let all: Vec<&Example> = examples.iter().collect();
+        let (a, _) = train(ModelKind::Dcg, &parser, &worlds, &all, 1).expect("trains");
+        let (b, _) = train(ModelKind::Dcg, &parser, &worlds, &all, 1).expect("trains");
+        let bits = |m: &Model| m.weights.iter().map(|w| w.to_bits()).collect::<Vec<_>>();
+        assert!(a.weights.iter().any(|w| *w != 0.0), "trained to something");
+        assert_eq!(bits(&a), bits(&b));
     }
 }

@@ -10,7 +10,9 @@
 //! instead, which reads the same words the same way; which ones
 //! is decided here, by [`corpus_phrase`].
 
-use std::collections::BTreeSet;
+use std::cell::RefCell;
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Mutex;
 
 use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
@@ -46,8 +48,47 @@ pub fn meaning(
             context,
             discourse: discourse.clone(),
         },
+        by_rules: RefCell::new(BTreeSet::new()),
     };
-    reading.meaning(tree)
+    let meaning = reading.meaning(tree);
+    tally(reading.by_rules.into_inner());
+    meaning
+}
+
+/// How many utterances the learned models read wholly, and for each reason a rule decided
+/// part of one, how many it decided: a process-wide tally for `check`'s report, so that what
+/// the rules still decide is counted rather than guessed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub by_model: u64,
+    pub by_rules: BTreeMap<String, u64>,
+}
+
+static TALLY: Mutex<Tally> = Mutex::new(Tally {
+    by_model: 0,
+    by_rules: BTreeMap::new(),
+});
+
+fn tally(reasons: BTreeSet<String>) {
+    // A poisoned tally is still a tally: counting never fails a reading.
+    let mut t = TALLY
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if reasons.is_empty() {
+        t.by_model += 1;
+    }
+    for r in reasons {
+        *t.by_rules.entry(r).or_default() += 1;
+    }
+}
+
+/// The tally so far, and a fresh one from here.
+pub fn take_tally() -> Tally {
+    std::mem::take(
+        &mut *TALLY
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner),
+    )
 }
 
 /// "husky, go to the barrel": the name addresses (the grounder has checked it is this
@@ -65,6 +106,8 @@ struct Reading<'a> {
     nodes: Vec<&'a ParseTree>,
     phrases: Vec<BTreeSet<Symbol>>,
     interpreter: Interpreter<'a>,
+    /// Why rules decided parts of this utterance (empty: the model read all of it).
+    by_rules: RefCell<BTreeSet<String>>,
 }
 
 impl Reading<'_> {
@@ -99,6 +142,10 @@ impl Reading<'_> {
         }
     }
 
+    fn by_rules(&self, reason: impl Into<String>) {
+        self.by_rules.borrow_mut().insert(reason.into());
+    }
+
     fn meaning(&self, tree: &ParseTree) -> Meaning {
         match tree.label.as_str() {
             "DECL" if corpus_phrase(tree) => Meaning::Facts(self.facts(tree)),
@@ -106,6 +153,7 @@ impl Reading<'_> {
                 let referents = self.objects(tree);
                 if referents.is_empty() {
                     // "the left one", "the second": a choice among the question's candidates.
+                    self.by_rules("an answer choosing among a question's candidates");
                     return self.interpreter.meaning(tree);
                 }
                 Meaning::Answer {
@@ -114,17 +162,27 @@ impl Reading<'_> {
                 }
             }
             "S" | "VP" => {
-                let (actions, sequencing) = self.interpreter.sentence(tree, &|vp| {
-                    if corpus_phrase(vp) {
-                        self.verb_phrase(vp)
-                    } else {
-                        self.interpreter.verb_phrase(vp)
-                    }
-                });
+                if tree.leaves().iter().any(|l| l.label == "SEQ") {
+                    self.by_rules("the order of the actions");
+                }
+                let (actions, sequencing) =
+                    self.interpreter
+                        .sentence(tree, &|vp| match rule_reason(vp) {
+                            None => self.verb_phrase(vp),
+                            Some(reason) => {
+                                self.by_rules(reason);
+                                self.interpreter.verb_phrase(vp)
+                            }
+                        });
                 command_meaning(actions, sequencing)
             }
             // Questions, answers to questions, declarations and references of later rules.
-            _ => self.interpreter.meaning(tree),
+            _ => {
+                self.by_rules(
+                    rule_reason(tree).unwrap_or_else(|| format!("a {} phrase", tree.label)),
+                );
+                self.interpreter.meaning(tree)
+            }
         }
     }
 
@@ -176,6 +234,7 @@ impl Reading<'_> {
             }
         }
         // No grounded action: what the verb asks for, with a target nothing fits.
+        self.by_rules("a verb's sense when nothing grounds");
         a.action = vp
             .leaves()
             .iter()
@@ -254,22 +313,26 @@ impl Reading<'_> {
 const CORPUS_LABELS: &[&str] = &[
     "ROOT", "S", "SEQP", "VP", "NP_PP", "ADVP", "PRT", "PP", "NP", "DECL", "VPZ", "ADJP", "ANSWER",
     "NNP", "SEQ", "CC", "PRP", "VB", "RP", "RB", "TO", "IN", "DT", "PRPS", "CD", "OD", "JJ", "JJS",
-    "JJR", "NN", "NNS", "VBZ", "VBP", "NEG",
+    "JJR", "NN", "NNS", "VBZ", "VBP", "NEG", "BETWEEN",
 ];
 
-/// Whether a phrase is one the models were trained on: the corpus grammar's labels only, and
-/// no word read with a sense the corpus never had ("it", "other", "between", "turn", a place
-/// or a thing in general).
+/// Whether a phrase is one the models were trained on.
 pub fn corpus_phrase(t: &ParseTree) -> bool {
+    rule_reason(t).is_none()
+}
+
+/// Why the rules read a phrase rather than the model: the construct the corpus grammar never
+/// generates, in a few words (docs/language.md lists them with their counts), or `None` for a
+/// phrase of the corpus grammar: its labels only, and no word read with a sense the corpus
+/// never had ("it", "other", "turn", a place or a thing in general).
+pub fn rule_reason(t: &ParseTree) -> Option<String> {
     if !CORPUS_LABELS.contains(&t.label.as_str()) {
-        return false;
+        return Some(format!("a {} phrase", t.label));
     }
     let shape: Vec<&str> = t.children.iter().map(|c| c.label.as_str()).collect();
-    // A verb taking a verb phrase ("stop following me"); a noun placed by a relation the
-    // corpus does not place nouns with ("the barrel to the left of the cone", "the crate
-    // behind the cone", "in the middle").
+    // A verb taking a verb phrase ("stop following me").
     if t.label == "VP" && shape.as_slice() == ["VB", "VP"] {
-        return false;
+        return Some("a verb taking a verb phrase".into());
     }
     // A motion verb alone ("move", "go"): the corpus always says where or how, and what the
     // bare verb means (nothing alone; "don't move" is a stop) is the interpreter's reading.
@@ -278,21 +341,36 @@ pub fn corpus_phrase(t: &ParseTree) -> bool {
         && verb.label == "VB"
         && leaf_sense(verb).and_then(ActionKind::from_sense) == Some(ActionKind::Navigate)
     {
-        return false;
+        return Some("a motion verb alone".into());
     }
     // "the cone, not the barrel": the corpus never contrasts two noun phrases.
     if t.label == "NP" && shape.contains(&"NEG") {
-        return false;
+        return Some("a contrast of two noun phrases".into());
     }
-    if t.label == "NP"
-        && let [_, pp] = t.children.as_slice()
-        && pp.label == "PP"
-        && pp.children.iter().any(|c| {
-            (c.label == "IN" && !matches!(leaf_sense(c), Some("on" | "near" | "from")))
-                || c.label == "TO"
-        })
+    // "drive between the cone and the case": a place between two things, which no corpus
+    // action targets (its actions go to things).
+    if t.label == "VP"
+        && t.children
+            .iter()
+            .any(|c| c.label == "PP" && c.children.iter().any(|g| g.label == "BETWEEN"))
     {
-        return false;
+        return Some("a place between two things".into());
+    }
+    // A noun placed by a landmark the corpus never uses: the robot or the speaker ("the cone
+    // in front of you", "the box between you and the crate"), or a thing of the noun's own
+    // class ("the cone between the left cone and the right cone"); the generator's landmarks
+    // are always things of another class.
+    if t.label == "NP"
+        && let [head, pp] = t.children.as_slice()
+        && pp.label == "PP"
+    {
+        let landmarks = || pp.children.iter().filter(|c| c.label == "NP");
+        if landmarks().any(|l| l.leaves().iter().any(|w| w.label == "PRP")) {
+            return Some("the robot or the speaker as a landmark".into());
+        }
+        if landmarks().any(|l| class_noun(l).is_some() && class_noun(l) == class_noun(head)) {
+            return Some("a landmark of the noun's own class".into());
+        }
     }
     if let Some(sense) = leaf_sense(t) {
         let later = match t.label.as_str() {
@@ -310,16 +388,16 @@ pub fn corpus_phrase(t: &ParseTree) -> bool {
             "NN" => matches!(sense, "thing" | "place" | "part" | "mission" | "one"),
             // Where the speaker is, where the dialogue went.
             "RB" => matches!(sense, "here" | "there"),
-            "IN" => matches!(sense, "between" | "beyond" | "via" | "with"),
+            "IN" => matches!(sense, "beyond" | "via" | "with"),
             "CC" => sense != "and",
             "RP" => sense != "up",
             // Sets ("the two barrels", "the gray barrels") are read as each of them.
             "NNS" | "CD" => true,
             _ => false,
         };
-        return !later;
+        return later.then(|| format!("{} \"{sense}\"", t.label));
     }
-    t.children.iter().all(corpus_phrase)
+    t.children.iter().find_map(rule_reason)
 }
 
 /// The noun phrase a verb phrase acts on or goes to.
