@@ -462,6 +462,44 @@ mod tests {
         }
     }
 
+    /// What the rules decide is counted per case and named: a relative clause is theirs, a
+    /// selector before the noun the model's, and the rules' own run counts nothing.
+    #[test]
+    fn what_the_rules_still_decide_is_named_per_case() {
+        let cases = parse(
+            "[[case]]\nscenario = \"field.toml\"\nsay = [\"go to the left barrel\"]\n\
+             expect = \"navigate barrel-left\"\n\
+             [[case]]\nscenario = \"field.toml\"\nsay = [\"go to the barrel that is on the left\"]\n\
+             expect = \"navigate barrel-left\"\n\
+             [[case]]\nscenario = \"field.toml\"\nsay = [\"go to the cone and then report\"]\n\
+             expect = \"navigate cone-1; report\"\n",
+        )
+        .expect("parses");
+        let checked = check_live(&cases);
+        assert!(checked.iter().all(Checked::ok), "{checked:?}");
+        let reasons: Vec<&[String]> = checked.iter().map(|c| c.by_rules.as_slice()).collect();
+        assert_eq!(
+            reasons,
+            [
+                &[][..],
+                &["a relative clause".to_string()][..],
+                &["the order of the actions".to_string()][..],
+            ]
+        );
+        let (learned, by_reason) = model_share(&checked);
+        assert_eq!(learned, 1);
+        assert_eq!(by_reason.len(), 2);
+        let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let rules = check(
+            &Parser::shipped().expect("grammar"),
+            &Reader::Rules,
+            &cases,
+            &scenarios,
+        )
+        .expect("checks");
+        assert!(rules.iter().all(|c| c.by_rules.is_empty()), "{rules:?}");
+    }
+
     /// `cases` checked in the shipped scenes with the model the fleet uses live.
     fn check_live(cases: &[Case]) -> Vec<Checked> {
         let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");

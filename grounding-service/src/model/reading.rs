@@ -12,7 +12,6 @@
 
 use std::cell::RefCell;
 use std::collections::{BTreeMap, BTreeSet};
-use std::sync::Mutex;
 
 use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
@@ -56,39 +55,33 @@ pub fn meaning(
 }
 
 /// How many utterances the learned models read wholly, and for each reason a rule decided
-/// part of one, how many it decided: a process-wide tally for `check`'s report, so that what
-/// the rules still decide is counted rather than guessed.
+/// part of one, how many it decided: a tally for `check`'s report, so that what the rules
+/// still decide is counted rather than guessed. Kept per thread (a check grounds on one),
+/// and bounded: reasons are grammar labels and lexicon senses.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Tally {
     pub by_model: u64,
     pub by_rules: BTreeMap<String, u64>,
 }
 
-static TALLY: Mutex<Tally> = Mutex::new(Tally {
-    by_model: 0,
-    by_rules: BTreeMap::new(),
-});
-
-fn tally(reasons: BTreeSet<String>) {
-    // A poisoned tally is still a tally: counting never fails a reading.
-    let mut t = TALLY
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if reasons.is_empty() {
-        t.by_model += 1;
-    }
-    for r in reasons {
-        *t.by_rules.entry(r).or_default() += 1;
-    }
+thread_local! {
+    static TALLY: RefCell<Tally> = RefCell::new(Tally::default());
 }
 
-/// The tally so far, and a fresh one from here.
+fn tally(reasons: BTreeSet<String>) {
+    TALLY.with_borrow_mut(|t| {
+        if reasons.is_empty() {
+            t.by_model += 1;
+        }
+        for r in reasons {
+            *t.by_rules.entry(r).or_default() += 1;
+        }
+    });
+}
+
+/// This thread's tally so far, and a fresh one from here.
 pub fn take_tally() -> Tally {
-    std::mem::take(
-        &mut *TALLY
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner),
-    )
+    TALLY.with_borrow_mut(std::mem::take)
 }
 
 /// "husky, go to the barrel": the name addresses (the grounder has checked it is this
@@ -178,9 +171,7 @@ impl Reading<'_> {
             }
             // Questions, answers to questions, declarations and references of later rules.
             _ => {
-                self.by_rules(
-                    rule_reason(tree).unwrap_or_else(|| format!("a {} phrase", tree.label)),
-                );
+                self.by_rules(rule_reason(tree).unwrap_or_else(|| construct(&tree.label)));
                 self.interpreter.meaning(tree)
             }
         }
@@ -327,7 +318,7 @@ pub fn corpus_phrase(t: &ParseTree) -> bool {
 /// never had ("it", "other", "turn", a place or a thing in general).
 pub fn rule_reason(t: &ParseTree) -> Option<String> {
     if !CORPUS_LABELS.contains(&t.label.as_str()) {
-        return Some(format!("a {} phrase", t.label));
+        return Some(construct(&t.label));
     }
     let shape: Vec<&str> = t.children.iter().map(|c| c.label.as_str()).collect();
     // A verb taking a verb phrase ("stop following me").
@@ -395,9 +386,46 @@ pub fn rule_reason(t: &ParseTree) -> Option<String> {
             "NNS" | "CD" => true,
             _ => false,
         };
-        return later.then(|| format!("{} \"{sense}\"", t.label));
+        return later.then(|| format!("{} \"{sense}\"", word_class(&t.label)));
     }
     t.children.iter().find_map(rule_reason)
+}
+
+/// A phrase label of the grammar (`data/grammar.cfg`) in words, for the report.
+fn construct(label: &str) -> String {
+    let name = match label {
+        "RC" => "a relative clause",
+        "Q" => "a question",
+        "SUPP" => "a superlative after the noun",
+        "PART" => "a partitive (\"one of the barrels\")",
+        "QP" => "a quantity (\"all\", \"both\", \"any\")",
+        "ADVP" => "an adverb said alone (\"faster\")",
+        "DIST" => "a distance",
+        "DIR" => "a direction",
+        "EXCEPTP" => "an exception (\"except\")",
+        "WITHOUTP" => "\"without\"",
+        "YES" | "NO" | "NEITHER" => "a yes or no to a question",
+        "JJ" => "an adjective said alone",
+        other => return format!("a {other} phrase"),
+    };
+    name.to_string()
+}
+
+/// A part-of-speech label in words, for the report.
+fn word_class(label: &str) -> &str {
+    match label {
+        "PRP" => "the pronoun",
+        "CD" => "the number",
+        "NNS" => "the plural",
+        "IN" => "the preposition",
+        "NN" => "the noun",
+        "VB" => "the verb",
+        "RP" => "the particle",
+        "RB" => "the adverb",
+        "JJ" => "the adjective",
+        "CC" => "the conjunction",
+        other => other,
+    }
 }
 
 /// The noun phrase a verb phrase acts on or goes to.
