@@ -472,7 +472,11 @@ mod tests {
              [[case]]\nscenario = \"field.toml\"\nsay = [\"go to the barrel that is on the left\"]\n\
              expect = \"navigate barrel-left\"\n\
              [[case]]\nscenario = \"field.toml\"\nsay = [\"go to the cone and then report\"]\n\
-             expect = \"navigate cone-1; report\"\n",
+             expect = \"navigate cone-1; report\"\n\
+             [[case]]\nscenario = \"field.toml\"\nsay = [\"go to the barrel next to the cone\"]\n\
+             expect = \"navigate barrel-left\"\n\
+             [[case]]\nscenario = \"field.toml\"\nsay = [\"drive to the cone in front of you\"]\n\
+             expect = \"navigate cone-1\"\n",
         )
         .expect("parses");
         let checked = check_live(&cases);
@@ -484,11 +488,15 @@ mod tests {
                 &[][..],
                 &["a relative clause".to_string()][..],
                 &["the order of the actions".to_string()][..],
+                // A thing placed by a thing: the corpus says it, the model reads it.
+                &[][..],
+                // Placed by the robot: the corpus never does.
+                &["the robot or the speaker as a landmark".to_string()][..],
             ]
         );
         let (learned, by_reason) = model_share(&checked);
-        assert_eq!(learned, 1);
-        assert_eq!(by_reason.len(), 2);
+        assert_eq!(learned, 2);
+        assert_eq!(by_reason.len(), 3);
         let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
         let rules = check(
             &Parser::shipped().expect("grammar"),
