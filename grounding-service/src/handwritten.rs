@@ -136,7 +136,7 @@ pub fn check(
     let grounder = ParseGrounder::new(parser.clone(), reader.clone());
     let mut out = Vec::new();
     // Counted from here, so an earlier reading in this process does not count.
-    crate::model::reading::take_tally();
+    crate::model::reading::take_rule_reasons();
     for case in cases {
         let scenario = Scenario::load(&scenarios.join(&case.scenario))?;
         let lines = ground_utterances(
@@ -152,9 +152,8 @@ pub fn check(
             said: case.say.last().cloned().unwrap_or_default(),
             expected: case.expect.clone(),
             got,
-            by_rules: crate::model::reading::take_tally()
-                .by_rules
-                .into_keys()
+            by_rules: crate::model::reading::take_rule_reasons()
+                .into_iter()
                 .collect(),
         });
     }

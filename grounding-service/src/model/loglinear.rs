@@ -354,14 +354,20 @@ mod tests {
     use super::*;
     use crate::corpus::format::read_dir;
 
+    /// The shipped corpus's worlds and its first `n` instructions, and the shipped parser.
+    fn shipped_examples(n: usize) -> (Vec<CorpusWorld>, Vec<Example>, Parser) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
+        let (worlds, mut examples) = read_dir(&dir).expect("the shipped corpus reads");
+        examples.truncate(n);
+        let parser = Parser::shipped().expect("the shipped grammar loads");
+        (worlds, examples, parser)
+    }
+
     /// An instruction whose stored parse differs from today's in a phrase is trained on the
     /// phrases both share; one whose whole sentence differs is skipped and counted.
     #[test]
     fn a_parse_that_differs_keeps_the_phrases_both_readings_share() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
-        let (worlds, mut examples) = read_dir(&dir).expect("the shipped corpus reads");
-        examples.truncate(30);
-        let parser = Parser::shipped().expect("the shipped grammar loads");
+        let (worlds, examples, parser) = shipped_examples(30);
         let all: Vec<&Example> = examples.iter().collect();
         let (_, intact) = train(ModelKind::Adcg, &parser, &worlds, &all, 1).expect("trains");
         assert_eq!(intact.instructions, 30);
@@ -395,10 +401,7 @@ mod tests {
     /// Two trainings on the same examples give the same weights, bit for bit.
     #[test]
     fn training_is_reproducible_bit_for_bit() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/corpus");
-        let (worlds, mut examples) = read_dir(&dir).expect("the shipped corpus reads");
-        examples.truncate(40);
-        let parser = Parser::shipped().expect("the shipped grammar loads");
+        let (worlds, examples, parser) = shipped_examples(40);
         let all: Vec<&Example> = examples.iter().collect();
         let (a, _) = train(ModelKind::Dcg, &parser, &worlds, &all, 1).expect("trains");
         let (b, _) = train(ModelKind::Dcg, &parser, &worlds, &all, 1).expect("trains");

@@ -1,17 +1,18 @@
 //! What an utterance means, read from a learned model's groundings of its phrases: the
-//! actions, targets, relations, manners, ambiguities and facts are the model's; only the
-//! order of the actions ("but first", "and then") and the answer to a pending question are
-//! read from the syntax, as the rule interpreter reads them.
+//! actions, targets, relations, manners, ambiguities and facts are the model's; the order of
+//! the actions ("but first", "and then") and the answer to a pending question are read from
+//! the syntax, as the rule interpreter reads them.
 //!
-//! The models were trained on the corpus grammar's phrases. A phrase built by a later rule
-//! (a relative clause, a superlative after the noun, "between", a set, a negation, a
-//! contrast "the cone, not the barrel", a question, a motion by a distance), a motion verb
-//! alone, or a verb the corpus has no action for is read by the interpreter's composition
-//! instead, which reads the same words the same way; which ones
-//! is decided here, by [`corpus_phrase`].
+//! The models were trained on the corpus grammar's phrases. A phrase the corpus grammar never
+//! generates (a relative clause, a superlative after the noun, a set, a contrast "the cone,
+//! not the barrel", a question, a motion by a distance, a landmark that is the robot), a
+//! motion verb alone, or a verb the corpus has no action for is read by the interpreter's
+//! composition instead, which reads the same words the same way. Which ones, and why, is
+//! decided here, by [`rule_reason`]; every reason given is recorded for `check`'s report
+//! ([`take_rule_reasons`]).
 
 use std::cell::RefCell;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 
 use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
@@ -50,38 +51,22 @@ pub fn meaning(
         by_rules: RefCell::new(BTreeSet::new()),
     };
     let meaning = reading.meaning(tree);
-    tally(reading.by_rules.into_inner());
+    let reasons = reading.by_rules.into_inner();
+    RULE_REASONS.with_borrow_mut(|r| r.extend(reasons));
     meaning
 }
 
-/// How many utterances the learned models read wholly, and for each reason a rule decided
-/// part of one, how many it decided: a tally for `check`'s report, so that what the rules
-/// still decide is counted rather than guessed. Kept per thread (a check grounds on one),
-/// and bounded: reasons are grammar labels and lexicon senses.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Tally {
-    pub by_model: u64,
-    pub by_rules: BTreeMap<String, u64>,
-}
-
 thread_local! {
-    static TALLY: RefCell<Tally> = RefCell::new(Tally::default());
+    /// Why rules decided parts of the utterances read on this thread since the last
+    /// [`take_rule_reasons`]: for `check`'s report, so that what the rules still decide is
+    /// counted rather than guessed. Bounded: reasons are grammar labels and lexicon senses.
+    static RULE_REASONS: RefCell<BTreeSet<String>> = const { RefCell::new(BTreeSet::new()) };
 }
 
-fn tally(reasons: BTreeSet<String>) {
-    TALLY.with_borrow_mut(|t| {
-        if reasons.is_empty() {
-            t.by_model += 1;
-        }
-        for r in reasons {
-            *t.by_rules.entry(r).or_default() += 1;
-        }
-    });
-}
-
-/// This thread's tally so far, and a fresh one from here.
-pub fn take_tally() -> Tally {
-    TALLY.with_borrow_mut(std::mem::take)
+/// Why rules decided parts of the utterances this thread read since the last call (empty:
+/// the model read every phrase), and a fresh record from here.
+pub fn take_rule_reasons() -> BTreeSet<String> {
+    RULE_REASONS.with_borrow_mut(std::mem::take)
 }
 
 /// "husky, go to the barrel": the name addresses (the grounder has checked it is this
