@@ -17,6 +17,7 @@ use std::collections::BTreeSet;
 use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
 use crate::generation::proactive::LookupTable;
+use crate::lexicon::is_class_noun;
 use crate::parse::ParseTree;
 use crate::semantics::interpret::{
     ActionMeaning, Discourse, FactMeaning, Interpreter, Meaning, Target, command_meaning,
@@ -95,6 +96,7 @@ impl Reading<'_> {
         self.phrases.get(k)
     }
 
+    /// The things the model grounds `node` to, of the class it names if it names one.
     fn objects(&self, node: &ParseTree) -> Vec<usize> {
         self.grounding(node)
             .into_iter()
@@ -103,7 +105,17 @@ impl Reading<'_> {
                 Symbol::Object { id } => self.index(id),
                 _ => None,
             })
+            .filter(|&i| self.fits(node, i))
             .collect()
+    }
+
+    /// Whether thing `i` can be what `phrase` names. The weights decide which of a class a
+    /// phrase means, never that it means a thing of another: "the bin by the door" with no
+    /// bin in sight refers to nothing, not to the door its landmark phrase grounds to.
+    fn fits(&self, phrase: &ParseTree, i: usize) -> bool {
+        class_noun(phrase)
+            .filter(|c| is_class_noun(c))
+            .is_none_or(|c| self.world.things[i].class == c)
     }
 
     fn index(&self, id: &str) -> Option<usize> {
@@ -187,7 +199,12 @@ impl Reading<'_> {
                 } => {
                     a.action = Some(*action);
                     a.relation = *relation;
-                    a.target = target.as_deref().and_then(|t| self.target(t));
+                    a.target = target.as_deref().and_then(|t| self.target(t)).filter(|t| {
+                        match (t, object) {
+                            (Target::Thing(i), Some(o)) => self.fits(o, *i),
+                            _ => true,
+                        }
+                    });
                     a.unresolved = target.is_some() && a.target.is_none();
                     return a;
                 }
@@ -232,7 +249,12 @@ impl Reading<'_> {
                     property,
                     value,
                 } => Some(FactMeaning {
-                    subject: self.target(object)?,
+                    subject: self
+                        .target(object)
+                        .filter(|t| match (t, decl.children.first()) {
+                            (Target::Thing(i), Some(subject)) => self.fits(subject, *i),
+                            _ => true,
+                        })?,
                     property: property.clone(),
                     value: value.clone(),
                     candidates: vec![],
