@@ -225,7 +225,7 @@ impl PhraseBook {
                     slots: d.slots,
                     words: d.words,
                 };
-                if reads_back(parser, &skeleton) {
+                if reads_back(parser, &skeleton) && learned_reads(parser, &skeleton) {
                     skeletons.push(skeleton);
                 }
             }
@@ -321,6 +321,15 @@ fn reads_back(parser: &Parser, skeleton: &Skeleton) -> bool {
         .trees
         .first()
         .is_some_and(|t| t.simplified().bracketed() == tree.bracketed())
+}
+
+/// Whether the learned reader reads the skeleton itself rather than handing it to the rules
+/// (`model::reading::rule_reason`): a phrase the robot says is checked against the model's
+/// grounding, so an operator who answers with it must be read by the same model ("the right
+/// cone near the spot" was checked by the model and read back by the rules as another cone).
+fn learned_reads(parser: &Parser, skeleton: &Skeleton) -> bool {
+    instantiate(parser, skeleton, "barrel", "box")
+        .is_some_and(|tree| crate::model::reading::corpus_phrase(&tree))
 }
 
 #[cfg(test)]
