@@ -13,8 +13,8 @@ use sim_fleet::Scenario;
 use crate::grounder::{Grounder, ParseGrounder};
 use crate::parse::ParseTree;
 use crate::scenario_world::ScenarioWorld;
-use crate::semantics::interpret::{Interpreter, Meaning};
-use crate::semantics::symbols::Symbol;
+use crate::semantics::interpret::{Interpreter, Meaning, Target};
+use crate::semantics::symbols::{ActionKind, Symbol};
 use crate::semantics::world::GroundingWorld;
 
 #[derive(Debug, thiserror::Error)]
@@ -218,9 +218,17 @@ fn ambiguous_action(world: &GroundingWorld, tree: &ParseTree) -> Option<(String,
     let Meaning::Command { actions, .. } = Interpreter::new(world).meaning(tree) else {
         return None;
     };
-    let a = actions.iter().find(|a| !a.candidates.is_empty())?;
-    let action = serde_json::to_value(a.action?).ok()?.as_str()?.to_string();
-    Some((action, a.class.clone().unwrap_or_default()))
+    let name = |a: ActionKind| Some(serde_json::to_value(a).ok()?.as_str()?.to_string());
+    if let Some(a) = actions.iter().find(|a| !a.candidates.is_empty()) {
+        return Some((name(a.action?)?, a.class.clone().unwrap_or_default()));
+    }
+    // The rules read it as one thing, a learned reader could not ("the closer cone" before
+    // it learned "closer"): the action is the verb's.
+    let a = actions.first()?;
+    let Some(Target::Thing(i)) = a.target else {
+        return None;
+    };
+    Some((name(a.action?)?, world.things[i].class.clone()))
 }
 
 fn action_json(world: &ScenarioWorld, speaker: &str, a: &Action) -> Value {

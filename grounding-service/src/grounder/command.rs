@@ -123,9 +123,24 @@ impl ParseGrounder {
                 let ordered = world.left_to_right(&a.candidates);
                 let candidates = self.candidates(world, &ordered, &word, table.as_deref_mut());
                 let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+                let mut question = which_one(&phrases, &self.plural(&class));
+                if !a.unlearned.is_empty() {
+                    let quoted: Vec<String> =
+                        a.unlearned.iter().map(|w| format!("\"{w}\"")).collect();
+                    let quoted: Vec<&str> = quoted.iter().map(String::as_str).collect();
+                    question = format!(
+                        "I have not learned what {} means yet. {question}",
+                        and_list(&quoted)
+                    );
+                } else if a.unsure {
+                    question = format!(
+                        "I am not sure which {word} \"{}\" is. {question}",
+                        a.phrase.as_deref().unwrap_or(&word)
+                    );
+                }
                 return (
                     Err(Grounding::Ambiguous {
-                        question: which_one(&phrases, &self.plural(&class)),
+                        question,
                         candidates,
                     }),
                     ordered,
@@ -146,7 +161,7 @@ impl ParseGrounder {
                     .collect()
             };
             for (target, phrase) in targets {
-                if let Some(text) = self.missing(a, kind, target.as_ref()) {
+                if let Some(text) = self.missing(world, a, kind, target.as_ref()) {
                     return (Err(Grounding::NoReferent { text }), referred);
                 }
                 let goal = match &target {
@@ -282,6 +297,7 @@ impl ParseGrounder {
     /// where, which way or how far.
     fn missing(
         &self,
+        world: &GroundingWorld,
         a: &ActionMeaning,
         kind: ActionKind,
         target: Option<&Target>,
@@ -296,6 +312,14 @@ impl ParseGrounder {
             ActionKind::Return => "I don't know where to go back to.".into(),
             _ if a.there => "I don't know where \"there\" is.".into(),
             _ => match (&a.class, &a.phrase) {
+                // Things of the class are in sight, but none is as described: say what was
+                // looked for ("I don't see a red cone."), not that there are no cones.
+                (Some(class), Some(phrase))
+                    if !world.of_class(class).is_empty() && phrase.starts_with("the ") =>
+                {
+                    let rest = &phrase["the ".len()..];
+                    format!("I don't see {} {rest}.", article(rest))
+                }
                 (Some(class), _) => self.unseen(Some(class)),
                 (None, Some(phrase)) => format!("I don't know {phrase}."),
                 (None, None) => format!("What should I {}?", verb_word(kind)),

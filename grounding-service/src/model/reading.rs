@@ -14,6 +14,7 @@
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 
+use super::explain::{learned, weighs_observations};
 use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
 use crate::generation::proactive::LookupTable;
@@ -23,7 +24,7 @@ use crate::semantics::interpret::{
     ActionMeaning, Discourse, FactMeaning, Interpreter, Meaning, Target, command_meaning,
     leaf_sense, words_of,
 };
-use crate::semantics::symbols::{ActionKind, Symbol};
+use crate::semantics::symbols::{ActionKind, Relation, Symbol};
 use crate::semantics::world::GroundingWorld;
 
 /// The meaning of a simplified parse tree by `model`. `context` holds the candidates of a
@@ -41,6 +42,7 @@ pub fn meaning(
     let mut nodes = Vec::new();
     preorder(tree, &mut nodes);
     let reading = Reading {
+        model,
         world,
         nodes,
         phrases: inference.phrases,
@@ -81,6 +83,7 @@ fn unaddressed(tree: &ParseTree) -> &ParseTree {
 }
 
 struct Reading<'a> {
+    model: &'a Model,
     world: &'a GroundingWorld,
     nodes: Vec<&'a ParseTree>,
     phrases: Vec<BTreeSet<Symbol>>,
@@ -234,8 +237,90 @@ impl Reading<'_> {
             .find(|l| l.label == "VB")
             .and_then(|l| leaf_sense(l))
             .and_then(ActionKind::from_sense);
+        // Unless the model read no thing where things of the class are in sight that fit
+        // the phrase's descriptive words: then it cannot tell which is meant, not that none
+        // is there ("the closer cone" before an example taught "closer"), and asks among
+        // them, naming any word of place it never learned. One is the one, when the phrase
+        // places it by itself rather than by a landmark (as when the answer to that question
+        // has narrowed the world to it).
+        if let Some(o) = object
+            && let Some(class) = a.class.clone().filter(|c| is_class_noun(c))
+            && o.leaves()
+                .iter()
+                .any(|l| !matches!(l.label.as_str(), "DT" | "NN" | "NNS"))
+            && self.landmarks_in_sight(o)
+        {
+            self.by_rules("whether anything fits, when the model reads nothing");
+            let fitting: Vec<usize> = self
+                .world
+                .of_class(&class)
+                .into_iter()
+                .filter(|&i| self.described(o, i))
+                .collect();
+            let by_landmark = o
+                .leaves()
+                .iter()
+                .any(|l| matches!(l.label.as_str(), "IN" | "BETWEEN"));
+            match fitting.as_slice() {
+                [] => {}
+                [one] if !by_landmark => {
+                    a.target = Some(Target::Thing(*one));
+                    return a;
+                }
+                [_] => {}
+                _ => {
+                    a.candidates = fitting;
+                    a.unlearned = self.unlearned_words(o);
+                    a.unsure = true;
+                    return a;
+                }
+            }
+        }
         a.unresolved = object.is_some();
         a
+    }
+
+    /// Whether every class `phrase` names has something in sight ("the cone behind the
+    /// truck" with no truck: nothing to be unsure about).
+    fn landmarks_in_sight(&self, phrase: &ParseTree) -> bool {
+        phrase
+            .leaves()
+            .into_iter()
+            .filter(|l| matches!(l.label.as_str(), "NN" | "NNS"))
+            .filter_map(|l| leaf_sense(l))
+            .filter(|c| is_class_noun(c))
+            .all(|c| !self.world.of_class(c).is_empty())
+    }
+
+    /// Whether thing `i` is what every descriptive word of `phrase` says (a colour, a
+    /// property believed more likely than not, a kind: "the red cone", "the full barrel",
+    /// "the wooden crate"); words of place and "other" describe nothing of the thing itself.
+    fn described(&self, phrase: &ParseTree, i: usize) -> bool {
+        let t = &self.world.things[i];
+        phrase
+            .leaves()
+            .into_iter()
+            .filter(|l| l.label == "JJ")
+            .filter_map(|l| leaf_sense(l))
+            .filter(|sense| Relation::from_sense(sense).is_none() && *sense != "other")
+            .all(|sense| {
+                t.color.as_deref() == Some(sense)
+                    || t.subtype.as_deref() == Some(sense)
+                    || t.properties.get(sense).is_some_and(|p| *p > 0.5)
+            })
+    }
+
+    /// The words of `phrase` that say where a thing is (a side, a distance, a place by a
+    /// landmark) whose sense the model has not learned to pick things out with.
+    fn unlearned_words(&self, phrase: &ParseTree) -> Vec<String> {
+        phrase
+            .leaves()
+            .into_iter()
+            .filter_map(|l| l.word.as_ref())
+            .filter(|(_, sense)| Relation::from_sense(sense).is_some())
+            .filter(|(_, sense)| !weighs_observations(&learned(self.model, sense)))
+            .map(|(word, _)| word.clone())
+            .collect()
     }
 
     fn facts(&self, decl: &ParseTree) -> Vec<FactMeaning> {

@@ -59,6 +59,12 @@ pub struct ActionMeaning {
     pub contrast: bool,
     /// The target was "there": where the dialogue or the mission already goes.
     pub there: bool,
+    /// A learned reader could not tell which of the candidates the phrase means (it read
+    /// none, and several fit its descriptive words): the question says it is unsure.
+    pub unsure: bool,
+    /// Words of the target's phrase a learned reader has not learned to pick things out with
+    /// ("closer" before any example taught it), which the question names.
+    pub unlearned: Vec<String>,
 }
 
 /// A declared fact.
