@@ -19,6 +19,8 @@
 //!   `ground` command and evaluations.
 //! - [`ground_cli`], [`handwritten`], [`eval`], [`report`]: the offline tools (`ground`,
 //!   `check`, `eval`).
+//! - [`site`]: a site's own learning: the examples its operators' answers annotated, and the
+//!   models retrained with them.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
 pub mod corpus;
@@ -35,6 +37,7 @@ pub mod report;
 pub mod scenario_world;
 pub mod semantics;
 pub mod service;
+pub mod site;
 pub mod tokens;
 
 pub use grounder::{Grounder, ParseGrounder, Reader};

@@ -40,6 +40,10 @@ enum Command {
         /// Phrase groundings kept per robot and speaker in the proactive lookup table.
         #[arg(long, default_value_t = grounding_service::grounder::TABLE_CAPACITY)]
         table_capacity: usize,
+        /// A site directory: record what operators' answers teach into DIR/dialogue.jsonl,
+        /// and ground with DIR's retrained model when it has one (`train --with-dialogue`).
+        #[arg(long, value_name = "DIR")]
+        site: Option<PathBuf>,
     },
     /// Ground utterances in turn against a scenario's world (ground-truth poses), sharing
     /// dialogue context; prints one JSON object per utterance.
@@ -61,6 +65,10 @@ enum Command {
         /// phrases to (to stderr).
         #[arg(long)]
         explain: bool,
+        /// A site directory, as for `serve`: answers to questions are recorded there, and
+        /// its retrained model grounds.
+        #[arg(long, value_name = "DIR")]
+        site: Option<PathBuf>,
         /// The utterances, in order.
         #[arg(required = true, num_args = 1..)]
         utterances: Vec<String>,
@@ -107,6 +115,10 @@ enum Command {
         out: PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Also train on the examples operators' answers taught at this site directory
+        /// (its dialogue.jsonl); write the models to the site with `--out DIR`.
+        #[arg(long, value_name = "DIR")]
+        with_dialogue: Option<PathBuf>,
     },
     /// Ground a hand-written test set and report how many come out right, by category.
     Check {
@@ -143,6 +155,10 @@ enum Command {
         /// Also write the table as markdown here.
         #[arg(long)]
         report: Option<PathBuf>,
+        /// A site directory: its retrained models instead of the shipped ones (where it has
+        /// them), to see what its operators' answers taught.
+        #[arg(long, value_name = "DIR")]
+        site: Option<PathBuf>,
     },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
@@ -183,6 +199,35 @@ impl Model {
             Model::Rules => Reader::Rules,
         })
     }
+
+    fn kind(self) -> Option<ModelKind> {
+        match self {
+            Model::Adcg => Some(ModelKind::Adcg),
+            Model::Dcg => Some(ModelKind::Dcg),
+            Model::Rules => None,
+        }
+    }
+}
+
+/// A grounder reading with `model`; with a site, its retrained model where it has one, and
+/// recording what answers teach into it.
+fn grounder_at(
+    lexicon: Lexicon,
+    model: Model,
+    site: Option<&std::path::Path>,
+) -> anyhow::Result<ParseGrounder> {
+    let parser = parser_with(lexicon)?;
+    let Some(dir) = site else {
+        return Ok(ParseGrounder::new(parser, model.reader()?));
+    };
+    let site = grounding_service::site::Site::open(dir)?;
+    let reader = match model.kind() {
+        Some(kind) => site.reader(kind)?,
+        None => Reader::Rules,
+    };
+    let log = site.dialogue_log()?;
+    tracing::info!(site = %dir.display(), examples = log.recorded(), "learning from the dialogue");
+    Ok(ParseGrounder::new(parser, reader).with_dialogue_log(log))
 }
 
 fn load_lexicon(path: &Option<PathBuf>, extra: &[PathBuf]) -> anyhow::Result<Lexicon> {
@@ -261,12 +306,23 @@ fn more_sections(
 }
 
 /// Markdown tables of what the shipped models weigh most for each of `words`.
-fn weights_table(lexicon: &Lexicon, words: &[String], top: usize) -> anyhow::Result<String> {
+fn weights_table(
+    lexicon: &Lexicon,
+    words: &[String],
+    top: usize,
+    site: Option<&std::path::Path>,
+) -> anyhow::Result<String> {
     use std::fmt::Write;
-    let models = [ModelKind::Dcg, ModelKind::Adcg].map(|kind| match Reader::shipped(kind) {
-        Ok(Reader::Learned(model)) => Ok(model),
-        Ok(Reader::Rules) => anyhow::bail!("{} is not a learned model", kind.name()),
-        Err(e) => Err(e.into()),
+    let site = site.map(grounding_service::site::Site::open).transpose()?;
+    let models = [ModelKind::Dcg, ModelKind::Adcg].map(|kind| {
+        let reader = match &site {
+            Some(site) => site.reader(kind)?,
+            None => Reader::shipped(kind)?,
+        };
+        match reader {
+            Reader::Learned(model) => Ok(model),
+            Reader::Rules => anyhow::bail!("{} is not a learned model", kind.name()),
+        }
     });
     let [dcg, adcg] = models;
     let (dcg, adcg) = (dcg?, adcg?);
@@ -345,16 +401,18 @@ async fn run_cli() -> anyhow::Result<()> {
     let serve = Command::Serve {
         model: Model::Adcg,
         table_capacity: grounding_service::grounder::TABLE_CAPACITY,
+        site: None,
     };
     match cli.command.unwrap_or(serve) {
         Command::Serve {
             model,
             table_capacity,
+            site,
         } => {
             let capacity = std::num::NonZeroUsize::new(table_capacity)
                 .context("--table-capacity must be at least 1")?;
-            let grounder = ParseGrounder::new(parser_with(lexicon)?, model.reader()?)
-                .with_table_capacity(capacity);
+            let grounder =
+                grounder_at(lexicon, model, site.as_deref())?.with_table_capacity(capacity);
             let config = GroundingConfig {
                 keys: cli.net.keys(),
                 grounder: Arc::new(grounder),
@@ -370,10 +428,11 @@ async fn run_cli() -> anyhow::Result<()> {
             speaker,
             model,
             explain,
+            site,
             utterances,
         } => {
             let scenario = sim_fleet::Scenario::load(&scenario)?;
-            let grounder = ParseGrounder::new(parser_with(lexicon)?, model.reader()?);
+            let grounder = grounder_at(lexicon, model, site.as_deref())?;
             let lines = grounding_service::ground_cli::ground_utterances(
                 &grounder,
                 &scenario,
@@ -485,8 +544,18 @@ async fn run_cli() -> anyhow::Result<()> {
             corpus: dir,
             out,
             seed,
+            with_dialogue,
         } => {
-            let (worlds, examples) = corpus::format::read_dir(&dir)?;
+            let (mut worlds, mut examples) = corpus::format::read_dir(&dir)?;
+            if let Some(site) = &with_dialogue {
+                let learned = grounding_service::site::Site::open(site)?.examples()?;
+                println!(
+                    "{} examples from the dialogue at {}",
+                    learned.len(),
+                    site.display()
+                );
+                corpus::dialogue::fold_in(&mut worlds, &mut examples, &learned);
+            }
             let parser = parser_with(lexicon)?;
             let all: Vec<&corpus::Example> = examples.iter().collect();
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
@@ -592,8 +661,13 @@ async fn run_cli() -> anyhow::Result<()> {
                 println!("report written to {}", path.display());
             }
         }
-        Command::Weights { words, top, report } => {
-            let text = weights_table(&lexicon, &words, top)?;
+        Command::Weights {
+            words,
+            top,
+            report,
+            site,
+        } => {
+            let text = weights_table(&lexicon, &words, top, site.as_deref())?;
             print!("{text}");
             if let Some(path) = report {
                 let command = format!(

@@ -1,7 +1,7 @@
 //! Starting fleet services inside this process, each on its own Zenoh client session of the
 //! hub's router session: the hub's own services for `serve`, and the whole fleet for `demo`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -111,12 +111,25 @@ impl Services {
     }
 
     pub async fn start_grounding(&mut self) -> anyhow::Result<()> {
+        self.start_grounding_at(None).await
+    }
+
+    /// Grounding with the ADCG; with a site directory, its retrained model where it has one,
+    /// and recording what operators' answers teach there (`grounding_service::site`).
+    pub async fn start_grounding_at(&mut self, site: Option<&Path>) -> anyhow::Result<()> {
+        let parser = grounding_service::parse::Parser::shipped()?;
+        let grounder = match site {
+            None => ParseGrounder::new(parser, Reader::shipped(ModelKind::Adcg)?),
+            Some(dir) => {
+                let site = grounding_service::site::Site::open(dir)?;
+                let log = site.dialogue_log()?;
+                tracing::info!(site = %dir.display(), examples = log.recorded(), "learning from the dialogue");
+                ParseGrounder::new(parser, site.reader(ModelKind::Adcg)?).with_dialogue_log(log)
+            }
+        };
         let config = GroundingConfig {
             keys: self.keys.clone(),
-            grounder: Arc::new(ParseGrounder::new(
-                grounding_service::parse::Parser::shipped()?,
-                Reader::shipped(ModelKind::Adcg)?,
-            )),
+            grounder: Arc::new(grounder),
             world_timeout: Duration::from_secs(2),
         };
         self.spawn("grounding".into(), |s, sd| {

@@ -56,6 +56,11 @@ enum Command {
         /// without one it lives in memory.
         #[arg(long)]
         db: Option<PathBuf>,
+        /// A site directory: what operators' answers to the robots' questions teach is
+        /// recorded in DIR/dialogue.jsonl, and grounding uses DIR/adcg.model once
+        /// `grounding-service train --with-dialogue DIR --out DIR` has written it.
+        #[arg(long, value_name = "DIR")]
+        site: Option<PathBuf>,
         #[command(flatten)]
         web: WebArgs,
     },
@@ -319,7 +324,7 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             })
             .await
         }
-        Command::Serve { map, db, web } => {
+        Command::Serve { map, db, site, web } => {
             let initial = match &map {
                 Some(path) => Scenario::load(path)?.map_knowledge(),
                 None => Vec::new(),
@@ -327,7 +332,7 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             let shutdown = Shutdown::on_signals();
             let (router, mut services) = Services::start_router(&cli.net, shutdown.clone()).await?;
             services.start_world_model(initial, db).await?;
-            services.start_grounding().await?;
+            services.start_grounding_at(site.as_deref()).await?;
             services.start_hub(router);
             let console = services.start_console(&web).await?;
             let how = match cli.net.mode {

@@ -26,6 +26,13 @@ pub struct CorpusObject {
     pub label: Option<String>,
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub properties: BTreeMap<String, f64>,
+    /// What kind of its class it is ("wooden"), where the world model knows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub subtype: Option<String>,
+    /// Its category where the class does not say it (a person, a region): the synthetic
+    /// corpus leaves it out, and a waypoint is a waypoint, anything else an object.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub category: Option<Category>,
 }
 
 /// A world: the robot at the origin facing +x, and its objects.
@@ -33,6 +40,12 @@ pub struct CorpusObject {
 pub struct CorpusWorld {
     pub world: usize,
     pub objects: Vec<CorpusObject>,
+    /// The robot's name ("you") [default: husky].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<String>,
+    /// Who "me" is [default: operator].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speaker: Option<String>,
 }
 
 impl CorpusWorld {
@@ -45,20 +58,20 @@ impl CorpusWorld {
                 .map(|o| Thing {
                     id: o.id.clone(),
                     class: o.class.clone(),
-                    category: if o.class == "waypoint" {
+                    category: o.category.unwrap_or(if o.class == "waypoint" {
                         Category::Waypoint
                     } else {
                         Category::Object
-                    },
+                    }),
                     position: Vec2::new(o.x, o.y),
                     label: o.label.clone(),
                     color: o.color.clone(),
-                    subtype: None,
+                    subtype: o.subtype.clone(),
                     properties: o.properties.clone(),
                 })
                 .collect(),
-            speaker: "operator".into(),
-            robot: "husky".into(),
+            speaker: self.speaker.clone().unwrap_or_else(|| "operator".into()),
+            robot: self.robot.clone().unwrap_or_else(|| "husky".into()),
         }
     }
 

@@ -139,6 +139,8 @@ fn random_world(rng: &mut ChaCha8Rng, index: usize, n: usize) -> CorpusWorld {
                 .then(|| COLOURS[rng.random_range(0..COLOURS.len())].to_string()),
             label: None,
             properties,
+            subtype: None,
+            category: None,
         });
     }
     for name in WAYPOINTS {
@@ -153,11 +155,15 @@ fn random_world(rng: &mut ChaCha8Rng, index: usize, n: usize) -> CorpusWorld {
             color: None,
             label: Some(name.to_string()),
             properties: BTreeMap::new(),
+            subtype: None,
+            category: None,
         });
     }
     CorpusWorld {
         world: index,
         objects,
+        robot: None,
+        speaker: None,
     }
 }
 

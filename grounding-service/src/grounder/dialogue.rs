@@ -2,7 +2,7 @@
 //! last command, where its mission began), and the answers to the robot's own questions:
 //! "the left one" to "which cone?", "yes" to "did you mean the drum?".
 
-use schemas::grounding::{Correction, GroundRequest, Grounding};
+use schemas::grounding::{Correction, GroundRequest, Grounding, PendingQuestion};
 use schemas::mission::{Action, Relation as WireRelation};
 
 use super::words::{name_as_asked, not_understood, or_list, uuid_of_thing, which_one};
@@ -139,6 +139,44 @@ impl ParseGrounder {
         Some(self.ground_in(&again, world, table))
     }
 
+    /// Records what the operator's answer taught, with a site's dialogue log: the question's
+    /// utterance annotated with the thing chosen (`corpus::dialogue`). A failure to record is
+    /// logged and costs the operator nothing.
+    fn learn_from_answer(
+        &self,
+        world: &GroundingWorld,
+        pending: &PendingQuestion,
+        candidates: &[usize],
+        chosen: usize,
+        answer: &str,
+    ) {
+        let Some(log) = &self.dialogue_log else {
+            return;
+        };
+        let Some(example) = crate::corpus::dialogue::from_answer(
+            &self.parser,
+            world,
+            &pending.utterance,
+            candidates,
+            chosen,
+            &pending.question,
+            answer,
+        ) else {
+            tracing::debug!(utterance = %pending.utterance, "an answer that makes no example");
+            return;
+        };
+        // A poisoned lock only means another grounding panicked mid-append; the file is
+        // line-oriented, so appending on is safe.
+        let mut log = log
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        match log.append(&example) {
+            Ok(true) => tracing::info!(utterance = %pending.utterance, "learned from an answer"),
+            Ok(false) => {}
+            Err(e) => tracing::warn!("recording a dialogue example: {e}"),
+        }
+    }
+
     /// "I don't know "drom". Did you mean "go to the drum"?": the utterance with the words
     /// read as their close known ones, asked about; refused if even that is not understood.
     pub(super) fn ask_about_typing(
@@ -248,6 +286,10 @@ impl ParseGrounder {
                     .collect();
                 let outcome = match outcome {
                     Ok(mut grounding) => {
+                        if let ([one], Grounding::Actions { .. }) = (chosen.as_slice(), &grounding)
+                        {
+                            self.learn_from_answer(world, p, candidates, *one, &request.utterance);
+                        }
                         name_as_asked(&mut grounding, &p.candidates);
                         Ok(grounding)
                     }

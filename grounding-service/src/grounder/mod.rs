@@ -34,6 +34,7 @@ use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::interpret::{Discourse, Interpreter, Meaning};
 use crate::semantics::world::GroundingWorld;
+use crate::site::DialogueLog;
 
 mod answers;
 mod command;
@@ -121,6 +122,8 @@ pub struct ParseGrounder {
     reader: Reader,
     /// With a learned reader: the phrase book and a lookup table per robot and speaker.
     speaking: Option<Speaking>,
+    /// Where the examples operators' answers annotate are recorded, for a site that learns.
+    dialogue_log: Option<Mutex<DialogueLog>>,
 }
 
 impl ParseGrounder {
@@ -138,7 +141,15 @@ impl ParseGrounder {
             parser,
             reader,
             speaking,
+            dialogue_log: None,
         }
+    }
+
+    /// Records what operators' answers to its questions teach into `log` (a site's
+    /// `dialogue.jsonl`), for `train --with-dialogue`.
+    pub fn with_dialogue_log(mut self, log: DialogueLog) -> Self {
+        self.dialogue_log = Some(Mutex::new(log));
+        self
     }
 
     /// A sentence correcting a declared fact the robot found otherwise ("The leftmost barrel
@@ -973,6 +984,80 @@ mod tests {
             assert_eq!(
                 goal_of(&g.ground(&request("drive to the left cone"), &w).grounding),
                 left.id
+            );
+        }
+    }
+
+    /// A learned model that reads no thing where several fit the words it can check asks,
+    /// naming a word of place it never learned; where none is as described it says what it
+    /// looked for; a landmark not in sight is not a reason to ask. (The rules ask which cone
+    /// when the landmark is missing: their own way, not tested here.)
+    #[test]
+    fn what_the_learned_model_cannot_read_is_asked_about_not_denied() {
+        let mut far = obj("cone", Category::Object, None, 9.0, 2.0);
+        far.color = Some("orange".into());
+        let mut near = obj("cone", Category::Object, None, 5.0, -1.0);
+        near.color = Some("orange".into());
+        let w = world(vec![far.clone(), near.clone()]);
+        let learned = &grounders()[1];
+        let Grounding::Ambiguous {
+            question,
+            candidates,
+        } = learned
+            .ground(&request("go to the closer cone"), &w)
+            .grounding
+        else {
+            panic!("should ask")
+        };
+        assert!(
+            question.starts_with("I have not learned what \"closer\" means yet. Did you mean"),
+            "{question}"
+        );
+        assert_eq!(candidates.len(), 2);
+        // Answered, it goes where the operator said.
+        let mut answer = request("the right one");
+        answer.context.pending = Some(PendingQuestion {
+            utterance: "go to the closer cone".into(),
+            question,
+            candidates,
+            corrected: None,
+        });
+        assert_eq!(goal_of(&learned.ground(&answer, &w).grounding), near.id);
+        for (said, text) in [
+            ("go to the red cone", "I don't see a red cone."),
+            (
+                "go to the cone behind the truck",
+                "I don't see a cone behind the truck.",
+            ),
+            ("go to the truck", "I don't see a police truck."),
+        ] {
+            for g in &grounders()[1..] {
+                let got = g.ground(&request(said), &w).grounding;
+                let (Grounding::NoReferent { text: t } | Grounding::NotUnderstood { text: t, .. }) =
+                    &got
+                else {
+                    panic!("{said}: {got:?}")
+                };
+                assert_eq!(t, text, "{said} by {}", g.reader().name());
+            }
+        }
+        // The rules read "closer" themselves; one cone is the one.
+        let rules = &grounders()[0];
+        assert_eq!(
+            goal_of(
+                &rules
+                    .ground(&request("go to the closer cone"), &w)
+                    .grounding
+            ),
+            near.id
+        );
+        let one = world(vec![far.clone()]);
+        for g in grounders() {
+            assert_eq!(
+                goal_of(&g.ground(&request("go to the closer cone"), &one).grounding),
+                far.id,
+                "{}",
+                g.reader().name()
             );
         }
     }
