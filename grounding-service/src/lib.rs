@@ -17,12 +17,13 @@
 //!   `ground` command's).
 //! - [`scenario_world`]: a scenario's world with ground-truth poses and scenario ids, for the
 //!   `ground` command and evaluations.
-//! - [`ground_cli`], [`handwritten`], [`eval`], [`report`]: the offline tools (`ground`,
-//!   `check`, `eval`).
+//! - [`ground_cli`], [`handwritten`], [`eval`], [`report`], [`annotator`]: the offline tools
+//!   (`ground`, `check`, `eval`, `annotate`).
 //! - [`site`]: a site's own learning: the examples its operators' answers annotated, and the
 //!   models retrained with them.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
 
+pub mod annotator;
 pub mod corpus;
 pub mod dialogue;
 pub mod eval;

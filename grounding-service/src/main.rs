@@ -160,6 +160,21 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         site: Option<PathBuf>,
     },
+    /// Annotate instructions people wrote for corpus worlds, phrase by phrase: each phrase's
+    /// grounding is proposed as the rules read it, and the person accepts or corrects it
+    /// (docs/corpus.md, "Instructions people wrote").
+    Annotate {
+        /// The worlds the instructions were written for.
+        #[arg(long, default_value = "grounding-service/data/corpus/worlds.jsonl")]
+        worlds: PathBuf,
+        /// The written instructions: JSON lines of {"world", "text", "writer"}.
+        #[arg(long)]
+        instructions: PathBuf,
+        /// Annotations are appended here (a corpus instructions.jsonl with the corrected
+        /// phrases and the writer); those already there are passed over.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Regenerate the annotated synthetic corpus (docs/corpus.md).
     Corpus {
         /// Directory for worlds.jsonl and instructions.jsonl.
@@ -681,6 +696,50 @@ async fn run_cli() -> anyhow::Result<()> {
                     .with_context(|| format!("writing {}", path.display()))?;
                 println!("report written to {}", path.display());
             }
+        }
+        Command::Annotate {
+            worlds,
+            instructions,
+            out,
+        } => {
+            use grounding_service::annotator::{self, Annotated, Written};
+            use grounding_service::corpus::format::read_lines;
+            let open = |path: &PathBuf| {
+                std::fs::File::open(path)
+                    .map(std::io::BufReader::new)
+                    .with_context(|| format!("reading {}", path.display()))
+            };
+            let worlds: Vec<corpus::CorpusWorld> =
+                read_lines(&worlds.display().to_string(), open(&worlds)?)?;
+            let written: Vec<Written> =
+                read_lines(&instructions.display().to_string(), open(&instructions)?)?;
+            let done: Vec<Annotated> = if out.exists() {
+                read_lines(&out.display().to_string(), open(&out)?)?
+            } else {
+                Vec::new()
+            };
+            let mut file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&out)
+                .with_context(|| format!("opening {}", out.display()))?;
+            let session = annotator::run(
+                &parser_with(lexicon)?,
+                &worlds,
+                &written,
+                &done,
+                &mut std::io::stdin().lock(),
+                &mut std::io::stderr(),
+                &mut file,
+            )?;
+            println!(
+                "{} annotated ({} with a phrase corrected), {} skipped, {} already in {}",
+                session.annotated,
+                session.with_corrections,
+                session.skipped,
+                session.already,
+                out.display()
+            );
         }
         Command::Corpus {
             out,

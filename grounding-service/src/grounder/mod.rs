@@ -564,13 +564,13 @@ impl ParseGrounder {
         // sense the world has something for, so a parse of the same shape that differs only
         // in senses is tried when the best one finds nothing. A parse of another shape is
         // another reading of the sentence, and is not.
-        let best_shape = shape_of(&parsed.trees[0].simplified());
+        let best_shape = parsed.trees[0].simplified().shape();
         let mut first: Option<(Outcome, Vec<usize>)> = None;
         for tree in parsed
             .trees
             .iter()
             .map(ParseTree::simplified)
-            .filter(|t| shape_of(t) == best_shape)
+            .filter(|t| t.shape() == best_shape)
         {
             let outcome = self.ground_tree(request, world, &tree, table.as_deref_mut());
             let failed = matches!(
@@ -725,24 +725,6 @@ fn no_such_robot(request: &GroundRequest, name: &str, unknown: bool) -> Groundin
             None => format!("I don't know a robot called {name}. Nothing was sent."),
         },
     }
-}
-
-fn shape_of(t: &ParseTree) -> String {
-    let mut out = String::new();
-    fn walk(t: &ParseTree, out: &mut String) {
-        out.push('(');
-        out.push_str(&t.label);
-        if let Some((words, _)) = &t.word {
-            out.push(' ');
-            out.push_str(words);
-        }
-        for c in &t.children {
-            walk(c, out);
-        }
-        out.push(')');
-    }
-    walk(t, &mut out);
-    out
 }
 
 /// The thing that is the speaker: the one named after them, or else the only person in the
