@@ -475,7 +475,9 @@ mod tests {
              [[case]]\nscenario = \"field.toml\"\nsay = [\"go to the barrel next to the cone\"]\n\
              expect = \"navigate barrel-left\"\n\
              [[case]]\nscenario = \"field.toml\"\nsay = [\"drive to the cone in front of you\"]\n\
-             expect = \"navigate cone-1\"\n",
+             expect = \"navigate cone-1\"\n\
+             [[case]]\nscenario = \"field.toml\"\nsay = [\"report but first go to the cone\"]\n\
+             expect = \"navigate cone-1; report\"\n",
         )
         .expect("parses");
         let checked = check_live(&cases);
@@ -486,16 +488,19 @@ mod tests {
             [
                 &[][..],
                 &["a relative clause".to_string()][..],
-                &["the order of the actions".to_string()][..],
+                // The syntax orders the clauses; the model reads "and then".
+                &[][..],
                 // A thing placed by a thing: the corpus says it, the model reads it.
                 &[][..],
                 // Placed by the robot: the corpus never does.
                 &["the robot or the speaker as a landmark".to_string()][..],
+                // "but first" as the model reads it puts the drive first.
+                &[][..],
             ]
         );
         let (learned, by_reason) = model_share(&checked);
-        assert_eq!(learned, 2);
-        assert_eq!(by_reason.len(), 3);
+        assert_eq!(learned, 4);
+        assert_eq!(by_reason.len(), 2);
         let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
         let rules = check(
             &Parser::shipped().expect("grammar"),

@@ -1,7 +1,8 @@
 //! What an utterance means, read from a learned model's groundings of its phrases: the
-//! actions, targets, relations, manners, ambiguities and facts are the model's; the order of
-//! the actions ("but first", "and then") and the answer to a pending question are read from
-//! the syntax, as the rule interpreter reads them.
+//! actions, targets, relations, manners, ambiguities, facts and what each sequencing word
+//! means ("and then", "but first") are the model's; the syntax puts the clauses in order
+//! around those words, and an answer to a pending question the model grounds to nothing
+//! ("the left one") is read by the rule interpreter.
 //!
 //! The models were trained on the corpus grammar's phrases. A phrase the corpus grammar never
 //! generates (a relative clause, a superlative after the noun, a set, a contrast "the cone,
@@ -21,10 +22,10 @@ use crate::generation::proactive::LookupTable;
 use crate::lexicon::is_class_noun;
 use crate::parse::ParseTree;
 use crate::semantics::interpret::{
-    ActionMeaning, Discourse, FactMeaning, Interpreter, Meaning, Target, command_meaning,
-    leaf_sense, words_of,
+    ActionMeaning, ClauseReader, Discourse, FactMeaning, Interpreter, Meaning, Target,
+    command_meaning, leaf_sense, words_of,
 };
-use crate::semantics::symbols::{ActionKind, Relation, Symbol};
+use crate::semantics::symbols::{ActionKind, Relation, Sequencing, Symbol};
 use crate::semantics::world::GroundingWorld;
 
 /// The meaning of a simplified parse tree by `model`. `context` holds the candidates of a
@@ -155,18 +156,9 @@ impl Reading<'_> {
                 }
             }
             "S" | "VP" => {
-                if tree.leaves().iter().any(|l| l.label == "SEQ") {
-                    self.by_rules("the order of the actions");
-                }
-                let (actions, sequencing) =
-                    self.interpreter
-                        .sentence(tree, &|vp| match rule_reason(vp) {
-                            None => self.verb_phrase(vp),
-                            Some(reason) => {
-                                self.by_rules(reason);
-                                self.interpreter.verb_phrase(vp)
-                            }
-                        });
+                // The syntax puts the clauses in order; what each says, and what each
+                // sequencing word between them means, is the model's (`ClauseReader`).
+                let (actions, sequencing) = self.interpreter.sentence(tree, self);
                 command_meaning(actions, sequencing)
             }
             // Questions, answers to questions, declarations and references of later rules.
@@ -177,7 +169,7 @@ impl Reading<'_> {
         }
     }
 
-    fn verb_phrase(&self, vp: &ParseTree) -> ActionMeaning {
+    fn learned_verb_phrase(&self, vp: &ParseTree) -> ActionMeaning {
         let empty = BTreeSet::new();
         let grounding = self.grounding(vp).unwrap_or(&empty);
         let object = object_phrase(vp);
@@ -389,6 +381,35 @@ impl Reading<'_> {
                 missing: None,
             })
             .collect()
+    }
+}
+
+impl ClauseReader for Reading<'_> {
+    fn verb_phrase(&self, vp: &ParseTree) -> ActionMeaning {
+        match rule_reason(vp) {
+            None => self.learned_verb_phrase(vp),
+            Some(reason) => {
+                self.by_rules(reason);
+                self.interpreter.verb_phrase(vp)
+            }
+        }
+    }
+
+    /// What the model grounds a sequencing word to; a word it grounds to no sequencing is
+    /// read by the rules (the order of the actions is never left to chance).
+    fn sequencing(&self, seq: &ParseTree) -> Option<Sequencing> {
+        let learned = self
+            .grounding(seq)
+            .into_iter()
+            .flatten()
+            .find_map(|s| match s {
+                Symbol::Sequence { sequencing } => Some(*sequencing),
+                _ => None,
+            });
+        learned.or_else(|| {
+            self.by_rules("what a sequencing word means");
+            ClauseReader::sequencing(&self.interpreter, seq)
+        })
     }
 }
 

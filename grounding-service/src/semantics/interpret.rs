@@ -139,6 +139,24 @@ pub fn leaf_sense(t: &ParseTree) -> Option<&str> {
     t.word.as_ref().map(|(_, s)| s.as_str())
 }
 
+/// What a sentence's clauses say, read by the rules or by a learned model: what each verb
+/// phrase asks for, and what a sequencing word means ("and then", "but first", "instead").
+/// How the clauses are put together is the syntax's ([`Interpreter::sentence`]).
+pub trait ClauseReader {
+    fn verb_phrase(&self, vp: &ParseTree) -> ActionMeaning;
+    fn sequencing(&self, seq: &ParseTree) -> Option<Sequencing>;
+}
+
+impl ClauseReader for Interpreter<'_> {
+    fn verb_phrase(&self, vp: &ParseTree) -> ActionMeaning {
+        Interpreter::verb_phrase(self, vp)
+    }
+
+    fn sequencing(&self, seq: &ParseTree) -> Option<Sequencing> {
+        leaf_sense(seq).and_then(Sequencing::from_sense)
+    }
+}
+
 fn is(t: &ParseTree, label: &str) -> bool {
     t.label == label
 }
@@ -183,7 +201,7 @@ impl<'w> Interpreter<'w> {
                 self.answer(tree)
             }
             _ => {
-                let (actions, sequencing) = self.sentence(tree, &|vp| self.verb_phrase(vp));
+                let (actions, sequencing) = self.sentence(tree, self);
                 command_meaning(actions, sequencing)
             }
         }
@@ -264,15 +282,15 @@ impl<'w> Interpreter<'w> {
     }
 
     /// Actions of a sentence in execution order, and how the sentence relates to what came
-    /// before it. The order comes from the syntax ("but first", "and then", "before going
-    /// to …", "once you reach …"); what each verb phrase asks for comes from `verb_phrase`,
-    /// so a learned model can supply it.
+    /// before it. Where each clause goes comes from the syntax ("… but first …", "… and then
+    /// …", "before going to …", "once you reach …"); what each verb phrase asks for and what
+    /// each sequencing word means come from `reader`, so a learned model can supply them.
     pub fn sentence(
         &self,
         t: &ParseTree,
-        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+        reader: &dyn ClauseReader,
     ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
-        self.clause(t, verb_phrase, None)
+        self.clause(t, reader, None)
     }
 
     /// One clause; `prior` is the action said just before it, which a list with the verb
@@ -280,18 +298,18 @@ impl<'w> Interpreter<'w> {
     fn clause(
         &self,
         t: &ParseTree,
-        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+        reader: &dyn ClauseReader,
         prior: Option<&ActionMeaning>,
     ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
         match t.label.as_str() {
             // A verb phrase of a manner alone prints as the manner: "hurry up".
-            "VP" | "ADVP" => return (vec![verb_phrase(t)], None),
-            "ELID" => return self.elided(t, verb_phrase, prior),
+            "VP" | "ADVP" => return (vec![reader.verb_phrase(t)], None),
+            "ELID" => return self.elided(t, reader, prior),
             // A list item with its verb left out, of one phrase ("then the barrel", "and then
             // to the case").
             "NP" | "PP" if prior.is_some() || self.discourse.previous.is_some() => {
                 let item = ParseTree::node("ELID".into(), vec![t.clone()], t.span, t.score);
-                return self.elided(&item, verb_phrase, prior);
+                return self.elided(&item, reader, prior);
             }
             _ => {}
         }
@@ -303,7 +321,7 @@ impl<'w> Interpreter<'w> {
         for (k, c) in t.children.iter().enumerate() {
             match c.label.as_str() {
                 "SEQ" => {
-                    let s = leaf_sense(c).and_then(Sequencing::from_sense);
+                    let s = reader.sequencing(c);
                     if (actions.is_empty() && k == 0) || k == t.children.len() - 1 {
                         sequencing = s;
                     } else {
@@ -316,7 +334,7 @@ impl<'w> Interpreter<'w> {
                         && !is(t, "S")) =>
                 {
                     let before = actions.last().or(prior).cloned();
-                    let (mut inner, inner_seq) = self.clause(c, verb_phrase, before.as_ref());
+                    let (mut inner, inner_seq) = self.clause(c, reader, before.as_ref());
                     let how = if is(c, "SEQP") {
                         inner_seq
                     } else {
@@ -350,7 +368,7 @@ impl<'w> Interpreter<'w> {
                 }
                 "CC" => pending = Some(Sequencing::Then),
                 "NEGV" => negate = true,
-                "SUBC" => subordinate.push(self.subordinate(c, verb_phrase)),
+                "SUBC" => subordinate.push(self.subordinate(c, reader)),
                 _ => {}
             }
         }
@@ -389,11 +407,7 @@ impl<'w> Interpreter<'w> {
 
     /// "before going to bravo" (its actions after the main clause's: `false`), "once you
     /// reach the cone", "after you visit the can" (before them: `true`).
-    fn subordinate(
-        &self,
-        t: &ParseTree,
-        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
-    ) -> (bool, Vec<ActionMeaning>) {
+    fn subordinate(&self, t: &ParseTree, reader: &dyn ClauseReader) -> (bool, Vec<ActionMeaning>) {
         let first = t
             .children
             .iter()
@@ -411,7 +425,9 @@ impl<'w> Interpreter<'w> {
                     Some(c)
                 }
             });
-        let actions = body.map(|vp| vec![verb_phrase(vp)]).unwrap_or_default();
+        let actions = body
+            .map(|vp| vec![reader.verb_phrase(vp)])
+            .unwrap_or_default();
         (first, actions)
     }
 
@@ -419,7 +435,7 @@ impl<'w> Interpreter<'w> {
     fn elided(
         &self,
         t: &ParseTree,
-        verb_phrase: &dyn Fn(&ParseTree) -> ActionMeaning,
+        reader: &dyn ClauseReader,
         prior: Option<&ActionMeaning>,
     ) -> (Vec<ActionMeaning>, Option<Sequencing>) {
         let Some(np) = t.children.first() else {
@@ -455,7 +471,7 @@ impl<'w> Interpreter<'w> {
         }
         let mut out = vec![a];
         if let Some(rest) = t.children.get(1) {
-            let (more, _) = self.clause(rest, verb_phrase, out.first());
+            let (more, _) = self.clause(rest, reader, out.first());
             out.extend(more);
         }
         (out, None)
