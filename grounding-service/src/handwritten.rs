@@ -477,7 +477,9 @@ mod tests {
              [[case]]\nscenario = \"field.toml\"\nsay = [\"drive to the cone in front of you\"]\n\
              expect = \"navigate cone-1\"\n\
              [[case]]\nscenario = \"field.toml\"\nsay = [\"report but first go to the cone\"]\n\
-             expect = \"navigate cone-1; report\"\n",
+             expect = \"navigate cone-1; report\"\n\
+             [[case]]\nscenario = \"three-cones.toml\"\nsay = [\"drive to the cone\", \"the second one\"]\n\
+             expect = \"navigate cone-2\"\n",
         )
         .expect("parses");
         let checked = check_live(&cases);
@@ -496,10 +498,12 @@ mod tests {
                 &["the robot or the speaker as a landmark".to_string()][..],
                 // "but first" as the model reads it puts the drive first.
                 &[][..],
+                // An answer: "one" is the candidates' class, compared among them.
+                &[][..],
             ]
         );
         let (learned, by_reason) = model_share(&checked);
-        assert_eq!(learned, 4);
+        assert_eq!(learned, 5);
         assert_eq!(by_reason.len(), 2);
         let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
         let rules = check(

@@ -141,6 +141,9 @@ impl Reading<'_> {
     }
 
     fn meaning(&self, tree: &ParseTree) -> Meaning {
+        if let Some(answer) = self.learned_answer(tree) {
+            return answer;
+        }
         match tree.label.as_str() {
             "DECL" if corpus_phrase(tree) => Meaning::Facts(self.facts(tree)),
             "NP" | "ANSWER" if corpus_phrase(tree) => {
@@ -167,6 +170,50 @@ impl Reading<'_> {
                 self.interpreter.meaning(tree)
             }
         }
+    }
+
+    /// An answer to "which cone?" ("the left one", "the second", "left") as the model reads
+    /// it: "one" (or the noun left out) is the candidates' class, and the things compared
+    /// are the candidates, so the words mean what they mean in "the left cone" among them.
+    /// `None` without a pending question, with candidates of several classes, or when the
+    /// phrase so read is not one of the corpus grammar or grounds to none of them.
+    fn learned_answer(&self, tree: &ParseTree) -> Option<Meaning> {
+        let candidates = self.interpreter.context?;
+        let class = self.world.things.get(*candidates.first()?)?.class.clone();
+        if candidates
+            .iter()
+            .any(|&i| self.world.things[i].class != class)
+        {
+            return None;
+        }
+        let phrase = with_noun(tree, &class)?;
+        if rule_reason(&phrase).is_some() {
+            return None;
+        }
+        // The world of the question: the candidates and everything not of their class.
+        let kept: Vec<usize> = (0..self.world.things.len())
+            .filter(|i| candidates.contains(i) || self.world.things[*i].class != class)
+            .collect();
+        let among = GroundingWorld {
+            things: kept.iter().map(|&i| self.world.things[i].clone()).collect(),
+            ..self.world.clone()
+        };
+        let inference = infer_with(self.model, &among, &phrase, None);
+        let referents: Vec<usize> = inference
+            .phrases
+            .first()?
+            .iter()
+            .filter_map(|s| match s {
+                Symbol::Object { id } => among.things.iter().position(|t| t.id == *id),
+                _ => None,
+            })
+            .map(|k| kept[k])
+            .filter(|i| candidates.contains(i))
+            .collect();
+        (!referents.is_empty()).then_some(Meaning::Answer {
+            referents,
+            class: Some(class),
+        })
     }
 
     fn learned_verb_phrase(&self, vp: &ParseTree) -> ActionMeaning {
@@ -410,6 +457,41 @@ impl ClauseReader for Reading<'_> {
             self.by_rules("what a sequencing word means");
             ClauseReader::sequencing(&self.interpreter, seq)
         })
+    }
+}
+
+/// `answer` with its noun the class `class`: "one" becomes it, and an answer with no noun
+/// ("the second", "left") gets it last. `None` for an answer that names a class itself or
+/// is not a reference.
+fn with_noun(answer: &ParseTree, class: &str) -> Option<ParseTree> {
+    let noun = |at: (usize, usize)| {
+        ParseTree::leaf(
+            "NN".into(),
+            class.replace('-', " "),
+            class.to_string(),
+            at,
+            0.0,
+        )
+    };
+    let is_noun = |t: &ParseTree| matches!(t.label.as_str(), "NN" | "NNS");
+    match answer.label.as_str() {
+        "JJ" | "JJS" | "OD" => Some(ParseTree::node(
+            "NP".into(),
+            vec![answer.clone(), noun((answer.span.1, answer.span.1))],
+            answer.span,
+            answer.score,
+        )),
+        "NP" | "ANSWER" if answer.children.iter().all(ParseTree::is_leaf) => {
+            let mut np = answer.clone();
+            np.label = "NP".into();
+            match np.children.iter_mut().find(|c| is_noun(c)) {
+                Some(one) if leaf_sense(one) == Some("one") => *one = noun(one.span),
+                Some(_) => return None,
+                None => np.children.push(noun((answer.span.1, answer.span.1))),
+            }
+            Some(np)
+        }
+        _ => None,
     }
 }
 
