@@ -1026,6 +1026,15 @@ mod tests {
             corrected: None,
         });
         assert_eq!(goal_of(&learned.ground(&answer, &w).grounding), near.id);
+        // A declaration about it is asked about the same way.
+        for g in &grounders()[1..] {
+            let got = g.ground(&request("the closer cone is full"), &w).grounding;
+            assert!(
+                matches!(&got, Grounding::Ambiguous { candidates, .. } if candidates.len() == 2),
+                "{}: {got:?}",
+                g.reader().name()
+            );
+        }
         for (said, text) in [
             ("go to the red cone", "I don't see a red cone."),
             (

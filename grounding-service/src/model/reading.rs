@@ -283,25 +283,13 @@ impl Reading<'_> {
         // places it by itself rather than by a landmark (as when the answer to that question
         // has narrowed the world to it).
         if let Some(o) = object
-            && let Some(class) = a.class.clone().filter(|c| is_class_noun(c))
-            && o.leaves()
-                .iter()
-                .any(|l| !matches!(l.label.as_str(), "DT" | "NN" | "NNS"))
-            && self.landmarks_in_sight(o)
+            && let Some(fitting) = self.fitting_unread(o)
         {
-            self.by_rules("whether anything fits, when the model reads nothing");
-            let fitting: Vec<usize> = self
-                .world
-                .of_class(&class)
-                .into_iter()
-                .filter(|&i| self.described(o, i))
-                .collect();
             let by_landmark = o
                 .leaves()
                 .iter()
                 .any(|l| matches!(l.label.as_str(), "IN" | "BETWEEN"));
             match fitting.as_slice() {
-                [] => {}
                 [one] if !by_landmark => {
                     a.target = Some(Target::Thing(*one));
                     return a;
@@ -317,6 +305,28 @@ impl Reading<'_> {
         }
         a.unresolved = object.is_some();
         a
+    }
+
+    /// For a phrase the model grounded to no thing: the things of the class it names that
+    /// fit its descriptive words, when it says more than its noun and every class it names is
+    /// in sight (`None` otherwise, or when none fits: then nothing is as described).
+    fn fitting_unread(&self, phrase: &ParseTree) -> Option<Vec<usize>> {
+        let class = class_noun(phrase).filter(|c| is_class_noun(c))?;
+        let says_more = phrase
+            .leaves()
+            .iter()
+            .any(|l| !matches!(l.label.as_str(), "DT" | "NN" | "NNS"));
+        if !says_more || !self.landmarks_in_sight(phrase) {
+            return None;
+        }
+        self.by_rules("whether anything fits, when the model reads nothing");
+        let fitting: Vec<usize> = self
+            .world
+            .of_class(&class)
+            .into_iter()
+            .filter(|&i| self.described(phrase, i))
+            .collect();
+        (!fitting.is_empty()).then_some(fitting)
     }
 
     /// Whether every class `phrase` names has something in sight ("the cone behind the
@@ -409,6 +419,10 @@ impl Reading<'_> {
         let mut candidates = self.objects(subject);
         if candidates.len() < 2 {
             candidates = things.into_iter().collect();
+        }
+        if candidates.is_empty() {
+            // "the closer barrel is empty" before "closer" was learned: which barrel?
+            candidates = self.fitting_unread(subject).unwrap_or_default();
         }
         if candidates.len() < 2 {
             return vec![];
