@@ -479,7 +479,9 @@ mod tests {
              [[case]]\nscenario = \"field.toml\"\nsay = [\"report but first go to the cone\"]\n\
              expect = \"navigate cone-1; report\"\n\
              [[case]]\nscenario = \"three-cones.toml\"\nsay = [\"drive to the cone\", \"the second one\"]\n\
-             expect = \"navigate cone-2\"\n",
+             expect = \"navigate cone-2\"\n\
+             [[case]]\nscenario = \"two-cones.toml\"\nsay = [\"go to the cone that is not on the right\"]\n\
+             expect = \"navigate cone-1\"\n",
         )
         .expect("parses");
         let checked = check_live(&cases);
@@ -489,7 +491,8 @@ mod tests {
             reasons,
             [
                 &[][..],
-                &["a relative clause".to_string()][..],
+                // A clause that only says where: read as "the barrel on the left".
+                &[][..],
                 // The syntax orders the clauses; the model reads "and then".
                 &[][..],
                 // A thing placed by a thing: the corpus says it, the model reads it.
@@ -500,10 +503,12 @@ mod tests {
                 &[][..],
                 // An answer: "one" is the candidates' class, compared among them.
                 &[][..],
+                // A clause with a negation is the rules'.
+                &["a relative clause".to_string()][..],
             ]
         );
         let (learned, by_reason) = model_share(&checked);
-        assert_eq!(learned, 5);
+        assert_eq!(learned, 6);
         assert_eq!(by_reason.len(), 2);
         let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
         let rules = check(

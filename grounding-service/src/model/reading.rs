@@ -38,7 +38,8 @@ pub fn meaning(
     discourse: &Discourse,
     table: Option<&mut LookupTable>,
 ) -> Meaning {
-    let tree = unaddressed(tree);
+    let normal = copular_clauses_as_modifiers(unaddressed(tree));
+    let tree = &normal;
     let inference = infer_with(model, world, tree, table);
     let mut nodes = Vec::new();
     preorder(tree, &mut nodes);
@@ -80,6 +81,62 @@ fn unaddressed(tree: &ParseTree) -> &ParseTree {
     match tree.children.as_slice() {
         [name, rest] if tree.label == "ROOT" && name.label == "NNP" => rest,
         _ => tree,
+    }
+}
+
+/// `tree` with each relative clause that only says what its noun is ("the barrel that is on
+/// the left", "the drum which is full") read as what it says, put where the corpus grammar
+/// puts it: a place after the noun ("the barrel on the left"), a description before it ("the
+/// full drum"). The two say the same, and the model was trained on the second. A clause with
+/// anything more (a negation, a superlative, a verb) is left as it is.
+fn copular_clauses_as_modifiers(tree: &ParseTree) -> ParseTree {
+    let children: Vec<ParseTree> = tree
+        .children
+        .iter()
+        .map(copular_clauses_as_modifiers)
+        .collect();
+    let t = ParseTree {
+        children,
+        ..tree.clone()
+    };
+    let [inner, rc] = t.children.as_slice() else {
+        return t;
+    };
+    if t.label != "NP" || inner.label != "NP" || rc.label != "RC" {
+        return t;
+    }
+    let [wdt, vpz] = rc.children.as_slice() else {
+        return t;
+    };
+    let [vbz, said] = vpz.children.as_slice() else {
+        return t;
+    };
+    if wdt.label != "WDT" || vpz.label != "VPZ" || vbz.label != "VBZ" {
+        return t;
+    }
+    match said.label.as_str() {
+        "PP" => ParseTree {
+            children: vec![inner.clone(), said.clone()],
+            ..t.clone()
+        },
+        "ADJP"
+            if said.children.iter().all(|c| c.label == "JJ")
+                && inner.children.iter().all(ParseTree::is_leaf) =>
+        {
+            let Some(noun) = inner
+                .children
+                .iter()
+                .position(|c| matches!(c.label.as_str(), "NN" | "NNS"))
+            else {
+                return t;
+            };
+            let mut np = inner.clone();
+            np.children
+                .splice(noun..noun, said.children.iter().cloned());
+            np.span = t.span;
+            np
+        }
+        _ => t,
     }
 }
 
@@ -654,4 +711,41 @@ fn class_noun(np: &ParseTree) -> Option<String> {
         .filter_map(|l| leaf_sense(l))
         .find(|n| !matches!(*n, "one" | "left" | "right" | "middle" | "location"))
         .map(str::to_string)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::parse::Parser;
+
+    fn read_as(said: &str) -> String {
+        let parser = Parser::shipped().expect("grammar");
+        let tree = parser.parse(said, &[]).trees[0].simplified();
+        copular_clauses_as_modifiers(&tree).bracketed()
+    }
+
+    fn parsed(said: &str) -> String {
+        let parser = Parser::shipped().expect("grammar");
+        parser.parse(said, &[]).trees[0].simplified().bracketed()
+    }
+
+    /// A clause that only says where or what its noun is reads as the corpus says it; one
+    /// with a negation or a superlative is left alone.
+    #[test]
+    fn a_relative_clause_that_only_describes_reads_as_a_modifier() {
+        assert_eq!(
+            read_as("go to the barrel that is on the left"),
+            parsed("go to the barrel on the left")
+        );
+        assert_eq!(
+            read_as("go to the drum which is full"),
+            parsed("go to the full drum")
+        );
+        for kept in [
+            "go to the barrel that is not on the left",
+            "go to the cone that is closest to you",
+        ] {
+            assert_eq!(read_as(kept), parsed(kept), "{kept}");
+        }
+    }
 }
