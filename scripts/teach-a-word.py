@@ -101,7 +101,9 @@ Produced by `scripts/teach-a-word.py --word {args.word}`. A site directory
 to a robot's question as an annotated example (`DIR/dialogue.jsonl`: the utterance asked
 about, the world as the robot saw it, and each phrase's grounding with the thing the operator
 chose); `grounding-service train --with-dialogue DIR --out DIR` retrains the models with them
-beside the corpus, and the site grounds with the retrained models from then on.
+beside the corpus, and the site grounds with the retrained models from then on. An answer to
+an utterance that is ambiguous in itself ("go to the cone" with two cones in sight) is not
+recorded: which one the operator chose says nothing of what the words mean.
 
 "{args.word}" is in the lexicon but in no corpus instruction, so the shipped models have no
 weights for it, and the ADCG asks wherever it is said ("I have not learned what

@@ -336,7 +336,7 @@ fn annotate_one(
             writeln!(
                 prompt,
                 "There is no phrase {k}: they are 0 to {}.",
-                nodes.len() - 1
+                nodes.len().saturating_sub(1)
             )?;
             continue;
         };

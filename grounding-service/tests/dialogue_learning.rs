@@ -87,7 +87,11 @@ fn a_phrase_asked_about_once_is_grounded_without_a_question_after_retraining() {
         (7.0, -1.2),
         "cone-2, in the robot's frame"
     );
-    // A second answer to the same question adds a second example.
+    // "go to the cone" is ambiguous in itself: its answer is no example of what words mean.
+    let answered = ground(&asking, &["go to the cone", "the left one"]);
+    assert_eq!(answered[1]["actions"][0]["target"], "cone-1");
+    assert_eq!(site.examples().unwrap().len(), 1);
+    // A second answer to the question about "closer" adds a second example.
     ground(&asking, &["go to the closer cone", "the right one"]);
     assert_eq!(site.examples().unwrap().len(), 2);
 

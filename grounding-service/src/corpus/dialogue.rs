@@ -34,8 +34,9 @@ pub struct DialogueExample {
 
 /// The annotated example an answer makes of `utterance`: grounded in `world` from its
 /// robot, the operator chose `chosen` of the question's `candidates` (world indices).
-/// `None` when the utterance does not parse, the reading with that choice is not a command
-/// on it, or the world has more than [`MAX_THINGS`] things the utterance needs.
+/// `None` when the utterance does not parse, is ambiguous in itself (the compositional
+/// reading cannot tell the candidates apart either), the reading with that choice is not a
+/// command on it, or the world has more than [`MAX_THINGS`] things the utterance needs.
 pub fn from_answer(
     parser: &Parser,
     world: &GroundingWorld,
@@ -203,6 +204,16 @@ fn annotate(
         return None;
     }
     let whole = phrase_symbols(&Interpreter::new(world), tree);
+    // "go to the cone" with two cones is ambiguous in itself: which one the operator then
+    // chose says nothing of what the words mean, and taught as their meaning it would teach
+    // the model to stop asking. Only an utterance that says which one, in words the model
+    // could not read ("the closer cone"), makes an example.
+    if whole
+        .first()
+        .is_some_and(|root| root.iter().any(|s| matches!(s, Symbol::Ambiguous { .. })))
+    {
+        return None;
+    }
     let narrow = phrase_symbols(&Interpreter::new(&narrowed), tree);
     let mut nodes = Vec::new();
     crate::model::loglinear::preorder(tree, &mut nodes);
@@ -296,6 +307,29 @@ mod tests {
         }
     }
 
+    /// "go to the cone" with two cones is ambiguous in itself: its answer teaches nothing.
+    #[test]
+    fn an_answer_to_an_ambiguous_utterance_makes_no_example() {
+        let parser = Parser::shipped().expect("grammar");
+        let w = world(
+            Pose2::default(),
+            vec![cone("a", 6.0, 2.0), cone("b", 6.0, -2.0)],
+        );
+        assert!(from_answer(&parser, &w, "go to the cone", &[0, 1], 0, "which?", "left").is_none());
+        assert!(
+            from_answer(
+                &parser,
+                &w,
+                "go to the left cone",
+                &[0, 1],
+                0,
+                "which?",
+                "left"
+            )
+            .is_some()
+        );
+    }
+
     /// A big world keeps the candidates, what the utterance names, and the nearest others.
     #[test]
     fn a_big_world_is_cut_to_what_the_command_needs() {
@@ -311,7 +345,7 @@ mod tests {
         let ex = from_answer(
             &parser,
             &w,
-            "go to the cone",
+            "go to the closer cone",
             &[0, 1],
             1,
             "which?",
