@@ -87,7 +87,20 @@ enum Reply {
 const HELP: &str = "Enter accepts; `K ID…` sets phrase K's things (`K -` none); `K target ID` \
 sets the target of phrase K's action; `s` skips this instruction; `q` stops (what is done is kept).";
 
-fn read_reply(line: &str) -> Result<Reply, String> {
+/// What is wrong with a line the person typed, said back to them.
+#[derive(Debug, thiserror::Error, PartialEq)]
+enum ReplyError {
+    #[error("{0:?} is not a phrase number. {HELP}")]
+    NotAPhrase(String),
+    #[error("What does phrase {0} ground to? {HELP}")]
+    NoGrounding(usize),
+    #[error("This world has no thing {0:?}.")]
+    NoSuchThing(String),
+    #[error("That phrase has no action to set the target of.")]
+    NoAction,
+}
+
+fn read_reply(line: &str) -> Result<Reply, ReplyError> {
     let words: Vec<&str> = line.split_whitespace().collect();
     match words.as_slice() {
         [] | ["y"] => Ok(Reply::Accept),
@@ -96,9 +109,9 @@ fn read_reply(line: &str) -> Result<Reply, String> {
         [k, rest @ ..] => {
             let k: usize = k
                 .parse()
-                .map_err(|_| format!("{k:?} is not a phrase number. {HELP}"))?;
+                .map_err(|_| ReplyError::NotAPhrase((*k).to_string()))?;
             match rest {
-                [] => Err(format!("What does phrase {k} ground to? {HELP}")),
+                [] => Err(ReplyError::NoGrounding(k)),
                 ["-"] => Ok(Reply::Things(k, vec![])),
                 ["target", id] => Ok(Reply::Target(k, (*id).to_string())),
                 ids => Ok(Reply::Things(
@@ -354,12 +367,16 @@ enum Change {
 }
 
 impl Change {
-    fn apply(&self, world: &GroundingWorld, symbols: &mut BTreeSet<Symbol>) -> Result<(), String> {
+    fn apply(
+        &self,
+        world: &GroundingWorld,
+        symbols: &mut BTreeSet<Symbol>,
+    ) -> Result<(), ReplyError> {
         let known = |id: &str| {
             if world.things.iter().any(|t| t.id == id) {
                 Ok(())
             } else {
-                Err(format!("This world has no thing {id:?}."))
+                Err(ReplyError::NoSuchThing(id.to_string()))
             }
         };
         match self {
@@ -391,7 +408,7 @@ impl Change {
                     })
                     .collect();
                 if actions.is_empty() {
-                    return Err("That phrase has no action to set the target of.".into());
+                    return Err(ReplyError::NoAction);
                 }
                 symbols.retain(|s| !matches!(s, Symbol::Action { .. } | Symbol::Ambiguous { .. }));
                 symbols.extend(actions);
