@@ -313,12 +313,9 @@ impl ParseGrounder {
             _ if a.there => "I don't know where \"there\" is.".into(),
             _ => match (&a.class, &a.phrase) {
                 // Things of the class are in sight, but none is as described: say what was
-                // looked for ("I don't see a red cone."), not that there are no cones.
-                (Some(class), Some(phrase))
-                    if !world.of_class(class).is_empty() && phrase.starts_with("the ") =>
-                {
-                    let rest = &phrase["the ".len()..];
-                    format!("I don't see {} {rest}.", article(rest))
+                // looked for ("I don't see the red cone."), not that there are no cones.
+                (Some(class), Some(phrase)) if !world.of_class(class).is_empty() => {
+                    format!("I don't see {phrase}.")
                 }
                 (Some(class), _) => self.unseen(Some(class)),
                 (None, Some(phrase)) => format!("I don't know {phrase}."),

@@ -1036,10 +1036,10 @@ mod tests {
             );
         }
         for (said, text) in [
-            ("go to the red cone", "I don't see a red cone."),
+            ("go to the red cone", "I don't see the red cone."),
             (
                 "go to the cone behind the truck",
-                "I don't see a cone behind the truck.",
+                "I don't see the cone behind the truck.",
             ),
             ("go to the truck", "I don't see a police truck."),
         ] {
@@ -1069,6 +1069,13 @@ mod tests {
                 goal_of(&g.ground(&request("go to the closer cone"), &one).grounding),
                 far.id,
                 "{}",
+                g.reader().name()
+            );
+            // Counted, it is not: the second cone of one cone is none.
+            let got = g.ground(&request("go to the second cone"), &one).grounding;
+            assert!(
+                !matches!(got, Grounding::Actions { .. }),
+                "{}: {got:?}",
                 g.reader().name()
             );
         }

@@ -336,18 +336,19 @@ impl Reading<'_> {
         // Unless the model read no thing where things of the class are in sight that fit
         // the phrase's descriptive words: then it cannot tell which is meant, not that none
         // is there ("the closer cone" before an example taught "closer"), and asks among
-        // them, naming any word of place it never learned. One is the one, when the phrase
-        // places it by itself rather than by a landmark (as when the answer to that question
-        // has narrowed the world to it).
+        // them, naming any word of place it never learned. One is the one when the phrase
+        // only describes it or says which side or distance (as when the answer to that
+        // question has narrowed the world to it); not when it places it by a landmark or
+        // counts ("the second cone" of one cone is no cone).
         if let Some(o) = object
             && let Some(fitting) = self.fitting_unread(o)
         {
-            let by_landmark = o
+            let by_itself = o
                 .leaves()
                 .iter()
-                .any(|l| matches!(l.label.as_str(), "IN" | "BETWEEN"));
+                .all(|l| matches!(l.label.as_str(), "DT" | "NN" | "JJ" | "JJS" | "JJR"));
             match fitting.as_slice() {
-                [one] if !by_landmark => {
+                [one] if by_itself => {
                     a.target = Some(Target::Thing(*one));
                     return a;
                 }
