@@ -213,7 +213,7 @@ fn best_parse(parser: &Parser, world: &GroundingWorld, text: &str) -> Option<Par
         .iter()
         .map(ParseTree::simplified)
         .collect();
-    let shape = trees.first()?.shape();
+    let shape = trees.first()?.bracketed();
     let in_world = |t: &ParseTree| {
         t.leaves()
             .iter()
@@ -225,7 +225,7 @@ fn best_parse(parser: &Parser, world: &GroundingWorld, text: &str) -> Option<Par
     let first = trees.first().cloned();
     trees
         .into_iter()
-        .filter(|t| t.shape() == shape)
+        .filter(|t| t.bracketed() == shape)
         .find(in_world)
         .or(first)
 }

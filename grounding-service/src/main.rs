@@ -235,14 +235,7 @@ fn grounder_at(
     let Some(dir) = site else {
         return Ok(ParseGrounder::new(parser, model.reader()?));
     };
-    let site = grounding_service::site::Site::open(dir)?;
-    let reader = match model.kind() {
-        Some(kind) => site.reader(kind)?,
-        None => Reader::Rules,
-    };
-    let log = site.dialogue_log()?;
-    tracing::info!(site = %dir.display(), examples = log.recorded(), "learning from the dialogue");
-    Ok(ParseGrounder::new(parser, reader).with_dialogue_log(log))
+    Ok(grounding_service::site::Site::open(dir)?.grounder(parser, model.kind())?)
 }
 
 fn load_lexicon(path: &Option<PathBuf>, extra: &[PathBuf]) -> anyhow::Result<Lexicon> {

@@ -106,6 +106,22 @@ impl Site {
         }
     }
 
+    /// A grounder for this site: `kind`'s model as retrained here (the shipped one if not;
+    /// `None`: the rules), recording what operators' answers teach into the site.
+    pub fn grounder(
+        &self,
+        parser: crate::parse::Parser,
+        kind: Option<ModelKind>,
+    ) -> Result<crate::ParseGrounder, SiteError> {
+        let reader = match kind {
+            Some(kind) => self.reader(kind)?,
+            None => Reader::Rules,
+        };
+        let log = self.dialogue_log()?;
+        tracing::info!(site = %self.dir.display(), examples = log.recorded(), "learning from the dialogue");
+        Ok(crate::ParseGrounder::new(parser, reader).with_dialogue_log(log))
+    }
+
     /// A log that appends to this site's examples.
     pub fn dialogue_log(&self) -> Result<DialogueLog, SiteError> {
         let recorded = self.examples()?.len();

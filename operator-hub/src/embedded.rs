@@ -121,10 +121,7 @@ impl Services {
         let grounder = match site {
             None => ParseGrounder::new(parser, Reader::shipped(ModelKind::Adcg)?),
             Some(dir) => {
-                let site = grounding_service::site::Site::open(dir)?;
-                let log = site.dialogue_log()?;
-                tracing::info!(site = %dir.display(), examples = log.recorded(), "learning from the dialogue");
-                ParseGrounder::new(parser, site.reader(ModelKind::Adcg)?).with_dialogue_log(log)
+                grounding_service::site::Site::open(dir)?.grounder(parser, Some(ModelKind::Adcg))?
             }
         };
         let config = GroundingConfig {

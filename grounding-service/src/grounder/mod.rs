@@ -564,13 +564,13 @@ impl ParseGrounder {
         // sense the world has something for, so a parse of the same shape that differs only
         // in senses is tried when the best one finds nothing. A parse of another shape is
         // another reading of the sentence, and is not.
-        let best_shape = parsed.trees[0].simplified().shape();
+        let best_shape = parsed.trees[0].simplified().bracketed();
         let mut first: Option<(Outcome, Vec<usize>)> = None;
         for tree in parsed
             .trees
             .iter()
             .map(ParseTree::simplified)
-            .filter(|t| t.shape() == best_shape)
+            .filter(|t| t.bracketed() == best_shape)
         {
             let outcome = self.ground_tree(request, world, &tree, table.as_deref_mut());
             let failed = matches!(

@@ -81,26 +81,8 @@ impl ParseTree {
     }
 
     /// Bracketed form of the simplified tree: `(VP (VB drive) (PP (TO to) (NP (DT the) (NN cone))))`.
-    /// The bracketed labels and words, without the words' senses: two parses of one shape
-    /// differ only in the senses they read words in ("box": a box or a crate).
-    pub fn shape(&self) -> String {
-        fn walk(t: &ParseTree, out: &mut String) {
-            out.push('(');
-            out.push_str(&t.label);
-            if let Some((words, _)) = &t.word {
-                out.push(' ');
-                out.push_str(words);
-            }
-            for c in &t.children {
-                walk(c, out);
-            }
-            out.push(')');
-        }
-        let mut out = String::new();
-        walk(self, &mut out);
-        out
-    }
-
+    /// Words, not their senses: two parses that differ only in the senses they read words in
+    /// ("box": a box or a crate) print the same.
     pub fn bracketed(&self) -> String {
         let t = self.simplified();
         let mut out = String::new();
