@@ -1081,6 +1081,30 @@ mod tests {
         }
     }
 
+    /// "get me to the cone": a place said of the speaker or the robot is never dropped to
+    /// leave "go to me"; no reader acts on it.
+    #[test]
+    fn a_place_said_of_a_person_is_not_dropped() {
+        let w = world(vec![
+            obj("cone", Category::Object, None, 6.0, 1.0),
+            obj("person", Category::Person, Some("operator"), 2.0, 3.0),
+        ]);
+        for said in [
+            "get me to the cone",
+            "follow me to the cone",
+            "go to you near the cone",
+        ] {
+            for g in grounders() {
+                let got = g.ground(&request(said), &w).grounding;
+                assert!(
+                    !matches!(got, Grounding::Actions { .. }),
+                    "{said} by {}: {got:?}",
+                    g.reader().name()
+                );
+            }
+        }
+    }
+
     #[test]
     fn sequencing_facts_and_relations_reach_the_wire() {
         let case = obj("pelican-case", Category::Object, None, 8.0, -3.0);

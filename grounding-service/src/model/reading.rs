@@ -623,6 +623,11 @@ pub fn rule_reason(t: &ParseTree) -> Option<String> {
         && pp.label == "PP"
     {
         let landmarks = || pp.children.iter().filter(|c| c.label == "NP");
+        // "me to the bike": a person or the robot placed by a landmark (the corpus never
+        // says it; the interpreter reads it as naming nothing rather than drop the place).
+        if head.leaves().iter().any(|w| w.label == "PRP") {
+            return Some("the robot or the speaker placed by a landmark".into());
+        }
         if landmarks().any(|l| l.leaves().iter().any(|w| w.label == "PRP")) {
             return Some("the robot or the speaker as a landmark".into());
         }

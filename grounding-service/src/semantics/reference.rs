@@ -399,6 +399,14 @@ impl Interpreter<'_> {
             return self.np_in(inner, side == Relation::Right, pool);
         }
         let base = self.np_in(inner, from_right, pool);
+        // "get me to the bike": a person or a robot is not picked out by where it is, so a
+        // place said of one is not dropped but read as naming nothing.
+        if matches!(
+            base,
+            Ref::Speaker | Ref::Robot | Ref::RobotLocation | Ref::Role(_)
+        ) {
+            return Ref::things(vec![], None);
+        }
         // "the spot between the barriers": a point, not a thing.
         if let Ref::Things { class: Some(c), .. } = &base
             && c == "place"
