@@ -34,7 +34,7 @@ fn request(text: &str, robot: &RobotContext) -> GroundRequest {
 
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/three-cones.toml");
-    let scenario = sim_fleet::Scenario::load(&path).unwrap();
+    let scenario = scenario::Scenario::load(&path).unwrap();
     let world = ScenarioWorld::new(&scenario);
     let (name, pose, capabilities) = world.robots[0].clone();
     let robot = RobotContext {

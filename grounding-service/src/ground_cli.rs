@@ -3,12 +3,12 @@
 
 use std::time::Instant;
 
+use scenario::Scenario;
 use schemas::grounding::{
     DialogueContext, FactSubject, GroundRequest, Grounding, RobotContext, Sequencing,
 };
 use schemas::mission::{Action, Relation};
 use serde_json::{Value, json};
-use sim_fleet::Scenario;
 
 use crate::grounder::{Grounder, ParseGrounder};
 use crate::parse::ParseTree;

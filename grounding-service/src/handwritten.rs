@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
+use scenario::Scenario;
 use serde::Deserialize;
 use serde_json::Value;
-use sim_fleet::Scenario;
 
 use crate::ground_cli::ground_utterances;
 use crate::grounder::{ParseGrounder, Reader};
@@ -49,7 +49,7 @@ pub enum CheckError {
     #[error("hand-written set: {0}")]
     Format(String),
     #[error(transparent)]
-    Scenario(#[from] sim_fleet::ScenarioError),
+    Scenario(#[from] scenario::ScenarioError),
     #[error(transparent)]
     Ground(#[from] crate::ground_cli::GroundCliError),
 }

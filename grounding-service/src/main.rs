@@ -439,7 +439,7 @@ async fn run_cli() -> anyhow::Result<()> {
             site,
             utterances,
         } => {
-            let scenario = sim_fleet::Scenario::load(&scenario)?;
+            let scenario = scenario::Scenario::load(&scenario)?;
             let grounder = grounder_at(lexicon, model, site.as_deref())?;
             let lines = grounding_service::ground_cli::ground_utterances(
                 &grounder,

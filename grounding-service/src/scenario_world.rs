@@ -3,9 +3,9 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use scenario::Scenario;
 use schemas::common::{Capability, Pose2};
 use schemas::world::{Belief, Category, Geometry, Source, WorldObject, WorldSnapshot};
-use sim_fleet::Scenario;
 use uuid::Uuid;
 
 pub struct ScenarioWorld {

@@ -18,8 +18,8 @@ use grounding_service::parse::Parser;
 use grounding_service::semantics::symbols::Symbol;
 use grounding_service::site::Site;
 use grounding_service::{ParseGrounder, Reader};
+use scenario::Scenario;
 use serde_json::Value;
-use sim_fleet::Scenario;
 
 /// Corpus instructions the retrained models learn from beside the answer.
 const CORPUS_PART: usize = 300;

@@ -12,6 +12,7 @@ use grounding_service::model::ModelKind;
 use grounding_service::parse::Parser;
 use grounding_service::{Grounder, ParseGrounder, Reader};
 use proptest::prelude::*;
+use scenario::Scenario;
 use schemas::common::Pose2;
 use schemas::grounding::{
     DialogueContext, GroundRequest, Grounding, PendingQuestion, RobotContext,
@@ -19,7 +20,6 @@ use schemas::grounding::{
 use schemas::mission::Action;
 use schemas::world::{Category, Source, WorldObject, WorldSnapshot};
 use serde_json::Value;
-use sim_fleet::Scenario;
 use uuid::Uuid;
 
 fn grounder() -> &'static ParseGrounder {

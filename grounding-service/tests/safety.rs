@@ -13,8 +13,8 @@ use grounding_service::model::ModelKind;
 use grounding_service::parse::Parser;
 use grounding_service::{ParseGrounder, Reader};
 use proptest::prelude::*;
+use scenario::Scenario;
 use serde_json::Value;
-use sim_fleet::Scenario;
 
 fn grounder() -> &'static ParseGrounder {
     static G: OnceLock<ParseGrounder> = OnceLock::new();

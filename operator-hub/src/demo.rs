@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use fleet_net::{NetArgs, Shutdown};
-use sim_fleet::Scenario;
+use scenario::Scenario;
 use tokio::io::AsyncBufReadExt;
 
 use crate::console::SayOptions;

@@ -10,10 +10,11 @@ use fleet_net::{Mode, NetArgs, Shutdown};
 use grounding_service::model::ModelKind;
 use grounding_service::{GroundingConfig, ParseGrounder, Reader};
 use robot_agent::AgentConfig;
+use scenario::Scenario;
 use schemas::common::Platform;
 use schemas::keys::Keys;
 use schemas::world::WorldObject;
-use sim_fleet::{Scenario, SimConfig};
+use sim_fleet::SimConfig;
 use tokio::task::JoinSet;
 use world_model_service::WorldModelConfig;
 

@@ -12,7 +12,7 @@ use operator_hub::embedded::Services;
 use operator_hub::experiments::ExperimentsOptions;
 use operator_hub::web::WebArgs;
 use operator_hub::{acl, load, recording, roster, world_cli};
-use sim_fleet::Scenario;
+use scenario::Scenario;
 
 /// Command field robots in plain English over Zenoh.
 #[derive(Debug, Parser)]

@@ -7,10 +7,10 @@ use std::time::Duration;
 
 use anyhow::bail;
 use fleet_net::{NetArgs, Shutdown};
+use scenario::Scenario;
 use schemas::common::Platform;
 use schemas::keys::Keys;
 use schemas::operator::{Roster, RosterQuery};
-use sim_fleet::Scenario;
 
 use crate::console::{self, Outcome, SayOptions};
 use crate::embedded::Services;

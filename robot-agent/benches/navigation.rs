@@ -119,7 +119,7 @@ fn benches(c: &mut Criterion) {
 /// model's map and the robot's own grid, then add the scan to the grid.
 fn localisation(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/field.toml");
-    let scenario = sim_fleet::Scenario::load(std::path::Path::new(path)).expect("shipped scenario");
+    let scenario = scenario::Scenario::load(std::path::Path::new(path)).expect("shipped scenario");
     let world = sim_fleet::world::SimWorld::new(&scenario);
     let mut sensors = sim_fleet::sensors::Sensors::new(1, Default::default());
     let truth = world.robots[0].pose;

@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use fleet_net::{Shutdown, wire};
 use robot_agent::AgentConfig;
+use scenario::Scenario;
 use schemas::common::{Platform, Pose2, Vec2};
 use schemas::keys::Keys;
 use schemas::mission::{
@@ -18,7 +19,6 @@ use schemas::mission::{
 };
 use schemas::sim::{GroundTruth, TruthQuery};
 use schemas::world::{Category, Geometry, Source, WorldObject, WorldQuery, WorldSnapshot};
-use sim_fleet::Scenario;
 use sim_fleet::service::SimConfig;
 use uuid::Uuid;
 use world_model_service::service::WorldModelConfig;

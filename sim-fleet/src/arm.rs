@@ -277,7 +277,7 @@ fn place(world: &mut SimWorld, index: usize, target: Vec2) -> ArmReply {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Scenario;
+    use scenario::Scenario;
     use schemas::common::Twist2;
 
     fn world(objects: &str) -> SimWorld {

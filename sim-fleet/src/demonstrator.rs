@@ -10,8 +10,8 @@ use schemas::common::{Pose2, Twist2, Vec2};
 use schemas::world::{Geometry, WorldObject};
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::Scenario;
 use crate::world::{SimWorld, wrap_angle};
+use scenario::Scenario;
 
 /// Recorded demonstrations with the map they were made in.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -1,8 +1,7 @@
 //! The fleet simulator: a deterministic planar world with the paper's three platforms.
 //!
 //! # Layout
-//! - [`scenario`]: the TOML scenario format, strict loading with line-and-field errors, and
-//!   the map knowledge (regions, waypoints, known objects) a scenario hands the world model.
+//! - The scenario format (and its obstacles' collision shapes) is the `scenario` crate's.
 //! - [`world`]: [`world::SimWorld`], the true state, stepped by differential-drive kinematics
 //!   with acceleration limits, a command watchdog and collisions (parry2d).
 //! - [`sensors`]: drifting wheel odometry, a 60°, 10 m camera with noise and misses, a 360°
@@ -20,10 +19,8 @@
 pub mod arm;
 pub mod demonstrator;
 pub mod forcetorque;
-pub mod scenario;
 pub mod sensors;
 pub mod service;
 pub mod world;
 
-pub use scenario::{Scenario, ScenarioError};
 pub use service::{SimConfig, SimError, run};

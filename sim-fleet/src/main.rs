@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Parser;
 use fleet_net::{Mode, NetArgs, Shutdown};
-use sim_fleet::{Scenario, SimConfig};
+use scenario::Scenario;
+use sim_fleet::SimConfig;
 
 /// Simulates a fleet's platforms, sensors and world from a scenario file.
 #[derive(Debug, Parser)]

@@ -352,7 +352,7 @@ fn ray_circle(o: Vec2, angle: f64, c: Vec2, r: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Scenario;
+    use scenario::Scenario;
     use schemas::common::Twist2;
 
     /// Runs a scripted drive and returns everything the sensors produced, as text.

@@ -10,9 +10,9 @@ use schemas::keys::Keys;
 use schemas::sim::{DriveCommand, TruthQuery};
 use zenoh::Session;
 
-use crate::scenario::Scenario;
 use crate::sensors::{CameraModel, Sensors};
 use crate::world::SimWorld;
+use scenario::Scenario;
 
 #[derive(Debug, Clone)]
 pub struct SimConfig {

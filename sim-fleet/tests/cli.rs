@@ -49,7 +49,7 @@ fn every_shipped_scenario_loads() {
         let path = entry.expect("entry").path();
         // experiments.toml lists the experiments (scene and script each); it is no scene.
         if path.extension().is_some_and(|e| e == "toml") && !path.ends_with("experiments.toml") {
-            sim_fleet::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            scenario::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
             count += 1;
         }
     }

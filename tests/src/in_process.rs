@@ -9,11 +9,11 @@ use std::time::Duration;
 use fleet_net::{NetArgs, Shutdown, wire};
 use operator_hub::console::{self, Outcome, SayOptions};
 use operator_hub::embedded::Services;
+use scenario::Scenario;
 use schemas::common::{HealthQuery, ServiceHealth};
 use schemas::keys::Keys;
 use schemas::operator::{Roster, RosterQuery};
 use schemas::world::{WorldQuery, WorldSnapshot};
-use sim_fleet::Scenario;
 
 /// Deadline of one request.
 pub const T: Duration = Duration::from_secs(5);

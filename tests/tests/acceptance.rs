@@ -30,7 +30,7 @@ struct Experiment {
     _procs: Vec<Proc>,
     /// The robots' agents by name: a script's `!join` adds one, `!leave` ends one.
     agents: std::sync::Mutex<std::collections::BTreeMap<String, Proc>>,
-    scenario: sim_fleet::Scenario,
+    scenario: scenario::Scenario,
     map: String,
     fleet: String,
     hub: String,
@@ -115,7 +115,7 @@ impl Experiment {
             _turn: turn,
             _procs: procs,
             agents: std::sync::Mutex::new(agents),
-            scenario: sim_fleet::Scenario::load(std::path::Path::new(&map))?,
+            scenario: scenario::Scenario::load(std::path::Path::new(&map))?,
             map,
             keys: Keys::new(fleet.clone()),
             fleet,

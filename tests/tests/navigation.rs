@@ -199,7 +199,7 @@ async fn behind_the_barrel_is_its_far_side() {
 #[tokio::test(flavor = "multi_thread")]
 async fn going_covertly_mid_mission_keeps_the_goal_and_the_road_edge() {
     let f = fleet("covert", "covert.toml").await;
-    let scenario = sim_fleet::Scenario::load(&fleet_tests::scenario("covert.toml")).unwrap();
+    let scenario = scenario::Scenario::load(&fleet_tests::scenario("covert.toml")).unwrap();
     let roads: Vec<Vec<Vec2>> = scenario
         .map_knowledge()
         .into_iter()

@@ -35,7 +35,7 @@ async fn main() -> anyhow::Result<()> {
     }
     config.db = cli.db.clone();
     if let Some(path) = &cli.map {
-        config.initial = sim_fleet::Scenario::load(path)?.map_knowledge();
+        config.initial = scenario::Scenario::load(path)?.map_knowledge();
     }
     tracing::info!(connect = ?cli.net.connect, "joining the fleet");
     let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;

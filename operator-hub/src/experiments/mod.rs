@@ -14,9 +14,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use fleet_net::timing::{Collector, Timing};
 use fleet_net::{NetArgs, Shutdown};
+use scenario::Scenario;
 use schemas::world::{WorldQuery, WorldSnapshot};
 use serde::Deserialize;
-use sim_fleet::Scenario;
 
 use crate::console::SayOptions;
 use crate::player::{Fleet, Flow, Player};
