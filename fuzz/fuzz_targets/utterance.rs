@@ -50,7 +50,7 @@ fuzz_target!(|bytes: &[u8]| {
         return;
     };
     let robots = ["husky".to_string(), "ur5".to_string()];
-    let text = match operator_hub::hub::split_addressee(text, &robots) {
+    let text = match hub_service::addressing::split_addressee(text, &robots) {
         Some((_, rest)) => rest,
         None => text,
     };

@@ -13,7 +13,7 @@ use uuid::Uuid;
 use zenoh::Session;
 use zenoh::sample::SampleKind;
 
-use crate::json::status_word;
+use hub_service::json::status_word;
 
 /// How an exchange ended; decides `say`'s exit code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -123,7 +123,7 @@ pub async fn say(
     )
     .await?;
     if options.json {
-        line(out, crate::json::say_reply(&reply).to_string());
+        line(out, hub_service::json::say_reply(&reply).to_string());
     }
     let (command_id, robot) = match &reply {
         SayReply::Dispatched {
@@ -178,7 +178,7 @@ pub async fn say(
                     status,
                     text: text.to_string(),
                 };
-                line(out, crate::json::event(&event).to_string());
+                line(out, hub_service::json::event(&event).to_string());
             } else if status.is_final() {
                 line(out, format!("{robot}: {text} [{}]", status_word(status)));
             } else {

@@ -295,12 +295,12 @@ impl Services {
     }
 
     pub fn start_hub(&mut self, session: zenoh::Session) {
-        let config = crate::hub::HubConfig::new(self.keys.clone());
+        let config = hub_service::HubConfig::new(self.keys.clone());
         let shutdown = self.shutdown.clone();
         self.tasks.spawn(async move {
             (
                 "hub".to_string(),
-                crate::hub::run(session, config, shutdown)
+                hub_service::run(session, config, shutdown)
                     .await
                     .map_err(Into::into),
             )

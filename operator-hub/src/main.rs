@@ -6,12 +6,13 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use fleet_net::{Mode, NetArgs, Shutdown};
+use hub_service::acl;
 use operator_hub::console::{self, SayOptions};
 use operator_hub::demo::DemoOptions;
 use operator_hub::embedded::Services;
 use operator_hub::experiments::ExperimentsOptions;
 use operator_hub::web::WebArgs;
-use operator_hub::{acl, load, recording, roster, world_cli};
+use operator_hub::{load, recording, roster, world_cli};
 use scenario::Scenario;
 
 /// Command field robots in plain English over Zenoh.

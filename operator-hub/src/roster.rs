@@ -58,7 +58,7 @@ pub async fn print(
     if json_output {
         let robots: Vec<_> = names
             .iter()
-            .map(|n| crate::json::roster_entry(n, detail(n)))
+            .map(|n| hub_service::json::roster_entry(n, detail(n)))
             .collect();
         writeln!(out, "{}", json!({"robots": robots}))?;
         return Ok(());

@@ -169,7 +169,7 @@ async fn a_stop_reaches_the_robot_while_grounding_is_stalled_and_the_queue_full(
     let hub = hub("stop").await;
     // One operator fills their share of the hub with commands grounding never answers.
     let mut waiting = tokio::task::JoinSet::new();
-    for _ in 0..operator_hub::hub::MAX_IN_FLIGHT_PER_OPERATOR {
+    for _ in 0..hub_service::MAX_IN_FLIGHT_PER_OPERATOR {
         let (client, key) = (hub.client.clone(), hub.keys.hub_say("mallory"));
         waiting.spawn(async move {
             let u = Utterance {

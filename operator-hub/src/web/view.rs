@@ -22,7 +22,7 @@ use uuid::Uuid;
 use zenoh::Session;
 use zenoh::sample::SampleKind;
 
-use crate::json::robot_state;
+use hub_service::json::robot_state;
 
 /// How often changed world objects are sent: people move at every camera frame.
 const WORLD_EVERY: Duration = Duration::from_millis(250);

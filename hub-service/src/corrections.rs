@@ -173,7 +173,7 @@ impl Corrections {
                 text,
             };
             for op in &to {
-                crate::hub::relay(how.session, how.keys, op, &event).await;
+                crate::relay::relay(how.session, how.keys, op, &event).await;
             }
             told.insert(c.key());
         }
