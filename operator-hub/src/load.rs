@@ -7,7 +7,7 @@
 //! (grounding, delivery, the robot's acknowledgement) and to the robot's final word relayed
 //! back. The report gives the percentiles and the hub's CPU and resident memory.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -23,6 +23,10 @@ use schemas::mission::{
 use schemas::operator::{OperatorEvent, SayReply, Utterance};
 use tokio::task::JoinSet;
 use uuid::Uuid;
+use zenoh::Session;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::Sample;
 
 /// What to load the hub with.
 #[derive(Debug, Clone)]
@@ -222,6 +226,117 @@ async fn stand_in(
 }
 
 /// Runs the load and measures it.
+/// Waits (up to 60 s) until the hub's roster has every stand-in robot with its state.
+async fn wait_for_fleet(operator: &Session, keys: &Keys, robots: usize) -> anyhow::Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let roster: Option<schemas::operator::Roster> = wire::get(
+            operator,
+            &keys.hub_roster(),
+            &schemas::operator::RosterQuery,
+            Duration::from_secs(2),
+        )
+        .await
+        .ok();
+        if roster
+            .is_some_and(|r| r.robots.iter().filter(|e| e.platform.is_some()).count() == robots)
+        {
+            return Ok(());
+        }
+        if Instant::now() > deadline {
+            bail!("the hub did not see all {robots} robots within 60 s");
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+/// `operator-hub record` as its own process, recording the fleet into `path`.
+fn start_recorder(router: &str, keys: &Keys, path: &Path) -> anyhow::Result<Reaped> {
+    let child = client_of(router, keys)?
+        .args(["record", "--output"])
+        .arg(path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("starting the recorder")?;
+    Ok(Reaped(child))
+}
+
+/// One "report" said to `robot`: milliseconds until the hub dispatched it, and until the
+/// robot's final word reached the operator.
+async fn command_round_trip(
+    operator: &Session,
+    events: &Subscriber<FifoChannelHandler<Sample>>,
+    keys: &Keys,
+    robot: &str,
+    counters: &Counters,
+) -> anyhow::Result<(f64, f64)> {
+    let start = Instant::now();
+    let utterance = Utterance {
+        utterance_id: Uuid::new_v4(),
+        operator: "bench".into(),
+        robot: Some(robot.to_string()),
+        text: "report".into(),
+    };
+    let reply: SayReply = wire::get(
+        operator,
+        &keys.hub_say("bench"),
+        &utterance,
+        Duration::from_secs(10),
+    )
+    .await?;
+    let SayReply::Dispatched { command_id, .. } = reply else {
+        bail!("{robot} did not take the command: {reply:?}");
+    };
+    let dispatched = start.elapsed().as_secs_f64() * 1000.0;
+    let until = Instant::now() + Duration::from_secs(10);
+    loop {
+        let left = until.saturating_duration_since(Instant::now());
+        let sample = tokio::time::timeout(left, events.recv_async())
+            .await
+            .context("no final word in 10 s")?
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, counters) else {
+            continue;
+        };
+        if event.command_id == command_id && event.status.is_final() {
+            return Ok((dispatched, start.elapsed().as_secs_f64() * 1000.0));
+        }
+    }
+}
+
+/// Stops the recorder (Ctrl-C: it closes the file with its summary) and measures what the
+/// recording cost: messages a second, bytes per robot-minute, the recorder's CPU and memory.
+fn recording_cost(
+    mut recorder: Reaped,
+    path: &Path,
+    robots: usize,
+    recorder_cpu_percent: f64,
+    recorder_rss_mib: f64,
+) -> anyhow::Result<RecordingLoad> {
+    Command::new("kill")
+        .args(["-INT", &recorder.0.id().to_string()])
+        .status()?;
+    let _ = recorder.0.wait();
+    let summary = crate::recording::replay::inspect(path)?;
+    let span = summary["span_s"].as_f64().unwrap_or_default().max(1e-9);
+    let fleet_messages: u64 = summary["channels"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|c| c["topic"].as_str().is_some_and(|t| t.starts_with("fleet/")))
+        .filter_map(|c| c["messages"].as_u64())
+        .sum();
+    let file_bytes = std::fs::metadata(path)?.len();
+    Ok(RecordingLoad {
+        fleet_messages_per_second: fleet_messages as f64 / span,
+        file_bytes,
+        bytes_per_robot_minute: file_bytes as f64 / (robots as f64 * span / 60.0),
+        recorder_cpu_percent,
+        recorder_rss_mib,
+    })
+}
+
 pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadReport> {
     if config.robots == 0
         || config.rate_hz <= 0.0
@@ -272,42 +387,9 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
         ));
     }
     let operator = fleet_net::open(client.to_config(Mode::Client)?).await?;
-    // Wait for the hub to see the whole fleet.
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let roster: Option<schemas::operator::Roster> = wire::get(
-            &operator,
-            &keys.hub_roster(),
-            &schemas::operator::RosterQuery,
-            Duration::from_secs(2),
-        )
-        .await
-        .ok();
-        if roster.is_some_and(|r| {
-            r.robots.iter().filter(|e| e.platform.is_some()).count() == config.robots
-        }) {
-            break;
-        }
-        if Instant::now() > deadline {
-            bail!(
-                "the hub did not see all {} robots within 60 s",
-                config.robots
-            );
-        }
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    }
-
+    wait_for_fleet(&operator, &keys, config.robots).await?;
     let recorder = match &config.record {
-        Some(path) => {
-            let child = client_of(&router, &keys)?
-                .args(["record", "--output"])
-                .arg(path)
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .context("starting the recorder")?;
-            Some(Reaped(child))
-        }
+        Some(path) => Some(start_recorder(&router, &keys, path)?),
         None => None,
     };
     let events = operator
@@ -332,38 +414,10 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
         let robot = format!("r{}", i % config.robots);
         i += 1;
         let start = Instant::now();
-        let utterance = Utterance {
-            utterance_id: Uuid::new_v4(),
-            operator: "bench".into(),
-            robot: Some(robot.clone()),
-            text: "report".into(),
-        };
-        let reply: SayReply = wire::get(
-            &operator,
-            &keys.hub_say("bench"),
-            &utterance,
-            Duration::from_secs(10),
-        )
-        .await?;
-        let SayReply::Dispatched { command_id, .. } = reply else {
-            bail!("{robot} did not take the command: {reply:?}");
-        };
-        dispatched.push(start.elapsed().as_secs_f64() * 1000.0);
-        let until = Instant::now() + Duration::from_secs(10);
-        loop {
-            let left = until.saturating_duration_since(Instant::now());
-            let sample = tokio::time::timeout(left, events.recv_async())
-                .await
-                .context("no final word in 10 s")?
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
-            let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) else {
-                continue;
-            };
-            if event.command_id == command_id && event.status.is_final() {
-                break;
-            }
-        }
-        finals.push(start.elapsed().as_secs_f64() * 1000.0);
+        let (to_dispatch, to_final) =
+            command_round_trip(&operator, &events, &keys, &robot, &counters).await?;
+        dispatched.push(to_dispatch);
+        finals.push(to_final);
         rss_max = rss_max.max(rss_mib(hub_pid)?);
         if let Some(r) = &recorder {
             recorder_rss = recorder_rss.max(rss_mib(r.0.id())?);
@@ -373,30 +427,16 @@ pub async fn run(net: &NetArgs, config: &LoadConfig) -> anyhow::Result<LoadRepor
     let seconds = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds(hub_pid)? - cpu0;
     let recording = match (recorder, &config.record) {
-        (Some(mut r), Some(path)) => {
+        (Some(r), Some(path)) => {
             let recorder_cpu = cpu_seconds(r.0.id())? - recorder_cpu0;
-            // Ctrl-C: the recorder closes the file with its summary.
-            Command::new("kill")
-                .args(["-INT", &r.0.id().to_string()])
-                .status()?;
-            let _ = r.0.wait();
-            let summary = crate::recording::replay::inspect(path)?;
-            let span = summary["span_s"].as_f64().unwrap_or_default().max(1e-9);
-            let fleet_messages: u64 = summary["channels"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter(|c| c["topic"].as_str().is_some_and(|t| t.starts_with("fleet/")))
-                .filter_map(|c| c["messages"].as_u64())
-                .sum();
-            let file_bytes = std::fs::metadata(path)?.len();
-            Some(RecordingLoad {
-                fleet_messages_per_second: fleet_messages as f64 / span,
-                file_bytes,
-                bytes_per_robot_minute: file_bytes as f64 / (config.robots as f64 * span / 60.0),
-                recorder_cpu_percent: 100.0 * recorder_cpu / seconds.max(1e-9),
-                recorder_rss_mib: recorder_rss,
-            })
+            let per_second = 100.0 * recorder_cpu / seconds.max(1e-9);
+            Some(recording_cost(
+                r,
+                path,
+                config.robots,
+                per_second,
+                recorder_rss,
+            )?)
         }
         _ => None,
     };

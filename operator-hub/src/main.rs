@@ -1,18 +1,21 @@
-//! `operator-hub`: the hub, the embedded demo, and the operator's command line.
+//! `operator-hub`: the hub, the embedded demo, and the operator's command line. This file
+//! parses the command line; each subcommand's work is in `cli/` (or, for `demo` and
+//! `experiments`, the library).
+
+mod cli;
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use fleet_net::{Mode, NetArgs, Shutdown};
+use fleet_net::NetArgs;
 use hub_service::acl;
-use operator_hub::console::{self, SayOptions};
+use operator_hub::console::SayOptions;
 use operator_hub::demo::DemoOptions;
-use operator_hub::embedded::Services;
 use operator_hub::experiments::ExperimentsOptions;
+use operator_hub::load;
 use operator_hub::web::WebArgs;
-use operator_hub::{load, recording, roster, world_cli};
 use scenario::Scenario;
 
 /// Command field robots in plain English over Zenoh.
@@ -107,7 +110,7 @@ enum Command {
         no_world: bool,
     },
     /// Run the paper's experiments one after another, each on a fresh fleet in this process,
-    /// printing each transcript; with --report, write docs/experiments.md: transcripts and
+    /// printing each transcript; with --report, write docs/reports/experiments.md: transcripts and
     /// each stage's timings (grounding, generation, planning, execution) beside the paper's.
     Experiments {
         /// The experiments: scene, script and the paper's numbers for each.
@@ -303,7 +306,7 @@ fn main() {
 }
 
 async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<i32> {
-    let keys = cli.net.keys();
+    let net = &cli.net;
     match cli.command {
         Command::Demo {
             scenario,
@@ -315,7 +318,7 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
         } => {
             let scenario = Scenario::load(&scenario)?;
             operator_hub::demo::run(DemoOptions {
-                net: cli.net.clone(),
+                net: net.clone(),
                 scenario,
                 speed,
                 seed,
@@ -326,39 +329,7 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             .await
         }
         Command::Serve { map, db, site, web } => {
-            let initial = match &map {
-                Some(path) => Scenario::load(path)?.map_knowledge(),
-                None => Vec::new(),
-            };
-            let shutdown = Shutdown::on_signals();
-            let (router, mut services) = Services::start_router(&cli.net, shutdown.clone()).await?;
-            services.start_world_model(initial, db).await?;
-            services.start_grounding_at(site.as_deref()).await?;
-            services.start_hub(router);
-            let console = services.start_console(&web).await?;
-            let how = match cli.net.mode {
-                None | Some(Mode::Router) => "listening on",
-                Some(_) => "connected through",
-            };
-            eprintln!(
-                "operator-hub: fleet {:?} {how} {}",
-                keys.fleet(),
-                services.endpoints().join(", ")
-            );
-            if let Some(addr) = console {
-                eprintln!("operator-hub: web console on http://{addr}");
-            }
-            tokio::select! {
-                _ = shutdown.wait() => {}
-                exit = services.next_exit() => {
-                    if let Some((name, Err(e))) = exit {
-                        services.stop(Duration::from_secs(2)).await;
-                        return Err(e.context(format!("{name} stopped")));
-                    }
-                }
-            }
-            services.stop(Duration::from_secs(2)).await;
-            Ok(0)
+            cli::serve::run(net, cli::serve::ServeArgs { map, db, site, web }).await
         }
         Command::Say {
             robot,
@@ -368,24 +339,10 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
         } => {
             // Checked before anything goes on the wire.
             let options = operator.options(robot, json)?;
-            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
-            let outcome = console::say(
-                &session,
-                &keys,
-                &options,
-                &text.join(" "),
-                &mut std::io::stdout(),
-            )
-            .await?;
-            let _ = session.close().await;
-            Ok(outcome.exit_code())
+            cli::operator::say(net, &options, &text).await
         }
-        Command::Robots { json } => {
-            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
-            roster::print(&session, &keys, json, &mut std::io::stdout()).await?;
-            let _ = session.close().await;
-            Ok(0)
-        }
+        Command::Robots { json } => cli::operator::robots(net, json).await,
+        Command::World { json } => cli::operator::world(net, json).await,
         Command::BenchLoad {
             robots,
             rate,
@@ -395,29 +352,15 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             report,
             record,
         } => {
-            let zenohd = zenohd
-                .or_else(|| std::env::var_os("FLEET_ZENOHD").map(PathBuf::from))
-                .or_else(|| {
-                    std::env::var_os("HOME")
-                        .map(|h| PathBuf::from(h).join(".cache/fleet-robots/zenohd/bin/zenohd"))
-                })
-                .context("no zenohd: pass --zenohd")?;
             let config = load::LoadConfig {
                 robots,
                 rate_hz: rate,
                 seconds,
                 command_rate_hz: command_rate,
-                zenohd,
+                zenohd: cli::bench::zenohd(zenohd)?,
                 record,
             };
-            let measured = load::run(&cli.net, &config).await?;
-            let table = measured.markdown();
-            print!("{table}");
-            if let Some(path) = report {
-                std::fs::write(&path, &table)
-                    .with_context(|| format!("writing {}", path.display()))?;
-            }
-            Ok(0)
+            cli::bench::run(net, &config, report).await
         }
         Command::RouterConfig {
             endpoints,
@@ -427,68 +370,20 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             sims,
             operators,
         } => {
-            for name in robots.iter().chain(&operators).chain(&hub).chain(&sims) {
-                if let Err(e) = schemas::keys::check_name(name) {
-                    bail!("{name:?} cannot be a user name: {e}");
-                }
-            }
             let ids = acl::Identities {
                 hub,
                 robots,
                 sims,
                 operators,
             };
-            let config = acl::router_config(&keys, &ids, &endpoints, &dictionary);
-            println!("{}", serde_json::to_string_pretty(&config)?);
-            Ok(0)
+            cli::router_config::run(net, &endpoints, &dictionary, ids)
         }
-        Command::World { json } => {
-            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
-            let printed = world_cli::print(&session, &keys, json, &mut std::io::stdout()).await;
-            let _ = session.close().await;
-            printed.map(|()| 0)
-        }
-        Command::Record { output } => {
-            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
-            eprintln!(
-                "operator-hub: recording fleet {:?} into {}",
-                keys.fleet(),
-                output.display()
-            );
-            let stats = recording::record(session, keys, &output, Shutdown::on_signals()).await?;
-            eprintln!(
-                "operator-hub: recorded {} messages of the fleet ({} with the viewer channels, {} bytes of payload) into {}",
-                stats.fleet_messages,
-                stats.messages,
-                stats.bytes,
-                output.display()
-            );
-            Ok(0)
-        }
+        Command::Record { output } => cli::recording::record(net, &output).await,
         Command::Replay {
             file,
             speed,
             no_world,
-        } => {
-            let session = fleet_net::open(cli.net.to_config(Mode::Client)?).await?;
-            let stats = recording::replay::replay(
-                &session,
-                &keys,
-                &file,
-                speed,
-                !no_world,
-                Shutdown::on_signals(),
-            )
-            .await?;
-            eprintln!(
-                "operator-hub: replayed {} messages ({:.1} s of recording) onto fleet {:?}",
-                stats.published,
-                stats.span.as_secs_f64(),
-                keys.fleet()
-            );
-            let _ = session.close().await;
-            Ok(0)
-        }
+        } => cli::recording::replay(net, &file, speed, !no_world).await,
         Command::Experiments {
             list,
             only,
@@ -497,7 +392,7 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             operator,
         } => {
             operator_hub::experiments::run(ExperimentsOptions {
-                net: cli.net.clone(),
+                net: net.clone(),
                 list,
                 only,
                 speed,
@@ -507,52 +402,6 @@ async fn run(cli: Cli, timings: fleet_net::timing::Collector) -> anyhow::Result<
             })
             .await
         }
-        Command::Inspect { file, json } => {
-            let summary = recording::replay::inspect(&file)?;
-            if json {
-                println!("{summary}");
-            } else {
-                print_summary(&summary);
-            }
-            Ok(0)
-        }
-    }
-}
-
-/// `inspect`'s human-readable form.
-fn print_summary(summary: &serde_json::Value) {
-    println!(
-        "{}: {} messages over {:.1} s; robots: {}",
-        summary["file"].as_str().unwrap_or_default(),
-        summary["messages"],
-        summary["span_s"].as_f64().unwrap_or_default(),
-        summary["robots"]
-            .as_array()
-            .map(|r| r
-                .iter()
-                .filter_map(|v| v.as_str())
-                .collect::<Vec<_>>()
-                .join(", "))
-            .unwrap_or_default()
-    );
-    println!("channels:");
-    for c in summary["channels"].as_array().into_iter().flatten() {
-        println!(
-            "  {:>7}  {}  [{} {}]",
-            c["messages"],
-            c["topic"].as_str().unwrap_or_default(),
-            c["schema"].as_str().unwrap_or_default(),
-            c["encoding"].as_str().unwrap_or_default()
-        );
-    }
-    println!("utterances:");
-    for u in summary["utterances"].as_array().into_iter().flatten() {
-        println!(
-            "  {}: \"{}\" → {} {}",
-            u["operator"].as_str().unwrap_or_default(),
-            u["text"].as_str().unwrap_or_default(),
-            u["answer"].as_str().unwrap_or_default(),
-            u["grounding"].as_str().unwrap_or_default()
-        );
+        Command::Inspect { file, json } => cli::recording::inspect(&file, json),
     }
 }
