@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Learning from the dialogue, measured: docs/learning-at-a-site.md.
+"""Learning from the dialogue, measured: docs/reports/learning-at-a-site.md.
 
 A word of place the shipped models never learned ("closer": no corpus instruction says it)
 is asked about wherever it is said. A simulated operator answers each question the way a
@@ -9,7 +9,7 @@ fresh site directory. The models are retrained with the answers (`train --with-d
 first after one answer, then after one per scenario and class, and the weights the word
 learned are tabled (`weights --site`).
 
-Usage: scripts/teach-a-word.py [--word closer] [--out docs/learning-at-a-site.md]
+Usage: scripts/teach-a-word.py [--word closer] [--out docs/reports/learning-at-a-site.md]
 Runs the release build of grounding-service from the repository root (about 3 minutes).
 """
 
@@ -66,7 +66,7 @@ def retrain_and_table(site, word):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--word", default="closer")
-    parser.add_argument("--out", default="docs/learning-at-a-site.md")
+    parser.add_argument("--out", default="docs/reports/learning-at-a-site.md")
     args = parser.parse_args()
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "grounding-service"], cwd=ROOT, check=True)
     scenarios = sorted((ROOT / "scenarios").glob("*.toml"))

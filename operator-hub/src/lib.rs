@@ -9,7 +9,7 @@
 //! - [`player`]: a scenario's fleet in this process, and script lines played through it
 //!   (`demo`, `experiments`); [`transcript`]: where their words go.
 //! - [`experiments`]: `operator-hub experiments`, the paper's experiments in turn, and
-//!   `docs/experiments.md` from them.
+//!   `docs/reports/experiments.md` from them.
 //! - [`embedded`]: running the world model, grounding, the simulator and agents in this
 //!   process, each on its own Zenoh session joined to the hub's router session.
 //! - [`roster`]: `operator-hub robots`.

@@ -48,7 +48,7 @@ pub struct Trust {
 impl Default for Trust {
     fn default() -> Self {
         // An operator's word counts for four observations. A robot's deliberate measurement
-        // (one push is right about 95 % of the time, docs/estimation-eval.md) counts for
+        // (one push is right about 95 % of the time, docs/reports/estimation-eval.md) counts for
         // eight: a robot that finds otherwise overturns a declaration, as in paper §5.4,
         // and a second word weighs it back.
         Self {

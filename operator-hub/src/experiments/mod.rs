@@ -1,7 +1,7 @@
 //! `operator-hub experiments`: the paper's experiments (issue 12) played one after another,
 //! each on a fresh fleet in this process, as `demo` plays a script; what each said, how long
 //! each stage took (the services' [`fleet_net::timing`] events) and, with `--report`,
-//! `docs/experiments.md` with the paper's numbers beside them ([`report`]).
+//! `docs/reports/experiments.md` with the paper's numbers beside them ([`report`]).
 //!
 //! The list is data: `scenarios/experiments.toml` names each experiment's scene and script
 //! and what the paper reports for it.

@@ -1,4 +1,4 @@
-//! `docs/experiments.md` from the runs: per experiment its transcript and each stage's
+//! `docs/reports/experiments.md` from the runs: per experiment its transcript and each stage's
 //! timings beside what the paper reports.
 
 use std::collections::BTreeMap;
@@ -31,7 +31,7 @@ pub fn markdown(runs: &[Run], speed: f64) -> String {
     let _ = writeln!(md, "# The paper's experiments, run\n");
     let _ = writeln!(
         md,
-        "Produced by `cargo run --release -p operator-hub -- experiments --report docs/experiments.md` \
+        "Produced by `cargo run --release -p operator-hub -- experiments --report docs/reports/experiments.md` \
          ({when}, {cores} cores, {profile} build, simulator at {speed}× real time). Each experiment \
          runs on a fresh fleet in one process (hub, world model, grounding, simulator, one agent \
          per robot, each on its own Zenoh session through the hub's router), its script played \
