@@ -7,7 +7,9 @@ use std::time::{Duration, Instant};
 
 use fleet_net::wire::{self, Counters};
 use fleet_net::{Shutdown, WireError};
-use schemas::behavior::{ActionFeedback, ActionResult, CancelGoal, GoalAck, MissionTree, TreeNode};
+use schemas::behavior::{
+    ActionFeedback, ActionResult, CancelGoal, GoalAck, MissionTree, Server, TreeNode,
+};
 use schemas::common::{Capability, Platform, Twist2};
 use schemas::keys::Keys;
 use schemas::mission::{
@@ -158,6 +160,16 @@ impl SeenCommands {
 /// How long a behavior server may take to acknowledge a request.
 const SERVER_TIMEOUT: Duration = Duration::from_secs(1);
 
+/// Why a behavior server did not acknowledge a goal; the text is the goal's rejection, which
+/// the operator hears when the mission fails.
+#[derive(Debug, thiserror::Error)]
+enum GoalCallError {
+    #[error("my {} behavior is not running on this robot", server.name())]
+    NotRunning { server: Server },
+    #[error(transparent)]
+    Wire(WireError),
+}
+
 /// Sends the blackboard's requests to the behavior servers in order (a cancel never
 /// overtakes its goal), reporting each goal's acknowledgement.
 async fn send_requests(
@@ -165,7 +177,7 @@ async fn send_requests(
     keys: Keys,
     robot: String,
     mut requests: mpsc::UnboundedReceiver<Request>,
-    acks: mpsc::UnboundedSender<(Uuid, Result<GoalAck, String>)>,
+    acks: mpsc::UnboundedSender<(Uuid, Result<GoalAck, GoalCallError>)>,
 ) {
     while let Some(request) = requests.recv().await {
         match request {
@@ -178,11 +190,8 @@ async fn send_requests(
                         // The operator hears the mission fail in words; the log keeps the call.
                         tracing::warn!(goal = %goal.goal_id, server = server.name(), "behavior call failed: {e}");
                         match e {
-                            WireError::NoReply { .. } => format!(
-                                "my {} behavior is not running on this robot",
-                                server.name()
-                            ),
-                            other => other.to_string(),
+                            WireError::NoReply { .. } => GoalCallError::NotRunning { server },
+                            other => GoalCallError::Wire(other),
                         }
                     });
                 if acks.send((goal.goal_id, answer)).is_err() {
@@ -399,7 +408,8 @@ pub async fn run(
                     && matches!(state, GoalState::Sent { .. }) {
                         *state = match answer {
                             Ok(GoalAck { rejected: None, .. }) => GoalState::Accepted,
-                            Ok(GoalAck { rejected: Some(why), .. }) | Err(why) => GoalState::Rejected(why),
+                            Ok(GoalAck { rejected: Some(why), .. }) => GoalState::Rejected(why),
+                            Err(e) => GoalState::Rejected(e.to_string()),
                         };
                     }
             }
@@ -451,11 +461,14 @@ pub async fn run(
 /// restarted recovers what it missed, in order (see [`declare_mission_publisher`]).
 async fn emit(missions: &AdvancedPublisher<'_>, events: Vec<MissionEvent>) {
     for event in events {
-        let sent = match schemas::encode(&event) {
-            Ok(bytes) => missions.put(bytes).await.map_err(|e| e.to_string()),
-            Err(e) => Err(e.to_string()),
+        let bytes = match schemas::encode(&event) {
+            Ok(bytes) => bytes,
+            Err(e) => {
+                tracing::error!("mission event lost: {e}");
+                continue;
+            }
         };
-        if let Err(e) = sent {
+        if let Err(e) = missions.put(bytes).await {
             tracing::error!("mission event lost: {e}");
         }
     }

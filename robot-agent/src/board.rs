@@ -13,7 +13,7 @@ use schemas::world::Geometry;
 use uuid::Uuid;
 
 use crate::bt::Blackboard;
-use crate::conditions::{Conditions, ObjectView};
+use crate::conditions::{Conditions, EvalError, ObjectView};
 use crate::domain::{Arg, Fact};
 use crate::grid::distance_to_object;
 use crate::mission::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
@@ -242,8 +242,9 @@ impl Board {
 
 impl Blackboard for Board {
     type Cond = Fact;
+    type Error = EvalError;
 
-    fn check(&mut self, cond: &Fact) -> Result<bool, String> {
+    fn check(&mut self, cond: &Fact) -> Result<bool, EvalError> {
         self.watch(cond);
         self.conditions.eval(cond)
     }

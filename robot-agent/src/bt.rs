@@ -35,8 +35,10 @@ impl Status {
 pub trait Blackboard {
     /// A condition's identity: the planner compares them to find what an action undoes.
     type Cond: Clone + PartialEq + fmt::Display;
+    /// Why a condition could not be evaluated; its text is kept on the condition's node.
+    type Error: fmt::Display;
     /// Whether `cond` holds now; an error fails the condition's node with the message.
-    fn check(&mut self, cond: &Self::Cond) -> Result<bool, String>;
+    fn check(&mut self, cond: &Self::Cond) -> Result<bool, Self::Error>;
 }
 
 /// An action leaf.
@@ -236,7 +238,7 @@ impl<B: Blackboard> Node<B> {
                         Status::Failure
                     }
                     Err(e) => {
-                        *message = Some(e);
+                        *message = Some(e.to_string());
                         Status::Failure
                     }
                 }
@@ -482,11 +484,17 @@ mod tests {
         halts: Vec<&'static str>,
     }
 
+    /// A condition that cannot be evaluated, as a Lua error would say it.
+    #[derive(Debug, thiserror::Error)]
+    #[error("attempt to compare nil with number")]
+    struct Broken;
+
     impl Blackboard for Log {
         type Cond = &'static str;
-        fn check(&mut self, cond: &&'static str) -> Result<bool, String> {
+        type Error = Broken;
+        fn check(&mut self, cond: &&'static str) -> Result<bool, Broken> {
             if *cond == "broken" {
-                return Err("attempt to compare nil with number".into());
+                return Err(Broken);
             }
             Ok(self.facts.contains(cond))
         }

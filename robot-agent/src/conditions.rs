@@ -58,6 +58,21 @@ pub enum ConditionError {
     Vm(#[source] mlua::Error),
 }
 
+/// Why a condition, or an expression, gave no answer. The text is what the operator's view of
+/// the tree shows on the condition's node.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error("no condition named {0:?}")]
+    Unknown(String),
+    #[error("{fact} gave a {found} where true or false was expected")]
+    NotBoolean { fact: String, found: &'static str },
+    #[error("{fact} could not be evaluated: {why}")]
+    Failed { fact: String, why: String },
+    /// Lua refused the expression, or could not hold an argument; its first line.
+    #[error("{0}")]
+    Lua(String),
+}
+
 /// Instructions a condition may run before it is stopped, in thousands.
 const BUDGET_KILO_INSTRUCTIONS: u32 = 100;
 
@@ -135,22 +150,23 @@ impl Conditions {
     }
 
     /// Evaluates `fact`: whether it holds, or why it could not be evaluated.
-    pub fn eval(&self, fact: &Fact) -> Result<bool, String> {
+    pub fn eval(&self, fact: &Fact) -> Result<bool, EvalError> {
         let Some(function) = self.compiled.get(&fact.predicate) else {
-            return Err(format!("no condition named {:?}", fact.predicate));
+            return Err(EvalError::Unknown(fact.predicate.clone()));
+        };
+        // Only running out of memory fails here; its whole text, as Lua gave it.
+        let lua_string = |text: &str| {
+            self.lua
+                .create_string(text)
+                .map(Value::String)
+                .map_err(|e| EvalError::Lua(e.to_string()))
         };
         let mut args = Vec::with_capacity(fact.args.len());
         for a in &fact.args {
             args.push(match a {
-                Arg::Object(g) => Value::String(
-                    self.lua
-                        .create_string(g.object.to_string())
-                        .map_err(|e| e.to_string())?,
-                ),
+                Arg::Object(g) => lua_string(&g.object.to_string())?,
                 Arg::Number(n) => Value::Number(*n),
-                Arg::Word(w) => {
-                    Value::String(self.lua.create_string(w).map_err(|e| e.to_string())?)
-                }
+                Arg::Word(w) => lua_string(w)?,
                 Arg::Any => Value::Nil,
             });
         }
@@ -158,22 +174,25 @@ impl Conditions {
         match function.call::<Value>(Variadic::from_iter(args)) {
             Ok(Value::Boolean(b)) => Ok(b),
             Ok(Value::Nil) => Ok(false),
-            Ok(other) => Err(format!(
-                "{fact} gave a {} where true or false was expected",
-                other.type_name()
-            )),
-            Err(e) => Err(format!("{fact} could not be evaluated: {}", first_line(&e))),
+            Ok(other) => Err(EvalError::NotBoolean {
+                fact: fact.to_string(),
+                found: other.type_name(),
+            }),
+            Err(e) => Err(EvalError::Failed {
+                fact: fact.to_string(),
+                why: first_line(&e),
+            }),
         }
     }
 
     /// Runs a Lua expression against the current view (for tests and the operator's tools).
-    pub fn eval_expression(&self, expression: &str) -> Result<Value, String> {
+    pub fn eval_expression(&self, expression: &str) -> Result<Value, EvalError> {
         self.spent.store(0, Ordering::Relaxed);
         self.lua
             .load(format!("return ({expression})"))
             .set_name("=expression")
             .eval::<Value>()
-            .map_err(|e| first_line(&e))
+            .map_err(|e| EvalError::Lua(first_line(&e)))
     }
 }
 
@@ -410,14 +429,21 @@ mod tests {
         let c = Conditions::new(&defs).expect("compiles");
         let err = c
             .eval(&Fact::new("heavy", vec![goal(Uuid::new_v4())]))
-            .expect_err("nil > number");
+            .expect_err("nil > number")
+            .to_string();
         assert!(
             err.starts_with("heavy(the barrel) could not be evaluated") && err.contains("nil"),
             "{err}"
         );
-        let err = c.eval(&Fact::new("spin", vec![])).expect_err("stopped");
+        let err = c
+            .eval(&Fact::new("spin", vec![]))
+            .expect_err("stopped")
+            .to_string();
         assert!(err.contains("instructions"), "{err}");
-        let err = c.eval(&Fact::new("nothing", vec![])).expect_err("unknown");
+        let err = c
+            .eval(&Fact::new("nothing", vec![]))
+            .expect_err("unknown")
+            .to_string();
         assert!(err.contains("no condition named"), "{err}");
     }
 

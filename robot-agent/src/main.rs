@@ -31,9 +31,10 @@ struct Cli {
     net: NetArgs,
 }
 
-fn parse_platform(s: &str) -> Result<Platform, String> {
-    Platform::from_name(s)
-        .ok_or_else(|| format!("unknown platform {s:?}: expected husky, husky-ur5 or roman"))
+fn parse_platform(s: &str) -> anyhow::Result<Platform> {
+    Platform::from_name(s).ok_or_else(|| {
+        anyhow::anyhow!("unknown platform {s:?}: expected husky, husky-ur5 or roman")
+    })
 }
 
 #[derive(Debug, clap::Subcommand)]

@@ -329,7 +329,8 @@ mod tests {
 
     impl Blackboard for World {
         type Cond = String;
-        fn check(&mut self, cond: &String) -> Result<bool, String> {
+        type Error = std::convert::Infallible;
+        fn check(&mut self, cond: &String) -> Result<bool, Self::Error> {
             Ok(self.facts.contains(cond))
         }
     }

@@ -43,7 +43,7 @@ struct Fleet {
     router: zenoh::Session,
     keys: Keys,
     shutdown: Shutdown,
-    services: tokio::task::JoinSet<Result<(), String>>,
+    services: tokio::task::JoinSet<anyhow::Result<()>>,
     _turn: tokio::sync::SemaphorePermit<'static>,
 }
 
@@ -83,22 +83,14 @@ async fn fleet(tag: &str) -> Fleet {
     let mut world = WorldModelConfig::new(keys.clone());
     world.initial = scenario.map_knowledge();
     let (s, sd) = (open().await, shutdown.clone());
-    services.spawn(async move {
-        world_model_service::run(s, world, sd)
-            .await
-            .map_err(|e| e.to_string())
-    });
+    services.spawn(async move { Ok(world_model_service::run(s, world, sd).await?) });
     let mut sim = SimConfig::new(scenario, keys.clone());
     sim.speed = 2.0;
     let (s, sd) = (open().await, shutdown.clone());
-    services.spawn(async move { sim_fleet::run(s, sim, sd).await.map_err(|e| e.to_string()) });
+    services.spawn(async move { Ok(sim_fleet::run(s, sim, sd).await?) });
     let agent = AgentConfig::new("husky", Platform::Husky, keys.clone()).unwrap();
     let (s, sd) = (open().await, shutdown.clone());
-    services.spawn(async move {
-        robot_agent::run(s, agent, sd)
-            .await
-            .map_err(|e| e.to_string())
-    });
+    services.spawn(async move { Ok(robot_agent::run(s, agent, sd).await?) });
     let client = open().await;
     let states = client
         .declare_subscriber(keys.robot_state("husky"))

@@ -18,7 +18,7 @@ use schemas::world::{Geometry, WorldObject};
 
 use std::sync::Arc;
 
-use crate::arastar::{AraStar, Costmap};
+use crate::arastar::{AraStar, Costmap, Solution};
 use crate::control::Tracker;
 use crate::covert::{CovertWeights, covert_costmap};
 use crate::field::DistanceField;
@@ -26,7 +26,7 @@ use crate::grid::{Grid, approach_point, distance_to_object};
 use crate::lattice::{Lattice, angle_diff};
 use crate::mission::{ARRIVE_AT_POINT, MOVE_TOLERANCE, PLANNING_MARGIN, TURN_TOLERANCE_DEG};
 use crate::mpc::{Mpc, MpcConfig};
-use crate::planner::plan;
+use crate::planner::{PlanError, plan};
 use fleet_net::mirror::WorldMirror;
 
 /// What the behavior knows this tick.
@@ -77,6 +77,29 @@ const SEARCH_BUDGET: Duration = Duration::from_millis(40);
 const OFF_PATH: f64 = 1.0;
 /// How often a changed world is checked against the path.
 const CHECK_EVERY: Duration = Duration::from_millis(500);
+
+/// Why no path to the goal was planned.
+#[derive(Debug, thiserror::Error)]
+enum PathError {
+    /// Every way there passes nearer than asked to what the operator said to keep away from.
+    #[error("I can't reach {goal} without going near {zones}.")]
+    NearZones { goal: String, zones: String },
+    #[error(transparent)]
+    Search(#[from] PlanError),
+    #[error("the search found no path")]
+    NoSolution,
+}
+
+impl PathError {
+    /// Whether the text is a sentence of its own ("I am boxed in: …"), told as it is rather
+    /// than after "I could not reach …".
+    fn is_sentence(&self) -> bool {
+        matches!(
+            self,
+            PathError::NearZones { .. } | PathError::Search(PlanError::StartBlocked)
+        )
+    }
+}
 
 /// What one tick decided.
 #[derive(Debug, Clone, PartialEq)]
@@ -563,12 +586,12 @@ impl Drive {
         if self.path.is_none()
             && let Err(why) = self.plan(input, pose)
         {
-            if why.starts_with("I ") {
+            if why.is_sentence() {
                 // Said in full already ("I can't reach … without going near …").
                 self.path = None;
-                return Step::Aborted(why);
+                return Step::Aborted(why.to_string());
             }
-            return self.abort(&why);
+            return self.abort(&why.to_string());
         }
         self.track(input, pose, Some(distance))
     }
@@ -690,13 +713,13 @@ impl Drive {
         }
     }
 
-    fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
+    fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), PathError> {
         fleet_net::timing::timed(fleet_net::timing::Stage::Planning, "path", || {
             self.plan_path(input, pose)
         })
     }
 
-    fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
+    fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), PathError> {
         let objects = input.objects();
         let zones = self.zones(input);
         let zone_reach = self.zone_reach(input);
@@ -707,12 +730,9 @@ impl Drive {
                 .filter(|z| z.gap(p) < zone_reach + crate::grid::RESOLUTION)
                 .collect()
         };
-        let cannot = |near: &[&Zone<'_>]| {
-            format!(
-                "I can't reach {} without going near {}.",
-                self.phrase(),
-                phrases(near)
-            )
+        let cannot = |near: &[&Zone<'_>]| PathError::NearZones {
+            goal: self.phrase(),
+            zones: phrases(near),
         };
         let (goal_point, ignore, mut stop_short, reach) = match &self.target {
             Target::Point { point, .. } => {
@@ -778,17 +798,14 @@ impl Drive {
                 zone_reach,
             )
         };
-        let search_on = |grid: &Grid| -> Result<(AraStar, Vec<crate::arastar::Solution>), String> {
+        let search_on = |grid: &Grid| -> Result<(AraStar, Vec<Solution>), PlanError> {
             let mut costmap = Costmap::from_grid(grid);
             if self.mode == NavMode::Covert {
                 // Covertly: the same goal, through the terrain the learned cost prefers.
                 costmap = covert_costmap(&costmap, &objects, input.covert);
             }
-            let mut search = AraStar::new(Arc::clone(input.lattice), costmap, search_goal)
-                .map_err(|e| e.to_string())?;
-            let solutions = search
-                .search(pose, SEARCH_BUDGET)
-                .map_err(|e| e.to_string())?;
+            let mut search = AraStar::new(Arc::clone(input.lattice), costmap, search_goal)?;
+            let solutions = search.search(pose, SEARCH_BUDGET)?;
             Ok((search, solutions))
         };
         let grid = build(&zones);
@@ -800,9 +817,9 @@ impl Drive {
                 let all: Vec<&Zone<'_>> = zones.iter().collect();
                 return Err(cannot(&all));
             }
-            Err(why) => return Err(why),
+            Err(why) => return Err(why.into()),
         };
-        let best = solutions.last().ok_or("the search found no path")?;
+        let best = solutions.last().ok_or(PathError::NoSolution)?;
         let spec = PlanSpec {
             goal: goal_point,
             ignore,

@@ -175,7 +175,13 @@ async fn act(
                     (ActionOutcome::Succeeded, String::new())
                 }
                 Err(why) => {
-                    if why.contains("heavy") {
+                    if matches!(
+                        why,
+                        ArmError::Refused {
+                            outcome: ArmOutcome::TooHeavy,
+                            ..
+                        }
+                    ) {
                         // The arm let go rather than strain.
                         set_payload(payload, None);
                     }
@@ -310,12 +316,26 @@ fn set_down_spots(base: Vec2, at: Vec2) -> Vec<Vec2> {
         .collect()
 }
 
+/// Why the arm did not do what it was asked; the text is the reason the operator hears.
+#[derive(Debug, thiserror::Error)]
+enum ArmError {
+    #[error("my arm does not answer ({0})")]
+    NoAnswer(#[source] WireError),
+    /// The driver answered with something other than done; `verb` tells a full gripper from
+    /// an empty one ([`in_words`]).
+    #[error("{}", in_words(*outcome, verb))]
+    Refused {
+        outcome: ArmOutcome,
+        verb: &'static str,
+    },
+}
+
 /// Sends `command` to the arm driver; what it answered, or why it did not.
 async fn arm_reply(
     session: &Session,
     config: &ManipConfig,
     command: ArmCommand,
-) -> Result<ArmReply, String> {
+) -> Result<ArmReply, ArmError> {
     wire::get(
         session,
         &config.keys.sim_arm(&config.robot),
@@ -323,15 +343,15 @@ async fn arm_reply(
         ARM_TIMEOUT,
     )
     .await
-    .map_err(|e| format!("my arm does not answer ({e})"))
+    .map_err(ArmError::NoAnswer)
 }
 
-/// Sends `command` to the arm driver; a failure is the reason in words.
+/// Sends `command` to the arm driver; anything but done is an error.
 async fn arm(
     session: &Session,
     config: &ManipConfig,
     command: ArmCommand,
-) -> Result<ArmReply, String> {
+) -> Result<ArmReply, ArmError> {
     let verb = match command {
         ArmCommand::Push { .. } | ArmCommand::Grasp { .. } => "grasp",
         ArmCommand::Lift { .. } | ArmCommand::Place { .. } => "set down",
@@ -339,7 +359,7 @@ async fn arm(
     let reply = arm_reply(session, config, command).await?;
     match reply.outcome {
         ArmOutcome::Done => Ok(reply),
-        other => Err(in_words(other, verb)),
+        outcome => Err(ArmError::Refused { outcome, verb }),
     }
 }
 
@@ -360,7 +380,7 @@ fn in_words(outcome: ArmOutcome, verb: &str) -> String {
     }
 }
 
-fn failed(verb: &str, g: &Goal, why: String) -> (ActionOutcome, String) {
+fn failed(verb: &str, g: &Goal, why: impl std::fmt::Display) -> (ActionOutcome, String) {
     (
         ActionOutcome::Aborted,
         format!("I could not {verb} {}: {why}.", g.phrase),
