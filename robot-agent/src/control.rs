@@ -1,5 +1,7 @@
-//! Path tracking: pure pursuit with a speed profile that slows for sharp turns and the goal.
-//! (The receding-horizon MPC of the navigation issue replaces this.)
+//! Pure-pursuit path tracking with a speed profile that slows for sharp turns and the goal:
+//! follow-me's tracker, on the grid paths of [`crate::planner`] that it replans every tick.
+//! Paths of the lattice planner are tracked by the receding-horizon [`crate::mpc`] instead,
+//! on the distance field of the lattice search's costmap.
 
 use schemas::common::{Pose2, Twist2, Vec2};
 

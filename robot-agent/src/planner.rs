@@ -1,5 +1,8 @@
-//! Global path planning: A* over the occupancy grid (8-connected), then shortcutting along
-//! free straight lines. (The lattice ARA* planner of the navigation issue replaces this.)
+//! Grid path planning for follow-me: A* over the occupancy grid (8-connected), then
+//! shortcutting along free straight lines. A followed person keeps moving, so follow-me
+//! replans a short way every tick, and this is fast enough for that; every other goal is
+//! planned on the state lattice by [`crate::arastar`], which takes the robot's heading and
+//! curvature limit into account. [`PlanError`] is the planners' shared reason for no path.
 
 use schemas::common::Vec2;
 
