@@ -5,14 +5,13 @@
 use std::time::Duration;
 
 use schemas::behavior::{ActionGoal, ActionOutcome, BehaviorGoal, NavMode, Server};
-use schemas::common::{Pose2, Vec2};
+use schemas::common::{Pose2, Vec2, angle_diff};
 use schemas::mission::{Action, Goal};
 use uuid::Uuid;
 
 use crate::board::{Board, GoalState, Request};
 use crate::bt::{Behavior, Status};
 use crate::domain::{ActionDef, Arg, BehaviorKind, Fact};
-use crate::lattice::angle_diff;
 use crate::mission::{ARRIVE_CLEARANCE, AVOID_CLEARANCE};
 
 /// How long a server may take to acknowledge a goal.

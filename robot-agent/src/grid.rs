@@ -1,7 +1,7 @@
 //! The occupancy grid navigation plans on, rasterised from the world model's obstacles and
 //! inflated by the robot's footprint.
 
-use schemas::common::Vec2;
+use schemas::common::{Pose2, Vec2, box_distance};
 use schemas::world::{Geometry, WorldObject};
 use uuid::Uuid;
 
@@ -22,10 +22,9 @@ pub struct Grid {
 /// An obstacle as the planner sees it.
 #[derive(Debug, Clone, PartialEq)]
 enum Shape {
-    /// Oriented box: centre, yaw, half extents.
+    /// Oriented box: centre and yaw, half extents.
     Box {
-        centre: Vec2,
-        yaw: f64,
+        pose: Pose2,
         half: Vec2,
     },
     Polygon(Vec<Vec2>),
@@ -35,13 +34,7 @@ impl Shape {
     /// Distance from `p` to the shape (0 inside).
     fn distance(&self, p: Vec2) -> f64 {
         match self {
-            Shape::Box { centre, yaw, half } => {
-                let (s, c) = yaw.sin_cos();
-                let (dx, dy) = (p.x - centre.x, p.y - centre.y);
-                let lx = (c * dx + s * dy).abs() - half.x;
-                let ly = (-s * dx + c * dy).abs() - half.y;
-                lx.max(0.0).hypot(ly.max(0.0))
-            }
+            Shape::Box { pose, half } => box_distance(*pose, *half, p),
             Shape::Polygon(poly) => {
                 if inside(poly, p) {
                     return 0.0;
@@ -55,11 +48,11 @@ impl Shape {
 
     fn bounds(&self) -> (Vec2, Vec2) {
         match self {
-            Shape::Box { centre, half, .. } => {
+            Shape::Box { pose, half } => {
                 let r = half.x.hypot(half.y);
                 (
-                    Vec2::new(centre.x - r, centre.y - r),
-                    Vec2::new(centre.x + r, centre.y + r),
+                    Vec2::new(pose.x - r, pose.y - r),
+                    Vec2::new(pose.x + r, pose.y + r),
                 )
             }
             Shape::Polygon(poly) => bounds_of(poly.iter().copied()),
@@ -118,8 +111,7 @@ fn shape_of(o: &WorldObject) -> Option<Shape> {
     }
     match &o.geometry {
         Geometry::Box { length, width } => Some(Shape::Box {
-            centre: o.pose.position(),
-            yaw: o.pose.yaw,
+            pose: o.pose,
             half: Vec2::new(length / 2.0, width / 2.0),
         }),
         Geometry::Polygon(p) if p.len() >= 3 => Some(Shape::Polygon(p.clone())),
@@ -130,12 +122,9 @@ fn shape_of(o: &WorldObject) -> Option<Shape> {
 /// Distance from `p` to the surface of `o` (its centre for objects without a footprint).
 pub fn distance_to_object(o: &WorldObject, p: Vec2) -> f64 {
     match &o.geometry {
-        Geometry::Box { length, width } => Shape::Box {
-            centre: o.pose.position(),
-            yaw: o.pose.yaw,
-            half: Vec2::new(length / 2.0, width / 2.0),
+        Geometry::Box { length, width } => {
+            box_distance(o.pose, Vec2::new(length / 2.0, width / 2.0), p)
         }
-        .distance(p),
         Geometry::Polygon(poly) if poly.len() >= 3 => Shape::Polygon(poly.clone()).distance(p),
         _ => o.pose.position().distance(p),
     }
@@ -319,7 +308,6 @@ impl Grid {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use schemas::common::Pose2;
     use schemas::world::{Category, Source};
 
     pub(crate) fn barrel(x: f64, y: f64) -> WorldObject {

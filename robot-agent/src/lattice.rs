@@ -8,7 +8,7 @@
 //! skid-steer base can also turn on the spot; that primitive costs extra, so the planner
 //! uses it only where arcs do not fit.
 
-use std::f64::consts::PI;
+use schemas::common::angle_diff;
 
 /// Number of headings.
 pub const HEADINGS: usize = 16;
@@ -51,17 +51,6 @@ pub fn nearest_heading(theta: f64) -> usize {
                 .total_cmp(&angle_diff(heading_angle(b), theta).abs())
         })
         .unwrap_or(0)
-}
-
-/// `a - b` wrapped to (-π, π].
-pub fn angle_diff(a: f64, b: f64) -> f64 {
-    let mut d = (a - b) % (2.0 * PI);
-    if d > PI {
-        d -= 2.0 * PI;
-    } else if d <= -PI {
-        d += 2.0 * PI;
-    }
-    d
 }
 
 /// One motion primitive, relative to its start cell.
@@ -264,6 +253,7 @@ fn swept(poses: &[(f64, f64, f64)], res: f64) -> Vec<(i32, i32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn every_heading_has_straight_turning_and_spot_primitives() {

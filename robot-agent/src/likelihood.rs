@@ -9,7 +9,7 @@
 //! place every time. Inside a thin wall the far side is as near as the near one, so the
 //! field refines a match that is already close (see [`crate::localise`]).
 
-use schemas::common::{Pose2, Vec2};
+use schemas::common::{Pose2, Vec2, box_signed_distance};
 use schemas::world::{Geometry, WorldObject};
 
 use crate::field::{CellGrid, bilinear};
@@ -41,16 +41,7 @@ impl Surface<'_> {
     /// Signed distance: negative inside.
     fn distance(&self, p: Vec2) -> f64 {
         match self {
-            Surface::Box(pose, half) => {
-                let l = pose.to_local(p);
-                let (ex, ey) = (l.x.abs() - half.x, l.y.abs() - half.y);
-                if ex <= 0.0 && ey <= 0.0 {
-                    // Inside: to the nearer side.
-                    ex.max(ey)
-                } else {
-                    ex.max(0.0).hypot(ey.max(0.0))
-                }
-            }
+            Surface::Box(pose, half) => box_signed_distance(*pose, *half, p),
             Surface::Outline(poly) => {
                 let d = (0..poly.len())
                     .map(|i| p.distance(closest_on_segment(p, poly[i], poly[(i + 1) % poly.len()])))

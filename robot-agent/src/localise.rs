@@ -14,7 +14,7 @@
 
 use std::collections::HashMap;
 
-use schemas::common::{Pose2, Vec2};
+use schemas::common::{Pose2, Vec2, angle_diff};
 use schemas::sim::LaserScan;
 use schemas::world::WorldObject;
 
@@ -23,28 +23,13 @@ use nalgebra::{Matrix3, Vector3};
 use crate::arastar::Costmap;
 use crate::field::DistanceField;
 use crate::grid::{Grid, RESOLUTION};
-use crate::lattice::angle_diff;
 use crate::likelihood::LikelihoodField;
 
-/// `a ⊕ b`: pose `b` given in frame `a`.
-pub fn compose(a: Pose2, b: Pose2) -> Pose2 {
-    let (s, c) = a.yaw.sin_cos();
-    Pose2::new(
-        a.x + c * b.x - s * b.y,
-        a.y + s * b.x + c * b.y,
-        crate::lattice::angle_diff(a.yaw + b.yaw, 0.0),
-    )
-}
-
-/// The inverse of a pose as a transform.
+/// The inverse of a pose as a transform: `a.compose(invert(a))` is the identity. Its yaw is
+/// left unwrapped; [`Pose2::compose`] wraps the sum.
 pub fn invert(a: Pose2) -> Pose2 {
     let (s, c) = a.yaw.sin_cos();
     Pose2::new(-c * a.x - s * a.y, s * a.x - c * a.y, -a.yaw)
-}
-
-fn transform_point(a: Pose2, p: Vec2) -> Vec2 {
-    let (s, c) = a.yaw.sin_cos();
-    Vec2::new(a.x + c * p.x - s * p.y, a.y + s * p.x + c * p.y)
 }
 
 const LOG_ODDS_HIT: f32 = 0.9;
@@ -227,12 +212,12 @@ impl Localiser {
 
     /// The map-frame pose for an odometry pose.
     pub fn estimate(&self, odom: Pose2) -> Pose2 {
-        compose(self.correction, odom)
+        self.correction.compose(odom)
     }
 
     /// A point given in the odometry frame, in the map frame.
     pub fn to_map(&self, p: Vec2) -> Vec2 {
-        transform_point(self.correction, p)
+        self.correction.to_world(p)
     }
 
     /// Matches `scan` against the known obstacles and the robot's own map, moves the
@@ -300,7 +285,7 @@ impl Localiser {
             Some(pose) => {
                 self.accepted += 1;
                 // The new correction maps this scan's odometry pose to the fused pose.
-                self.correction = compose(pose, invert(scan.odom_pose));
+                self.correction = pose.compose(invert(scan.odom_pose));
                 pose
             }
             None => {
@@ -563,7 +548,7 @@ mod tests {
     fn compose_and_invert_are_inverse() {
         let a = Pose2::new(1.0, -2.0, 0.7);
         let b = Pose2::new(0.3, 0.4, -0.2);
-        let back = compose(invert(a), compose(a, b));
+        let back = invert(a).compose(a.compose(b));
         assert!((back.x - b.x).abs() < 1e-9 && (back.y - b.y).abs() < 1e-9);
         assert!((back.yaw - b.yaw).abs() < 1e-9);
     }

@@ -10,7 +10,7 @@
 //! backtracking line search, started from the last solution shifted by one tick and from a
 //! turn-in-place seed; the first control is applied.
 
-use schemas::common::{Pose2, Twist2, Vec2};
+use schemas::common::{Pose2, Twist2, Vec2, angle_diff};
 
 use crate::field::DistanceField;
 use crate::grid::closest_on_segment;
@@ -276,7 +276,7 @@ impl Problem<'_> {
             let s_ref = (self.start_s + self.speed_limit * (t + c.dt)).min(end);
             let (r, heading) = self.reference.at(s_ref);
             let e = pose.position().distance(r);
-            let yaw_err = crate::lattice::angle_diff(pose.yaw, heading);
+            let yaw_err = angle_diff(pose.yaw, heading);
             let near_end = end - s_ref < 0.5;
             cost += e * e
                 + if near_end {

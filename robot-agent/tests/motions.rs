@@ -222,9 +222,7 @@ fn along_and_aside(from: Pose2, p: Pose2) -> (f64, f64) {
 }
 
 fn degrees_off(heading: f64, yaw: f64) -> f64 {
-    robot_agent::lattice::angle_diff(heading, yaw)
-        .abs()
-        .to_degrees()
+    schemas::common::angle_diff(heading, yaw).abs().to_degrees()
 }
 
 fn succeeded(event: &MissionEvent, text: &str) {

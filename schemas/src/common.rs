@@ -55,22 +55,49 @@ impl Pose2 {
         )
     }
 
-    /// The body-frame pose `local` in the frame this pose is expressed in.
+    /// The body-frame pose `local` in the frame this pose is expressed in (`self ⊕ local`).
     pub fn compose(self, local: Pose2) -> Pose2 {
         let p = self.to_world(local.position());
-        Pose2::new(p.x, p.y, wrap(self.yaw + local.yaw))
+        Pose2::new(p.x, p.y, angle_diff(self.yaw + local.yaw, 0.0))
     }
 
     /// `other` expressed in this pose's body frame; `self.compose(self.relative(o)) == o`.
     pub fn relative(self, other: Pose2) -> Pose2 {
         let p = self.to_local(other.position());
-        Pose2::new(p.x, p.y, wrap(other.yaw - self.yaw))
+        Pose2::new(p.x, p.y, angle_diff(other.yaw, self.yaw))
     }
 }
 
-/// `a` in (-π, π].
-fn wrap(a: f64) -> f64 {
-    a.sin().atan2(a.cos())
+/// `a - b` wrapped to (-π, π]; `angle_diff(a, 0.0)` wraps `a`. By remainder rather than
+/// `atan2(sin, cos)`, so an angle already in range comes back unchanged, to the bit.
+pub fn angle_diff(a: f64, b: f64) -> f64 {
+    use std::f64::consts::PI;
+    let mut d = (a - b) % (2.0 * PI);
+    if d > PI {
+        d -= 2.0 * PI;
+    } else if d <= -PI {
+        d += 2.0 * PI;
+    }
+    d
+}
+
+/// Signed distance from `p` to the box of half extents `half` centred on `pose` and turned
+/// with it: outside, to its nearest point; inside, negative, minus the depth to the nearest
+/// side. The footprint of an object (`Geometry::Box`) is such a box.
+pub fn box_signed_distance(pose: Pose2, half: Vec2, p: Vec2) -> f64 {
+    let l = pose.to_local(p);
+    let (ex, ey) = (l.x.abs() - half.x, l.y.abs() - half.y);
+    if ex <= 0.0 && ey <= 0.0 {
+        // Inside: to the nearer side.
+        ex.max(ey)
+    } else {
+        ex.max(0.0).hypot(ey.max(0.0))
+    }
+}
+
+/// Distance from `p` to the box of [`box_signed_distance`], 0 inside it.
+pub fn box_distance(pose: Pose2, half: Vec2, p: Vec2) -> f64 {
+    box_signed_distance(pose, half, p).max(0.0)
 }
 
 /// Linear and angular velocity of a differential-drive base in its body frame.
@@ -233,4 +260,56 @@ pub struct ServiceHealth {
 pub struct Count {
     pub name: String,
     pub value: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    #[test]
+    fn angles_wrap_to_a_half_open_turn() {
+        assert_eq!(angle_diff(0.3, 0.1), 0.3 - 0.1);
+        assert_eq!(angle_diff(PI, 0.0), PI);
+        assert_eq!(angle_diff(-PI, 0.0), PI, "-π is π: the range is (-π, π]");
+        assert!((angle_diff(3.0 * PI / 2.0, 0.0) + FRAC_PI_2).abs() < 1e-12);
+        assert!((angle_diff(-0.1, 2.0 * PI - 0.1)).abs() < 1e-12);
+        for a in [-3.0, -1.0, 0.0, 0.5, 3.1] {
+            assert_eq!(angle_diff(a, 0.0), a, "in range, unchanged");
+        }
+    }
+
+    #[test]
+    fn composing_with_the_relative_pose_gives_the_pose_back() {
+        let a = Pose2::new(1.0, -2.0, 2.5);
+        let o = Pose2::new(-3.0, 4.0, -2.9);
+        let back = a.compose(a.relative(o));
+        assert!((back.x - o.x).abs() < 1e-12 && (back.y - o.y).abs() < 1e-12);
+        assert!(angle_diff(back.yaw, o.yaw).abs() < 1e-12);
+        assert!(back.yaw > -PI && back.yaw <= PI);
+    }
+
+    #[test]
+    fn a_box_is_as_far_as_its_nearest_point_and_negative_inside() {
+        // 2 m × 1 m, turned a quarter: 1 m along y, 0.5 m along x from its centre at (1, 1).
+        let pose = Pose2::new(1.0, 1.0, FRAC_PI_2);
+        let half = Vec2::new(1.0, 0.5);
+        let near = |p: Vec2, d: f64| {
+            assert!(
+                (box_signed_distance(pose, half, p) - d).abs() < 1e-12,
+                "{p:?}"
+            );
+            assert!(
+                (box_distance(pose, half, p) - d.max(0.0)).abs() < 1e-12,
+                "{p:?}"
+            );
+        };
+        near(Vec2::new(2.5, 1.0), 1.0);
+        near(Vec2::new(1.0, 3.0), 1.0);
+        // Off a corner (1.5, 2): diagonally.
+        near(Vec2::new(2.5, 3.0), 2f64.sqrt());
+        near(Vec2::new(1.0, 1.0), -0.5);
+        near(Vec2::new(1.0, 1.8), -0.2);
+        assert_eq!(box_distance(pose, half, Vec2::new(1.2, 1.1)), 0.0);
+    }
 }

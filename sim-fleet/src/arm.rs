@@ -8,7 +8,7 @@
 //! the robot's side, without touching another body, is taken. A lifted object is carried
 //! tucked over the chassis and moves with the robot until placed.
 
-use schemas::common::{Capability, Platform, Pose2, Vec2};
+use schemas::common::{Capability, Platform, Pose2, Vec2, box_distance};
 use schemas::sim::{ArmCommand, ArmOutcome, ArmReply};
 
 use crate::forcetorque::ContactStreams;
@@ -51,11 +51,9 @@ impl ArmSpec {
 /// Where a lifted object rides, ahead of the base's centre, as a fraction of its radius.
 const CARRY_AHEAD: f64 = 0.4;
 
-fn box_distance(centre: Vec2, yaw: f64, size: Vec2, p: Vec2) -> f64 {
-    let local = Pose2::new(centre.x, centre.y, yaw).to_local(p);
-    let lx = local.x.abs() - size.x / 2.0;
-    let ly = local.y.abs() - size.y / 2.0;
-    lx.max(0.0).hypot(ly.max(0.0))
+/// Half the extents of a footprint of `size`, as [`box_distance`] measures it.
+fn half(size: Vec2) -> Vec2 {
+    Vec2::new(size.x / 2.0, size.y / 2.0)
 }
 
 fn reply(outcome: ArmOutcome) -> ArmReply {
@@ -99,7 +97,7 @@ fn object_at(objects: &[SimObject], at: Vec2) -> Option<usize> {
         .enumerate()
         .filter_map(|(i, o)| {
             let size = o.size?;
-            (box_distance(o.pose.position(), o.pose.yaw, size, at) <= FIND_WITHIN).then_some(i)
+            (box_distance(o.pose, half(size), at) <= FIND_WITHIN).then_some(i)
         })
         .min_by(|&a, &b| {
             objects[a]
@@ -111,7 +109,7 @@ fn object_at(objects: &[SimObject], at: Vec2) -> Option<usize> {
 }
 
 fn in_reach(r: &SimRobot, o: &SimObject, size: Vec2) -> bool {
-    box_distance(o.pose.position(), o.pose.yaw, size, r.pose.position()) <= r.limits.radius + REACH
+    box_distance(o.pose, half(size), r.pose.position()) <= r.limits.radius + REACH
 }
 
 /// What a push or a grasp needs first: a free hand, an object with a footprint at `target`
@@ -253,12 +251,13 @@ fn place(world: &mut SimWorld, index: usize, target: Vec2) -> ArmReply {
     // Set down keeping the heading it was carried with.
     let pose = Pose2::new(at.x, at.y, r.pose.yaw + grip.offset.yaw);
     let base = r.pose.position();
-    if box_distance(at, pose.yaw, size, base) > r.limits.radius + REACH {
+    if box_distance(pose, half(size), base) > r.limits.radius + REACH {
         return reply(ArmOutcome::OutOfReach);
     }
-    let on_a_robot = world.robots.iter().any(|other| {
-        box_distance(at, pose.yaw, size, other.pose.position()) <= other.limits.radius
-    });
+    let on_a_robot = world
+        .robots
+        .iter()
+        .any(|other| box_distance(pose, half(size), other.pose.position()) <= other.limits.radius);
     if on_a_robot
         || world
             .obstacles

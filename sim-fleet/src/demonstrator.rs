@@ -10,7 +10,7 @@ use schemas::common::{Pose2, Twist2, Vec2};
 use schemas::world::{Geometry, WorldObject};
 use serde::{Deserialize, Serialize};
 
-use crate::world::{SimWorld, wrap_angle};
+use crate::world::SimWorld;
 use scenario::Scenario;
 
 /// Recorded demonstrations with the map they were made in.
@@ -236,7 +236,8 @@ fn drive(scenario: &Scenario, path: &[Vec2]) -> Result<Vec<Vec2>, DemoError> {
             } else {
                 limits.max_speed * 0.6
             },
-            w: (2.0 * wrap_angle(bearing)).clamp(-limits.max_turn_rate, limits.max_turn_rate),
+            // `atan2` already gives (-π, π]: no wrapping needed.
+            w: (2.0 * bearing).clamp(-limits.max_turn_rate, limits.max_turn_rate),
         };
         world.command(&name, twist);
         world.step(50);

@@ -7,7 +7,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use schemas::common::{Pose2, Vec2};
+use schemas::common::{Pose2, Vec2, angle_diff};
 use schemas::sim::{Detection, Detections, LaserScan, LidarFrame, Odometry};
 
 use crate::world::{SimRobot, SimWorld};
@@ -196,7 +196,7 @@ impl Sensors {
         // The true motion since the last step, in the robot's frame at its start.
         let local = wheel.last_truth.to_local(robot.pose.position());
         let distance = local.x.hypot(local.y).copysign(local.x);
-        let turned = crate::world::wrap_angle(robot.pose.yaw - wheel.last_truth.yaw);
+        let turned = angle_diff(robot.pose.yaw, wheel.last_truth.yaw);
         wheel.last_truth = robot.pose;
         let d = distance.abs();
         let measured = distance * wheel.scale + gaussian(rng, model.distance_noise * d.sqrt());
@@ -207,7 +207,7 @@ impl Sensors {
         wheel.pose = Pose2::new(
             wheel.pose.x + measured * mid.cos(),
             wheel.pose.y + measured * mid.sin(),
-            crate::world::wrap_angle(wheel.pose.yaw + measured_turn),
+            angle_diff(wheel.pose.yaw + measured_turn, 0.0),
         );
         Odometry {
             sim_time_ms,

@@ -3,7 +3,7 @@
 //! [`SimWorld::step`] is a pure function of the world, the commands and the seeded random
 //! stream, which makes a run reproducible from its seed and its command log.
 
-use schemas::common::{Platform, PlatformLimits, Pose2, Twist2, Vec2};
+use schemas::common::{Platform, PlatformLimits, Pose2, Twist2, Vec2, angle_diff};
 use schemas::sim::{GroundTruth, TrueObject, TrueRobot};
 
 use scenario::{Obstacles, Scenario};
@@ -201,7 +201,7 @@ impl SimWorld {
             let next = Pose2::new(
                 r.pose.x + r.twist.v * dt * yaw.cos(),
                 r.pose.y + r.twist.v * dt * yaw.sin(),
-                wrap_angle(r.pose.yaw + r.twist.w * dt),
+                angle_diff(r.pose.yaw + r.twist.w * dt, 0.0),
             );
             let moved_into = self
                 .obstacles
@@ -303,16 +303,6 @@ impl SimWorld {
 
 fn approach(current: f64, target: f64, max_delta: f64) -> f64 {
     current + (target - current).clamp(-max_delta, max_delta)
-}
-
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut a = a % std::f64::consts::TAU;
-    if a > std::f64::consts::PI {
-        a -= std::f64::consts::TAU;
-    } else if a < -std::f64::consts::PI {
-        a += std::f64::consts::TAU;
-    }
-    a
 }
 
 #[cfg(test)]

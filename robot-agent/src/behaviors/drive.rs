@@ -12,7 +12,7 @@
 use std::time::{Duration, Instant};
 
 use schemas::behavior::{BehaviorGoal, NavMode};
-use schemas::common::{PlatformLimits, Pose2, Twist2, Vec2};
+use schemas::common::{PlatformLimits, Pose2, Twist2, Vec2, angle_diff};
 use schemas::mission::{Action, Goal};
 use schemas::world::{Geometry, WorldObject};
 
@@ -23,7 +23,7 @@ use crate::control::Tracker;
 use crate::covert::{CovertWeights, covert_costmap};
 use crate::field::DistanceField;
 use crate::grid::{Grid, approach_point, distance_to_object};
-use crate::lattice::{Lattice, angle_diff};
+use crate::lattice::Lattice;
 use crate::mission::{ARRIVE_AT_POINT, MOVE_TOLERANCE, PLANNING_MARGIN, TURN_TOLERANCE_DEG};
 use crate::mpc::{Mpc, MpcConfig};
 use crate::planner::{PlanError, plan};
