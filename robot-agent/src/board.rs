@@ -14,9 +14,9 @@ use uuid::Uuid;
 
 use crate::bt::Blackboard;
 use crate::conditions::{Conditions, EvalError, ObjectView};
-use crate::domain::{Arg, Fact};
+use crate::fact::{Arg, Fact, format_number};
 use crate::grid::distance_to_object;
-use crate::mission::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
+use crate::tolerances::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
 use fleet_net::mirror::WorldMirror;
 
 /// A request to a behavior server, sent by the agent after the tick.
@@ -151,7 +151,7 @@ impl Board {
     /// asked for, from the pose then (`None` while the pose is unknown). A goal sent again
     /// for the same step, or a condition checked later, measures from the same place.
     pub fn anchor(&mut self, step: f64) -> Option<Pose2> {
-        let key = crate::domain::format_number(step);
+        let key = format_number(step);
         if let Some(p) = self.anchors.get(&key) {
             return Some(*p);
         }

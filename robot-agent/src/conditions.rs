@@ -15,7 +15,17 @@ use schemas::behavior::NavMode;
 use schemas::common::Pose2;
 use uuid::Uuid;
 
-use crate::domain::{Arg, ConditionDef, Fact, fact_key, format_number};
+use crate::fact::{Arg, Fact, fact_key, format_number};
+use crate::tolerances::ARRIVE_AT_POINT;
+
+/// A condition as the domain file defines it: its parameters and its Lua body (an
+/// expression, or statements with a `return`).
+#[derive(Debug, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConditionDef {
+    pub params: Vec<String>,
+    pub lua: String,
+}
 
 /// What the primitives see of one object.
 #[derive(Debug, Clone, Default)]
@@ -302,7 +312,7 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
                     .ok()
                     .and_then(|v| v.objects.get(&id).map(|o| o.arrive))
             });
-            Ok(arrive.unwrap_or(crate::mission::ARRIVE_AT_POINT))
+            Ok(arrive.unwrap_or(ARRIVE_AT_POINT))
         })?,
     )?;
     let v = view.clone();

@@ -11,8 +11,8 @@ use uuid::Uuid;
 
 use crate::board::{Board, GoalState, Request};
 use crate::bt::{Behavior, Status};
-use crate::domain::{ActionDef, Arg, BehaviorKind, Fact};
-use crate::mission::{ARRIVE_CLEARANCE, AVOID_CLEARANCE};
+use crate::fact::Fact;
+use crate::tolerances::AVOID_CLEARANCE;
 
 /// How long a server may take to acknowledge a goal.
 pub const ACK_TIMEOUT: Duration = Duration::from_secs(2);
@@ -60,87 +60,6 @@ pub enum GoalSpec {
 const WAIT_FOR_POSE: Duration = Duration::from_secs(5);
 
 impl GoalSpec {
-    pub fn from_def(def: &ActionDef, args: &[Arg]) -> Self {
-        let object = args.iter().find_map(|a| match a {
-            Arg::Object(g) => Some(g.clone()),
-            _ => None,
-        });
-        let numbers: Vec<f64> = args
-            .iter()
-            .filter_map(|a| match a {
-                Arg::Number(n) => Some(*n),
-                _ => None,
-            })
-            .collect();
-        let no_object = || GoalSpec::Invalid(format!("{} needs an object argument", def.name));
-        match def.behavior {
-            BehaviorKind::Approach => {
-                let clearance = def.clearance.unwrap_or(ARRIVE_CLEARANCE);
-                match object {
-                    Some(goal) => GoalSpec::Approach { goal, clearance },
-                    None => no_object(),
-                }
-            }
-            BehaviorKind::DriveTo => match (object, numbers.as_slice()) {
-                (Some(goal), [x, y]) => GoalSpec::DriveTo {
-                    goal,
-                    point: Vec2::new(*x, *y),
-                },
-                // A bare point: where the robot sets down what it carries.
-                (None, [x, y]) => GoalSpec::DriveTo {
-                    goal: Goal {
-                        object: Uuid::nil(),
-                        phrase: "the drop-off".into(),
-                        object_type: "waypoint".into(),
-                        position: Vec2::new(*x, *y),
-                    },
-                    point: Vec2::new(*x, *y),
-                },
-                _ => GoalSpec::Invalid(format!(
-                    "{} needs an object and the point's x and y",
-                    def.name
-                )),
-            },
-            BehaviorKind::Follow => {
-                let distance = def.distance.unwrap_or(2.0);
-                match object {
-                    Some(goal) => GoalSpec::Follow { goal, distance },
-                    None => no_object(),
-                }
-            }
-            BehaviorKind::Hold => GoalSpec::Hold,
-            BehaviorKind::Describe => GoalSpec::Describe,
-            BehaviorKind::Manipulate => GoalSpec::Manipulate {
-                verb: def.verb.clone().unwrap_or_default(),
-                goal: object,
-            },
-            BehaviorKind::Place => match (object, numbers.as_slice()) {
-                (Some(goal), [x, y, ..]) => GoalSpec::Place {
-                    goal,
-                    at: Vec2::new(*x, *y),
-                },
-                _ => GoalSpec::Invalid(format!(
-                    "{} needs an object and the place's x and y",
-                    def.name
-                )),
-            },
-            BehaviorKind::Turn => match numbers.as_slice() {
-                [step, degrees] => GoalSpec::Turn {
-                    step: *step,
-                    degrees: *degrees,
-                },
-                _ => GoalSpec::Invalid(format!("{} needs a step and the degrees", def.name)),
-            },
-            BehaviorKind::Move => match numbers.as_slice() {
-                [step, metres] => GoalSpec::Move {
-                    step: *step,
-                    metres: *metres,
-                },
-                _ => GoalSpec::Invalid(format!("{} needs a step and the metres", def.name)),
-            },
-        }
-    }
-
     /// The step whose anchor (the pose when the action began) the goal measures from.
     fn anchored_step(&self) -> Option<f64> {
         match self {

@@ -1,128 +1,29 @@
-//! The agent's planning domain: facts, the condition and action definitions of
-//! `data/domain.toml`, and the [`AgentDomain`] the PA-BT planner expands with.
+//! The agent's planning domain: the condition and action definitions of `data/domain.toml`,
+//! and the [`AgentDomain`] the PA-BT planner expands with, whose templates become action
+//! leaves ([`crate::dispatch`]).
 //!
 //! A platform's domain holds only the templates of the capabilities it has; the full library
 //! is kept to explain, in words, why a goal is out of reach ("clearing needs an arm that can
 //! grasp, and a husky has none").
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::path::Path;
 
-use schemas::common::{Capability, Platform};
+use schemas::common::{Capability, Platform, Vec2};
 use schemas::mission::Goal;
 use serde::Deserialize;
+use uuid::Uuid;
 
+use crate::board::Board;
 use crate::bt::Behavior;
+use crate::conditions::ConditionDef;
 use crate::dispatch::{Dispatch, GoalSpec};
+use crate::fact::{Arg, Fact};
 use crate::pabt::{Domain, Template};
+use crate::tolerances::ARRIVE_CLEARANCE;
 
 /// The domain shipped with the agent.
 pub const SHIPPED: &str = include_str!("../data/domain.toml");
-
-/// An argument of a fact.
-#[derive(Debug, Clone)]
-pub enum Arg {
-    /// A world-model object, with what the grounding knew of it.
-    Object(Goal),
-    Number(f64),
-    Word(String),
-    /// Matches anything (only in the `undoes` of a template).
-    Any,
-}
-
-impl PartialEq for Arg {
-    fn eq(&self, other: &Self) -> bool {
-        match (self, other) {
-            (Arg::Object(a), Arg::Object(b)) => a.object == b.object,
-            (Arg::Number(a), Arg::Number(b)) => a.to_bits() == b.to_bits(),
-            (Arg::Word(a), Arg::Word(b)) => a == b,
-            (Arg::Any, Arg::Any) => true,
-            _ => false,
-        }
-    }
-}
-
-impl Arg {
-    /// How the argument is spelled in a fact's key, and passed to Lua.
-    pub fn key(&self) -> String {
-        match self {
-            Arg::Object(g) => g.object.to_string(),
-            Arg::Number(n) => format_number(*n),
-            Arg::Word(w) => w.clone(),
-            Arg::Any => "_".into(),
-        }
-    }
-
-    fn matches(&self, other: &Arg) -> bool {
-        matches!(self, Arg::Any) || self == other
-    }
-}
-
-/// Numbers in keys: integers without a fraction, so Lua's `3` and Rust's `3.0` agree.
-pub fn format_number(n: f64) -> String {
-    if n.fract() == 0.0 && n.abs() < 1e15 {
-        format!("{}", n as i64)
-    } else {
-        format!("{n}")
-    }
-}
-
-/// A grounded condition: `near(the cone)`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Fact {
-    pub predicate: String,
-    pub args: Vec<Arg>,
-}
-
-impl Fact {
-    pub fn new(predicate: &str, args: Vec<Arg>) -> Self {
-        Self {
-            predicate: predicate.into(),
-            args,
-        }
-    }
-
-    /// The fact's identity as a string: `near(3f2a…)`, for the achieved-effects set.
-    pub fn key(&self) -> String {
-        fact_key(&self.predicate, self.args.iter().map(Arg::key))
-    }
-
-    /// Whether this fact (a pattern with `_`) covers `other`.
-    pub fn covers(&self, other: &Fact) -> bool {
-        self.predicate == other.predicate
-            && self.args.len() == other.args.len()
-            && self.args.iter().zip(&other.args).all(|(a, b)| a.matches(b))
-    }
-
-    /// The objects the fact is about.
-    pub fn objects(&self) -> impl Iterator<Item = &Goal> {
-        self.args.iter().filter_map(|a| match a {
-            Arg::Object(g) => Some(g),
-            _ => None,
-        })
-    }
-}
-
-pub fn fact_key(predicate: &str, args: impl Iterator<Item = String>) -> String {
-    format!("{predicate}({})", args.collect::<Vec<_>>().join(","))
-}
-
-impl fmt::Display for Fact {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let args: Vec<String> = self
-            .args
-            .iter()
-            .map(|a| match a {
-                Arg::Object(g) => g.phrase.clone(),
-                Arg::Number(n) => format!("{:.1}", n).trim_end_matches(".0").to_string(),
-                Arg::Word(w) => w.clone(),
-                Arg::Any => "_".into(),
-            })
-            .collect();
-        write!(f, "{}({})", self.predicate, args.join(", "))
-    }
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum DomainError {
@@ -142,14 +43,6 @@ pub enum DomainError {
     },
     #[error("domain file, condition {condition:?}: {problem}")]
     Condition { condition: String, problem: String },
-}
-
-/// A condition of the domain file.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ConditionDef {
-    pub params: Vec<String>,
-    pub lua: String,
 }
 
 /// A pattern in a template: `near(object)`.
@@ -221,6 +114,90 @@ pub struct ActionDef {
     achieves: Vec<Pattern>,
     requires: Vec<Pattern>,
     undoes: Vec<Pattern>,
+}
+
+impl ActionDef {
+    /// The goal this action sends, with its parameters bound to `args`.
+    pub fn goal_spec(&self, args: &[Arg]) -> GoalSpec {
+        let object = args.iter().find_map(|a| match a {
+            Arg::Object(g) => Some(g.clone()),
+            _ => None,
+        });
+        let numbers: Vec<f64> = args
+            .iter()
+            .filter_map(|a| match a {
+                Arg::Number(n) => Some(*n),
+                _ => None,
+            })
+            .collect();
+        let no_object = || GoalSpec::Invalid(format!("{} needs an object argument", self.name));
+        match self.behavior {
+            BehaviorKind::Approach => {
+                let clearance = self.clearance.unwrap_or(ARRIVE_CLEARANCE);
+                match object {
+                    Some(goal) => GoalSpec::Approach { goal, clearance },
+                    None => no_object(),
+                }
+            }
+            BehaviorKind::DriveTo => match (object, numbers.as_slice()) {
+                (Some(goal), [x, y]) => GoalSpec::DriveTo {
+                    goal,
+                    point: Vec2::new(*x, *y),
+                },
+                // A bare point: where the robot sets down what it carries.
+                (None, [x, y]) => GoalSpec::DriveTo {
+                    goal: Goal {
+                        object: Uuid::nil(),
+                        phrase: "the drop-off".into(),
+                        object_type: "waypoint".into(),
+                        position: Vec2::new(*x, *y),
+                    },
+                    point: Vec2::new(*x, *y),
+                },
+                _ => GoalSpec::Invalid(format!(
+                    "{} needs an object and the point's x and y",
+                    self.name
+                )),
+            },
+            BehaviorKind::Follow => {
+                let distance = self.distance.unwrap_or(2.0);
+                match object {
+                    Some(goal) => GoalSpec::Follow { goal, distance },
+                    None => no_object(),
+                }
+            }
+            BehaviorKind::Hold => GoalSpec::Hold,
+            BehaviorKind::Describe => GoalSpec::Describe,
+            BehaviorKind::Manipulate => GoalSpec::Manipulate {
+                verb: self.verb.clone().unwrap_or_default(),
+                goal: object,
+            },
+            BehaviorKind::Place => match (object, numbers.as_slice()) {
+                (Some(goal), [x, y, ..]) => GoalSpec::Place {
+                    goal,
+                    at: Vec2::new(*x, *y),
+                },
+                _ => GoalSpec::Invalid(format!(
+                    "{} needs an object and the place's x and y",
+                    self.name
+                )),
+            },
+            BehaviorKind::Turn => match numbers.as_slice() {
+                [step, degrees] => GoalSpec::Turn {
+                    step: *step,
+                    degrees: *degrees,
+                },
+                _ => GoalSpec::Invalid(format!("{} needs a step and the degrees", self.name)),
+            },
+            BehaviorKind::Move => match numbers.as_slice() {
+                [step, metres] => GoalSpec::Move {
+                    step: *step,
+                    metres: *metres,
+                },
+                _ => GoalSpec::Invalid(format!("{} needs a step and the metres", self.name)),
+            },
+        }
+    }
 }
 
 /// The whole library of the domain file.
@@ -506,14 +483,14 @@ impl AgentDomain {
     }
 }
 
-impl Domain<crate::board::Board> for AgentDomain {
+impl Domain<Board> for AgentDomain {
     fn achievers(&self, cond: &Fact) -> Vec<Template<Fact>> {
         self.available()
             .filter_map(|a| Library::bind(a, cond).map(|b| b.template))
             .collect()
     }
 
-    fn behavior(&self, template: &Template<Fact>) -> Box<dyn Behavior<crate::board::Board>> {
+    fn behavior(&self, template: &Template<Fact>) -> Box<dyn Behavior<Board>> {
         let def = self.action(&template.name);
         let args = def
             .and_then(|d| {
@@ -523,7 +500,7 @@ impl Domain<crate::board::Board> for AgentDomain {
                     .find_map(|f| Library::bind(d, f).map(|b| b.args))
             })
             .unwrap_or_default();
-        let spec = def.map_or(GoalSpec::Hold, |d| GoalSpec::from_def(d, &args));
+        let spec = def.map_or(GoalSpec::Hold, |d| d.goal_spec(&args));
         Box::new(Dispatch::new(
             template.name.clone(),
             spec,
@@ -541,8 +518,6 @@ impl Domain<crate::board::Board> for AgentDomain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schemas::common::Vec2;
-    use uuid::Uuid;
 
     fn object(phrase: &str) -> Arg {
         Arg::Object(Goal {

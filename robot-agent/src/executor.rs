@@ -977,7 +977,7 @@ mod tests {
             matches!(goal.as_ref(), BehaviorGoal::Approach { goal, .. } if goal.object == case.object)
         );
         assert_eq!(avoid, &[cone]);
-        assert_eq!(*clearance, crate::mission::AVOID_CLEARANCE);
+        assert_eq!(*clearance, crate::tolerances::AVOID_CLEARANCE);
         assert_eq!(goals[0].1.server(), schemas::behavior::Server::Navigation);
         finish(&mut board, *id, "");
         board.pose = Some(Pose2::new(9.8, 0.0, 0.0));

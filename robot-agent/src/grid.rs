@@ -8,6 +8,10 @@ use uuid::Uuid;
 /// Cell size, metres (paper §3.3.3 plans on 0.2 m occupancy grids).
 pub const RESOLUTION: f64 = 0.2;
 
+/// Clearance kept from obstacles when planning, beyond the robot's radius, m. Perceived
+/// footprints carry no heading, so a rotated box reaches a little beyond its grid cells.
+pub const PLANNING_MARGIN: f64 = 0.2;
+
 /// A grid cell index.
 pub type Cell = (i32, i32);
 

@@ -4,8 +4,11 @@
 //! - [`bt`]: the behavior-tree engine (sequence with memory, reactive sequence and fallback,
 //!   BehaviorTree.CPP halting) and the tree surgery the planner needs.
 //! - [`pabt`]: the PA-BT planner (paper §3.3.1), generic over blackboard and domain.
-//! - [`domain`]: facts, `data/domain.toml` (conditions and action templates per
-//!   capability), the platform's planning domain.
+//! - [`fact`]: facts (grounded conditions), their arguments and keys.
+//! - [`tolerances`]: how near counts as there, for the conditions, the blackboard, the action
+//!   leaf and navigation.
+//! - [`domain`]: `data/domain.toml` (conditions and action templates per capability), the
+//!   platform's planning domain.
 //! - [`conditions`]: conditions as Lua expressions over the robot and world primitives.
 //! - [`board`]: the mission blackboard the tree reads and writes.
 //! - [`dispatch`]: the action leaf, an actionlib-style client of a behavior server.
@@ -43,6 +46,7 @@ pub mod domain;
 pub mod dropoff;
 pub mod estimation;
 pub mod executor;
+pub mod fact;
 pub mod field;
 pub mod grid;
 pub mod lattice;
@@ -53,5 +57,6 @@ pub mod mpc;
 pub mod pabt;
 pub mod perception;
 pub mod planner;
+pub mod tolerances;
 
 pub use agent::{AgentConfig, AgentError, ConfigError, run};

@@ -26,26 +26,8 @@ use schemas::mission::{Action, Goal, Relation};
 use schemas::world::Geometry;
 
 use crate::board::Board;
-use crate::domain::{AgentDomain, Arg, Fact, capability_words};
-
-/// Gap between the robot's body and an object's surface that counts as "at" the object, m.
-pub const ARRIVE_CLEARANCE: f64 = 0.3;
-/// Clearance kept from obstacles when planning, beyond the robot's radius, m. Perceived
-/// footprints carry no heading, so a rotated box reaches a little beyond its grid cells.
-pub const PLANNING_MARGIN: f64 = 0.2;
-/// How close the robot's centre must come to a place without a body (a waypoint), m.
-pub const ARRIVE_AT_POINT: f64 = 0.4;
-/// How close the robot's centre must come to a place goal (no object, just a point), m: the
-/// `at_place` condition of the domain file.
-pub const ARRIVE_AT_PLACE: f64 = 0.5;
-/// Gap kept between the robot's body and the surface of what the operator said to stay away
-/// from, m.
-pub const AVOID_CLEARANCE: f64 = 2.0;
-/// A turn is done within this many degrees of its heading (the `turned` condition).
-pub const TURN_TOLERANCE_DEG: f64 = 5.0;
-/// A straight move is done within this of its distance along its start heading, m (the
-/// `moved` condition).
-pub const MOVE_TOLERANCE: f64 = 0.15;
+use crate::domain::{AgentDomain, capability_words};
+use crate::fact::{Arg, Fact};
 
 /// Whether the goal is a place with no world-model object behind it.
 pub fn is_place(goal: &Goal) -> bool {

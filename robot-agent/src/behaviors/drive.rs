@@ -22,11 +22,11 @@ use crate::arastar::{AraStar, Costmap, Solution};
 use crate::control::Tracker;
 use crate::covert::{CovertWeights, covert_costmap};
 use crate::field::DistanceField;
-use crate::grid::{Grid, approach_point, distance_to_object};
+use crate::grid::{Grid, PLANNING_MARGIN, approach_point, distance_to_object};
 use crate::lattice::Lattice;
-use crate::mission::{ARRIVE_AT_POINT, MOVE_TOLERANCE, PLANNING_MARGIN, TURN_TOLERANCE_DEG};
 use crate::mpc::{Mpc, MpcConfig};
 use crate::planner::{PlanError, plan};
+use crate::tolerances::{ARRIVE_AT_POINT, MOVE_TOLERANCE, TURN_TOLERANCE_DEG};
 use fleet_net::mirror::WorldMirror;
 
 /// What the behavior knows this tick.
@@ -1497,7 +1497,7 @@ mod tests {
         BehaviorGoal::Avoiding {
             goal: Box::new(goal),
             avoid,
-            clearance: crate::mission::AVOID_CLEARANCE,
+            clearance: crate::tolerances::AVOID_CLEARANCE,
         }
     }
 
@@ -1642,7 +1642,9 @@ mod tests {
             let mut drive = Drive::new(&goal).expect("navigation goal");
             let (end, pose) = drive_ideally(&mut drive, &world(), Pose2::default());
             assert_eq!(end, Step::Succeeded(String::new()), "{goal:?}");
-            assert!(pose.position().distance(target.position) <= crate::mission::ARRIVE_AT_PLACE);
+            assert!(
+                pose.position().distance(target.position) <= crate::tolerances::ARRIVE_AT_PLACE
+            );
         }
     }
 }
