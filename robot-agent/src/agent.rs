@@ -19,6 +19,10 @@ use schemas::sim::Odometry;
 use tokio::sync::mpsc;
 use uuid::Uuid;
 use zenoh::Session;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
+use zenoh::query::{Query, Queryable};
+use zenoh::sample::Sample;
 use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, MissDetectionConfig};
 
 use crate::behaviors::description;
@@ -221,6 +225,64 @@ pub async fn run(
     config: AgentConfig,
     shutdown: Shutdown,
 ) -> Result<(), AgentError> {
+    check_name(&session, &config).await?;
+    let (keys, name) = (&config.keys, &config.name);
+    let counters = Arc::new(Counters::default());
+    let domain = AgentDomain::new(config.domain.clone(), config.platform);
+    let board = Board::new(
+        config.platform.limits().radius,
+        Conditions::new(&config.domain.conditions)?,
+    );
+    // The behavior servers run beside the executor and stop after it, once the cancels of
+    // its halted mission have reached them (a child of `shutdown` would stop with it, and
+    // the cancels would find nobody).
+    let servers = Shutdown::new();
+    let behaviors = start_behaviors(&session, &config, &counters, &servers).await?;
+    let (request_tx, request_rx) = mpsc::unbounded_channel();
+    let (ack_tx, ack_rx) = mpsc::unbounded_channel();
+    let requests = tokio::spawn(send_requests(
+        session.clone(),
+        keys.clone(),
+        name.clone(),
+        request_rx,
+        ack_tx,
+    ));
+    let _presence =
+        fleet_net::presence::declare(&session, keys, "robot", name, counters.clone()).await?;
+    let io = Endpoints::declare(&session, keys, name).await?;
+
+    let mut agent = Agent {
+        session: session.clone(),
+        keys: keys.clone(),
+        name: name.clone(),
+        platform: config.platform,
+        tick: config.tick,
+        state_every: config.state_every,
+        counters,
+        domain,
+        board,
+        executor: Executor::new(name.clone()),
+        world: behaviors.world.clone(),
+        path: behaviors.path.clone(),
+        requests: request_tx,
+        twist: Twist2::default(),
+        seen: SeenCommands::new(),
+        published_tree: None,
+    };
+    tracing::info!(robot = %name, platform = %config.platform, "agent running");
+    agent.serve(&io, ack_rx, &shutdown).await;
+    // The halt consumes the agent, closing the request channel: the sender stops once it
+    // has sent the cancels the halt queued. Let those reach the servers before they stop.
+    agent.halt(&io.missions).await;
+    let _ = tokio::time::timeout(Duration::from_secs(1), requests).await;
+    servers.trigger();
+    behaviors.join().await;
+    send_drive(&session, keys, name, Twist2::default()).await;
+    Ok(())
+}
+
+/// Refuses a robot name that is not a valid key chunk, or that an agent on the fleet runs.
+async fn check_name(session: &Session, config: &AgentConfig) -> Result<(), AgentError> {
     if !schemas::keys::valid_name(&config.name) {
         return Err(AgentError::BadName(
             config
@@ -230,36 +292,45 @@ pub async fn run(
                 .collect(),
         ));
     }
-    let keys = config.keys.clone();
-    let name = config.name.clone();
-    if name_taken(&session, &keys, &name).await? {
-        tracing::error!(robot = %name, "another agent has this robot's name; not starting");
-        return Err(AgentError::Duplicate(name));
+    if name_taken(session, &config.keys, &config.name).await? {
+        tracing::error!(robot = %config.name, "another agent has this robot's name; not starting");
+        return Err(AgentError::Duplicate(config.name.clone()));
     }
-    let capabilities = config.platform.capabilities().to_vec();
-    let limits = config.platform.limits();
-    let counters = Arc::new(Counters::default());
-    let domain = AgentDomain::new(config.domain.clone(), config.platform);
-    let mut board = Board::new(limits.radius, Conditions::new(&config.domain.conditions)?);
-    let mut executor = Executor::new(name.clone());
+    Ok(())
+}
 
-    // The behavior servers run beside the executor and stop after it, once the cancels of
-    // its halted mission have reached them (a child of `shutdown` would stop with it, and
-    // the cancels would find nobody).
-    let servers = Shutdown::new();
+/// The robot's world copy, perception and behavior servers, each on a task of its own, and
+/// what of theirs the agent reads.
+struct Behaviors {
+    tasks: tokio::task::JoinSet<Result<(), WireError>>,
+    /// The path navigation follows, for the robot's state.
+    path: SharedPath,
+    world: SharedWorld,
+}
+
+/// Starts the world copy, perception, navigation, manipulation (on a platform with an arm)
+/// and description, each stopped by `servers`.
+async fn start_behaviors(
+    session: &Session,
+    config: &AgentConfig,
+    counters: &Arc<Counters>,
+    servers: &Shutdown,
+) -> Result<Behaviors, WireError> {
+    let (keys, name) = (&config.keys, &config.name);
+    let limits = config.platform.limits();
     let path: SharedPath = Arc::new(Mutex::new(Vec::new()));
     let localiser: SharedLocaliser = Arc::new(Mutex::new(Localiser::new()));
     let payload: SharedPayload = Arc::default();
-    let mut behaviors = tokio::task::JoinSet::new();
+    let mut tasks = tokio::task::JoinSet::new();
     // One copy of the world model for the whole robot, kept by a task of its own: nothing
     // that drives the robot waits for a snapshot over the uplink.
     let (world, keeper) =
-        SharedWorld::declare(&session, &keys, counters.clone(), servers.clone()).await?;
-    behaviors.spawn(async move {
+        SharedWorld::declare(session, keys, counters.clone(), servers.clone()).await?;
+    tasks.spawn(async move {
         keeper.run().await;
         Ok(())
     });
-    behaviors.spawn(perception::run(
+    tasks.spawn(perception::run(
         session.clone(),
         keys.clone(),
         name.clone(),
@@ -268,7 +339,7 @@ pub async fn run(
         counters.clone(),
         servers.clone(),
     ));
-    behaviors.spawn(navigation::run(
+    tasks.spawn(navigation::run(
         session.clone(),
         NavConfig {
             robot: name.clone(),
@@ -288,9 +359,9 @@ pub async fn run(
     ));
     let has_arm = [Capability::Push, Capability::Grasp]
         .iter()
-        .any(|c| capabilities.contains(c));
+        .any(|c| config.platform.capabilities().contains(c));
     if has_arm {
-        behaviors.spawn(manipulation::run(
+        tasks.spawn(manipulation::run(
             session.clone(),
             ManipConfig {
                 keys: keys.clone(),
@@ -304,157 +375,279 @@ pub async fn run(
             servers.clone(),
         ));
     }
-    behaviors.spawn(description::run(
+    tasks.spawn(description::run(
         session.clone(),
         keys.clone(),
         name.clone(),
         counters.clone(),
         servers.clone(),
     ));
-    let (request_tx, request_rx) = mpsc::unbounded_channel();
-    let (ack_tx, mut ack_rx) = mpsc::unbounded_channel();
-    let requests = tokio::spawn(send_requests(
-        session.clone(),
-        keys.clone(),
-        name.clone(),
-        request_rx,
-        ack_tx,
-    ));
+    Ok(Behaviors { tasks, path, world })
+}
 
-    let _presence =
-        fleet_net::presence::declare(&session, &keys, "robot", &name, counters.clone()).await?;
-    let missions = declare_mission_publisher(&session, &keys, &name).await?;
-    let cmd_key = keys.robot_cmd(&name);
-    let commands = session
-        .declare_queryable(&cmd_key)
-        .await
-        .map_err(wire::zenoh_err(&cmd_key))?;
-    let odom_key = keys.robot_pose(&name);
-    let odometry = wire::subscribe(&session, &odom_key).await?;
-    let result_key = keys.behavior_result_all(&name);
-    let results = wire::subscribe_local(&session, &result_key).await?;
-    let feedback_key = keys.behavior_feedback_all(&name);
-    let feedback = wire::subscribe_local(&session, &feedback_key).await?;
+impl Behaviors {
+    /// Waits for every task to stop, logging those that stopped with an error.
+    async fn join(mut self) {
+        while let Some(done) = self.tasks.join_next().await {
+            if let Ok(Err(e)) = done {
+                tracing::warn!("a behavior server stopped with an error: {e}");
+            }
+        }
+    }
+}
 
-    let mut twist = Twist2::default();
-    let mut seen = SeenCommands::new();
-    let mut published_tree: Option<TreeNode> = None;
-    let mut tick = tokio::time::interval(config.tick);
-    let mut state_tick = tokio::time::interval(config.state_every);
-    let flush = |board: &mut Board| {
-        for r in board.outbox.drain(..) {
-            if request_tx.send(r).is_err() {
+/// What the agent hears and says on the fleet besides its requests to the behaviors.
+struct Endpoints {
+    /// Mission events out, cached for a hub that missed some.
+    missions: AdvancedPublisher<'static>,
+    commands: Queryable<FifoChannelHandler<Query>>,
+    odometry: Subscriber<FifoChannelHandler<Sample>>,
+    /// The behavior servers' results and feedback, from this process only.
+    results: Subscriber<FifoChannelHandler<Sample>>,
+    feedback: Subscriber<FifoChannelHandler<Sample>>,
+}
+
+impl Endpoints {
+    async fn declare(session: &Session, keys: &Keys, name: &str) -> Result<Self, WireError> {
+        let missions = declare_mission_publisher(session, keys, name).await?;
+        let cmd_key = keys.robot_cmd(name);
+        let commands = session
+            .declare_queryable(&cmd_key)
+            .await
+            .map_err(wire::zenoh_err(&cmd_key))?;
+        let odometry = wire::subscribe(session, &keys.robot_pose(name)).await?;
+        let results = wire::subscribe_local(session, &keys.behavior_result_all(name)).await?;
+        let feedback = wire::subscribe_local(session, &keys.behavior_feedback_all(name)).await?;
+        Ok(Self {
+            missions,
+            commands,
+            odometry,
+            results,
+            feedback,
+        })
+    }
+}
+
+/// The running agent: its blackboard and executor, and what its handlers share.
+struct Agent {
+    session: Session,
+    keys: Keys,
+    name: String,
+    platform: Platform,
+    tick: Duration,
+    state_every: Duration,
+    counters: Arc<Counters>,
+    domain: AgentDomain,
+    board: Board,
+    executor: Executor,
+    world: SharedWorld,
+    path: SharedPath,
+    /// To the request sender ([`send_requests`]).
+    requests: mpsc::UnboundedSender<Request>,
+    /// The base's measured velocity, for the robot's state.
+    twist: Twist2,
+    seen: SeenCommands,
+    published_tree: Option<TreeNode>,
+}
+
+impl Agent {
+    /// Handles commands, odometry, the behaviors' answers and the ticks until `shutdown`
+    /// fires or an input closes.
+    async fn serve(
+        &mut self,
+        io: &Endpoints,
+        mut acks: mpsc::UnboundedReceiver<(Uuid, Result<GoalAck, GoalCallError>)>,
+        shutdown: &Shutdown,
+    ) {
+        let mut tick = tokio::time::interval(self.tick);
+        let mut state_tick = tokio::time::interval(self.state_every);
+        loop {
+            tokio::select! {
+                _ = shutdown.wait() => break,
+                query = io.commands.recv_async() => {
+                    let Ok(query) = query else { break };
+                    self.on_command(&query, &io.missions).await;
+                }
+                sample = io.odometry.recv_async() => {
+                    let Ok(sample) = sample else { break };
+                    self.on_odometry(&sample);
+                }
+                sample = io.results.recv_async() => {
+                    let Ok(sample) = sample else { break };
+                    self.on_result(&sample);
+                }
+                sample = io.feedback.recv_async() => {
+                    let Ok(sample) = sample else { break };
+                    self.on_feedback(&sample);
+                }
+                ack = acks.recv() => {
+                    let Some((id, answer)) = ack else { break };
+                    self.on_ack(id, answer);
+                }
+                _ = tick.tick() => self.on_tick(&io.missions).await,
+                _ = state_tick.tick() => self.publish_state().await,
+            }
+        }
+    }
+
+    /// Runs a command (a retried one only once) and answers it.
+    async fn on_command(&mut self, query: &Query, missions: &AdvancedPublisher<'_>) {
+        let Some(cmd) = wire::decode_query::<RobotCommand>(query, &self.counters).await else {
+            return;
+        };
+        let (outcome, events) = if !self.seen.insert(cmd.command_id) {
+            (AckOutcome::Duplicate, vec![])
+        } else {
+            self.board.now = Instant::now();
+            self.board.world = self.world.current();
+            let stop = matches!(cmd.body, CommandBody::Stop);
+            let result =
+                self.executor
+                    .command(&mut self.board, &self.domain, cmd.command_id, cmd.body);
+            self.flush();
+            if stop {
+                // Halted now, not at the next tick: the base stops even if the
+                // navigation server is slow to take the cancel.
+                send_drive(&self.session, &self.keys, &self.name, Twist2::default()).await;
+            }
+            tracing::info!(robot = %self.name, command = %cmd.command_id, utterance = %cmd.utterance, outcome = ?result.0, "command");
+            result
+        };
+        let ack = CommandAck {
+            command_id: cmd.command_id,
+            outcome,
+        };
+        if let Err(e) = wire::reply(query, &ack).await {
+            tracing::warn!("command ack: {e}");
+        }
+        emit(missions, events).await;
+        self.publish_tree().await;
+    }
+
+    fn on_odometry(&mut self, sample: &Sample) {
+        if let Some(odom) = wire::decode_sample::<Odometry>(sample, &self.counters) {
+            self.board.pose = Some(odom.pose);
+            self.board.speed = odom.twist.v.abs();
+            self.board.battery = odom.battery;
+            self.twist = odom.twist;
+        }
+    }
+
+    fn on_result(&mut self, sample: &Sample) {
+        if let Some(r) = wire::decode_sample::<ActionResult>(sample, &self.counters)
+            && let Some(state) = self.board.goals.get_mut(&r.goal_id)
+        {
+            *state = GoalState::Done {
+                outcome: r.outcome,
+                text: r.text,
+            };
+        }
+    }
+
+    /// Feedback implies the server took the goal, whether or not its ack came first.
+    fn on_feedback(&mut self, sample: &Sample) {
+        if let Some(f) = wire::decode_sample::<ActionFeedback>(sample, &self.counters)
+            && let Some(state) = self.board.goals.get_mut(&f.goal_id)
+            && matches!(state, GoalState::Sent { .. } | GoalState::Accepted)
+        {
+            *state = GoalState::Accepted;
+        }
+    }
+
+    fn on_ack(&mut self, id: Uuid, answer: Result<GoalAck, GoalCallError>) {
+        if let Some(state) = self.board.goals.get_mut(&id)
+            && matches!(state, GoalState::Sent { .. })
+        {
+            *state = match answer {
+                Ok(GoalAck { rejected: None, .. }) => GoalState::Accepted,
+                Ok(GoalAck {
+                    rejected: Some(why),
+                    ..
+                }) => GoalState::Rejected(why),
+                Err(e) => GoalState::Rejected(e.to_string()),
+            };
+        }
+    }
+
+    /// Ticks the running mission against the newest world copy.
+    async fn on_tick(&mut self, missions: &AdvancedPublisher<'_>) {
+        if !self.executor.is_running() {
+            return;
+        }
+        self.board.world = self.world.current();
+        self.board.begin_tick(Instant::now());
+        let events = self.executor.tick(&mut self.board, &self.domain);
+        self.flush();
+        emit(missions, events).await;
+        self.publish_tree().await;
+    }
+
+    // `&mut`, not `&`: a shared borrow held across the put would need the agent to be
+    // `Sync`, which its tree's boxed behaviors are not.
+    async fn publish_state(&mut self) {
+        let state = RobotState {
+            robot: self.name.clone(),
+            platform: self.platform,
+            capabilities: self.platform.capabilities().to_vec(),
+            pose: self.board.pose.unwrap_or_default(),
+            twist: self.twist,
+            battery: self.board.battery,
+            mission: self.executor.last,
+            path: self.path.lock().map(|p| p.clone()).unwrap_or_default(),
+            unix_ms: fleet_net::unix_ms(),
+            world_revision: self.world.current().revision(),
+        };
+        if let Err(e) = wire::put(&self.session, &self.keys.robot_state(&self.name), &state).await {
+            tracing::debug!("state: {e}");
+        }
+    }
+
+    /// Hands the blackboard's requests to the sender, in the order the tree made them.
+    fn flush(&mut self) {
+        for r in self.board.outbox.drain(..) {
+            if self.requests.send(r).is_err() {
                 tracing::error!("the request sender stopped");
             }
         }
-    };
-    tracing::info!(robot = %name, platform = %config.platform, "agent running");
+    }
 
-    loop {
-        tokio::select! {
-            _ = shutdown.wait() => break,
-            query = commands.recv_async() => {
-                let Ok(query) = query else { break };
-                let Some(cmd) = wire::decode_query::<RobotCommand>(&query, &counters).await else { continue };
-                let (outcome, events) = if !seen.insert(cmd.command_id) {
-                    (AckOutcome::Duplicate, vec![])
-                } else {
-                    board.now = Instant::now();
-                    board.world = world.current();
-                    let stop = matches!(cmd.body, CommandBody::Stop);
-                    let result = executor.command(&mut board, &domain, cmd.command_id, cmd.body);
-                    flush(&mut board);
-                    if stop {
-                        // Halted now, not at the next tick: the base stops even if the
-                        // navigation server is slow to take the cancel.
-                        send_drive(&session, &keys, &name, Twist2::default()).await;
+    /// Halts the mission and says so; the requests its halt made are the last the sender
+    /// gets, as dropping the agent closes its channel.
+    async fn halt(mut self, missions: &AdvancedPublisher<'_>) {
+        let events = self
+            .executor
+            .halt(&mut self.board, "The robot agent is shutting down.");
+        self.flush();
+        emit(missions, events).await;
+    }
+
+    /// Publishes the mission's tree when a node's status changed, and once more when it ends.
+    async fn publish_tree(&mut self) {
+        let mut views: Vec<MissionTree> = self.executor.take_ended().into_iter().collect();
+        if let Some(view) = self.executor.view(&self.board)
+            && self.published_tree.as_ref() != Some(&view.tree)
+        {
+            views.push(view);
+        }
+        for mut view in views {
+            view.unix_ms = fleet_net::unix_ms();
+            self.published_tree = Some(view.tree.clone());
+            match schemas::codec::encode_json(&view) {
+                Ok(bytes) => {
+                    let key = self.keys.robot_tree(&self.name);
+                    if let Err(e) = self
+                        .session
+                        .put(&key, bytes)
+                        .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+                        .await
+                    {
+                        tracing::debug!("tree: {e}");
                     }
-                    tracing::info!(robot = %name, command = %cmd.command_id, utterance = %cmd.utterance, outcome = ?result.0, "command");
-                    result
-                };
-                if let Err(e) = wire::reply(&query, &CommandAck { command_id: cmd.command_id, outcome }).await {
-                    tracing::warn!("command ack: {e}");
                 }
-                emit(&missions, events).await;
-                publish_tree(&session, &keys, &name, &mut executor, &board, &mut published_tree).await;
-            }
-            sample = odometry.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(odom) = wire::decode_sample::<Odometry>(&sample, &counters) {
-                    board.pose = Some(odom.pose);
-                    board.speed = odom.twist.v.abs();
-                    board.battery = odom.battery;
-                    twist = odom.twist;
-                }
-            }
-            sample = results.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(r) = wire::decode_sample::<ActionResult>(&sample, &counters)
-                    && let Some(state) = board.goals.get_mut(&r.goal_id) {
-                        *state = GoalState::Done { outcome: r.outcome, text: r.text };
-                    }
-            }
-            sample = feedback.recv_async() => {
-                let Ok(sample) = sample else { break };
-                if let Some(f) = wire::decode_sample::<ActionFeedback>(&sample, &counters)
-                    && let Some(state) = board.goals.get_mut(&f.goal_id)
-                    && matches!(state, GoalState::Sent { .. } | GoalState::Accepted) {
-                        *state = GoalState::Accepted;
-                    }
-            }
-            ack = ack_rx.recv() => {
-                let Some((id, answer)) = ack else { break };
-                if let Some(state) = board.goals.get_mut(&id)
-                    && matches!(state, GoalState::Sent { .. }) {
-                        *state = match answer {
-                            Ok(GoalAck { rejected: None, .. }) => GoalState::Accepted,
-                            Ok(GoalAck { rejected: Some(why), .. }) => GoalState::Rejected(why),
-                            Err(e) => GoalState::Rejected(e.to_string()),
-                        };
-                    }
-            }
-            _ = tick.tick() => {
-                if !executor.is_running() { continue }
-                board.world = world.current();
-                board.begin_tick(Instant::now());
-                let events = executor.tick(&mut board, &domain);
-                flush(&mut board);
-                emit(&missions, events).await;
-                publish_tree(&session, &keys, &name, &mut executor, &board, &mut published_tree).await;
-            }
-            _ = state_tick.tick() => {
-                let state = RobotState {
-                    robot: name.clone(),
-                    platform: config.platform,
-                    capabilities: capabilities.clone(),
-                    pose: board.pose.unwrap_or_default(),
-                    twist,
-                    battery: board.battery,
-                    mission: executor.last,
-                    path: path.lock().map(|p| p.clone()).unwrap_or_default(),
-                    unix_ms: fleet_net::unix_ms(),
-                    world_revision: world.current().revision(),
-                };
-                if let Err(e) = wire::put(&session, &keys.robot_state(&name), &state).await {
-                    tracing::debug!("state: {e}");
-                }
+                Err(e) => tracing::error!("cannot encode the mission tree: {e}"),
             }
         }
     }
-    let events = executor.halt(&mut board, "The robot agent is shutting down.");
-    flush(&mut board);
-    emit(&missions, events).await;
-    drop(request_tx);
-    // Let queued cancels reach the servers before they stop.
-    let _ = tokio::time::timeout(Duration::from_secs(1), requests).await;
-    servers.trigger();
-    while let Some(done) = behaviors.join_next().await {
-        if let Ok(Err(e)) = done {
-            tracing::warn!("a behavior server stopped with an error: {e}");
-        }
-    }
-    send_drive(&session, &keys, &name, Twist2::default()).await;
-    Ok(())
 }
 
 /// Publishes mission events. The publisher caches them, so a hub that was cut off or
@@ -493,38 +686,4 @@ async fn declare_mission_publisher(
         .publisher_detection()
         .await
         .map_err(wire::zenoh_err(&key))
-}
-
-/// Publishes the mission's tree when a node's status changed, and once more when it ends.
-async fn publish_tree(
-    session: &Session,
-    keys: &Keys,
-    robot: &str,
-    executor: &mut Executor,
-    board: &Board,
-    published: &mut Option<TreeNode>,
-) {
-    let mut views: Vec<MissionTree> = executor.take_ended().into_iter().collect();
-    if let Some(view) = executor.view(board)
-        && published.as_ref() != Some(&view.tree)
-    {
-        views.push(view);
-    }
-    for mut view in views {
-        view.unix_ms = fleet_net::unix_ms();
-        *published = Some(view.tree.clone());
-        match schemas::codec::encode_json(&view) {
-            Ok(bytes) => {
-                let key = keys.robot_tree(robot);
-                if let Err(e) = session
-                    .put(&key, bytes)
-                    .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
-                    .await
-                {
-                    tracing::debug!("tree: {e}");
-                }
-            }
-            Err(e) => tracing::error!("cannot encode the mission tree: {e}"),
-        }
-    }
 }
