@@ -10,12 +10,12 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use robot_agent::board::Board;
-use robot_agent::bt::{Behavior, Node, Status, Tree};
-use robot_agent::conditions::Conditions;
-use robot_agent::domain::{AgentDomain, Library};
-use robot_agent::fact::{Arg, Fact};
-use robot_agent::pabt::Planner;
+use robot_agent::planning::board::Board;
+use robot_agent::planning::bt::{Behavior, Node, Status, Tree};
+use robot_agent::planning::conditions::Conditions;
+use robot_agent::planning::domain::{AgentDomain, Library};
+use robot_agent::planning::fact::{Arg, Fact};
+use robot_agent::planning::pabt::Planner;
 use schemas::common::{Platform, Pose2, Vec2};
 use schemas::mission::Goal;
 use schemas::world::{Category, Geometry, Source, WorldObject, WorldSnapshot};

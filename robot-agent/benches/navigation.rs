@@ -10,10 +10,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use robot_agent::arastar::{AraStar, Costmap};
-use robot_agent::field::DistanceField;
-use robot_agent::lattice::Lattice;
-use robot_agent::mpc::{Mpc, MpcConfig};
+use robot_agent::navigation::arastar::{AraStar, Costmap};
+use robot_agent::navigation::field::DistanceField;
+use robot_agent::navigation::lattice::Lattice;
+use robot_agent::navigation::mpc::{Mpc, MpcConfig};
 use schemas::common::{Platform, Pose2, Twist2, Vec2};
 
 /// 100 m × 100 m at 0.2 m: two long walls with gaps and 300 scattered 1 m boxes, inflated by
@@ -127,7 +127,7 @@ fn localisation(c: &mut Criterion) {
     let scan = sensors.laser_scan(&world, 0, drifted);
     // The map knowledge plus every object, as the world model holds them after a while.
     let known = scenario.map_knowledge();
-    let mut localiser = robot_agent::localise::Localiser::new();
+    let mut localiser = robot_agent::perception::localise::Localiser::new();
     for _ in 0..20 {
         localiser.on_scan(&scan, &known);
     }
@@ -156,7 +156,7 @@ fn covert_training(c: &mut Criterion) {
     group.bench_function("train_8_demonstrations_150_iterations", |b| {
         b.iter(|| {
             black_box(
-                robot_agent::covert::train(&file.objects, &paths, &file.scenario, 150)
+                robot_agent::navigation::covert::train(&file.objects, &paths, &file.scenario, 150)
                     .expect("trains")
                     .weights
                     .log_likelihood,

@@ -28,14 +28,14 @@ use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, Mis
 use crate::behaviors::description;
 use crate::behaviors::manipulation::{self, ManipConfig, SharedPayload};
 use crate::behaviors::navigation::{self, NavConfig, NavShared, SharedPath, send_drive};
-use crate::board::{Board, GoalState, Request};
-use crate::conditions::{ConditionError, Conditions};
-use crate::covert::{CovertError, CovertWeights};
-use crate::domain::{AgentDomain, DomainError, Library};
 use crate::estimation::{EstimationError, PushEstimator};
-use crate::executor::Executor;
-use crate::localise::Localiser;
+use crate::navigation::covert::{CovertError, CovertWeights};
+use crate::perception::localise::Localiser;
 use crate::perception::{self, SharedLocaliser};
+use crate::planning::board::{Board, GoalState, Request};
+use crate::planning::conditions::{ConditionError, Conditions};
+use crate::planning::domain::{AgentDomain, DomainError, Library};
+use crate::planning::executor::Executor;
 use fleet_net::world_feed::SharedWorld;
 
 #[derive(Debug, Clone)]

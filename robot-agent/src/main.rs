@@ -93,7 +93,8 @@ fn train_covert(demos: &Path, output: &Path, iterations: usize) -> anyhow::Resul
     let file: Demonstrations = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a demonstrations file", demos.display()))?;
     let paths: Vec<Vec<schemas::common::Vec2>> = file.demos.into_iter().map(|d| d.path).collect();
-    let report = robot_agent::covert::train(&file.objects, &paths, &file.scenario, iterations)?;
+    let report =
+        robot_agent::navigation::covert::train(&file.objects, &paths, &file.scenario, iterations)?;
     let text = toml::to_string(&report.weights)?;
     std::fs::write(
         output,
@@ -203,10 +204,10 @@ async fn main() -> anyhow::Result<()> {
     }
     let mut config = AgentConfig::new(name, platform, cli.net.keys())?;
     if let Some(path) = &cli.domain {
-        config.domain = robot_agent::domain::Library::load(path)?;
+        config.domain = robot_agent::planning::domain::Library::load(path)?;
     }
     if let Some(path) = &cli.covert {
-        config.covert = robot_agent::covert::CovertWeights::load(path)?;
+        config.covert = robot_agent::navigation::covert::CovertWeights::load(path)?;
     }
     tracing::info!(connect = ?cli.net.connect, "joining the fleet");
     let session = fleet_net::open(cli.net.to_service_config(Mode::Client)?).await?;

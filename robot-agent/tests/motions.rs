@@ -350,7 +350,9 @@ async fn to_the_case(tag: &str, keep_away: bool) -> (f64, MissionEvent, f64) {
                 avoid: if keep_away { vec![cone] } else { vec![] },
             }],
             |p| {
-                let gap = robot_agent::grid::distance_to_object(&true_cone, p.position()) - radius;
+                let gap =
+                    robot_agent::navigation::grid::distance_to_object(&true_cone, p.position())
+                        - radius;
                 nearest = nearest.min(gap);
             },
         )

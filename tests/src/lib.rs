@@ -288,7 +288,7 @@ pub fn road_edge_distance(roads: &[Vec<schemas::common::Vec2>], p: schemas::comm
         .flat_map(|poly| {
             (0..poly.len()).map(move |i| {
                 let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-                p.distance(robot_agent::grid::closest_on_segment(p, a, b))
+                p.distance(robot_agent::navigation::grid::closest_on_segment(p, a, b))
             })
         })
         .fold(f64::INFINITY, f64::min)

@@ -152,7 +152,7 @@ async fn an_obstacle_that_appears_mid_route_is_driven_around() {
         tokio::time::timeout(Duration::from_secs(60), async {
             loop {
                 let p = pose(&f, "husky").await.position();
-                let gap = robot_agent::grid::distance_to_object(&obstacle, p);
+                let gap = robot_agent::navigation::grid::distance_to_object(&obstacle, p);
                 assert!(gap > 0.3, "husky drove into the crate at {p:?}");
                 if p.x > 17.0 {
                     break;

@@ -12,7 +12,7 @@ use schemas::sim::{Detections, Odometry};
 use zenoh::Session;
 
 use super::server::{Incoming, ServerIo};
-use crate::describe::describe;
+use crate::behaviors::describe::describe;
 
 /// Camera frames a description looks back over (a detection missed in one frame is not a
 /// missing object).

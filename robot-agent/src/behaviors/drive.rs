@@ -18,15 +18,15 @@ use schemas::world::{Geometry, WorldObject};
 
 use std::sync::Arc;
 
-use crate::arastar::{AraStar, Costmap, Solution};
-use crate::control::Tracker;
-use crate::covert::{CovertWeights, covert_costmap};
-use crate::field::DistanceField;
-use crate::grid::{Grid, PLANNING_MARGIN, approach_point, distance_to_object};
-use crate::lattice::Lattice;
-use crate::mpc::{Mpc, MpcConfig};
-use crate::planner::{PlanError, plan};
-use crate::tolerances::{ARRIVE_AT_POINT, MOVE_TOLERANCE, TURN_TOLERANCE_DEG};
+use crate::navigation::arastar::{AraStar, Costmap, Solution};
+use crate::navigation::control::Tracker;
+use crate::navigation::covert::{CovertWeights, covert_costmap};
+use crate::navigation::field::DistanceField;
+use crate::navigation::grid::{Grid, PLANNING_MARGIN, approach_point, distance_to_object};
+use crate::navigation::lattice::Lattice;
+use crate::navigation::mpc::{Mpc, MpcConfig};
+use crate::navigation::planner::{PlanError, plan};
+use crate::planning::tolerances::{ARRIVE_AT_POINT, MOVE_TOLERANCE, TURN_TOLERANCE_DEG};
 use fleet_net::mirror::WorldMirror;
 
 /// What the behavior knows this tick.
@@ -221,7 +221,7 @@ fn remaining_along(path: &[Vec2], p: Vec2) -> f64 {
     let (mut best, mut at) = (f64::INFINITY, 0.0);
     let mut from_start = 0.0;
     for w in path.windows(2) {
-        let q = crate::grid::closest_on_segment(p, w[0], w[1]);
+        let q = crate::navigation::grid::closest_on_segment(p, w[0], w[1]);
         let d = q.distance(p);
         if d < best {
             best = d;
@@ -605,7 +605,7 @@ impl Drive {
             _ => path
                 .windows(2)
                 .map(|w| {
-                    crate::grid::closest_on_segment(pose.position(), w[0], w[1])
+                    crate::navigation::grid::closest_on_segment(pose.position(), w[0], w[1])
                         .distance(pose.position())
                 })
                 .fold(f64::INFINITY, f64::min),
@@ -727,7 +727,7 @@ impl Drive {
         let near_zone = |p: Vec2| -> Vec<&Zone<'_>> {
             zones
                 .iter()
-                .filter(|z| z.gap(p) < zone_reach + crate::grid::RESOLUTION)
+                .filter(|z| z.gap(p) < zone_reach + crate::navigation::grid::RESOLUTION)
                 .collect()
         };
         let cannot = |near: &[&Zone<'_>]| PathError::NearZones {
@@ -909,7 +909,7 @@ fn planning_grid(
     let inflation = input.radius() + PLANNING_MARGIN;
     let mut grid = Grid::build(objects, ignore, inflation, &[from, goal]);
     for z in zones {
-        let within = zone_reach.min(z.gap(from) - 2.0 * crate::grid::RESOLUTION);
+        let within = zone_reach.min(z.gap(from) - 2.0 * crate::navigation::grid::RESOLUTION);
         if within > 0.0 {
             grid.block_around(z.object.as_ref(), z.position, within);
         }
@@ -1181,7 +1181,7 @@ mod tests {
         // §3.2.2's last leg: the barrel beside the robot, the robot facing away from it, and
         // the camera's estimate of the barrel longer than it is wide (seen from one side), so
         // that its nearest face is not its half-length from its centre.
-        let mut barrel = crate::grid::tests::barrel(8.0, 2.8);
+        let mut barrel = crate::navigation::grid::tests::barrel(8.0, 2.8);
         barrel.geometry = Geometry::Box {
             length: 1.2,
             width: 0.6,
@@ -1330,7 +1330,7 @@ mod tests {
 
     /// A 0.4 m traffic cone as the world model holds it.
     fn cone_at(x: f64, y: f64) -> WorldObject {
-        let mut o = crate::grid::tests::barrel(x, y);
+        let mut o = crate::navigation::grid::tests::barrel(x, y);
         o.object_type = "cone".into();
         o.geometry = Geometry::Box {
             length: 0.4,
@@ -1447,7 +1447,7 @@ mod tests {
             .expect("navigation goal")
         };
         // A barrel in the world model 2 m ahead, and a scanned obstacle 1.5 m behind.
-        let w = world_of(vec![crate::grid::tests::barrel(2.5, 0.3)]);
+        let w = world_of(vec![crate::navigation::grid::tests::barrel(2.5, 0.3)]);
         let Step::Aborted(why) = forward(3.0).step(&input(&w, &l, Some(Pose2::default()), now))
         else {
             panic!("drove into the barrel")
@@ -1497,7 +1497,7 @@ mod tests {
         BehaviorGoal::Avoiding {
             goal: Box::new(goal),
             avoid,
-            clearance: crate::tolerances::AVOID_CLEARANCE,
+            clearance: crate::planning::tolerances::AVOID_CLEARANCE,
         }
     }
 
@@ -1643,7 +1643,8 @@ mod tests {
             let (end, pose) = drive_ideally(&mut drive, &world(), Pose2::default());
             assert_eq!(end, Step::Succeeded(String::new()), "{goal:?}");
             assert!(
-                pose.position().distance(target.position) <= crate::tolerances::ARRIVE_AT_PLACE
+                pose.position().distance(target.position)
+                    <= crate::planning::tolerances::ARRIVE_AT_PLACE
             );
         }
     }

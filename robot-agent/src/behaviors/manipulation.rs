@@ -22,8 +22,8 @@ use uuid::Uuid;
 use zenoh::Session;
 
 use super::server::{Incoming, ServerIo};
-use crate::dropoff::extent;
 use crate::estimation::PushEstimator;
+use crate::planning::dropoff::extent;
 use fleet_net::mirror::WorldMirror;
 use fleet_net::world_feed::SharedWorld;
 

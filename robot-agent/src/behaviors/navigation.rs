@@ -17,9 +17,9 @@ use zenoh::Session;
 use super::drive::{Drive, NavInput, Step};
 use super::manipulation::SharedPayload;
 use super::server::{Incoming, ServerIo};
-use crate::covert::CovertWeights;
-use crate::grid::RESOLUTION;
-use crate::lattice::Lattice;
+use crate::navigation::covert::CovertWeights;
+use crate::navigation::grid::RESOLUTION;
+use crate::navigation::lattice::Lattice;
 use crate::perception::{self, SharedLocaliser};
 use fleet_net::world_feed::SharedWorld;
 

@@ -9,10 +9,10 @@ use schemas::common::{Pose2, Vec2, angle_diff};
 use schemas::mission::{Action, Goal};
 use uuid::Uuid;
 
-use crate::board::{Board, GoalState, Request};
-use crate::bt::{Behavior, Status};
-use crate::fact::Fact;
-use crate::tolerances::AVOID_CLEARANCE;
+use crate::planning::board::{Board, GoalState, Request};
+use crate::planning::bt::{Behavior, Status};
+use crate::planning::fact::Fact;
+use crate::planning::tolerances::AVOID_CLEARANCE;
 
 /// How long a server may take to acknowledge a goal.
 pub const ACK_TIMEOUT: Duration = Duration::from_secs(2);

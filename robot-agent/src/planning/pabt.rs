@@ -9,11 +9,11 @@
 //! condition has been expanded and the tree still fails.
 //!
 //! The planner is generic over the blackboard and the domain, so it is tested on symbolic
-//! domains; the agent's domain lives in [`crate::domain`].
+//! domains; the agent's domain lives in [`crate::planning::domain`].
 
 use std::fmt;
 
-use crate::bt::{Behavior, Blackboard, Node, Path, Status, Tree};
+use crate::planning::bt::{Behavior, Blackboard, Node, Path, Status, Tree};
 
 /// A grounded action template: what must hold before, what holds after, what stops holding.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,8 +12,8 @@
 
 use schemas::common::{Pose2, Twist2, Vec2, angle_diff};
 
-use crate::field::DistanceField;
-use crate::grid::closest_on_segment;
+use crate::navigation::field::DistanceField;
+use crate::navigation::grid::closest_on_segment;
 
 /// Knots of the control parameterisation.
 pub const KNOTS: usize = 4;
@@ -382,7 +382,7 @@ fn limit(from: f64, to: f64, by: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::arastar::Costmap;
+    use crate::navigation::arastar::Costmap;
     use schemas::common::Platform;
 
     fn open_field() -> (Costmap, DistanceField) {

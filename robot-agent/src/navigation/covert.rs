@@ -20,7 +20,7 @@ use schemas::common::Vec2;
 use schemas::world::{Geometry, WorldObject};
 use serde::{Deserialize, Serialize};
 
-use crate::grid::inside;
+use crate::navigation::grid::inside;
 
 /// Names of the features, in order.
 pub const FEATURES: [&str; 8] = [
@@ -40,7 +40,7 @@ const BLUR_SIGMA: f64 = 1.0;
 const MIN_COST: f64 = 0.05;
 
 /// The shipped weights.
-pub const SHIPPED: &str = include_str!("../data/covert.toml");
+pub const SHIPPED: &str = include_str!("../../data/covert.toml");
 
 #[derive(Debug, thiserror::Error)]
 pub enum CovertError {
@@ -72,10 +72,10 @@ pub struct SemanticMap {
 /// cell's cost the learned cost of its terrain, scaled so the cheapest terrain costs 1 (the
 /// lattice search's heuristic counts distance).
 pub fn covert_costmap(
-    base: &crate::arastar::Costmap,
+    base: &crate::navigation::arastar::Costmap,
     objects: &[WorldObject],
     weights: &CovertWeights,
-) -> crate::arastar::Costmap {
+) -> crate::navigation::arastar::Costmap {
     let lo = base.origin;
     let map = SemanticMap::on_grid(objects, lo, base.width, base.height, base.resolution);
     let costs: Vec<f64> = map.features.iter().map(|f| weights.cost(f)).collect();
@@ -136,7 +136,8 @@ impl SemanticMap {
                         }
                     }
                     (Geometry::Box { .. }, _)
-                        if o.is_obstacle() && crate::grid::distance_to_object(o, p) <= 0.3 =>
+                        if o.is_obstacle()
+                            && crate::navigation::grid::distance_to_object(o, p) <= 0.3 =>
                     {
                         cell[2] = 1.0;
                         blocked[i] = true;
@@ -547,7 +548,7 @@ mod tests {
             objects: Vec<WorldObject>,
         }
         let file: File =
-            serde_json::from_str(include_str!("../data/covert-demos.json")).expect("demos file");
+            serde_json::from_str(include_str!("../../data/covert-demos.json")).expect("demos file");
         file.objects
     }
 
@@ -560,7 +561,7 @@ mod tests {
                     (0..poly.len())
                         .map(|i| {
                             let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-                            p.distance(crate::grid::closest_on_segment(p, a, b))
+                            p.distance(crate::navigation::grid::closest_on_segment(p, a, b))
                         })
                         .fold(f64::INFINITY, f64::min),
                 ),
@@ -577,12 +578,13 @@ mod tests {
             schemas::common::Pose2::new(0.0, 0.0, 0.0),
             Vec2::new(30.0, 25.0),
         );
-        let grid = crate::grid::Grid::build(&objects, None, 0.65, &[start.position(), goal]);
-        let base = crate::arastar::Costmap::from_grid(&grid);
-        let lattice = std::sync::Arc::new(crate::lattice::Lattice::new(0.2, 0.4));
-        let plan = |map: crate::arastar::Costmap| {
-            let mut search =
-                crate::arastar::AraStar::new(lattice.clone(), map, goal).expect("goal free");
+        let grid =
+            crate::navigation::grid::Grid::build(&objects, None, 0.65, &[start.position(), goal]);
+        let base = crate::navigation::arastar::Costmap::from_grid(&grid);
+        let lattice = std::sync::Arc::new(crate::navigation::lattice::Lattice::new(0.2, 0.4));
+        let plan = |map: crate::navigation::arastar::Costmap| {
+            let mut search = crate::navigation::arastar::AraStar::new(lattice.clone(), map, goal)
+                .expect("goal free");
             let solutions = search
                 .search(start, Duration::from_secs(30))
                 .expect("a path");

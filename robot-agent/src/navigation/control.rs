@@ -1,11 +1,11 @@
 //! Pure-pursuit path tracking with a speed profile that slows for sharp turns and the goal:
-//! follow-me's tracker, on the grid paths of [`crate::planner`] that it replans every tick.
-//! Paths of the lattice planner are tracked by the receding-horizon [`crate::mpc`] instead,
+//! follow-me's tracker, on the grid paths of [`crate::navigation::planner`] that it replans every tick.
+//! Paths of the lattice planner are tracked by the receding-horizon [`crate::navigation::mpc`] instead,
 //! on the distance field of the lattice search's costmap.
 
 use schemas::common::{Pose2, Twist2, Vec2};
 
-use crate::grid::closest_on_segment;
+use crate::navigation::grid::closest_on_segment;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Tracker {

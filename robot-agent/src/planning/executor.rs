@@ -14,10 +14,10 @@ use schemas::mission::{
 };
 use uuid::Uuid;
 
-use crate::board::Board;
-use crate::domain::AgentDomain;
-use crate::mission::{MissionError, MissionGoal, action_words, goals_for, mode_of};
-use crate::pabt::{Outcome, Planner};
+use crate::planning::board::Board;
+use crate::planning::domain::AgentDomain;
+use crate::planning::mission::{MissionError, MissionGoal, action_words, goals_for, mode_of};
+use crate::planning::pabt::{Outcome, Planner};
 
 struct GoalEntry {
     command: Uuid,
@@ -25,7 +25,7 @@ struct GoalEntry {
 }
 
 struct Running {
-    planner: Planner<crate::board::Board>,
+    planner: Planner<crate::planning::board::Board>,
     goals: Vec<GoalEntry>,
     /// Commands served, oldest first.
     commands: Vec<Uuid>,
@@ -398,9 +398,9 @@ fn words(m: &MissionMsg) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::board::{GoalState, Request};
-    use crate::conditions::Conditions;
-    use crate::domain::Library;
+    use crate::planning::board::{GoalState, Request};
+    use crate::planning::conditions::Conditions;
+    use crate::planning::domain::Library;
     use schemas::behavior::{ActionOutcome, BehaviorGoal};
     use schemas::common::{Platform, Pose2, Vec2};
     use schemas::mission::{Goal, Modifier, Relation};
@@ -977,7 +977,7 @@ mod tests {
             matches!(goal.as_ref(), BehaviorGoal::Approach { goal, .. } if goal.object == case.object)
         );
         assert_eq!(avoid, &[cone]);
-        assert_eq!(*clearance, crate::tolerances::AVOID_CLEARANCE);
+        assert_eq!(*clearance, crate::planning::tolerances::AVOID_CLEARANCE);
         assert_eq!(goals[0].1.server(), schemas::behavior::Server::Navigation);
         finish(&mut board, *id, "");
         board.pose = Some(Pose2::new(9.8, 0.0, 0.0));

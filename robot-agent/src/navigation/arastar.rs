@@ -13,9 +13,9 @@ use std::time::{Duration, Instant};
 
 use schemas::common::{Pose2, Vec2};
 
-use crate::grid::Grid;
-use crate::lattice::{HEADINGS, Lattice, nearest_heading};
-use crate::planner::PlanError;
+use crate::navigation::grid::Grid;
+use crate::navigation::lattice::{HEADINGS, Lattice, nearest_heading};
+use crate::navigation::planner::PlanError;
 
 /// Cost of driving through each cell, as a multiple of distance (`INFINITY`: blocked).
 #[derive(Debug, Clone)]

@@ -1,12 +1,12 @@
 //! Grid path planning for follow-me: A* over the occupancy grid (8-connected), then
 //! shortcutting along free straight lines. A followed person keeps moving, so follow-me
 //! replans a short way every tick, and this is fast enough for that; every other goal is
-//! planned on the state lattice by [`crate::arastar`], which takes the robot's heading and
+//! planned on the state lattice by [`crate::navigation::arastar`], which takes the robot's heading and
 //! curvature limit into account. [`PlanError`] is the planners' shared reason for no path.
 
 use schemas::common::Vec2;
 
-use crate::grid::{Cell, Grid, RESOLUTION};
+use crate::navigation::grid::{Cell, Grid, RESOLUTION};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
@@ -98,7 +98,7 @@ pub fn length(path: &[Vec2]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grid::tests::barrel;
+    use crate::navigation::grid::tests::barrel;
 
     #[test]
     fn a_straight_run_is_one_segment() {

@@ -1,6 +1,6 @@
 //! The agent's planning domain: the condition and action definitions of `data/domain.toml`,
 //! and the [`AgentDomain`] the PA-BT planner expands with, whose templates become action
-//! leaves ([`crate::dispatch`]).
+//! leaves ([`crate::planning::dispatch`]).
 //!
 //! A platform's domain holds only the templates of the capabilities it has; the full library
 //! is kept to explain, in words, why a goal is out of reach ("clearing needs an arm that can
@@ -14,16 +14,16 @@ use schemas::mission::Goal;
 use serde::Deserialize;
 use uuid::Uuid;
 
-use crate::board::Board;
-use crate::bt::Behavior;
-use crate::conditions::ConditionDef;
-use crate::dispatch::{Dispatch, GoalSpec};
-use crate::fact::{Arg, Fact};
-use crate::pabt::{Domain, Template};
-use crate::tolerances::ARRIVE_CLEARANCE;
+use crate::planning::board::Board;
+use crate::planning::bt::Behavior;
+use crate::planning::conditions::ConditionDef;
+use crate::planning::dispatch::{Dispatch, GoalSpec};
+use crate::planning::fact::{Arg, Fact};
+use crate::planning::pabt::{Domain, Template};
+use crate::planning::tolerances::ARRIVE_CLEARANCE;
 
 /// The domain shipped with the agent.
-pub const SHIPPED: &str = include_str!("../data/domain.toml");
+pub const SHIPPED: &str = include_str!("../../data/domain.toml");
 
 #[derive(Debug, thiserror::Error)]
 pub enum DomainError {

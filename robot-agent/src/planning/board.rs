@@ -12,11 +12,11 @@ use schemas::mission::Goal;
 use schemas::world::Geometry;
 use uuid::Uuid;
 
-use crate::bt::Blackboard;
-use crate::conditions::{Conditions, EvalError, ObjectView};
-use crate::fact::{Arg, Fact, format_number};
-use crate::grid::distance_to_object;
-use crate::tolerances::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
+use crate::navigation::grid::distance_to_object;
+use crate::planning::bt::Blackboard;
+use crate::planning::conditions::{Conditions, EvalError, ObjectView};
+use crate::planning::fact::{Arg, Fact, format_number};
+use crate::planning::tolerances::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
 use fleet_net::mirror::WorldMirror;
 
 /// A request to a behavior server, sent by the agent after the tick.

@@ -4,7 +4,7 @@
 
 use schemas::common::Vec2;
 
-use crate::arastar::Costmap;
+use crate::navigation::arastar::Costmap;
 
 /// Where a grid of per-cell values lies: corner, size in cells, cell side.
 #[derive(Debug, Clone, Copy)]

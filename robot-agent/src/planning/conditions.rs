@@ -15,8 +15,8 @@ use schemas::behavior::NavMode;
 use schemas::common::Pose2;
 use uuid::Uuid;
 
-use crate::fact::{Arg, Fact, fact_key, format_number};
-use crate::tolerances::ARRIVE_AT_POINT;
+use crate::planning::fact::{Arg, Fact, fact_key, format_number};
+use crate::planning::tolerances::ARRIVE_AT_POINT;
 
 /// A condition as the domain file defines it: its parameters and its Lua body (an
 /// expression, or statements with a `return`).
@@ -373,7 +373,7 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::Library;
+    use crate::planning::domain::Library;
     use schemas::common::Vec2;
     use schemas::mission::Goal;
 

@@ -1,8 +1,11 @@
 //! The robot's perception node: localises the robot from wheel odometry and range scans
-//! ([`crate::localise`]), and republishes what the simulator's sensors give in the odometry
-//! frame in the map frame, for the world model and the rest of the agent. Nothing else in the
-//! fleet sees the raw odometry: the estimate, not the truth nor the drifting odometry, is the
-//! robot's pose.
+//! ([`localise`], against the scan matcher's [`likelihood`] field), and republishes what the
+//! simulator's sensors give in the odometry frame in the map frame, for the world model and
+//! the rest of the agent. Nothing else in the fleet sees the raw odometry: the estimate, not
+//! the truth nor the drifting odometry, is the robot's pose.
+
+pub mod likelihood;
+pub mod localise;
 
 use std::sync::{Arc, Mutex, MutexGuard};
 
@@ -13,7 +16,7 @@ use schemas::sim::{Detections, LaserScan, LidarFrame, Odometry};
 use schemas::world::WorldObject;
 use zenoh::Session;
 
-use crate::localise::Localiser;
+use crate::perception::localise::Localiser;
 use fleet_net::world_feed::SharedWorld;
 
 /// The localiser, shared with the navigation server (which plans around the robot's own map).

@@ -25,9 +25,9 @@ use schemas::common::{Capability, Platform, Vec2};
 use schemas::mission::{Action, Goal, Relation};
 use schemas::world::Geometry;
 
-use crate::board::Board;
-use crate::domain::{AgentDomain, capability_words};
-use crate::fact::{Arg, Fact};
+use crate::planning::board::Board;
+use crate::planning::domain::{AgentDomain, capability_words};
+use crate::planning::fact::{Arg, Fact};
 
 /// Whether the goal is a place with no world-model object behind it.
 pub fn is_place(goal: &Goal) -> bool {
@@ -151,7 +151,7 @@ pub fn goals_for(
                     })?;
                 let drop = board.world.get(goal.object).and_then(|o| {
                     let from = board.pose.map_or(goal.position, |p| p.position());
-                    crate::dropoff::choose(&board.world.objects(), o, from, board.radius)
+                    crate::planning::dropoff::choose(&board.world.objects(), o, from, board.radius)
                 });
                 let Some(drop) = drop else {
                     return Err(MissionError::NoDropOff {
@@ -304,8 +304,8 @@ pub fn completion_words(action: &Action) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::conditions::Conditions;
-    use crate::domain::Library;
+    use crate::planning::conditions::Conditions;
+    use crate::planning::domain::Library;
     use schemas::common::Pose2;
 
     #[test]

@@ -7,13 +7,13 @@
 //! keeps the zero on the surface itself: a match has nowhere to slide within a wall's
 //! thickness or a cell's width, and a scan of a static scene puts the robot in the same
 //! place every time. Inside a thin wall the far side is as near as the near one, so the
-//! field refines a match that is already close (see [`crate::localise`]).
+//! field refines a match that is already close (see [`crate::perception::localise`]).
 
 use schemas::common::{Pose2, Vec2, box_signed_distance};
 use schemas::world::{Geometry, WorldObject};
 
-use crate::field::{CellGrid, bilinear};
-use crate::grid::{closest_on_segment, inside};
+use crate::navigation::field::{CellGrid, bilinear};
+use crate::navigation::grid::{closest_on_segment, inside};
 
 /// Cell size, m.
 pub const RESOLUTION: f64 = 0.1;

@@ -20,10 +20,10 @@ use schemas::world::WorldObject;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::arastar::Costmap;
-use crate::field::DistanceField;
-use crate::grid::{Grid, RESOLUTION};
-use crate::likelihood::LikelihoodField;
+use crate::navigation::arastar::Costmap;
+use crate::navigation::field::DistanceField;
+use crate::navigation::grid::{Grid, RESOLUTION};
+use crate::perception::likelihood::LikelihoodField;
 
 /// The inverse of a pose as a transform: `a.compose(invert(a))` is the identity. Its yaw is
 /// left unwrapped; [`Pose2::compose`] wraps the sum.
@@ -391,7 +391,9 @@ impl ScanJob {
         let at = self.predicted.position();
         known
             .iter()
-            .filter(|o| o.is_obstacle() && crate::grid::distance_to_object(o, at) <= self.reach)
+            .filter(|o| {
+                o.is_obstacle() && crate::navigation::grid::distance_to_object(o, at) <= self.reach
+            })
             .collect()
     }
 
@@ -524,7 +526,7 @@ mod tests {
                     let p = Vec2::new(truth.x + d * a.cos(), truth.y + d * a.sin());
                     if boxes
                         .iter()
-                        .any(|b| crate::grid::distance_to_object(b, p) <= 0.0)
+                        .any(|b| crate::navigation::grid::distance_to_object(b, p) <= 0.0)
                     {
                         return d as f32;
                     }

@@ -11,7 +11,7 @@ use schemas::common::Vec2;
 use schemas::world::{Geometry, WorldObject};
 use uuid::Uuid;
 
-use crate::grid::distance_to_object;
+use crate::navigation::grid::distance_to_object;
 
 /// Where the object goes and where the base stands to put it there.
 #[derive(Debug, Clone, Copy, PartialEq)]
