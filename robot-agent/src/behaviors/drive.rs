@@ -12,21 +12,21 @@
 use std::time::{Duration, Instant};
 
 use schemas::behavior::{BehaviorGoal, NavMode};
-use schemas::common::{PlatformLimits, Pose2, Twist2, Vec2};
+use schemas::common::{PlatformLimits, Pose2, Twist2, Vec2, angle_diff};
 use schemas::mission::{Action, Goal};
 use schemas::world::{Geometry, WorldObject};
 
 use std::sync::Arc;
 
-use crate::arastar::{AraStar, Costmap};
-use crate::control::Tracker;
-use crate::covert::{CovertWeights, covert_costmap};
-use crate::field::DistanceField;
-use crate::grid::{Grid, approach_point, distance_to_object};
-use crate::lattice::{Lattice, angle_diff};
-use crate::mission::{ARRIVE_AT_POINT, MOVE_TOLERANCE, PLANNING_MARGIN, TURN_TOLERANCE_DEG};
-use crate::mpc::{Mpc, MpcConfig};
-use crate::planner::plan;
+use crate::navigation::arastar::{AraStar, Costmap, Solution};
+use crate::navigation::control::Tracker;
+use crate::navigation::covert::{CovertWeights, covert_costmap};
+use crate::navigation::field::DistanceField;
+use crate::navigation::grid::{Grid, PLANNING_MARGIN, approach_point, distance_to_object};
+use crate::navigation::lattice::Lattice;
+use crate::navigation::mpc::{Mpc, MpcConfig};
+use crate::navigation::planner::{PlanError, plan};
+use crate::planning::tolerances::{ARRIVE_AT_POINT, MOVE_TOLERANCE, TURN_TOLERANCE_DEG};
 use fleet_net::mirror::WorldMirror;
 
 /// What the behavior knows this tick.
@@ -77,6 +77,29 @@ const SEARCH_BUDGET: Duration = Duration::from_millis(40);
 const OFF_PATH: f64 = 1.0;
 /// How often a changed world is checked against the path.
 const CHECK_EVERY: Duration = Duration::from_millis(500);
+
+/// Why no path to the goal was planned.
+#[derive(Debug, thiserror::Error)]
+enum PathError {
+    /// Every way there passes nearer than asked to what the operator said to keep away from.
+    #[error("I can't reach {goal} without going near {zones}.")]
+    NearZones { goal: String, zones: String },
+    #[error(transparent)]
+    Search(#[from] PlanError),
+    #[error("the search found no path")]
+    NoSolution,
+}
+
+impl PathError {
+    /// Whether the text is a sentence of its own ("I am boxed in: …"), told as it is rather
+    /// than after "I could not reach …".
+    fn is_sentence(&self) -> bool {
+        matches!(
+            self,
+            PathError::NearZones { .. } | PathError::Search(PlanError::StartBlocked)
+        )
+    }
+}
 
 /// What one tick decided.
 #[derive(Debug, Clone, PartialEq)]
@@ -198,7 +221,7 @@ fn remaining_along(path: &[Vec2], p: Vec2) -> f64 {
     let (mut best, mut at) = (f64::INFINITY, 0.0);
     let mut from_start = 0.0;
     for w in path.windows(2) {
-        let q = crate::grid::closest_on_segment(p, w[0], w[1]);
+        let q = crate::navigation::grid::closest_on_segment(p, w[0], w[1]);
         let d = q.distance(p);
         if d < best {
             best = d;
@@ -563,12 +586,12 @@ impl Drive {
         if self.path.is_none()
             && let Err(why) = self.plan(input, pose)
         {
-            if why.starts_with("I ") {
+            if why.is_sentence() {
                 // Said in full already ("I can't reach … without going near …").
                 self.path = None;
-                return Step::Aborted(why);
+                return Step::Aborted(why.to_string());
             }
-            return self.abort(&why);
+            return self.abort(&why.to_string());
         }
         self.track(input, pose, Some(distance))
     }
@@ -582,7 +605,7 @@ impl Drive {
             _ => path
                 .windows(2)
                 .map(|w| {
-                    crate::grid::closest_on_segment(pose.position(), w[0], w[1])
+                    crate::navigation::grid::closest_on_segment(pose.position(), w[0], w[1])
                         .distance(pose.position())
                 })
                 .fold(f64::INFINITY, f64::min),
@@ -690,13 +713,13 @@ impl Drive {
         }
     }
 
-    fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
+    fn plan(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), PathError> {
         fleet_net::timing::timed(fleet_net::timing::Stage::Planning, "path", || {
             self.plan_path(input, pose)
         })
     }
 
-    fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), String> {
+    fn plan_path(&mut self, input: &NavInput<'_>, pose: Pose2) -> Result<(), PathError> {
         let objects = input.objects();
         let zones = self.zones(input);
         let zone_reach = self.zone_reach(input);
@@ -704,15 +727,12 @@ impl Drive {
         let near_zone = |p: Vec2| -> Vec<&Zone<'_>> {
             zones
                 .iter()
-                .filter(|z| z.gap(p) < zone_reach + crate::grid::RESOLUTION)
+                .filter(|z| z.gap(p) < zone_reach + crate::navigation::grid::RESOLUTION)
                 .collect()
         };
-        let cannot = |near: &[&Zone<'_>]| {
-            format!(
-                "I can't reach {} without going near {}.",
-                self.phrase(),
-                phrases(near)
-            )
+        let cannot = |near: &[&Zone<'_>]| PathError::NearZones {
+            goal: self.phrase(),
+            zones: phrases(near),
         };
         let (goal_point, ignore, mut stop_short, reach) = match &self.target {
             Target::Point { point, .. } => {
@@ -778,17 +798,14 @@ impl Drive {
                 zone_reach,
             )
         };
-        let search_on = |grid: &Grid| -> Result<(AraStar, Vec<crate::arastar::Solution>), String> {
+        let search_on = |grid: &Grid| -> Result<(AraStar, Vec<Solution>), PlanError> {
             let mut costmap = Costmap::from_grid(grid);
             if self.mode == NavMode::Covert {
                 // Covertly: the same goal, through the terrain the learned cost prefers.
                 costmap = covert_costmap(&costmap, &objects, input.covert);
             }
-            let mut search = AraStar::new(Arc::clone(input.lattice), costmap, search_goal)
-                .map_err(|e| e.to_string())?;
-            let solutions = search
-                .search(pose, SEARCH_BUDGET)
-                .map_err(|e| e.to_string())?;
+            let mut search = AraStar::new(Arc::clone(input.lattice), costmap, search_goal)?;
+            let solutions = search.search(pose, SEARCH_BUDGET)?;
             Ok((search, solutions))
         };
         let grid = build(&zones);
@@ -800,9 +817,9 @@ impl Drive {
                 let all: Vec<&Zone<'_>> = zones.iter().collect();
                 return Err(cannot(&all));
             }
-            Err(why) => return Err(why),
+            Err(why) => return Err(why.into()),
         };
-        let best = solutions.last().ok_or("the search found no path")?;
+        let best = solutions.last().ok_or(PathError::NoSolution)?;
         let spec = PlanSpec {
             goal: goal_point,
             ignore,
@@ -892,7 +909,7 @@ fn planning_grid(
     let inflation = input.radius() + PLANNING_MARGIN;
     let mut grid = Grid::build(objects, ignore, inflation, &[from, goal]);
     for z in zones {
-        let within = zone_reach.min(z.gap(from) - 2.0 * crate::grid::RESOLUTION);
+        let within = zone_reach.min(z.gap(from) - 2.0 * crate::navigation::grid::RESOLUTION);
         if within > 0.0 {
             grid.block_around(z.object.as_ref(), z.position, within);
         }
@@ -1164,7 +1181,7 @@ mod tests {
         // §3.2.2's last leg: the barrel beside the robot, the robot facing away from it, and
         // the camera's estimate of the barrel longer than it is wide (seen from one side), so
         // that its nearest face is not its half-length from its centre.
-        let mut barrel = crate::grid::tests::barrel(8.0, 2.8);
+        let mut barrel = crate::navigation::grid::tests::barrel(8.0, 2.8);
         barrel.geometry = Geometry::Box {
             length: 1.2,
             width: 0.6,
@@ -1313,7 +1330,7 @@ mod tests {
 
     /// A 0.4 m traffic cone as the world model holds it.
     fn cone_at(x: f64, y: f64) -> WorldObject {
-        let mut o = crate::grid::tests::barrel(x, y);
+        let mut o = crate::navigation::grid::tests::barrel(x, y);
         o.object_type = "cone".into();
         o.geometry = Geometry::Box {
             length: 0.4,
@@ -1430,7 +1447,7 @@ mod tests {
             .expect("navigation goal")
         };
         // A barrel in the world model 2 m ahead, and a scanned obstacle 1.5 m behind.
-        let w = world_of(vec![crate::grid::tests::barrel(2.5, 0.3)]);
+        let w = world_of(vec![crate::navigation::grid::tests::barrel(2.5, 0.3)]);
         let Step::Aborted(why) = forward(3.0).step(&input(&w, &l, Some(Pose2::default()), now))
         else {
             panic!("drove into the barrel")
@@ -1480,7 +1497,7 @@ mod tests {
         BehaviorGoal::Avoiding {
             goal: Box::new(goal),
             avoid,
-            clearance: crate::mission::AVOID_CLEARANCE,
+            clearance: crate::planning::tolerances::AVOID_CLEARANCE,
         }
     }
 
@@ -1625,7 +1642,10 @@ mod tests {
             let mut drive = Drive::new(&goal).expect("navigation goal");
             let (end, pose) = drive_ideally(&mut drive, &world(), Pose2::default());
             assert_eq!(end, Step::Succeeded(String::new()), "{goal:?}");
-            assert!(pose.position().distance(target.position) <= crate::mission::ARRIVE_AT_PLACE);
+            assert!(
+                pose.position().distance(target.position)
+                    <= crate::planning::tolerances::ARRIVE_AT_PLACE
+            );
         }
     }
 }

@@ -12,11 +12,11 @@ use schemas::mission::Goal;
 use schemas::world::Geometry;
 use uuid::Uuid;
 
-use crate::bt::Blackboard;
-use crate::conditions::{Conditions, ObjectView};
-use crate::domain::{Arg, Fact};
-use crate::grid::distance_to_object;
-use crate::mission::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
+use crate::navigation::grid::distance_to_object;
+use crate::planning::bt::Blackboard;
+use crate::planning::conditions::{Conditions, EvalError, ObjectView};
+use crate::planning::fact::{Arg, Fact, format_number};
+use crate::planning::tolerances::{ARRIVE_AT_POINT, ARRIVE_CLEARANCE};
 use fleet_net::mirror::WorldMirror;
 
 /// A request to a behavior server, sent by the agent after the tick.
@@ -151,7 +151,7 @@ impl Board {
     /// asked for, from the pose then (`None` while the pose is unknown). A goal sent again
     /// for the same step, or a condition checked later, measures from the same place.
     pub fn anchor(&mut self, step: f64) -> Option<Pose2> {
-        let key = crate::domain::format_number(step);
+        let key = format_number(step);
         if let Some(p) = self.anchors.get(&key) {
             return Some(*p);
         }
@@ -242,8 +242,9 @@ impl Board {
 
 impl Blackboard for Board {
     type Cond = Fact;
+    type Error = EvalError;
 
-    fn check(&mut self, cond: &Fact) -> Result<bool, String> {
+    fn check(&mut self, cond: &Fact) -> Result<bool, EvalError> {
         self.watch(cond);
         self.conditions.eval(cond)
     }
