@@ -238,6 +238,10 @@ pub async fn run(
     // the cancels would find nobody).
     let servers = Shutdown::new();
     let behaviors = start_behaviors(&session, &config, &counters, &servers).await?;
+    // Unbounded on purpose, both ways: the tick must never wait on a full channel (a Stop
+    // is sent from it) nor drop a request (a dropped cancel leaves a goal running). What
+    // flows is bounded by the tree: a tick queues a goal only when a leaf starts one and a
+    // cancel only when it halts one, and each goal gets one acknowledgement back.
     let (request_tx, request_rx) = mpsc::unbounded_channel();
     let (ack_tx, ack_rx) = mpsc::unbounded_channel();
     let requests = tokio::spawn(send_requests(
