@@ -11,7 +11,9 @@ use schemas::operator::{OperatorEvent, SayReply, Utterance};
 use serde_json::json;
 use uuid::Uuid;
 use zenoh::Session;
-use zenoh::sample::SampleKind;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::{Sample, SampleKind};
 
 use hub_service::json::status_word;
 
@@ -125,66 +127,108 @@ pub async fn say(
     if options.json {
         line(out, hub_service::json::say_reply(&reply).to_string());
     }
-    let (command_id, robot) = match &reply {
+    let (command_id, robot) = match first_words(options, &reply, out) {
+        FirstWords::Mission { command_id, robot } => (command_id, robot),
+        FirstWords::Over(outcome) => return Ok(outcome),
+    };
+    let watch = Watch {
+        events,
+        states,
+        hub_alive,
+    };
+    follow(&watch, options, command_id, &robot, out, &counters).await
+}
+
+/// What the hub's answer leaves to do: follow a mission, or nothing (the exchange is over).
+enum FirstWords {
+    Mission { command_id: Uuid, robot: String },
+    Over(Outcome),
+}
+
+/// Prints the hub's answer (unless `--json`, printed already) and says what follows.
+fn first_words(options: &SayOptions, reply: &SayReply, out: &mut (dyn Write + Send)) -> FirstWords {
+    let mut say = |words: String| {
+        if !options.json {
+            line(out, words);
+        }
+    };
+    match reply {
         SayReply::Dispatched {
             command_id,
             robot,
             summary,
             ..
         } => {
-            if !options.json {
-                line(out, format!("{robot} (understood): {summary}"));
+            say(format!("{robot} (understood): {summary}"));
+            FirstWords::Mission {
+                command_id: *command_id,
+                robot: robot.clone(),
             }
-            (*command_id, robot.clone())
         }
         SayReply::Question { robot, text, .. } => {
-            if !options.json {
-                line(out, format!("{robot} asks: {text}"));
-            }
-            return Ok(Outcome::Asked);
+            say(format!("{robot} asks: {text}"));
+            FirstWords::Over(Outcome::Asked)
         }
         SayReply::NotUnderstood { text, .. } => {
-            if !options.json {
-                line(out, format!("hub: {text}"));
-            }
-            return Ok(Outcome::NotUnderstood);
+            say(format!("hub: {text}"));
+            FirstWords::Over(Outcome::NotUnderstood)
         }
         SayReply::Noted { text } => {
-            if !options.json {
-                line(out, format!("hub: {text}"));
-            }
-            return Ok(Outcome::Succeeded);
+            say(format!("hub: {text}"));
+            FirstWords::Over(Outcome::Succeeded)
         }
         SayReply::Answered { text } | SayReply::Acknowledged { text } => {
-            if !options.json {
-                let who = options.robot.as_deref().unwrap_or("hub");
-                line(out, format!("{who}: {text}"));
-            }
-            return Ok(Outcome::Succeeded);
+            let who = options.robot.as_deref().unwrap_or("hub");
+            say(format!("{who}: {text}"));
+            FirstWords::Over(Outcome::Succeeded)
         }
         SayReply::Refused { text } => {
-            if !options.json {
-                line(out, format!("hub: {text}"));
-            }
-            return Ok(Outcome::Failed);
+            say(format!("hub: {text}"));
+            FirstWords::Over(Outcome::Failed)
         }
-    };
-    let print_event =
-        |out: &mut (dyn Write + Send), robot: &str, status: MissionStatus, text: &str| {
-            if options.json {
-                let event = OperatorEvent {
-                    command_id,
-                    robot: robot.to_string(),
-                    status,
-                    text: text.to_string(),
-                };
-                line(out, hub_service::json::event(&event).to_string());
-            } else if status.is_final() {
-                line(out, format!("{robot}: {text} [{}]", status_word(status)));
-            } else {
-                line(out, format!("{robot}: {text}"));
-            }
+    }
+}
+
+/// One robot's word on the command, as text or a JSON line.
+fn print_event(out: &mut (dyn Write + Send), json: bool, command_id: Uuid, event: &OperatorEvent) {
+    let (robot, status, text) = (&event.robot, event.status, &event.text);
+    if json {
+        let event = OperatorEvent {
+            command_id,
+            robot: robot.to_string(),
+            status,
+            text: text.to_string(),
         };
+        line(out, hub_service::json::event(&event).to_string());
+    } else if status.is_final() {
+        line(out, format!("{robot}: {text} [{}]", status_word(status)));
+    } else {
+        line(out, format!("{robot}: {text}"));
+    }
+}
+
+/// What `say` listens to while the mission runs.
+struct Watch {
+    events: Subscriber<FifoChannelHandler<Sample>>,
+    states: Subscriber<FifoChannelHandler<Sample>>,
+    hub_alive: Subscriber<FifoChannelHandler<Sample>>,
+}
+
+/// Prints the robot's words on `command_id` until its final one (or its state's final
+/// status), the mission timeout, or the hub gone for longer than its grace.
+async fn follow(
+    watch: &Watch,
+    options: &SayOptions,
+    command_id: Uuid,
+    robot: &str,
+    out: &mut (dyn Write + Send),
+    counters: &Counters,
+) -> anyhow::Result<Outcome> {
+    let Watch {
+        events,
+        states,
+        hub_alive,
+    } = watch;
     let deadline = tokio::time::Instant::now() + options.mission_timeout;
     // When the hub's token goes, say so at once; wait a while for it to come back (the robot
     // carries on meanwhile, and its state can still end the wait), then give up.
@@ -219,11 +263,11 @@ pub async fn say(
             }
             sample = events.recv_async() => {
                 let Ok(sample) = sample else { return Ok(Outcome::Failed) };
-                let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) else { continue };
+                let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, counters) else { continue };
                 if event.command_id != command_id {
                     continue;
                 }
-                print_event(out, &event.robot, event.status, &event.text);
+                print_event(out, options.json, command_id, &event);
                 if event.status.is_final() {
                     return Ok(outcome_of(event.status));
                 }
@@ -232,18 +276,18 @@ pub async fn say(
                 // The robot's state names its mission's outcome too: if the final event was
                 // lost on the way, the state still ends the wait.
                 let Ok(sample) = sample else { return Ok(Outcome::Failed) };
-                let Some(state) = wire::decode_sample::<RobotState>(&sample, &counters) else { continue };
+                let Some(state) = wire::decode_sample::<RobotState>(&sample, counters) else { continue };
                 if let Some((id, status)) = state.mission
                     && id == command_id && status.is_final() {
                         // Give the final event a moment to arrive so its words are printed
                         // (a correction may come before it).
                         let grace = tokio::time::Instant::now() + Duration::from_millis(1500);
                         while let Ok(Ok(sample)) = tokio::time::timeout_at(grace, events.recv_async()).await {
-                            let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, &counters) else { continue };
+                            let Some(event) = wire::decode_sample::<OperatorEvent>(&sample, counters) else { continue };
                             if event.command_id != command_id {
                                 continue;
                             }
-                            print_event(out, &event.robot, event.status, &event.text);
+                            print_event(out, options.json, command_id, &event);
                             if event.status.is_final() {
                                 break;
                             }

@@ -357,9 +357,9 @@ fn mission_messages_roundtrip() {
     });
 }
 
-#[test]
-fn grounding_and_operator_messages_roundtrip() {
-    let candidates = vec![
+/// The candidates of "which cone?".
+fn two_cones() -> Vec<Candidate> {
+    vec![
         Candidate {
             object: id(1),
             phrase: "the left cone".into(),
@@ -368,7 +368,12 @@ fn grounding_and_operator_messages_roundtrip() {
             object: id(2),
             phrase: "the right cone".into(),
         },
-    ];
+    ]
+}
+
+#[test]
+fn grounding_messages_roundtrip() {
+    let candidates = two_cones();
     roundtrip(GroundRequest {
         utterance: "drive to the cone".into(),
         robot: Some(RobotContext {
@@ -452,6 +457,11 @@ fn grounding_and_operator_messages_roundtrip() {
             considered: vec![id(1)],
         });
     }
+}
+
+#[test]
+fn operator_messages_roundtrip() {
+    let candidates = two_cones();
     roundtrip(Utterance {
         utterance_id: id(21),
         operator: "op".into(),

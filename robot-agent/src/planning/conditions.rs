@@ -211,7 +211,15 @@ fn first_line(e: &mlua::Error) -> String {
     text.lines().next().unwrap_or_default().to_string()
 }
 
+/// The primitives conditions call, over the `View` the blackboard fills before each tick.
 fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
+    register_robot_primitives(lua, view)?;
+    register_object_primitives(lua, view)
+}
+
+/// What the robot knows of itself: pose, speed, radius, battery, mode, its mission's
+/// anchors, what it holds and which facts it achieved.
+fn register_robot_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
     let globals = lua.globals();
     let v = view.clone();
     globals.set(
@@ -253,32 +261,6 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
     )?;
     let v = view.clone();
     globals.set(
-        "distance_to",
-        lua.create_function(move |_, id: Value| {
-            let Some(id) = object_id(&id) else {
-                return Ok(None);
-            };
-            Ok(v.lock()
-                .ok()
-                .and_then(|v| v.objects.get(&id).and_then(|o| o.distance)))
-        })?,
-    )?;
-    let v = view.clone();
-    globals.set(
-        "position",
-        lua.create_function(move |_, id: Value| {
-            let Some(id) = object_id(&id) else {
-                return Ok((None, None));
-            };
-            let at = v
-                .lock()
-                .ok()
-                .and_then(|v| v.objects.get(&id).map(|o| (o.x, o.y)));
-            Ok((at.map(|a| a.0), at.map(|a| a.1)))
-        })?,
-    )?;
-    let v = view.clone();
-    globals.set(
         "anchor",
         lua.create_function(move |_, step: Value| {
             let key = match step {
@@ -301,6 +283,64 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
                 .ok()
                 .and_then(|v| v.pose)
                 .map(|p| (p.x - x).hypot(p.y - y)))
+        })?,
+    )?;
+    let v = view.clone();
+    globals.set(
+        "held",
+        lua.create_function(move |_, ()| {
+            Ok(v.lock().ok().and_then(|v| v.held).map(|id| id.to_string()))
+        })?,
+    )?;
+    let v = view.clone();
+    globals.set(
+        "achieved",
+        lua.create_function(move |_, (predicate, args): (String, Variadic<Value>)| {
+            let mut parts = Vec::with_capacity(args.len());
+            for a in args.iter() {
+                parts.push(match a {
+                    Value::Integer(i) => i.to_string(),
+                    Value::Number(n) => format_number(*n),
+                    Value::String(s) => s.to_str().map(|s| s.to_string()).unwrap_or_default(),
+                    Value::Boolean(b) => b.to_string(),
+                    _ => "_".into(),
+                });
+            }
+            let key = fact_key(&predicate, parts.into_iter());
+            Ok(v.lock().is_ok_and(|v| v.achieved.contains(&key)))
+        })?,
+    )?;
+    Ok(())
+}
+
+/// What the robot knows of an object (by id): distance, position, how near counts as
+/// arrived, whether it is known, and its beliefs.
+fn register_object_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
+    let globals = lua.globals();
+    let v = view.clone();
+    globals.set(
+        "distance_to",
+        lua.create_function(move |_, id: Value| {
+            let Some(id) = object_id(&id) else {
+                return Ok(None);
+            };
+            Ok(v.lock()
+                .ok()
+                .and_then(|v| v.objects.get(&id).and_then(|o| o.distance)))
+        })?,
+    )?;
+    let v = view.clone();
+    globals.set(
+        "position",
+        lua.create_function(move |_, id: Value| {
+            let Some(id) = object_id(&id) else {
+                return Ok((None, None));
+            };
+            let at = v
+                .lock()
+                .ok()
+                .and_then(|v| v.objects.get(&id).map(|o| (o.x, o.y)));
+            Ok((at.map(|a| a.0), at.map(|a| a.1)))
         })?,
     )?;
     let v = view.clone();
@@ -340,31 +380,6 @@ fn register_primitives(lua: &Lua, view: &Arc<Mutex<View>>) -> mlua::Result<()> {
                         .map(|(_, p)| *p)
                 })
             }))
-        })?,
-    )?;
-    let v = view.clone();
-    globals.set(
-        "held",
-        lua.create_function(move |_, ()| {
-            Ok(v.lock().ok().and_then(|v| v.held).map(|id| id.to_string()))
-        })?,
-    )?;
-    let v = view.clone();
-    globals.set(
-        "achieved",
-        lua.create_function(move |_, (predicate, args): (String, Variadic<Value>)| {
-            let mut parts = Vec::with_capacity(args.len());
-            for a in args.iter() {
-                parts.push(match a {
-                    Value::Integer(i) => i.to_string(),
-                    Value::Number(n) => format_number(*n),
-                    Value::String(s) => s.to_str().map(|s| s.to_string()).unwrap_or_default(),
-                    Value::Boolean(b) => b.to_string(),
-                    _ => "_".into(),
-                });
-            }
-            let key = fact_key(&predicate, parts.into_iter());
-            Ok(v.lock().is_ok_and(|v| v.achieved.contains(&key)))
         })?,
     )?;
     Ok(())
