@@ -22,19 +22,31 @@
 //! - [`site`]: a site's own learning: the examples its operators' answers annotated, and the
 //!   models retrained with them.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
+//!
+//! # Features
+//! - `tools` (default): the offline tools and the `grounding-service` binary: corpus
+//!   generation, training, evaluation and its report, the hand-written checks, annotation and
+//!   `ground` against a scenario. A dependent that only grounds and serves (the hub) turns
+//!   default features off and links none of it, nor argmin, rand or the scenario format.
 
+#[cfg(feature = "tools")]
 pub mod annotator;
 pub mod corpus;
 pub mod dialogue;
+#[cfg(feature = "tools")]
 pub mod eval;
 pub mod generation;
+#[cfg(feature = "tools")]
 pub mod ground_cli;
 pub mod grounder;
+#[cfg(feature = "tools")]
 pub mod handwritten;
 pub mod lexicon;
 pub mod model;
 pub mod parse;
+#[cfg(feature = "tools")]
 pub mod report;
+#[cfg(feature = "tools")]
 pub mod scenario_world;
 pub mod semantics;
 pub mod service;

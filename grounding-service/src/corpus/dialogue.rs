@@ -102,6 +102,7 @@ pub fn from_answer(
 
 /// `worlds` and `examples` with `learned` added: each example's world appended and the
 /// example pointed at it, numbered on from the last.
+#[cfg(feature = "tools")]
 pub fn fold_in(
     worlds: &mut Vec<CorpusWorld>,
     examples: &mut Vec<Example>,
