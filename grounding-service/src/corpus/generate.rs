@@ -373,280 +373,350 @@ fn unique_reference(
         .find(|r| referents(parser, gw, r).is_some_and(|ids| ids == [i]))
 }
 
-/// One random instruction and what it should mean.
+/// One random instruction and what it should mean: a kind drawn by its share of the corpus,
+/// then the instruction of that kind.
 fn instruction(
     rng: &mut ChaCha8Rng,
     gw: &GroundingWorld,
     parser: &Parser,
 ) -> Option<(String, Intent)> {
-    let objects: Vec<usize> = (0..gw.things.len())
-        .filter(|&i| gw.things[i].class != "waypoint")
-        .collect();
-    let waypoints: Vec<usize> = (0..gw.things.len())
-        .filter(|&i| gw.things[i].class == "waypoint")
-        .collect();
-    let target_of = |rng: &mut ChaCha8Rng, places: bool| -> Option<(usize, String)> {
-        let pool = if !objects.is_empty() && (!places || rng.random_bool(0.85)) {
-            &objects
+    let draw = Draw::new(gw, parser);
+    match rng.random_range(0..100u32) {
+        0..=29 => draw.go_to(rng),
+        30..=37 => draw.go_beside(rng),
+        38..=47 => draw.act_on(rng),
+        48..=53 => Some(bare_command(rng)),
+        54..=57 => draw.with_manner(rng),
+        58..=67 => draw.two_steps(rng),
+        68..=73 => draw.sequenced(rng),
+        74..=83 => draw.ambiguous(rng),
+        84..=93 => draw.property_fact(rng),
+        94..=97 => Some(draw.location_fact(rng)),
+        _ => Some((
+            "I am your commander".to_string(),
+            Intent::Facts(vec![("operator".into(), "role".into(), "commander".into())]),
+        )),
+    }
+}
+
+/// Verbs of driving somewhere.
+const DRIVE_VERBS: &[&str] = &["drive", "go", "navigate", "move", "head"];
+
+fn verb(rng: &mut ChaCha8Rng) -> &'static str {
+    // Named, or the return type would have `pick` look for a `str` among the verbs.
+    pick::<&str>(rng, DRIVE_VERBS)
+}
+
+/// "report", "follow me", "stop", …: a command that names nothing.
+fn bare_command(rng: &mut ChaCha8Rng) -> (String, Intent) {
+    let (text, step) = pick(
+        rng,
+        &[
+            ("report", (ActionKind::Report, None)),
+            (
+                "follow me",
+                (ActionKind::Follow, Some("operator".to_string())),
+            ),
+            ("stop", (ActionKind::Stop, None)),
+            ("wait", (ActionKind::Wait, None)),
+            ("describe", (ActionKind::Report, None)),
+        ],
+    )
+    .clone();
+    (
+        text.to_string(),
+        Intent::Command {
+            steps: vec![(step.0, step.1, None)],
+            sequencing: None,
+        },
+    )
+}
+
+/// What an instruction in one world is drawn from: its things, and how to name one of them
+/// uniquely. Each kind of instruction is a method; they draw from the generator's one random
+/// stream in the order the corpus was generated with, so the shipped files stay reproducible.
+struct Draw<'a> {
+    gw: &'a GroundingWorld,
+    parser: &'a Parser,
+    /// Every thing but the waypoints.
+    objects: Vec<usize>,
+    waypoints: Vec<usize>,
+}
+
+impl<'a> Draw<'a> {
+    fn new(gw: &'a GroundingWorld, parser: &'a Parser) -> Self {
+        let objects: Vec<usize> = (0..gw.things.len())
+            .filter(|&i| gw.things[i].class != "waypoint")
+            .collect();
+        let waypoints: Vec<usize> = (0..gw.things.len())
+            .filter(|&i| gw.things[i].class == "waypoint")
+            .collect();
+        Draw {
+            gw,
+            parser,
+            objects,
+            waypoints,
+        }
+    }
+
+    /// A thing and a phrase that picks it out alone: mostly an object; a waypoint now and
+    /// then when `places` are targets too (one can drive to a waypoint, not push it).
+    fn target_of(&self, rng: &mut ChaCha8Rng, places: bool) -> Option<(usize, String)> {
+        let pool = if !self.objects.is_empty() && (!places || rng.random_bool(0.85)) {
+            &self.objects
         } else if places {
-            &waypoints
+            &self.waypoints
         } else {
             return None;
         };
         let i = *pick(rng, pool);
-        unique_reference(rng, parser, gw, i).map(|r| (i, r))
-    };
-    let target = |rng: &mut ChaCha8Rng| target_of(rng, true);
-    let id = |i: usize| gw.things[i].id.clone();
-    let verb = |rng: &mut ChaCha8Rng| *pick(rng, &["drive", "go", "navigate", "move", "head"]);
-    let kind = rng.random_range(0..100u32);
-    Some(match kind {
-        0..=29 => {
-            if rng.random_bool(0.06) {
-                // The operator as a place to go: "come to me".
-                let v = *pick(rng, &["come", "drive", "go", "head", "move"]);
-                return Some((
-                    format!("{v} to me"),
-                    Intent::Command {
-                        steps: vec![(ActionKind::Navigate, Some(gw.speaker.clone()), None)],
-                        sequencing: None,
-                    },
-                ));
-            }
-            let (i, r) = target(rng)?;
-            (
-                format!("{} to {r}", verb(rng)),
+        unique_reference(rng, self.parser, self.gw, i).map(|r| (i, r))
+    }
+
+    /// A thing or a place to go to, and its phrase.
+    fn target(&self, rng: &mut ChaCha8Rng) -> Option<(usize, String)> {
+        self.target_of(rng, true)
+    }
+
+    fn id(&self, i: usize) -> String {
+        self.gw.things[i].id.clone()
+    }
+
+    /// "drive to the red barrel", and now and then "come to me".
+    fn go_to(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        if rng.random_bool(0.06) {
+            // The operator as a place to go: "come to me".
+            let v = *pick(rng, &["come", "drive", "go", "head", "move"]);
+            return Some((
+                format!("{v} to me"),
                 Intent::Command {
-                    steps: vec![(ActionKind::Navigate, Some(id(i)), None)],
+                    steps: vec![(ActionKind::Navigate, Some(self.gw.speaker.clone()), None)],
                     sequencing: None,
                 },
-            )
+            ));
         }
-        30..=37 => {
-            let (i, r) = target(rng)?;
-            let (prep, rel) = *pick(
-                rng,
-                &[
-                    ("behind", Relation::Behind),
-                    ("in front of", Relation::InFrontOf),
-                    ("to the left of", Relation::LeftOf),
-                    ("to the right of", Relation::RightOf),
-                    ("near", Relation::Near),
-                ],
-            );
-            (
-                format!("{} {prep} {r}", verb(rng)),
+        let (i, r) = self.target(rng)?;
+        Some((
+            format!("{} to {r}", verb(rng)),
+            Intent::Command {
+                steps: vec![(ActionKind::Navigate, Some(self.id(i)), None)],
+                sequencing: None,
+            },
+        ))
+    }
+
+    /// "go behind the cone": a drive to a place beside a thing.
+    fn go_beside(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        let (i, r) = self.target(rng)?;
+        let (prep, rel) = *pick(
+            rng,
+            &[
+                ("behind", Relation::Behind),
+                ("in front of", Relation::InFrontOf),
+                ("to the left of", Relation::LeftOf),
+                ("to the right of", Relation::RightOf),
+                ("near", Relation::Near),
+            ],
+        );
+        Some((
+            format!("{} {prep} {r}", verb(rng)),
+            Intent::Command {
+                steps: vec![(ActionKind::Navigate, Some(self.id(i)), Some(rel))],
+                sequencing: None,
+            },
+        ))
+    }
+
+    /// "push the crate": an action on an object.
+    fn act_on(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        let (i, r) = self.target_of(rng, false)?;
+        let (v, a) = *pick(
+            rng,
+            &[
+                ("push", ActionKind::Push),
+                ("clear", ActionKind::Clear),
+                ("pick up", ActionKind::PickUp),
+                ("inspect", ActionKind::Inspect),
+                ("grab", ActionKind::PickUp),
+            ],
+        );
+        Some((
+            format!("{v} {r}"),
+            Intent::Command {
+                steps: vec![(a, Some(self.id(i)), None)],
+                sequencing: None,
+            },
+        ))
+    }
+
+    /// "go slowly", or a drive with a manner: "move carefully to the cone".
+    fn with_manner(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        let m = *pick(rng, &["quickly", "slowly", "covertly", "carefully"]);
+        if rng.random_bool(0.4) {
+            return Some((
+                format!("go {m}"),
                 Intent::Command {
-                    steps: vec![(ActionKind::Navigate, Some(id(i)), Some(rel))],
+                    steps: vec![(ActionKind::Modify, None, None)],
                     sequencing: None,
                 },
-            )
+            ));
         }
-        38..=47 => {
-            let (i, r) = target_of(rng, false)?;
-            let (v, a) = *pick(
-                rng,
-                &[
-                    ("push", ActionKind::Push),
-                    ("clear", ActionKind::Clear),
-                    ("pick up", ActionKind::PickUp),
-                    ("inspect", ActionKind::Inspect),
-                    ("grab", ActionKind::PickUp),
-                ],
-            );
-            (
-                format!("{v} {r}"),
+        let (i, r) = self.target(rng)?;
+        let text = if rng.random_bool(0.5) {
+            format!("{} {m} to {r}", verb(rng))
+        } else {
+            format!("{} to {r} {m}", verb(rng))
+        };
+        Some((
+            text,
+            Intent::Command {
+                steps: vec![(ActionKind::Navigate, Some(self.id(i)), None)],
+                sequencing: None,
+            },
+        ))
+    }
+
+    /// Two steps in one instruction: "… and then report", "… but first …", "… then …".
+    fn two_steps(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        let (i, r) = self.target(rng)?;
+        let (j, s) = self.target(rng)?;
+        let id = |i: usize| self.id(i);
+        Some(match rng.random_range(0..4u32) {
+            0 => (
+                format!("{} to {r} and then report", verb(rng)),
                 Intent::Command {
-                    steps: vec![(a, Some(id(i)), None)],
+                    steps: vec![
+                        (ActionKind::Navigate, Some(id(i)), None),
+                        (ActionKind::Report, None, None),
+                    ],
                     sequencing: None,
                 },
-            )
-        }
-        48..=53 => {
-            let (text, step) = pick(
-                rng,
-                &[
-                    ("report", (ActionKind::Report, None)),
-                    (
-                        "follow me",
-                        (ActionKind::Follow, Some("operator".to_string())),
-                    ),
-                    ("stop", (ActionKind::Stop, None)),
-                    ("wait", (ActionKind::Wait, None)),
-                    ("describe", (ActionKind::Report, None)),
-                ],
-            )
-            .clone();
-            (
-                text.to_string(),
+            ),
+            1 => (
+                format!("{} to {r} and then {} to {s}", verb(rng), verb(rng)),
                 Intent::Command {
-                    steps: vec![(step.0, step.1, None)],
+                    steps: vec![
+                        (ActionKind::Navigate, Some(id(i)), None),
+                        (ActionKind::Navigate, Some(id(j)), None),
+                    ],
                     sequencing: None,
                 },
-            )
-        }
-        54..=57 => {
-            let m = *pick(rng, &["quickly", "slowly", "covertly", "carefully"]);
-            if rng.random_bool(0.4) {
-                (
-                    format!("go {m}"),
-                    Intent::Command {
-                        steps: vec![(ActionKind::Modify, None, None)],
-                        sequencing: None,
-                    },
-                )
-            } else {
-                let (i, r) = target(rng)?;
-                let text = if rng.random_bool(0.5) {
-                    format!("{} {m} to {r}", verb(rng))
-                } else {
-                    format!("{} to {r} {m}", verb(rng))
-                };
-                (
-                    text,
-                    Intent::Command {
-                        steps: vec![(ActionKind::Navigate, Some(id(i)), None)],
-                        sequencing: None,
-                    },
-                )
-            }
-        }
-        58..=67 => {
-            let (i, r) = target(rng)?;
-            let (j, s) = target(rng)?;
-            match rng.random_range(0..4u32) {
-                0 => (
-                    format!("{} to {r} and then report", verb(rng)),
-                    Intent::Command {
-                        steps: vec![
-                            (ActionKind::Navigate, Some(id(i)), None),
-                            (ActionKind::Report, None, None),
-                        ],
-                        sequencing: None,
-                    },
-                ),
-                1 => (
-                    format!("{} to {r} and then {} to {s}", verb(rng), verb(rng)),
-                    Intent::Command {
-                        steps: vec![
-                            (ActionKind::Navigate, Some(id(i)), None),
-                            (ActionKind::Navigate, Some(id(j)), None),
-                        ],
-                        sequencing: None,
-                    },
-                ),
-                2 => (
-                    format!("{} to {r} but first {} to {s}", verb(rng), verb(rng)),
-                    Intent::Command {
-                        steps: vec![
-                            (ActionKind::Navigate, Some(id(j)), None),
-                            (ActionKind::Navigate, Some(id(i)), None),
-                        ],
-                        sequencing: None,
-                    },
-                ),
-                _ => (
-                    format!("{} to {r} then {} to {s}", verb(rng), verb(rng)),
-                    Intent::Command {
-                        steps: vec![
-                            (ActionKind::Navigate, Some(id(i)), None),
-                            (ActionKind::Navigate, Some(id(j)), None),
-                        ],
-                        sequencing: None,
-                    },
-                ),
-            }
-        }
-        68..=73 => {
-            let (i, r) = target(rng)?;
-            let (lead, seq) = *pick(
-                rng,
-                &[
-                    ("after that", Sequencing::Then),
-                    ("then", Sequencing::Then),
-                    ("instead", Sequencing::Instead),
-                ],
-            );
-            (
-                format!("{lead} {} to {r}", verb(rng)),
+            ),
+            2 => (
+                format!("{} to {r} but first {} to {s}", verb(rng), verb(rng)),
                 Intent::Command {
-                    steps: vec![(ActionKind::Navigate, Some(id(i)), None)],
-                    sequencing: Some(seq),
+                    steps: vec![
+                        (ActionKind::Navigate, Some(id(j)), None),
+                        (ActionKind::Navigate, Some(id(i)), None),
+                    ],
+                    sequencing: None,
                 },
-            )
-        }
-        74..=83 => {
-            // Deliberately ambiguous: a class with several instances and no way to tell.
-            let mut by_class: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
-            for &i in &objects {
-                by_class
-                    .entry(gw.things[i].class.as_str())
-                    .or_default()
-                    .push(i);
-            }
-            let several: Vec<(&str, Vec<usize>)> =
-                by_class.into_iter().filter(|(_, v)| v.len() > 1).collect();
-            if several.is_empty() {
-                return None;
-            }
-            let (class, ids) = pick(rng, &several).clone();
-            // Now and then by a colour several of them share: "the red barrel" of two red
-            // barrels is as much a question as "the barrel".
-            let mut by_colour: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
-            for &i in &ids {
-                if let Some(c) = gw.things[i].color.as_deref() {
-                    by_colour.entry(c).or_default().push(i);
-                }
-            }
-            let shared: Vec<(&str, Vec<usize>)> =
-                by_colour.into_iter().filter(|(_, v)| v.len() > 1).collect();
-            let (words, ids) = if !shared.is_empty() && rng.random_bool(0.4) {
-                let (colour, ids) = pick(rng, &shared).clone();
-                (format!("{colour} {}", word_for(class)), ids)
-            } else {
-                (word_for(class).to_string(), ids)
-            };
-            (
-                format!("{} to the {words}", verb(rng)),
-                Intent::Ambiguous {
-                    candidates: ids.iter().map(|&i| id(i)).collect(),
+            ),
+            _ => (
+                format!("{} to {r} then {} to {s}", verb(rng), verb(rng)),
+                Intent::Command {
+                    steps: vec![
+                        (ActionKind::Navigate, Some(id(i)), None),
+                        (ActionKind::Navigate, Some(id(j)), None),
+                    ],
+                    sequencing: None,
                 },
-            )
+            ),
+        })
+    }
+
+    /// A drive said as following the last command or replacing it: "after that go to …".
+    fn sequenced(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        let (i, r) = self.target(rng)?;
+        let (lead, seq) = *pick(
+            rng,
+            &[
+                ("after that", Sequencing::Then),
+                ("then", Sequencing::Then),
+                ("instead", Sequencing::Instead),
+            ],
+        );
+        Some((
+            format!("{lead} {} to {r}", verb(rng)),
+            Intent::Command {
+                steps: vec![(ActionKind::Navigate, Some(self.id(i)), None)],
+                sequencing: Some(seq),
+            },
+        ))
+    }
+
+    /// Deliberately ambiguous: a class with several instances and no way to tell.
+    fn ambiguous(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        let gw = self.gw;
+        let mut by_class: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for &i in &self.objects {
+            by_class
+                .entry(gw.things[i].class.as_str())
+                .or_default()
+                .push(i);
         }
-        84..=93 => {
-            if objects.is_empty() {
-                return None;
+        let several: Vec<(&str, Vec<usize>)> =
+            by_class.into_iter().filter(|(_, v)| v.len() > 1).collect();
+        if several.is_empty() {
+            return None;
+        }
+        let (class, ids) = pick(rng, &several).clone();
+        // Now and then by a colour several of them share: "the red barrel" of two red
+        // barrels is as much a question as "the barrel".
+        let mut by_colour: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for &i in &ids {
+            if let Some(c) = gw.things[i].color.as_deref() {
+                by_colour.entry(c).or_default().push(i);
             }
-            let i = *pick(rng, &objects);
-            let r = unique_reference(rng, parser, gw, i)?;
-            let p = *pick(rng, PROPERTIES);
-            let negated = rng.random_bool(0.25);
-            let text = if negated {
-                format!("{r} is not {p}")
-            } else {
-                format!("{r} is {p}")
-            };
-            (
-                text,
-                Intent::Facts(vec![(id(i), p.to_string(), (!negated).to_string())]),
-            )
         }
-        94..=97 => {
-            let i = *pick(rng, &waypoints);
-            (
-                format!("your location is waypoint {}", gw.things[i].id),
-                Intent::Facts(vec![(
-                    "husky".into(),
-                    "location".into(),
-                    gw.things[i].id.clone(),
-                )]),
-            )
+        let shared: Vec<(&str, Vec<usize>)> =
+            by_colour.into_iter().filter(|(_, v)| v.len() > 1).collect();
+        let (words, ids) = if !shared.is_empty() && rng.random_bool(0.4) {
+            let (colour, ids) = pick(rng, &shared).clone();
+            (format!("{colour} {}", word_for(class)), ids)
+        } else {
+            (word_for(class).to_string(), ids)
+        };
+        Some((
+            format!("{} to the {words}", verb(rng)),
+            Intent::Ambiguous {
+                candidates: ids.iter().map(|&i| self.id(i)).collect(),
+            },
+        ))
+    }
+
+    /// A declaration of a property: "the left barrel is not full".
+    fn property_fact(&self, rng: &mut ChaCha8Rng) -> Option<(String, Intent)> {
+        if self.objects.is_empty() {
+            return None;
         }
-        _ => (
-            "I am your commander".to_string(),
-            Intent::Facts(vec![("operator".into(), "role".into(), "commander".into())]),
-        ),
-    })
+        let i = *pick(rng, &self.objects);
+        let r = unique_reference(rng, self.parser, self.gw, i)?;
+        let p = *pick(rng, PROPERTIES);
+        let negated = rng.random_bool(0.25);
+        let text = if negated {
+            format!("{r} is not {p}")
+        } else {
+            format!("{r} is {p}")
+        };
+        Some((
+            text,
+            Intent::Facts(vec![(self.id(i), p.to_string(), (!negated).to_string())]),
+        ))
+    }
+
+    /// The robot told where it is: "your location is waypoint alpha".
+    fn location_fact(&self, rng: &mut ChaCha8Rng) -> (String, Intent) {
+        let i = *pick(rng, &self.waypoints);
+        (
+            format!("your location is waypoint {}", self.gw.things[i].id),
+            Intent::Facts(vec![(
+                "husky".into(),
+                "location".into(),
+                self.gw.things[i].id.clone(),
+            )]),
+        )
+    }
 }
 
 /// Parses and interprets `text`; if it means what it was generated to mean, annotates it.
