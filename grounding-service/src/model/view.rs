@@ -153,29 +153,9 @@ impl<'a> NodeView<'a> {
             _ => None,
         };
         let head_words: Vec<(&str, &str)> = pp.map_or_else(|| words.clone(), |(np, _)| senses(np));
-        let class = head_words
-            .iter()
-            .find(|(t, s)| matches!(*t, "NN" | "NNS") && is_class_noun(s))
-            .map(|(_, s)| *s);
-        let names = head_words
-            .iter()
-            .filter(|(t, _)| *t == "NNP")
-            .filter_map(|(_, s)| world.labelled(s))
-            .collect::<Vec<_>>();
-        let named_all: Vec<usize> = match class {
-            Some(c) if c != "waypoint" => world.of_class(c),
-            _ => names,
-        };
-        // A prepositional phrase either names a landmark ("near the cone") or, naming none,
-        // modifies the head as its adjectives do ("on the left", "from the right").
+        let (class, named_all) = named_by(world, &head_words);
         let (pp_words, landmarks) = match pp {
-            Some((_, pp)) => (
-                senses(pp),
-                children
-                    .get(1)
-                    .map(|g| objects_of(world, g))
-                    .unwrap_or_default(),
-            ),
+            Some((_, pp)) => landmarks_of(world, pp, children),
             None => (Vec::new(), Vec::new()),
         };
         let compared = if named_all.is_empty() {
@@ -183,49 +163,15 @@ impl<'a> NodeView<'a> {
         } else {
             named_all.clone()
         };
-        // Placing each candidate from each landmark costs their product: beyond a few
-        // dozen landmarks ("near the cones" in a field of cones), none is observed.
-        let landmarks = if landmarks.len() <= MAX_LANDMARKS {
-            landmarks
-        } else {
-            Vec::new()
-        };
         let candidates = observe(world, &compared, &head_words, &landmarks);
         let actions = actions_of(&union);
         let goal_relation = union.iter().find_map(|s| match s {
             Symbol::Relation { relation } if relation.goal_name().is_some() => Some(*relation),
             _ => None,
         });
-        let predicate: Vec<&str> = node
-            .children
-            .iter()
-            .filter(|c| c.label == "VPZ")
-            .flat_map(|c| c.leaves())
-            .filter(|l| l.label == "JJ")
-            .filter_map(|l| l.word.as_ref().map(|(_, s)| s.as_str()))
-            .collect();
-        let head = words
-            .iter()
-            .rev()
-            .find(|(t, _)| matches!(*t, "NN" | "NNS" | "NNP"))
-            .or_else(|| words.iter().find(|(t, _)| *t == "VB"))
-            .map_or("-", |(_, s)| *s);
-        let content: Vec<u64> = head_words
-            .iter()
-            .chain(if landmarks.is_empty() {
-                &pp_words[..]
-            } else {
-                &[]
-            })
-            .filter(|(t, s)| {
-                // Determiners, possessives, names and class nouns say nothing about
-                // which of a class is meant.
-                let says_nothing = matches!(*t, "DT" | "PRPS" | "NNP")
-                    || (matches!(*t, "NN" | "NNS") && is_class_noun(s));
-                !says_nothing
-            })
-            .map(|(_, s)| key(s))
-            .collect();
+        let predicate = predicate_of(node);
+        let head = head_of(&words);
+        let content = modifier_keys(&head_words, &pp_words, &landmarks);
         let keys = ViewKeys {
             label: key(&node.label),
             head: key(head),
@@ -261,16 +207,7 @@ impl<'a> NodeView<'a> {
             modifying: actions.contains(&ActionKind::Navigate)
                 && union.iter().any(|s| matches!(s, Symbol::Modifier { .. })),
             addressee_in_union: union.contains(&Symbol::Addressee),
-            child_class: match child_objects.as_slice() {
-                [first, _, ..] => {
-                    let class = &world.things[*first].class;
-                    child_objects
-                        .iter()
-                        .all(|&i| world.things[i].class == *class)
-                        .then(|| key(class))
-                }
-                _ => None,
-            },
+            child_class: shared_class(world, &child_objects),
             says_location: words.iter().any(|(_, w)| *w == "location"),
             says_commander: words.iter().any(|(_, w)| *w == "commander"),
         };
@@ -300,6 +237,108 @@ impl<'a> NodeView<'a> {
             .binary_search_by_key(&i, |c| c.index)
             .ok()
             .map(|k| &self.candidates[k])
+    }
+}
+
+/// The class of things the head noun names, if it names one, and the things the head
+/// names: those of that class, or else those its names label.
+fn named_by<'w>(
+    world: &GroundingWorld,
+    head_words: &[(&str, &'w str)],
+) -> (Option<&'w str>, Vec<usize>) {
+    let class = head_words
+        .iter()
+        .find(|(t, s)| matches!(*t, "NN" | "NNS") && is_class_noun(s))
+        .map(|(_, s)| *s);
+    let names = head_words
+        .iter()
+        .filter(|(t, _)| *t == "NNP")
+        .filter_map(|(_, s)| world.labelled(s))
+        .collect::<Vec<_>>();
+    let named_all: Vec<usize> = match class {
+        Some(c) if c != "waypoint" => world.of_class(c),
+        _ => names,
+    };
+    (class, named_all)
+}
+
+/// The words of the prepositional phrase of "NP PP", and the landmarks it names, which its
+/// grounding (the second child's) expressed.
+fn landmarks_of<'t>(
+    world: &GroundingWorld,
+    pp: &'t ParseTree,
+    children: &[&BTreeSet<Symbol>],
+) -> (Vec<(&'t str, &'t str)>, Vec<usize>) {
+    // A prepositional phrase either names a landmark ("near the cone") or, naming none,
+    // modifies the head as its adjectives do ("on the left", "from the right").
+    let landmarks = children
+        .get(1)
+        .map(|g| objects_of(world, g))
+        .unwrap_or_default();
+    // Placing each candidate from each landmark costs their product: beyond a few
+    // dozen landmarks ("near the cones" in a field of cones), none is observed.
+    let landmarks = if landmarks.len() <= MAX_LANDMARKS {
+        landmarks
+    } else {
+        Vec::new()
+    };
+    (senses(pp), landmarks)
+}
+
+/// Senses of the predicate of a declarative: the adjectives of its VPZ ("is empty").
+fn predicate_of(node: &ParseTree) -> Vec<&str> {
+    node.children
+        .iter()
+        .filter(|c| c.label == "VPZ")
+        .flat_map(|c| c.leaves())
+        .filter(|l| l.label == "JJ")
+        .filter_map(|l| l.word.as_ref().map(|(_, s)| s.as_str()))
+        .collect()
+}
+
+/// The phrase's head word sense: its last noun, or its verb.
+fn head_of<'w>(words: &[(&str, &'w str)]) -> &'w str {
+    words
+        .iter()
+        .rev()
+        .find(|(t, _)| matches!(*t, "NN" | "NNS" | "NNP"))
+        .or_else(|| words.iter().find(|(t, _)| *t == "VB"))
+        .map_or("-", |(_, s)| *s)
+}
+
+/// Keys of the words crossed with what is observed of a candidate from the robot (see
+/// [`ViewKeys::modifiers`]): the head's, and the prepositional phrase's when it names no
+/// landmark.
+fn modifier_keys(
+    head_words: &[(&str, &str)],
+    pp_words: &[(&str, &str)],
+    landmarks: &[usize],
+) -> Vec<u64> {
+    head_words
+        .iter()
+        .chain(if landmarks.is_empty() { pp_words } else { &[] })
+        .filter(|(t, s)| {
+            // Determiners, possessives, names and class nouns say nothing about
+            // which of a class is meant.
+            let says_nothing = matches!(*t, "DT" | "PRPS" | "NNP")
+                || (matches!(*t, "NN" | "NNS") && is_class_noun(s));
+            !says_nothing
+        })
+        .map(|(_, s)| key(s))
+        .collect()
+}
+
+/// The key of the class every one of `objects` shares, when they are several.
+fn shared_class(world: &GroundingWorld, objects: &[usize]) -> Option<u64> {
+    match objects {
+        [first, _, ..] => {
+            let class = &world.things[*first].class;
+            objects
+                .iter()
+                .all(|&i| world.things[i].class == *class)
+                .then(|| key(class))
+        }
+        _ => None,
     }
 }
 
