@@ -76,6 +76,134 @@ fn negated_text(wont: &[String], kept_from: &[String], unseen: &[String]) -> Str
     text
 }
 
+/// The goal a target is on the wire, and the thing it refers to; or why there is none to go
+/// to (the speaker unseen, the robot itself).
+fn goal_of_target(
+    world: &GroundingWorld,
+    target: Option<&Target>,
+    phrase: Option<&str>,
+) -> Result<(Option<Goal>, Option<usize>), Grounding> {
+    Ok(match target {
+        Some(Target::Thing(i)) => (Some(goal_of(world, *i, phrase)), Some(*i)),
+        Some(Target::Speaker) => match speaker_thing(world) {
+            Ok(i) => (
+                Some(Goal {
+                    phrase: "you".into(),
+                    ..goal_of(world, i, None)
+                }),
+                Some(i),
+            ),
+            Err(text) => return Err(Grounding::NoReferent { text }),
+        },
+        Some(Target::Robot) => {
+            return Err(Grounding::NoReferent {
+                text: "I can't go to myself.".into(),
+            });
+        }
+        Some(Target::Place { at, phrase }) => (Some(place_goal(*at, phrase)), None),
+        None => (None, None),
+    })
+}
+
+/// What a drive keeps away from: what the command said (`commanded`), then what the dialogue
+/// still holds (`standing`), each once, but not the thing it goes to; named as the operator's
+/// own words named it, where they did.
+fn avoid_goals(
+    request: &GroundRequest,
+    world: &GroundingWorld,
+    commanded: &[usize],
+    standing: &[usize],
+    goal_thing: Option<usize>,
+) -> Vec<Goal> {
+    commanded
+        .iter()
+        .chain(standing)
+        .copied()
+        .filter(|i| Some(*i) != goal_thing)
+        .fold(Vec::new(), |mut seen: Vec<usize>, i| {
+            if !seen.contains(&i) {
+                seen.push(i);
+            }
+            seen
+        })
+        .into_iter()
+        .map(|i| {
+            let said = request
+                .context
+                .avoid
+                .iter()
+                .find(|c| index_of(world, c.object) == Some(i))
+                .map(|c| c.phrase.as_str());
+            goal_of(world, i, said)
+        })
+        .collect()
+}
+
+/// An action of `kind` on the wire; `None` for one that sends nothing of its own (going
+/// back, keeping away from a thing); an error when it needs a goal and has none.
+fn wire_action(
+    a: &ActionMeaning,
+    kind: ActionKind,
+    goal: Option<Goal>,
+    modifiers: Vec<WireModifier>,
+    avoid: Vec<Goal>,
+) -> Result<Option<Action>, Grounding> {
+    Ok(Some(match (kind, goal) {
+        (ActionKind::Navigate, Some(goal)) => Action::Navigate {
+            goal,
+            relation: wire_relation(a.relation),
+            modifiers,
+            avoid,
+        },
+        (ActionKind::Follow, Some(goal)) => Action::Follow { goal },
+        (ActionKind::Push, Some(goal)) => Action::Push { goal },
+        (ActionKind::Clear, Some(goal)) => Action::Clear { goal },
+        (ActionKind::PickUp, Some(goal)) => Action::PickUp { goal },
+        (ActionKind::Place, Some(goal)) => Action::Place { goal },
+        (ActionKind::Inspect, Some(goal)) => Action::Inspect { goal },
+        (ActionKind::Report, _) => Action::Report,
+        (ActionKind::Stop, _) => Action::Stop,
+        (ActionKind::Wait, _) => Action::Wait,
+        (ActionKind::Modify, _) => Action::Modify { modifiers },
+        (ActionKind::Turn, _) => Action::Turn {
+            degrees: a.amount.unwrap_or(0.0),
+        },
+        (ActionKind::Move, _) => Action::Move {
+            metres: a.amount.unwrap_or(0.0),
+        },
+        (_, None) => {
+            return Err(Grounding::NoReferent {
+                text: format!("What should I {}?", verb_word(kind)),
+            });
+        }
+        (ActionKind::Return | ActionKind::Avoid, Some(_)) => return Ok(None),
+    }))
+}
+
+/// The actions of a command, sequenced after the last command, instead of it, or anew, with
+/// the summary said back ("after that, navigate to …, then report").
+fn actions_grounding(
+    actions: Vec<Action>,
+    words: &[String],
+    sequencing: Option<Sequencing>,
+) -> Grounding {
+    let sequencing = match sequencing {
+        Some(Sequencing::Then) => WireSequencing::Append,
+        Some(Sequencing::Instead) => WireSequencing::Replace,
+        _ => WireSequencing::New,
+    };
+    let lead = match sequencing {
+        WireSequencing::Append => "after that, ",
+        WireSequencing::Replace => "instead, ",
+        WireSequencing::New => "",
+    };
+    Grounding::Actions {
+        actions,
+        sequencing,
+        summary: format!("{lead}{}", words.join(", then ")),
+    }
+}
+
 impl ParseGrounder {
     /// What the operator said to keep away from, still standing, as world indices.
     fn standing_avoid(&self, request: &GroundRequest, world: &GroundingWorld) -> Vec<usize> {
@@ -118,77 +246,18 @@ impl ParseGrounder {
                 );
             }
             if !a.candidates.is_empty() {
-                let class = a.class.clone().unwrap_or_else(|| "one".into());
-                let word = self.noun(&class);
-                let ordered = world.left_to_right(&a.candidates);
-                let candidates = self.candidates(world, &ordered, &word, table.as_deref_mut());
-                let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
-                let mut question = which_one(&phrases, &self.plural(&class));
-                if !a.unlearned.is_empty() {
-                    let quoted: Vec<String> =
-                        a.unlearned.iter().map(|w| format!("\"{w}\"")).collect();
-                    let quoted: Vec<&str> = quoted.iter().map(String::as_str).collect();
-                    question = format!(
-                        "I have not learned what {} means yet. {question}",
-                        and_list(&quoted)
-                    );
-                } else if a.unsure {
-                    question = format!(
-                        "I am not sure which {word} \"{}\" is. {question}",
-                        a.phrase.as_deref().unwrap_or(&word)
-                    );
-                }
-                return (
-                    Err(Grounding::Ambiguous {
-                        question,
-                        candidates,
-                    }),
-                    ordered,
-                );
+                return self.ask_which(world, a, table.as_deref_mut());
             }
-            // Each of several, in the order the robot would visit them.
-            let targets: Vec<(Option<Target>, Option<String>)> = if a.each.is_empty() {
-                vec![(a.target.clone(), a.phrase.clone())]
-            } else {
-                tour(world, &a.each)
-                    .into_iter()
-                    .map(|i| {
-                        (
-                            Some(Target::Thing(i)),
-                            Some(self.name_of(world, i, table.as_deref_mut())),
-                        )
-                    })
-                    .collect()
-            };
-            for (target, phrase) in targets {
+            for (target, phrase) in self.targets(world, a, table.as_deref_mut()) {
                 if let Some(text) = self.missing(world, a, kind, target.as_ref()) {
                     return (Err(Grounding::NoReferent { text }), referred);
                 }
-                let goal = match &target {
-                    Some(Target::Thing(i)) => {
-                        referred.push(*i);
-                        Some(goal_of(world, *i, phrase.as_deref()))
+                let goal = match goal_of_target(world, target.as_ref(), phrase.as_deref()) {
+                    Ok((goal, thing)) => {
+                        referred.extend(thing);
+                        goal
                     }
-                    Some(Target::Speaker) => match speaker_thing(world) {
-                        Ok(i) => {
-                            referred.push(i);
-                            Some(Goal {
-                                phrase: "you".into(),
-                                ..goal_of(world, i, None)
-                            })
-                        }
-                        Err(text) => return (Err(Grounding::NoReferent { text }), referred),
-                    },
-                    Some(Target::Robot) => {
-                        return (
-                            Err(Grounding::NoReferent {
-                                text: "I can't go to myself.".into(),
-                            }),
-                            referred,
-                        );
-                    }
-                    Some(Target::Place { at, phrase }) => Some(place_goal(*at, phrase)),
-                    None => None,
+                    Err(e) => return (Err(e), referred),
                 };
                 let modifiers: Vec<WireModifier> =
                     a.modifiers.iter().map(|m| wire_modifier(*m)).collect();
@@ -198,30 +267,7 @@ impl ParseGrounder {
                     Some(Target::Thing(i)) => Some(*i),
                     _ => None,
                 };
-                let avoid: Vec<Goal> = a
-                    .avoid
-                    .iter()
-                    .chain(&standing)
-                    .copied()
-                    .filter(|i| Some(*i) != goal_thing)
-                    .fold(Vec::new(), |mut seen: Vec<usize>, i| {
-                        if !seen.contains(&i) {
-                            seen.push(i);
-                        }
-                        seen
-                    })
-                    .into_iter()
-                    .map(|i| {
-                        // Named as the operator's own words named it, where they did.
-                        let said = request
-                            .context
-                            .avoid
-                            .iter()
-                            .find(|c| index_of(world, c.object) == Some(i))
-                            .map(|c| c.phrase.as_str());
-                        goal_of(world, i, said)
-                    })
-                    .collect();
+                let avoid = avoid_goals(request, world, &a.avoid, &standing, goal_thing);
                 for &v in &a.via {
                     referred.push(v);
                     let step = Action::Navigate {
@@ -233,38 +279,10 @@ impl ParseGrounder {
                     words.push(step.summary());
                     out.push(step);
                 }
-                let action = match (kind, goal) {
-                    (ActionKind::Navigate, Some(goal)) => Action::Navigate {
-                        goal,
-                        relation: wire_relation(a.relation),
-                        modifiers,
-                        avoid,
-                    },
-                    (ActionKind::Follow, Some(goal)) => Action::Follow { goal },
-                    (ActionKind::Push, Some(goal)) => Action::Push { goal },
-                    (ActionKind::Clear, Some(goal)) => Action::Clear { goal },
-                    (ActionKind::PickUp, Some(goal)) => Action::PickUp { goal },
-                    (ActionKind::Place, Some(goal)) => Action::Place { goal },
-                    (ActionKind::Inspect, Some(goal)) => Action::Inspect { goal },
-                    (ActionKind::Report, _) => Action::Report,
-                    (ActionKind::Stop, _) => Action::Stop,
-                    (ActionKind::Wait, _) => Action::Wait,
-                    (ActionKind::Modify, _) => Action::Modify { modifiers },
-                    (ActionKind::Turn, _) => Action::Turn {
-                        degrees: a.amount.unwrap_or(0.0),
-                    },
-                    (ActionKind::Move, _) => Action::Move {
-                        metres: a.amount.unwrap_or(0.0),
-                    },
-                    (_, None) => {
-                        return (
-                            Err(Grounding::NoReferent {
-                                text: format!("What should I {}?", verb_word(kind)),
-                            }),
-                            referred,
-                        );
-                    }
-                    (ActionKind::Return | ActionKind::Avoid, Some(_)) => continue,
+                let action = match wire_action(a, kind, goal, modifiers, avoid) {
+                    Ok(Some(action)) => action,
+                    Ok(None) => continue,
+                    Err(e) => return (Err(e), referred),
                 };
                 words.push(action.summary());
                 out.push(action);
@@ -273,24 +291,65 @@ impl ParseGrounder {
         if out.is_empty() {
             return (Err(not_understood("", vec![])), referred);
         }
-        let sequencing = match sequencing {
-            Some(Sequencing::Then) => WireSequencing::Append,
-            Some(Sequencing::Instead) => WireSequencing::Replace,
-            _ => WireSequencing::New,
-        };
-        let lead = match sequencing {
-            WireSequencing::Append => "after that, ",
-            WireSequencing::Replace => "instead, ",
-            WireSequencing::New => "",
-        };
+        (Ok(actions_grounding(out, &words, sequencing)), referred)
+    }
+
+    /// "Which cone?": the candidates of an action's target, each named by its own phrase,
+    /// with why the robot asks when it is not that several fit.
+    fn ask_which(
+        &self,
+        world: &GroundingWorld,
+        a: &ActionMeaning,
+        table: Option<&mut LookupTable>,
+    ) -> (Outcome, Vec<usize>) {
+        let class = a.class.clone().unwrap_or_else(|| "one".into());
+        let word = self.noun(&class);
+        let ordered = world.left_to_right(&a.candidates);
+        let candidates = self.candidates(world, &ordered, &word, table);
+        let phrases: Vec<&str> = candidates.iter().map(|c| c.phrase.as_str()).collect();
+        let mut question = which_one(&phrases, &self.plural(&class));
+        if !a.unlearned.is_empty() {
+            let quoted: Vec<String> = a.unlearned.iter().map(|w| format!("\"{w}\"")).collect();
+            let quoted: Vec<&str> = quoted.iter().map(String::as_str).collect();
+            question = format!(
+                "I have not learned what {} means yet. {question}",
+                and_list(&quoted)
+            );
+        } else if a.unsure {
+            question = format!(
+                "I am not sure which {word} \"{}\" is. {question}",
+                a.phrase.as_deref().unwrap_or(&word)
+            );
+        }
         (
-            Ok(Grounding::Actions {
-                actions: out,
-                sequencing,
-                summary: format!("{lead}{}", words.join(", then ")),
+            Err(Grounding::Ambiguous {
+                question,
+                candidates,
             }),
-            referred,
+            ordered,
         )
+    }
+
+    /// An action's targets with their phrases: the one it names, or each of several, in the
+    /// order the robot would visit them.
+    fn targets(
+        &self,
+        world: &GroundingWorld,
+        a: &ActionMeaning,
+        mut table: Option<&mut LookupTable>,
+    ) -> Vec<(Option<Target>, Option<String>)> {
+        if a.each.is_empty() {
+            return vec![(a.target.clone(), a.phrase.clone())];
+        }
+        tour(world, &a.each)
+            .into_iter()
+            .map(|i| {
+                (
+                    Some(Target::Thing(i)),
+                    Some(self.name_of(world, i, table.as_deref_mut())),
+                )
+            })
+            .collect()
     }
 
     /// Why an action cannot be done as said, in words: nothing fits, or it was not said
