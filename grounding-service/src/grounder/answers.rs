@@ -135,33 +135,7 @@ impl ParseGrounder {
     ) -> (Outcome, Vec<usize>) {
         let text_of = |t: String| Ok(Grounding::Answer { text: t });
         match question {
-            Question::Where(Subject::Robot) => {
-                let here = world.viewpoint.position();
-                let near = world
-                    .things
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, t)| t.class == "waypoint")
-                    .min_by(|a, b| {
-                        a.1.position
-                            .distance(here)
-                            .total_cmp(&b.1.position.distance(here))
-                    });
-                let text = match near {
-                    Some((i, t)) if t.position.distance(here) < 2.0 => {
-                        format!("I am at {}.", goal_of(world, i, None).phrase)
-                    }
-                    Some((i, t)) => format!(
-                        "I am at x {:.1}, y {:.1}, {:.0} m from {}.",
-                        here.x,
-                        here.y,
-                        t.position.distance(here),
-                        goal_of(world, i, None).phrase
-                    ),
-                    None => format!("I am at x {:.1}, y {:.1}.", here.x, here.y),
-                };
-                (text_of(text), vec![])
-            }
+            Question::Where(Subject::Robot) => (text_of(where_am_i(world)), vec![]),
             Question::Where(Subject::Speaker) => (
                 text_of("I don't know where you are; I only know what I see.".into()),
                 vec![],
@@ -172,20 +146,10 @@ impl ParseGrounder {
                 if ids.is_empty() {
                     return (text_of(self.unseen(class.as_deref())), vec![]);
                 }
-                let lines: Vec<String> = ids
-                    .iter()
-                    .take(4)
-                    .map(|&i| {
-                        let name = capital(&self.name_of(world, i, table.as_deref_mut()));
-                        let d = world.distance(i);
-                        if how_far {
-                            format!("{name} is {d:.0} m away.")
-                        } else {
-                            format!("{name} is {d:.0} m {}.", direction(world.local(i)))
-                        }
-                    })
-                    .collect();
-                (text_of(lines.join(" ")), ids.clone())
+                (
+                    text_of(self.where_things(world, ids, how_far, table)),
+                    ids.clone(),
+                )
             }
             Question::HowFar(_) => (text_of("I am here.".into()), vec![]),
             Question::Count { ids, class } => {
@@ -204,49 +168,11 @@ impl ParseGrounder {
                 )
             }
             Question::WhatToward(way) => {
-                let ids: Vec<usize> = (0..world.things.len())
-                    .filter(|&i| {
-                        let p = world.local(i);
-                        match way {
-                            Relation::Left => p.y > 0.5 && p.y > p.x.abs() * 0.25,
-                            Relation::Right => p.y < -0.5 && -p.y > p.x.abs() * 0.25,
-                            Relation::Behind => p.x < 0.0,
-                            _ => p.x > 0.0,
-                        }
-                    })
-                    .collect();
-                let where_words = match way {
-                    Relation::Left => "To my left",
-                    Relation::Right => "To my right",
-                    Relation::Behind => "Behind me",
-                    _ => "Ahead of me",
-                };
-                (
-                    text_of(format!(
-                        "{where_words} I see {}.",
-                        self.inventory(world, &ids)
-                    )),
-                    ids,
-                )
+                let (text, ids) = self.what_toward(world, *way);
+                (text_of(text), ids)
             }
             Question::Color(Subject::Things { ids, .. }) => {
-                let lines: Vec<String> = ids
-                    .iter()
-                    .take(4)
-                    .map(|&i| {
-                        let name = capital(&self.name_of(world, i, table.as_deref_mut()));
-                        match &world.things[i].color {
-                            Some(c) => format!("{name} is {c}."),
-                            None => format!("I don't know what colour {} is.", name.to_lowercase()),
-                        }
-                    })
-                    .collect();
-                let text = if lines.is_empty() {
-                    "I don't see it.".into()
-                } else {
-                    lines.join(" ")
-                };
-                (text_of(text), ids.clone())
+                (text_of(self.colours(world, ids, table)), ids.clone())
             }
             Question::Color(_) => (text_of("I am the colour I was painted.".into()), vec![]),
             Question::Holds {
@@ -256,51 +182,16 @@ impl ParseGrounder {
                 negated,
                 check,
             } => {
-                // "Check whether the barrel is empty", to a robot that can push: it goes and
-                // finds out (paper §5.4).
-                let can_push = request
-                    .robot
-                    .as_ref()
-                    .is_some_and(|r| r.capabilities.contains(&Capability::Push));
-                if *check
-                    && can_push
-                    && matches!(property.as_str(), "full" | "empty" | "heavy" | "light")
-                {
-                    let a = ActionMeaning {
-                        action: Some(ActionKind::Push),
-                        target: match ids.as_slice() {
-                            [one] => Some(Target::Thing(*one)),
-                            _ => None,
-                        },
-                        candidates: if ids.len() > 1 { ids.clone() } else { vec![] },
-                        class: class.clone(),
-                        unresolved: ids.is_empty(),
-                        ..ActionMeaning::default()
-                    };
+                if *check && let Some(a) = push_to_find_out(request, ids, class, property) {
                     return self.command(request, world, &[a], None, table);
                 }
                 if ids.is_empty() {
                     return (text_of(self.unseen(class.as_deref())), vec![]);
                 }
-                let lines: Vec<String> = ids
-                    .iter()
-                    .take(4)
-                    .map(|&i| {
-                        let name = self.name_of(world, i, table.as_deref_mut());
-                        match world.things[i].properties.get(property) {
-                            Some(&p) => {
-                                let p = if *negated { 1.0 - p } else { p };
-                                let not = if *negated { "not " } else { "" };
-                                format!(
-                                    "{}: {name} is {not}{property} (belief {p:.2}).",
-                                    belief_words(p)
-                                )
-                            }
-                            None => format!("I don't know whether {name} is {property}."),
-                        }
-                    })
-                    .collect();
-                (text_of(lines.join(" ")), ids.clone())
+                (
+                    text_of(self.beliefs(world, ids, property, *negated, table)),
+                    ids.clone(),
+                )
             }
             Question::Exists { ids, class } => {
                 let class = class.clone().unwrap_or_else(|| "thing".into());
@@ -330,4 +221,166 @@ impl ParseGrounder {
             }
         }
     }
+
+    /// "The left barrel is 7 m ahead of me to my left.", or how far, for up to four things.
+    fn where_things(
+        &self,
+        world: &GroundingWorld,
+        ids: &[usize],
+        how_far: bool,
+        mut table: Option<&mut LookupTable>,
+    ) -> String {
+        let lines: Vec<String> = ids
+            .iter()
+            .take(4)
+            .map(|&i| {
+                let name = capital(&self.name_of(world, i, table.as_deref_mut()));
+                let d = world.distance(i);
+                if how_far {
+                    format!("{name} is {d:.0} m away.")
+                } else {
+                    format!("{name} is {d:.0} m {}.", direction(world.local(i)))
+                }
+            })
+            .collect();
+        lines.join(" ")
+    }
+
+    /// What the robot sees toward one side ("To my left I see …"), and those things.
+    fn what_toward(&self, world: &GroundingWorld, way: Relation) -> (String, Vec<usize>) {
+        let ids: Vec<usize> = (0..world.things.len())
+            .filter(|&i| {
+                let p = world.local(i);
+                match way {
+                    Relation::Left => p.y > 0.5 && p.y > p.x.abs() * 0.25,
+                    Relation::Right => p.y < -0.5 && -p.y > p.x.abs() * 0.25,
+                    Relation::Behind => p.x < 0.0,
+                    _ => p.x > 0.0,
+                }
+            })
+            .collect();
+        let where_words = match way {
+            Relation::Left => "To my left",
+            Relation::Right => "To my right",
+            Relation::Behind => "Behind me",
+            _ => "Ahead of me",
+        };
+        (
+            format!("{where_words} I see {}.", self.inventory(world, &ids)),
+            ids,
+        )
+    }
+
+    /// The colours of up to four things, or that it is not known.
+    fn colours(
+        &self,
+        world: &GroundingWorld,
+        ids: &[usize],
+        mut table: Option<&mut LookupTable>,
+    ) -> String {
+        let lines: Vec<String> = ids
+            .iter()
+            .take(4)
+            .map(|&i| {
+                let name = capital(&self.name_of(world, i, table.as_deref_mut()));
+                match &world.things[i].color {
+                    Some(c) => format!("{name} is {c}."),
+                    None => format!("I don't know what colour {} is.", name.to_lowercase()),
+                }
+            })
+            .collect();
+        if lines.is_empty() {
+            "I don't see it.".into()
+        } else {
+            lines.join(" ")
+        }
+    }
+
+    /// Whether `property` holds (or, `negated`, does not) of up to four things: the belief,
+    /// in words and as a number.
+    fn beliefs(
+        &self,
+        world: &GroundingWorld,
+        ids: &[usize],
+        property: &str,
+        negated: bool,
+        mut table: Option<&mut LookupTable>,
+    ) -> String {
+        let lines: Vec<String> = ids
+            .iter()
+            .take(4)
+            .map(|&i| {
+                let name = self.name_of(world, i, table.as_deref_mut());
+                match world.things[i].properties.get(property) {
+                    Some(&p) => {
+                        let p = if negated { 1.0 - p } else { p };
+                        let not = if negated { "not " } else { "" };
+                        format!(
+                            "{}: {name} is {not}{property} (belief {p:.2}).",
+                            belief_words(p)
+                        )
+                    }
+                    None => format!("I don't know whether {name} is {property}."),
+                }
+            })
+            .collect();
+        lines.join(" ")
+    }
+}
+
+/// "I am at waypoint alpha.", or where the robot is and how far from the nearest waypoint.
+fn where_am_i(world: &GroundingWorld) -> String {
+    let here = world.viewpoint.position();
+    let near = world
+        .things
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.class == "waypoint")
+        .min_by(|a, b| {
+            a.1.position
+                .distance(here)
+                .total_cmp(&b.1.position.distance(here))
+        });
+    match near {
+        Some((i, t)) if t.position.distance(here) < 2.0 => {
+            format!("I am at {}.", goal_of(world, i, None).phrase)
+        }
+        Some((i, t)) => format!(
+            "I am at x {:.1}, y {:.1}, {:.0} m from {}.",
+            here.x,
+            here.y,
+            t.position.distance(here),
+            goal_of(world, i, None).phrase
+        ),
+        None => format!("I am at x {:.1}, y {:.1}.", here.x, here.y),
+    }
+}
+
+/// "Check whether the barrel is empty", to a robot that can push: it goes and finds out
+/// (paper §5.4), by pushing what was asked about. `None` when the robot cannot push, or
+/// pushing says nothing of the property.
+fn push_to_find_out(
+    request: &GroundRequest,
+    ids: &[usize],
+    class: &Option<String>,
+    property: &str,
+) -> Option<ActionMeaning> {
+    let can_push = request
+        .robot
+        .as_ref()
+        .is_some_and(|r| r.capabilities.contains(&Capability::Push));
+    if !(can_push && matches!(property, "full" | "empty" | "heavy" | "light")) {
+        return None;
+    }
+    Some(ActionMeaning {
+        action: Some(ActionKind::Push),
+        target: match ids {
+            [one] => Some(Target::Thing(*one)),
+            _ => None,
+        },
+        candidates: if ids.len() > 1 { ids.to_vec() } else { vec![] },
+        class: class.clone(),
+        unresolved: ids.is_empty(),
+        ..ActionMeaning::default()
+    })
 }
