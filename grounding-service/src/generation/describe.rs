@@ -9,7 +9,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::book::{PhraseBook, instantiate, words_of};
-use super::proactive::{Deps, LookupTable, phrase_key};
+use crate::model::proactive::{Deps, LookupTable, phrase_key};
 use crate::model::{Model, infer_with};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::symbols::{Relation, Symbol};

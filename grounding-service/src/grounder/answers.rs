@@ -9,7 +9,7 @@ use schemas::grounding::{GroundRequest, Grounding};
 
 use super::words::{article, goal_of};
 use super::{Outcome, ParseGrounder};
-use crate::generation::proactive::LookupTable;
+use crate::model::proactive::LookupTable;
 use crate::semantics::interpret::{ActionMeaning, Target};
 use crate::semantics::question::{Question, Subject};
 use crate::semantics::symbols::{ActionKind, Relation};

@@ -10,7 +10,7 @@ use uuid::Uuid;
 use super::dialogue::index_of;
 use super::words::*;
 use super::{Outcome, ParseGrounder, speaker_thing};
-use crate::generation::proactive::LookupTable;
+use crate::model::proactive::LookupTable;
 use crate::semantics::interpret::{ActionMeaning, FactMeaning, Target, targets_of};
 use crate::semantics::symbols::{ActionKind, Sequencing};
 use crate::semantics::world::GroundingWorld;

@@ -7,7 +7,7 @@ use schemas::mission::{Action, Relation as WireRelation};
 
 use super::words::{name_as_asked, not_understood, or_list, uuid_of_thing, which_one};
 use super::{Outcome, ParseGrounder};
-use crate::generation::proactive::LookupTable;
+use crate::model::proactive::LookupTable;
 use crate::parse::{ParseTree, Parsed};
 use crate::semantics::interpret::{ActionMeaning, Discourse, Target};
 use crate::semantics::symbols::{ActionKind, Modifier, Relation};

@@ -27,9 +27,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::generation::book::PhraseBook;
-use crate::generation::proactive::{Deps, LookupTable, TableStats};
 use crate::lexicon::{Lexicon, Repair};
 use crate::model::loglinear::ModelError;
+use crate::model::proactive::{Deps, LookupTable, TableStats};
 use crate::model::{Model, ModelKind, reading};
 use crate::parse::{ParseTree, Parser};
 use crate::semantics::interpret::{Discourse, Interpreter, Meaning};

@@ -7,8 +7,8 @@ use std::sync::{Arc, Mutex};
 
 use crate::generation::book::PhraseBook;
 use crate::generation::describe::Describer;
-use crate::generation::proactive::LookupTable;
 use crate::model::Model;
+use crate::model::proactive::LookupTable;
 use crate::parse::Parser;
 use crate::semantics::world::GroundingWorld;
 

@@ -17,6 +17,8 @@
 //! - [`training`]: training by L-BFGS (the offline tools only, feature `tools`).
 //! - [`infer`]: beam inference and its search-space counts; `complete`: the DCG's complete
 //!   space, its two large products weighed by flag combination.
+//! - [`proactive`]: the lookup table of phrase groundings (paper §3.2.3), with
+//!   per-dependency validity, that inference reuses and generation reads.
 //! - [`reading`]: an utterance's meaning from the phrases' groundings.
 
 mod complete;
@@ -26,6 +28,7 @@ pub mod geometry;
 pub mod infer;
 pub mod keys;
 pub mod loglinear;
+pub mod proactive;
 pub mod reading;
 pub mod space;
 #[cfg(feature = "tools")]

@@ -18,7 +18,7 @@ use std::collections::BTreeSet;
 use super::explain::{learned, weighs_observations};
 use super::infer::infer_with;
 use super::loglinear::{Model, preorder};
-use crate::generation::proactive::LookupTable;
+use super::proactive::LookupTable;
 use crate::lexicon::is_class_noun;
 use crate::parse::ParseTree;
 use crate::semantics::interpret::{

@@ -18,9 +18,9 @@ use std::num::NonZeroUsize;
 
 use lru::LruCache;
 
-use crate::model::ModelKind;
-use crate::model::infer::Beam;
-use crate::model::keys::Mixer;
+use super::ModelKind;
+use super::infer::Beam;
+use super::keys::Mixer;
 use crate::parse::ParseTree;
 use crate::semantics::symbols::Symbol;
 use crate::semantics::world::GroundingWorld;
