@@ -93,7 +93,11 @@ fn goal_of_target(
                 }),
                 Some(i),
             ),
-            Err(text) => return Err(Grounding::NoReferent { text }),
+            Err(unseen) => {
+                return Err(Grounding::NoReferent {
+                    text: unseen.to_string(),
+                });
+            }
         },
         Some(Target::Robot) => {
             return Err(Grounding::NoReferent {

@@ -727,9 +727,18 @@ fn no_such_robot(request: &GroundRequest, name: &str, unknown: bool) -> Groundin
     }
 }
 
+/// Why the speaker is not one thing of the world, in the words said back to them.
+#[derive(Debug, thiserror::Error)]
+enum SpeakerUnseen {
+    #[error("I can't see you: I don't know where you are.")]
+    NoPerson,
+    #[error("I see {0} people and don't know which of them you are.")]
+    SeveralPeople(usize),
+}
+
 /// The thing that is the speaker: the one named after them, or else the only person in the
 /// world model (an operator in the field who says "follow me" is the person the robot sees).
-fn speaker_thing(world: &GroundingWorld) -> Result<usize, String> {
+fn speaker_thing(world: &GroundingWorld) -> Result<usize, SpeakerUnseen> {
     if let Some(i) = world
         .things
         .iter()
@@ -746,11 +755,8 @@ fn speaker_thing(world: &GroundingWorld) -> Result<usize, String> {
         .collect();
     match people.as_slice() {
         [one] => Ok(*one),
-        [] => Err("I can't see you: I don't know where you are.".into()),
-        many => Err(format!(
-            "I see {} people and don't know which of them you are.",
-            many.len()
-        )),
+        [] => Err(SpeakerUnseen::NoPerson),
+        many => Err(SpeakerUnseen::SeveralPeople(many.len())),
     }
 }
 
@@ -1233,6 +1239,28 @@ mod tests {
             }
             for bad in ["", "   ", &"x".repeat(10_000), "the the the"] {
                 let _ = g.ground(&request(bad), &w);
+            }
+        }
+    }
+
+    /// The words said when the speaker is no one thing in sight, exactly: no person, or
+    /// several and none named after the speaker.
+    #[test]
+    fn an_unseen_speaker_is_told_why() {
+        let nobody = world(vec![obj("cone", Category::Object, None, 4.0, 0.0)]);
+        let two = world(vec![
+            obj("person", Category::Person, None, 3.0, 1.0),
+            obj("person", Category::Person, None, 3.0, -1.0),
+        ]);
+        for g in grounders() {
+            for (w, want) in [
+                (&nobody, "I can't see you: I don't know where you are."),
+                (&two, "I see 2 people and don't know which of them you are."),
+            ] {
+                match g.ground(&request("come to me"), w).grounding {
+                    Grounding::NoReferent { text } => assert_eq!(text, want),
+                    other => panic!("{} : {other:?}", g.reader().name()),
+                }
             }
         }
     }
