@@ -3,25 +3,25 @@
 //! "not understood".
 //!
 //! # Layout
-//! - [`tokens`]: normalisation (case and punctuation do not matter; contractions spelt out).
-//! - [`lexicon`]: the word data files: `data/lexicon.toml` (by hand), `data/lexicon-wordnet.toml`
-//!   (generated from WordNet), a site's extra files; and the English word list that tells an
-//!   unknown word from a typing error.
-//! - [`parse`]: the grammar data file `data/grammar.cfg` and the CKY parser with a beam.
-//! - [`semantics`]: the symbol space, the grounding world, and the compositional interpreter
-//!   that annotates the corpus.
-//! - [`corpus`]: the annotated synthetic corpus: format and seeded generator.
-//! - [`grounder`]: the [`Grounder`] seam and [`ParseGrounder`]: CKY parse, then meaning read
-//!   by the learned ADCG/DCG model (the default) or by the compositional interpreter.
-//! - [`dialogue`]: how an exchange changes an operator's dialogue context (the hub's and the
-//!   `ground` command's).
-//! - [`scenario_world`]: a scenario's world with ground-truth poses and scenario ids, for the
-//!   `ground` command and evaluations.
-//! - [`ground_cli`], [`handwritten`], [`eval`], [`report`], [`annotator`]: the offline tools
-//!   (`ground`, `check`, `eval`, `annotate`).
-//! - [`site`]: a site's own learning: the examples its operators' answers annotated, and the
-//!   models retrained with them.
+//! The grounder and what it rests on, then the service; then the offline tools (feature
+//! `tools`). The binary's subcommands are its own `src/cli/`, not part of the library.
+//! - [`tokens`]: normalisation: case and punctuation do not matter, contractions spelt out.
+//! - [`lexicon`]: the word data files (by hand, from WordNet, a site's) and the English words.
+//! - [`parse`]: the grammar `data/grammar.cfg`, the CKY parser with a beam, the safety gate.
+//! - [`semantics`]: the symbol space, the grounding world, the compositional interpreter.
+//! - [`model`]: the learned DCG and ADCG: features, inference, the proactive table, reading.
+//! - [`generation`]: the phrase book and inverse semantics: identifying phrases, corrections.
+//! - [`corpus`]: the annotated corpus: format, generator, alignment, dialogue examples.
+//! - [`grounder`]: the [`Grounder`] seam and [`ParseGrounder`]: parse, read, ask, answer.
+//! - [`dialogue`]: how an exchange changes an operator's context (the hub's and `ground`'s).
+//! - [`site`]: a site's own learning: the examples its answers annotated, its retrained models.
 //! - [`service`]: [`service::run`], grounding over Zenoh (`grounding/ground`).
+//! - [`scenario_world`]: a scenario's world, true poses and scenario ids (`ground`, `check`).
+//! - [`ground_cli`]: the `ground` command: utterances in turn against a scenario; `--explain`.
+//! - [`handwritten`]: the hand-written sets and `check` (`data/handwritten.toml` and others).
+//! - [`eval`]: the §5.1 evaluation: splits, learning curve, phrasing split, permutation test.
+//! - [`report`]: the evaluation's markdown report and SVG plots (`docs/grounding-eval.md`).
+//! - [`annotator`]: the `annotate` command: a person accepts or corrects each phrase's reading.
 //!
 //! # Features
 //! - `tools` (default): the offline tools and the `grounding-service` binary: corpus
