@@ -4,8 +4,10 @@
 use std::time::Instant;
 
 use scenario::Scenario;
+use schemas::common::{Capability, Pose2};
 use schemas::grounding::{
-    DialogueContext, FactSubject, GroundRequest, Grounding, RobotContext, Sequencing,
+    Candidate, DeclaredFact, DialogueContext, FactSubject, GroundRequest, Grounding, RobotContext,
+    Sequencing,
 };
 use schemas::mission::{Action, Relation};
 use serde_json::{Value, json};
@@ -55,16 +57,7 @@ pub fn ground_utterances(
     let mut context = DialogueContext::default();
     let mut out = Vec::new();
     for utterance in utterances {
-        // A robot named first is the one addressed, as the hub reads it.
-        let first = crate::tokens::tokenize(utterance)
-            .into_iter()
-            .next()
-            .unwrap_or_default();
-        let (name, pose, capabilities) = world
-            .robots
-            .iter()
-            .find(|r| r.0.eq_ignore_ascii_case(&first))
-            .cloned()
+        let (name, pose, capabilities) = addressed(&world, utterance)
             .unwrap_or_else(|| (name.clone(), pose, capabilities.clone()));
         let request = GroundRequest {
             utterance: utterance.clone(),
@@ -116,24 +109,7 @@ pub fn ground_utterances(
             }
             Grounding::Facts { facts, summary } => {
                 line["kind"] = json!("fact");
-                line["facts"] = Value::Array(
-                    facts
-                        .iter()
-                        .map(|f| {
-                            let object = match f.subject {
-                                FactSubject::Object(id) => world.id(id),
-                                FactSubject::Robot => name.clone(),
-                                FactSubject::Speaker => speaker.to_string(),
-                            };
-                            let value = match f.value.as_str() {
-                                "true" => json!(true),
-                                "false" => json!(false),
-                                v => json!(v),
-                            };
-                            json!({"object": object, "property": f.property, "value": value})
-                        })
-                        .collect(),
-                );
+                line["facts"] = facts_json(&world, &name, speaker, facts);
                 line["text"] = json!(summary);
                 world.declare(facts);
             }
@@ -142,23 +118,8 @@ pub fn ground_utterances(
                 candidates,
             } => {
                 line["kind"] = json!("ambiguous");
-                let class_of_candidates = candidates
-                    .first()
-                    .and_then(|c| world.snapshot.objects.iter().find(|o| o.id == c.object))
-                    .map(|o| o.object_type.clone())
-                    .unwrap_or_default();
-                let (action, class) = match tree.as_ref().and_then(|t| ambiguous_action(&gw, t)) {
-                    Some((action, class)) => (json!(action), class),
-                    // A declaration about one of several, or an answer that still fits several.
-                    None => (Value::Null, class_of_candidates),
-                };
-                line["ambiguity"] = json!({
-                    "action": action,
-                    "type": class,
-                    "candidates": candidates.iter().map(|c| world.id(c.object)).collect::<Vec<_>>(),
-                    "phrases": candidates.iter().map(|c| c.phrase.clone()).collect::<Vec<_>>(),
-                    "question": question,
-                });
+                line["ambiguity"] =
+                    ambiguity_json(&world, &gw, tree.as_ref(), question, candidates);
                 line["text"] = json!(question);
             }
             Grounding::Negated { actions, text } => {
@@ -211,6 +172,70 @@ pub fn ground_utterances(
         out.push(line);
     }
     Ok(out)
+}
+
+/// The robot an utterance addresses by naming it first, as the hub reads it.
+fn addressed(world: &ScenarioWorld, utterance: &str) -> Option<(String, Pose2, Vec<Capability>)> {
+    let first = crate::tokens::tokenize(utterance)
+        .into_iter()
+        .next()
+        .unwrap_or_default();
+    world
+        .robots
+        .iter()
+        .find(|r| r.0.eq_ignore_ascii_case(&first))
+        .cloned()
+}
+
+/// Declared facts as the output's `facts`: the object by scenario id (or the robot, or the
+/// speaker), and "true"/"false" as booleans.
+fn facts_json(world: &ScenarioWorld, robot: &str, speaker: &str, facts: &[DeclaredFact]) -> Value {
+    Value::Array(
+        facts
+            .iter()
+            .map(|f| {
+                let object = match f.subject {
+                    FactSubject::Object(id) => world.id(id),
+                    FactSubject::Robot => robot.to_string(),
+                    FactSubject::Speaker => speaker.to_string(),
+                };
+                let value = match f.value.as_str() {
+                    "true" => json!(true),
+                    "false" => json!(false),
+                    v => json!(v),
+                };
+                json!({"object": object, "property": f.property, "value": value})
+            })
+            .collect(),
+    )
+}
+
+/// A question's `ambiguity`: the action and class read again from the tree, the candidates
+/// by scenario id with their phrases, and the question.
+fn ambiguity_json(
+    world: &ScenarioWorld,
+    gw: &GroundingWorld,
+    tree: Option<&ParseTree>,
+    question: &str,
+    candidates: &[Candidate],
+) -> Value {
+    let class_of_candidates = candidates
+        .first()
+        .and_then(|c| world.snapshot.objects.iter().find(|o| o.id == c.object))
+        .map(|o| o.object_type.clone())
+        .unwrap_or_default();
+    let (action, class) = match tree.and_then(|t| ambiguous_action(gw, t)) {
+        Some((action, class)) => (json!(action), class),
+        // A declaration about one of several, or an answer that still fits several.
+        None => (Value::Null, class_of_candidates),
+    };
+    json!({
+        "action": action,
+        "type": class,
+        "candidates": candidates.iter().map(|c| world.id(c.object)).collect::<Vec<_>>(),
+        "phrases": candidates.iter().map(|c| c.phrase.clone()).collect::<Vec<_>>(),
+        "question": question,
+    })
 }
 
 /// The action and class of an ambiguous reference, read again from the tree.
