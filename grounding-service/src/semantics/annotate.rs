@@ -47,81 +47,10 @@ fn thing_ids(interp: &Interpreter, ids: &[usize]) -> impl Iterator<Item = Symbol
 
 /// The symbols one phrase expresses on its own.
 pub fn node_symbols(interp: &Interpreter, t: &ParseTree) -> BTreeSet<Symbol> {
-    let mut s = BTreeSet::new();
-    let world = interp.world;
     if let Some((_, sense)) = &t.word {
-        match t.label.as_str() {
-            "NN" | "NNS" => {
-                if let Some(rel) = Relation::from_sense(sense) {
-                    s.insert(Symbol::Relation { relation: rel });
-                } else if world.things.iter().any(|x| &x.class == sense)
-                    || !matches!(sense.as_str(), "one" | "location" | "commander")
-                {
-                    s.insert(Symbol::ObjectType {
-                        class: sense.clone(),
-                    });
-                    s.extend(thing_ids(interp, &world.of_class(sense)));
-                }
-            }
-            "JJ" | "JJS" | "JJR" => match Relation::from_sense(sense) {
-                Some(rel) => {
-                    s.insert(Symbol::Relation { relation: rel });
-                }
-                None => {
-                    s.insert(Symbol::Property {
-                        name: sense.clone(),
-                    });
-                }
-            },
-            "IN" => {
-                if let Some(rel) = Relation::from_sense(sense) {
-                    s.insert(Symbol::Relation { relation: rel });
-                }
-            }
-            "OD" => {
-                if let Ok(n) = sense.parse() {
-                    s.insert(Symbol::Ordinal { n });
-                }
-            }
-            "CD" => {
-                if let Ok(n) = sense.parse() {
-                    s.insert(Symbol::Count { n });
-                }
-            }
-            "VB" => {
-                if let Some(action) = ActionKind::from_sense(sense) {
-                    s.insert(Symbol::ActionType { action });
-                }
-            }
-            "RB" => {
-                if let Some(modifier) = Modifier::from_sense(sense) {
-                    s.insert(Symbol::Modifier { modifier });
-                }
-            }
-            "SEQ" => {
-                if let Some(sequencing) = Sequencing::from_sense(sense) {
-                    s.insert(Symbol::Sequence { sequencing });
-                }
-            }
-            "PRP" => {
-                s.insert(if sense == "me" {
-                    Symbol::Speaker
-                } else {
-                    Symbol::Addressee
-                });
-            }
-            "PRPS" if sense == "your" => {
-                s.insert(Symbol::Addressee);
-            }
-            "NNP" => {
-                if let Some(i) = world.labelled(sense) {
-                    s.extend(thing_ids(interp, &[i]));
-                }
-            }
-            _ => {}
-        }
-        return s;
+        return word_symbols(interp, &t.label, sense);
     }
+    let mut s = BTreeSet::new();
     match t.label.as_str() {
         "NP" | "ANSWER" => match interp.np(t, false) {
             Ref::Things { ids, .. } => s.extend(thing_ids(interp, &ids)),
@@ -186,30 +115,116 @@ pub fn node_symbols(interp: &Interpreter, t: &ParseTree) -> BTreeSet<Symbol> {
                 }
             }
         }
-        _ => match interp.meaning(t) {
-            Meaning::Command { actions, .. } => {
-                for a in &actions {
-                    s.extend(action_symbols(interp, a));
-                }
+        _ => s.extend(meaning_symbols(interp, interp.meaning(t))),
+    }
+    s
+}
+
+/// The symbols a word expresses, by its tag and lexicon sense.
+fn word_symbols(interp: &Interpreter, tag: &str, sense: &str) -> BTreeSet<Symbol> {
+    let mut s = BTreeSet::new();
+    let world = interp.world;
+    match tag {
+        "NN" | "NNS" => {
+            if let Some(rel) = Relation::from_sense(sense) {
+                s.insert(Symbol::Relation { relation: rel });
+            } else if world.things.iter().any(|x| x.class == sense)
+                || !matches!(sense, "one" | "location" | "commander")
+            {
+                s.insert(Symbol::ObjectType {
+                    class: sense.to_string(),
+                });
+                s.extend(thing_ids(interp, &world.of_class(sense)));
             }
-            Meaning::Facts(facts) => {
-                for f in facts {
-                    let object = match f.subject {
-                        Target::Thing(i) => world.things[i].id.clone(),
-                        Target::Speaker => world.speaker.clone(),
-                        Target::Robot | Target::Place { .. } => world.robot.clone(),
-                    };
-                    s.insert(Symbol::Fact {
-                        object,
-                        property: f.property,
-                        value: f.value,
-                    });
-                }
+        }
+        "JJ" | "JJS" | "JJR" => match Relation::from_sense(sense) {
+            Some(rel) => {
+                s.insert(Symbol::Relation { relation: rel });
             }
-            Meaning::Answer { referents, .. } => s.extend(thing_ids(interp, &referents)),
-            Meaning::Correction { referents, .. } => s.extend(thing_ids(interp, &referents)),
-            Meaning::Negated { .. } | Meaning::Question(_) | Meaning::Yes | Meaning::No => {}
+            None => {
+                s.insert(Symbol::Property {
+                    name: sense.to_string(),
+                });
+            }
         },
+        "IN" => {
+            if let Some(rel) = Relation::from_sense(sense) {
+                s.insert(Symbol::Relation { relation: rel });
+            }
+        }
+        "OD" => {
+            if let Ok(n) = sense.parse() {
+                s.insert(Symbol::Ordinal { n });
+            }
+        }
+        "CD" => {
+            if let Ok(n) = sense.parse() {
+                s.insert(Symbol::Count { n });
+            }
+        }
+        "VB" => {
+            if let Some(action) = ActionKind::from_sense(sense) {
+                s.insert(Symbol::ActionType { action });
+            }
+        }
+        "RB" => {
+            if let Some(modifier) = Modifier::from_sense(sense) {
+                s.insert(Symbol::Modifier { modifier });
+            }
+        }
+        "SEQ" => {
+            if let Some(sequencing) = Sequencing::from_sense(sense) {
+                s.insert(Symbol::Sequence { sequencing });
+            }
+        }
+        "PRP" => {
+            s.insert(if sense == "me" {
+                Symbol::Speaker
+            } else {
+                Symbol::Addressee
+            });
+        }
+        "PRPS" if sense == "your" => {
+            s.insert(Symbol::Addressee);
+        }
+        "NNP" => {
+            if let Some(i) = world.labelled(sense) {
+                s.extend(thing_ids(interp, &[i]));
+            }
+        }
+        _ => {}
+    }
+    s
+}
+
+/// The symbols of a phrase the interpreter reads as a whole meaning: a command's actions, the
+/// facts a declaration states, what an answer or a correction refers to.
+fn meaning_symbols(interp: &Interpreter, meaning: Meaning) -> BTreeSet<Symbol> {
+    let mut s = BTreeSet::new();
+    let world = interp.world;
+    match meaning {
+        Meaning::Command { actions, .. } => {
+            for a in &actions {
+                s.extend(action_symbols(interp, a));
+            }
+        }
+        Meaning::Facts(facts) => {
+            for f in facts {
+                let object = match f.subject {
+                    Target::Thing(i) => world.things[i].id.clone(),
+                    Target::Speaker => world.speaker.clone(),
+                    Target::Robot | Target::Place { .. } => world.robot.clone(),
+                };
+                s.insert(Symbol::Fact {
+                    object,
+                    property: f.property,
+                    value: f.value,
+                });
+            }
+        }
+        Meaning::Answer { referents, .. } => s.extend(thing_ids(interp, &referents)),
+        Meaning::Correction { referents, .. } => s.extend(thing_ids(interp, &referents)),
+        Meaning::Negated { .. } | Meaning::Question(_) | Meaning::Yes | Meaning::No => {}
     }
     s
 }
