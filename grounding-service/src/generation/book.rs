@@ -10,6 +10,7 @@
 use std::collections::HashSet;
 
 use crate::lexicon::is_class_noun;
+use crate::parse::grammar::{Grammar, Sym};
 use crate::parse::{ParseTree, Parser};
 pub use crate::semantics::interpret::words_of;
 
@@ -69,7 +70,8 @@ struct Derivation {
 }
 
 impl PhraseBook {
-    /// Generates the noun phrases of `parser`'s grammar within `limits`.
+    /// Generates the noun phrases of `parser`'s grammar within `limits`: bottom-up by height,
+    /// from the lexicon's words through the spoken rules, then kept if they read back.
     pub fn generate(parser: &Parser, limits: Limits) -> PhraseBook {
         let g = &parser.grammar;
         let Some(np) = g.symbol("NP") else {
@@ -78,25 +80,61 @@ impl PhraseBook {
                 derived: 0,
             };
         };
-        let symbols = g.len();
-        let usable = |w: f64| w >= limits.min_rule_weight;
         // Only the rules phrases are said with (not those for reading only).
-        let spoken_unary = &g.unary[..g.spoken.0.min(g.unary.len())];
-        let spoken_binary = &g.binary[..g.spoken.1.min(g.binary.len())];
-        // Only what a noun phrase can be made of.
-        let mut reachable = vec![false; symbols];
+        let spoken = Spoken {
+            grammar: g,
+            unary: &g.unary[..g.spoken.0.min(g.unary.len())],
+            binary: &g.binary[..g.spoken.1.min(g.binary.len())],
+            limits,
+        };
+        let reachable = spoken.reachable(np);
+        // by_height[h][symbol]: derivations of exactly height h + 1.
+        let mut by_height: Vec<Vec<Vec<Derivation>>> = vec![leaves(parser, &reachable)];
+        let mut derived = 0;
+        for h in 1..limits.height {
+            let level = spoken.level(&by_height, &reachable, h);
+            derived += level[np].len();
+            by_height.push(level);
+        }
+        let mut skeletons = kept(parser, &by_height, np);
+        skeletons.sort_by_key(|s| s.words);
+        PhraseBook { skeletons, derived }
+    }
+
+    /// The shipped grammar's book, with the default limits.
+    pub fn shipped(parser: &Parser) -> PhraseBook {
+        Self::generate(parser, Limits::default())
+    }
+}
+
+/// The rules the robot's phrases are said with, and the limits generation keeps to.
+struct Spoken<'g> {
+    grammar: &'g Grammar,
+    unary: &'g [(Sym, Sym, f64)],
+    binary: &'g [(Sym, Sym, Sym, f64)],
+    limits: Limits,
+}
+
+impl Spoken<'_> {
+    fn usable(&self, w: f64) -> bool {
+        w >= self.limits.min_rule_weight
+    }
+
+    /// Which symbols a noun phrase can be made of, through usable rules.
+    fn reachable(&self, np: Sym) -> Vec<bool> {
+        let mut reachable = vec![false; self.grammar.len()];
         reachable[np] = true;
         let mut grew = true;
         while grew {
             grew = false;
-            for &(lhs, child, w) in spoken_unary {
-                if reachable[lhs] && usable(w) && !reachable[child] {
+            for &(lhs, child, w) in self.unary {
+                if reachable[lhs] && self.usable(w) && !reachable[child] {
                     reachable[child] = true;
                     grew = true;
                 }
             }
-            for &(lhs, left, right, w) in spoken_binary {
-                if reachable[lhs] && usable(w) {
+            for &(lhs, left, right, w) in self.binary {
+                if reachable[lhs] && self.usable(w) {
                     for c in [left, right] {
                         if !reachable[c] {
                             reachable[c] = true;
@@ -106,138 +144,150 @@ impl PhraseBook {
                 }
             }
         }
-        // Preterminal leaves: the first word of each sense; class nouns become slots;
-        // pronouns and names never tell one object from another.
-        let mut leaves: Vec<Vec<Derivation>> = vec![Vec::new(); symbols];
-        let mut seen = HashSet::new();
-        for e in parser.lexicon.entries() {
-            let Some(tag) = g.symbol(&e.tag) else {
-                continue;
-            };
-            if !reachable[tag] || !refers(&e.tag, &e.sense) || !seen.insert((&e.tag, &e.sense)) {
-                continue;
-            }
-            let class = matches!(e.tag.as_str(), "NN" | "NNS") && is_class_noun(&e.sense);
-            if class && leaves[tag].iter().any(|d| d.slots == 1) {
-                continue;
-            }
-            let (word, sense) = if class {
-                (SLOT.to_string(), SLOT.to_string())
-            } else {
-                (e.words.join(" "), e.sense.clone())
-            };
-            leaves[tag].push(Derivation {
-                tree: ParseTree::leaf(e.tag.clone(), word, sense, (0, 1), 0.0),
-                words: 1,
-                slots: usize::from(class),
-                rules: 0,
-            });
-        }
-        let unary_count = spoken_unary.len();
+        reachable
+    }
+
+    /// The derivations of exactly height `h + 1`, by symbol: each usable rule over those
+    /// below, one child at height `h` at least, each rule at most once on any path, within
+    /// the word and slot limits.
+    fn level(
+        &self,
+        by_height: &[Vec<Vec<Derivation>>],
+        reachable: &[bool],
+        h: usize,
+    ) -> Vec<Vec<Derivation>> {
+        let g = self.grammar;
+        let limits = self.limits;
+        let unary_count = self.unary.len();
         // A grammar past 128 spoken rules loses the once-per-path bound on the rest, not the
         // height bound.
         let rule_bit = |r: usize| if r < 128 { 1u128 << r } else { 0 };
-        // by_height[h][symbol]: derivations of exactly height h + 1.
-        let mut by_height: Vec<Vec<Vec<Derivation>>> = vec![leaves];
-        let mut derived = 0;
-        for h in 1..limits.height {
-            let mut level: Vec<Vec<Derivation>> = vec![Vec::new(); symbols];
-            let fits = |words: usize, slots: usize| words <= limits.words && slots <= limits.slots;
-            for (r, &(lhs, child, w)) in spoken_unary.iter().enumerate() {
-                if !reachable[lhs] || !usable(w) {
+        let mut level: Vec<Vec<Derivation>> = vec![Vec::new(); g.len()];
+        let fits = |words: usize, slots: usize| words <= limits.words && slots <= limits.slots;
+        for (r, &(lhs, child, w)) in self.unary.iter().enumerate() {
+            if !reachable[lhs] || !self.usable(w) {
+                continue;
+            }
+            for d in &by_height[h - 1][child] {
+                if d.rules & rule_bit(r) != 0 {
                     continue;
                 }
-                for d in &by_height[h - 1][child] {
-                    if d.rules & rule_bit(r) != 0 {
+                level[lhs].push(Derivation {
+                    tree: ParseTree::node(
+                        g.name(lhs).to_string(),
+                        vec![d.tree.clone()],
+                        (0, 1),
+                        0.0,
+                    ),
+                    words: d.words,
+                    slots: d.slots,
+                    rules: d.rules | rule_bit(r),
+                });
+            }
+        }
+        for (b, &(lhs, left, right, w)) in self.binary.iter().enumerate() {
+            if !reachable[lhs] || !self.usable(w) {
+                continue;
+            }
+            let bit = rule_bit(unary_count + b);
+            for hl in 0..h {
+                for hr in 0..h {
+                    if hl.max(hr) != h - 1 {
                         continue;
                     }
-                    level[lhs].push(Derivation {
-                        tree: ParseTree::node(
-                            g.name(lhs).to_string(),
-                            vec![d.tree.clone()],
-                            (0, 1),
-                            0.0,
-                        ),
-                        words: d.words,
-                        slots: d.slots,
-                        rules: d.rules | rule_bit(r),
-                    });
-                }
-            }
-            for (b, &(lhs, left, right, w)) in spoken_binary.iter().enumerate() {
-                if !reachable[lhs] || !usable(w) {
-                    continue;
-                }
-                let bit = rule_bit(unary_count + b);
-                for hl in 0..h {
-                    for hr in 0..h {
-                        if hl.max(hr) != h - 1 {
-                            continue;
-                        }
-                        for l in &by_height[hl][left] {
-                            for r in &by_height[hr][right] {
-                                if (l.rules | r.rules) & bit != 0
-                                    || !fits(l.words + r.words, l.slots + r.slots)
-                                {
-                                    continue;
-                                }
-                                level[lhs].push(Derivation {
-                                    tree: ParseTree::node(
-                                        g.name(lhs).to_string(),
-                                        vec![l.tree.clone(), r.tree.clone()],
-                                        (0, 1),
-                                        0.0,
-                                    ),
-                                    words: l.words + r.words,
-                                    slots: l.slots + r.slots,
-                                    rules: l.rules | r.rules | bit,
-                                });
+                    for l in &by_height[hl][left] {
+                        for r in &by_height[hr][right] {
+                            if (l.rules | r.rules) & bit != 0
+                                || !fits(l.words + r.words, l.slots + r.slots)
+                            {
+                                continue;
                             }
+                            level[lhs].push(Derivation {
+                                tree: ParseTree::node(
+                                    g.name(lhs).to_string(),
+                                    vec![l.tree.clone(), r.tree.clone()],
+                                    (0, 1),
+                                    0.0,
+                                ),
+                                words: l.words + r.words,
+                                slots: l.slots + r.slots,
+                                rules: l.rules | r.rules | bit,
+                            });
                         }
                     }
                 }
             }
-            derived += level[np].len();
-            by_height.push(level);
         }
-        let mut texts = HashSet::new();
-        let mut skeletons = Vec::new();
-        for level in &by_height {
-            for d in &level[np] {
-                // A phrase about a thing names its class first: the head slot.
-                let first_noun = d
-                    .tree
-                    .leaves()
-                    .into_iter()
-                    .find(|l| matches!(l.label.as_str(), "NN" | "NNS"))
-                    .and_then(|l| l.word.as_ref())
-                    .is_some_and(|(w, _)| w == SLOT);
-                if !first_noun || !ordinal_names_its_side(&d.tree) {
-                    continue;
-                }
-                let tree = d.tree.simplified();
-                let text = words_of(&tree);
-                if !texts.insert(text) {
-                    continue;
-                }
-                let skeleton = Skeleton {
-                    tree,
-                    slots: d.slots,
-                    words: d.words,
-                };
-                if reads_back(parser, &skeleton) && learned_reads(parser, &skeleton) {
-                    skeletons.push(skeleton);
-                }
+        level
+    }
+}
+
+/// Preterminal leaves, by symbol: the first word of each sense; class nouns become slots;
+/// pronouns and names never tell one object from another.
+fn leaves(parser: &Parser, reachable: &[bool]) -> Vec<Vec<Derivation>> {
+    let g = &parser.grammar;
+    let mut leaves: Vec<Vec<Derivation>> = vec![Vec::new(); g.len()];
+    let mut seen = HashSet::new();
+    for e in parser.lexicon.entries() {
+        let Some(tag) = g.symbol(&e.tag) else {
+            continue;
+        };
+        if !reachable[tag] || !refers(&e.tag, &e.sense) || !seen.insert((&e.tag, &e.sense)) {
+            continue;
+        }
+        let class = matches!(e.tag.as_str(), "NN" | "NNS") && is_class_noun(&e.sense);
+        if class && leaves[tag].iter().any(|d| d.slots == 1) {
+            continue;
+        }
+        let (word, sense) = if class {
+            (SLOT.to_string(), SLOT.to_string())
+        } else {
+            (e.words.join(" "), e.sense.clone())
+        };
+        leaves[tag].push(Derivation {
+            tree: ParseTree::leaf(e.tag.clone(), word, sense, (0, 1), 0.0),
+            words: 1,
+            slots: usize::from(class),
+            rules: 0,
+        });
+    }
+    leaves
+}
+
+/// The noun phrases worth saying, once per text, lowest first: a class slot as their first
+/// noun, an ordinal that names its side, and read back by the parser and the learned reader.
+fn kept(parser: &Parser, by_height: &[Vec<Vec<Derivation>>], np: Sym) -> Vec<Skeleton> {
+    let mut texts = HashSet::new();
+    let mut skeletons = Vec::new();
+    for level in by_height {
+        for d in &level[np] {
+            // A phrase about a thing names its class first: the head slot.
+            let first_noun = d
+                .tree
+                .leaves()
+                .into_iter()
+                .find(|l| matches!(l.label.as_str(), "NN" | "NNS"))
+                .and_then(|l| l.word.as_ref())
+                .is_some_and(|(w, _)| w == SLOT);
+            if !first_noun || !ordinal_names_its_side(&d.tree) {
+                continue;
+            }
+            let tree = d.tree.simplified();
+            let text = words_of(&tree);
+            if !texts.insert(text) {
+                continue;
+            }
+            let skeleton = Skeleton {
+                tree,
+                slots: d.slots,
+                words: d.words,
+            };
+            if reads_back(parser, &skeleton) && learned_reads(parser, &skeleton) {
+                skeletons.push(skeleton);
             }
         }
-        skeletons.sort_by_key(|s| s.words);
-        PhraseBook { skeletons, derived }
     }
-
-    /// The shipped grammar's book, with the default limits.
-    pub fn shipped(parser: &Parser) -> PhraseBook {
-        Self::generate(parser, Limits::default())
-    }
+    skeletons
 }
 
 /// An ordinal counts from a side the phrase names ("the second cone from the left"): a bare
