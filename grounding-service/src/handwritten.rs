@@ -533,7 +533,7 @@ mod tests {
         .expect("checks")
     }
 
-    /// The bound docs/language.md states: with the model the fleet uses, every category of
+    /// The bound docs/reports/language.md states: with the model the fleet uses, every category of
     /// the operators' set is at least 90 % right, and the set has 400 cases over 8 scenes.
     #[test]
     fn every_category_of_the_operators_set_is_nine_in_ten_right() {

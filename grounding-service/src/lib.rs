@@ -20,7 +20,7 @@
 //! - [`ground_cli`]: the `ground` command: utterances in turn against a scenario; `--explain`.
 //! - [`handwritten`]: the hand-written sets and `check` (`data/handwritten.toml` and others).
 //! - [`eval`]: the §5.1 evaluation: splits, learning curve, phrasing split, permutation test.
-//! - [`report`]: the evaluation's markdown report and SVG plots (`docs/grounding-eval.md`).
+//! - [`report`]: the evaluation's markdown report and SVG plots (`docs/reports/grounding-eval.md`).
 //! - [`annotator`]: the `annotate` command: a person accepts or corrects each phrase's reading.
 //!
 //! # Features

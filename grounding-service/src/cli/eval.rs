@@ -1,4 +1,4 @@
-//! `eval`: the §5.1 evaluation of the DCG and ADCG and its report (docs/grounding-eval.md).
+//! `eval`: the §5.1 evaluation of the DCG and ADCG and its report (docs/reports/grounding-eval.md).
 
 use std::path::PathBuf;
 
@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Directory for grounding-eval.md and its plots.
-    #[arg(long, default_value = "docs")]
+    #[arg(long, default_value = "docs/reports")]
     out: PathBuf,
     /// Instead of the report: print up to this many wrong groundings at the last fraction.
     #[arg(long)]

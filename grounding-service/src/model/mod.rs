@@ -15,7 +15,7 @@
 //! - [`space`]: the complete and the adaptive symbol spaces.
 //! - [`loglinear`]: the weights and model files.
 //! - [`training`]: training by L-BFGS (the offline tools only, feature `tools`).
-//! - [`infer`]: beam inference and its search-space counts; `complete`: the DCG's complete
+//! - [`infer`](mod@infer): beam inference and its search-space counts; `complete`: the DCG's complete
 //!   space, its two large products weighed by flag combination.
 //! - [`proactive`]: the lookup table of phrase groundings (paper §3.2.3), with
 //!   per-dependency validity, that inference reuses and generation reads.

@@ -580,7 +580,7 @@ pub fn corpus_phrase(t: &ParseTree) -> bool {
 }
 
 /// Why the rules read a phrase rather than the model: the construct the corpus grammar never
-/// generates, in a few words (docs/language.md lists them with their counts), or `None` for a
+/// generates, in a few words (docs/reports/language.md lists them with their counts), or `None` for a
 /// phrase of the corpus grammar: its labels only, and no word read with a sense the corpus
 /// never had ("it", "other", "turn", a place or a thing in general).
 pub fn rule_reason(t: &ParseTree) -> Option<String> {

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 /// The grammar shipped with the service.
 pub const DEFAULT_GRAMMAR: &str = include_str!("../../data/grammar.cfg");
 
-/// Index of a symbol in [`Grammar::symbols`].
+/// Index of a symbol in the grammar's symbol table.
 pub type Sym = usize;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -4,7 +4,7 @@
 //! - [`symbols`]: [`symbols::Symbol`] and its parts (relations, actions, modifiers, sequencing).
 //! - [`world`]: [`world::GroundingWorld`], things seen from the addressed robot.
 //! - [`interpret`]: [`interpret::Interpreter`], the meaning of a tree: commands, facts,
-//!   answers, negations, questions; [`reference`] what its noun phrases refer to;
+//!   answers, negations, questions; [`reference`](mod@reference) what its noun phrases refer to;
 //!   [`question`] what its questions ask.
 //! - [`annotate`]: the symbols each phrase expresses, the corpus's labels.
 
