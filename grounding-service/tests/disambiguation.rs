@@ -127,6 +127,55 @@ fn request(text: &str, pending: Option<PendingQuestion>) -> GroundRequest {
     }
 }
 
+/// Found by `question_phrases_round_trip` (its random worlds find it rarely): two cones level
+/// from the robot's side (0.1 mm apart laterally) and a third. The question names them "the
+/// leftmost cone, the middle cone, or the rightmost cone", but the answer "the leftmost cone"
+/// is read as both level cones and asked about again: the question's phrase was chosen by a
+/// reading the answer's reading does not share. Kept, ignored, until generation and the
+/// answer agree on level things; it fails today (checked on this session's tree and before).
+#[test]
+#[ignore = "known defect: a question's phrase for one of two level things is read back as both"]
+fn each_phrase_of_a_question_about_level_things_names_its_candidate() {
+    let cones = [
+        (8.171604708916488, 0.9697614266349965),
+        (14.024120160201083, 0.9696651511229533),
+        (2.0, -6.628128028076928),
+    ];
+    let objects: Vec<WorldObject> = cones.iter().map(|&(x, y)| object("cone", x, y)).collect();
+    let world = WorldSnapshot {
+        revision: 1,
+        objects,
+    };
+    let g = grounder();
+    let Grounding::Ambiguous {
+        question,
+        candidates,
+    } = g.ground(&request("go to the cone", None), &world).grounding
+    else {
+        panic!("should ask");
+    };
+    for c in &candidates {
+        let pending = PendingQuestion {
+            utterance: "go to the cone".into(),
+            question: question.clone(),
+            candidates: candidates.clone(),
+            corrected: None,
+        };
+        match g
+            .ground(&request(&c.phrase, Some(pending)), &world)
+            .grounding
+        {
+            Grounding::Actions { actions, .. } => match &actions[..] {
+                [Action::Navigate { goal, .. }] => {
+                    assert_eq!(goal.object, c.object, "{}", c.phrase)
+                }
+                other => panic!("{other:?}"),
+            },
+            other => panic!("{other:?} for {:?} in {question}", c.phrase),
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
