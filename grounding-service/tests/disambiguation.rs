@@ -130,9 +130,11 @@ fn request(text: &str, pending: Option<PendingQuestion>) -> GroundRequest {
 /// Found by `question_phrases_round_trip` (its random worlds find it rarely): two cones level
 /// from the robot's side (0.1 mm apart laterally) and a third. The question names them "the
 /// leftmost cone, the middle cone, or the rightmost cone", but the answer "the leftmost cone"
-/// is read as both level cones and asked about again: the question's phrase was chosen by a
-/// reading the answer's reading does not share. Kept, ignored, until generation and the
-/// answer agree on level things; it fails today (checked on this session's tree and before).
+/// is read as both level cones and asked about again. The model finds no phrase for the
+/// nearer level cone, so the question falls back to `grounder/words.rs describe`, which
+/// ranks candidates left to right whether or not they are level. Kept, ignored, until that
+/// fallback is checked as generation's own phrases are; it fails today (checked on this
+/// session's tree and before).
 #[test]
 #[ignore = "known defect: a question's phrase for one of two level things is read back as both"]
 fn each_phrase_of_a_question_about_level_things_names_its_candidate() {
